@@ -1,0 +1,55 @@
+"""Input validation shared by the numerical core.
+
+Every public function of :mod:`ivs_drake.core` validates its arguments with these
+helpers, so that bad input raises a :class:`ValueError` naming the argument and the
+problem instead of producing a silent wrong answer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def as_finite_array(value, name: str, shape: tuple | None = None) -> np.ndarray:
+    """Return ``value`` as a float64 array, checking finiteness and shape.
+
+    ``shape`` may contain ``None`` for a free dimension, e.g. ``(None, 2)``.
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be numeric, got {type(value).__name__}") from error
+    if shape is not None:
+        if array.ndim != len(shape) or any(
+            expected is not None and got != expected for got, expected in zip(array.shape, shape)
+        ):
+            wanted = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+            raise ValueError(f"{name} must have shape {wanted}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return array
+
+
+def as_points(value, name: str, dim: int = 2, min_count: int = 1) -> np.ndarray:
+    """Return an (n, dim) finite array of points with n >= ``min_count``."""
+    points = as_finite_array(value, name, (None, dim))
+    if points.shape[0] < min_count:
+        raise ValueError(f"{name} needs at least {min_count} points, got {points.shape[0]}")
+    return points
+
+
+def same_count(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
+    """Raise if ``a`` and ``b`` do not hold the same number of rows."""
+    if a.shape[0] != b.shape[0]:
+        raise ValueError(
+            f"{name_a} and {name_b} must hold the same number of points, "
+            f"got {a.shape[0]} and {b.shape[0]}"
+        )
+
+
+def check_rotation(R, name: str = "R", tol: float = 1e-6) -> np.ndarray:
+    """Return ``R`` as a (3, 3) array, checking that it is a proper rotation."""
+    R = as_finite_array(R, name, (3, 3))
+    if not np.allclose(R.T @ R, np.eye(3), atol=tol) or np.linalg.det(R) <= 0:
+        raise ValueError(f"{name} is not a rotation matrix (R^T R != I or det(R) <= 0)")
+    return R

@@ -1,0 +1,126 @@
+"""Pinhole camera intrinsics, projection and pixel <-> normalized conversion.
+
+Conventions (METHOD.md sec. 2): a point X_C = (X, Y, Z) in the camera frame C
+(+z optical axis, +x image right, +y image down) has normalized coordinates
+``m = [x, y, 1] = X_C / Z`` and pixel coordinates ``p = A m`` with
+
+    A = [[f p_u, -f p_u cot(theta), u0],
+         [0,      f p_v / sin(theta), v0],
+         [0,      0,                  1]]
+
+Pixel arrays are named ``uv`` (n, 2) and normalized arrays ``xy`` (n, 2) and never
+share a name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import as_finite_array, as_points
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Intrinsic parameters of a pinhole camera with skew.
+
+    Attributes:
+        fx: f p_u, focal length in pixels along u (> 0).
+        fy: f p_v / sin(theta), focal length in pixels along v (> 0).
+        cx, cy: principal point (u0, v0) in pixels.
+        skew: -f p_u cot(theta), the (0, 1) entry of A, in pixels (0 for square pixels).
+        width, height: image size in pixels (> 0); the image is [0, width] x [0, height].
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+    skew: float = 0.0
+
+    def __post_init__(self):
+        for name in ("fx", "fy", "cx", "cy", "skew"):
+            value = getattr(self, name)
+            if not np.isfinite(value):
+                raise ValueError(f"Intrinsics.{name} must be finite, got {value}")
+        if self.fx <= 0 or self.fy <= 0:
+            raise ValueError(f"Intrinsics focal lengths must be > 0, got fx={self.fx}, fy={self.fy}")
+        if self.width <= 0 or self.height <= 0:
+            raise ValueError(
+                f"Intrinsics image size must be > 0, got {self.width} x {self.height}"
+            )
+
+    @property
+    def K(self) -> np.ndarray:
+        """The (3, 3) intrinsic matrix A (the paper's A, OpenCV's K)."""
+        return np.array([[self.fx, self.skew, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @classmethod
+    def from_matrix(cls, K, width: int, height: int) -> "Intrinsics":
+        """Intrinsics from a (3, 3) upper-triangular matrix A and the image size."""
+        K = check_intrinsic_matrix(K)
+        return cls(K[0, 0], K[1, 1], K[0, 2], K[1, 2], int(width), int(height), K[0, 1])
+
+
+def check_intrinsic_matrix(K) -> np.ndarray:
+    """Return K as a (3, 3) array, raising ValueError unless it is a valid A."""
+    K = as_finite_array(K, "K", (3, 3))
+    if K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise ValueError(f"K is singular or has a non-positive focal length: diag = {np.diag(K)}")
+    if not np.allclose(K[2], [0.0, 0.0, 1.0]) or K[1, 0] != 0.0:
+        raise ValueError("K must be upper triangular with last row [0, 0, 1]")
+    return K
+
+
+def project(p_CP, K) -> np.ndarray:
+    """Pixel coordinates (n, 2) of points (n, 3) expressed in the camera frame C.
+
+    Raises ValueError when a point is not strictly in front of the camera (Z <= 0).
+    """
+    return normalized_to_pixels(project_normalized(p_CP), K)
+
+
+def project_normalized(p_CP) -> np.ndarray:
+    """Normalized coordinates xy = (X/Z, Y/Z), (n, 2), of points (n, 3) in frame C."""
+    p_CP = as_points(p_CP, "p_CP", dim=3)
+    Z = p_CP[:, 2]
+    if np.any(Z <= 0):
+        bad = np.flatnonzero(Z <= 0).tolist()
+        raise ValueError(f"points {bad} are behind the camera or on its plane (Z <= 0)")
+    return p_CP[:, :2] / Z[:, None]
+
+
+def pixels_to_normalized(uv, K) -> np.ndarray:
+    """Normalized coordinates (n, 2) of pixel coordinates (n, 2): m = A^-1 p."""
+    uv = as_points(uv, "uv")
+    K = check_intrinsic_matrix(K)
+    y = (uv[:, 1] - K[1, 2]) / K[1, 1]
+    x = (uv[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+    return np.column_stack([x, y])
+
+
+def normalized_to_pixels(xy, K) -> np.ndarray:
+    """Pixel coordinates (n, 2) of normalized coordinates (n, 2): p = A m."""
+    xy = as_points(xy, "xy")
+    K = check_intrinsic_matrix(K)
+    return xy @ K[:2, :2].T + K[:2, 2]
+
+
+def homogeneous(points) -> np.ndarray:
+    """Append a column of ones: (n, k) -> (n, k + 1)."""
+    points = np.asarray(points, dtype=float)
+    return np.column_stack([points, np.ones(points.shape[0])])
+
+
+def border_margin(uv, width: float, height: float) -> np.ndarray:
+    """Smallest distance (n,) of each pixel point to the image border, negative outside.
+
+    The image is the rectangle [0, width] x [0, height] (pixel edges, METHOD.md sec. 2).
+    """
+    uv = as_points(uv, "uv")
+    return np.min(
+        np.column_stack([uv[:, 0], width - uv[:, 0], uv[:, 1], height - uv[:, 1]]), axis=1
+    )

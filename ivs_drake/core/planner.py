@@ -1,0 +1,240 @@
+"""The modified potential-field planner in Y = [t; theta*u] (paper sec. 2, 3.2-3.5).
+
+Transition (eq. 1): Y_{k+1} = Y_k + eps_k F(Y_k) / |F(Y_k)|, with the total force
+(eq. 7) F = F_Y + gamma F_fs + chi F_os: attraction F_Y = -Y (eq. 17) and the image
+forces F_s = -(L M)^+ grad_s V_s^T (eqs. 6, 8) of the visibility potential V_fs
+(eq. 18) and the self-occlusion potential V_os (eqs. 21-22). The image at each Y_k is
+predicted from the scaled Euclidean reconstruction (eqs. 13-16); no 3D model is used.
+
+What the paper leaves out follows METHOD.md sec. 9: the path ends when |Y| <= eps
+(9.3); a step that would cross a barrier or put a point behind the camera is halved
+(9.4); the start and the goal must be safe (9.4); stalls and divergence are detected
+and an escape favouring the repulsive forces is tried before reporting failure (9.7).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import border_margin
+from .potentials import occlusion_distances, occlusion_potential, visibility_potential
+from .prediction import Y_of, image_jacobian_Y, predict_image
+from .reconstruction import Reconstruction
+
+# Plan outcomes. "converged": the path reached Y = 0. The others are failures.
+PLAN_STATUSES = ("converged", "fov_exit", "occluded", "unreachable", "local_minimum",
+                 "diverged", "timeout")
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Parameters of the planner (all from the scenario; see scenario.PlannerConfig).
+
+    Attributes:
+        width_px, height_px: image size; the image is [0, width] x [0, height].
+        alpha_px: visibility influence margin alpha: V_fs = 0 when every point is at
+            least alpha inside the image (set C of sec. 3.5.1).
+        xi_px, l_px: occlusion distance xi (the paper's d_min) and influence l: V_os = 0
+            when every guarded distance is >= xi + l (set O of sec. 3.5.2).
+        gamma, chi: gains of the visibility and occlusion forces (eq. 7).
+        eps: step length in Y (d*-scaled metres and radians mixed, eq. 1).
+        use_visibility, use_occlusion: which repulsive potentials are active.
+        guarded_pairs: (mark index, part index) pairs watched for occlusion (0-based).
+        part_points: per part, the 0-based indices of the marks whose hull is its image.
+        max_steps: step budget before the status "timeout".
+        stall_window_steps, stall_fraction: a net displacement below
+            stall_fraction * window * eps over window steps is a stall (sec. 9.7).
+        divergence_factor: |Y| > factor * |Y_i| is a divergence.
+        escape_gain, escape_steps, max_escapes: the paper's local-minimum escape, the
+            repulsive gains multiplied by escape_gain for escape_steps steps, tried at
+            most max_escapes times.
+        max_halvings: step halvings tried before a barrier is declared impassable.
+    """
+
+    width_px: float
+    height_px: float
+    alpha_px: float
+    xi_px: float
+    l_px: float
+    gamma: float
+    chi: float
+    eps: float
+    use_visibility: bool
+    use_occlusion: bool
+    guarded_pairs: tuple
+    part_points: tuple
+    max_steps: int
+    stall_window_steps: int
+    stall_fraction: float
+    divergence_factor: float
+    escape_gain: float
+    escape_steps: int
+    max_escapes: int
+    max_halvings: int
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned path and its diagnostics, one row per configuration Y_k.
+
+    Attributes:
+        status: one of PLAN_STATUSES; message: why, in one sentence.
+        Y: (N, 6) configurations, Y_0 = Y_i, Y_{N-1} = 0 when converged.
+        s: (N, n, 2) predicted pixel features; rho: (N, n) predicted Z_j / d*.
+        border_margin_px: (N,) smallest distance of any feature to the image border.
+        occlusion_distance_px: (N, P) signed distance of each guarded mark to its part.
+        escapes: local-minimum escapes tried; time_s: planning time (wall clock).
+    """
+
+    status: str
+    message: str
+    Y: np.ndarray
+    s: np.ndarray
+    rho: np.ndarray
+    border_margin_px: np.ndarray
+    occlusion_distance_px: np.ndarray
+    escapes: int
+    time_s: float
+
+    @property
+    def iterations(self) -> int:
+        """Number of planning steps taken."""
+        return self.Y.shape[0] - 1
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "converged"
+
+
+class _Path:
+    """Accumulates the configurations of a plan and their diagnostics."""
+
+    def __init__(self, params: PlannerParams):
+        self.params = params
+        self.Y, self.s, self.rho, self.margin, self.occ = [], [], [], [], []
+
+    def append(self, Y, uv, rho):
+        self.Y.append(Y)
+        self.s.append(uv)
+        self.rho.append(rho)
+        self.margin.append(border_margin(uv, self.params.width_px, self.params.height_px).min())
+        self.occ.append(
+            occlusion_distances(uv, self.params.guarded_pairs, self.params.part_points)
+            if self.params.guarded_pairs else np.zeros(0)
+        )
+
+    def result(self, status: str, message: str, escapes: int, t0: float) -> Plan:
+        return Plan(status, message, np.array(self.Y), np.array(self.s), np.array(self.rho),
+                    np.array(self.margin), np.array(self.occ).reshape(len(self.Y), -1),
+                    escapes, time.perf_counter() - t0)
+
+
+def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
+    """Plan the camera path from the initial configuration Y_i to Y = 0 (eqs. 1, 7).
+
+    Args:
+        recon: the scaled Euclidean reconstruction between the desired and initial
+            images (gives Y_i and the image prediction of eqs. 13-16).
+        K: (3, 3) intrinsics A.
+        params: planner parameters.
+
+    Returns:
+        a Plan; never raises for a plan that fails, its status says why.
+    """
+    t0 = time.perf_counter()
+    p = params
+    path = _Path(p)
+    Y = Y_of(recon)
+    uv, rho = predict_image(Y, recon, K)
+    path.append(Y, uv, rho)
+
+    uv_goal, _ = predict_image(np.zeros(6), recon, K)
+    problem = _unsafe(uv_goal, p, p.alpha_px, p.xi_px + p.l_px)
+    if problem:
+        return path.result("unreachable", f"the desired image is not safe: {problem}", 0, t0)
+    problem = _unsafe(uv, p, 0.0, p.xi_px)
+    if problem:
+        status = "occluded" if "occlusion" in problem else "fov_exit"
+        return path.result(status, f"the initial image is not safe: {problem}", 0, t0)
+
+    norm_Y_i = max(float(np.linalg.norm(Y)), p.eps)
+    gain, escape_left, escapes, last_stall_check = 1.0, 0, 0, 0
+    for k in range(p.max_steps):
+        if np.linalg.norm(Y) <= p.eps:
+            uv, rho = predict_image(np.zeros(6), recon, K)
+            path.append(np.zeros(6), uv, rho)
+            return path.result("converged", f"reached the goal in {k + 1} steps", escapes, t0)
+        F = total_force(Y, uv, rho, K, p, gain)
+        step = p.eps * F / np.linalg.norm(F)
+        next_state = _safe_step(Y, step, recon, K, p)
+        if next_state is None:
+            return path.result("local_minimum", f"step {k}: every step crosses a barrier",
+                               escapes, t0)
+        Y, uv, rho = next_state
+        path.append(Y, uv, rho)
+        if np.linalg.norm(Y) > p.divergence_factor * norm_Y_i:
+            return path.result("diverged", f"step {k}: |Y| grew beyond "
+                               f"{p.divergence_factor} |Y_i|", escapes, t0)
+        escape_left = max(escape_left - 1, 0)
+        if escape_left == 0:
+            gain = 1.0
+        w = p.stall_window_steps
+        if k + 1 - last_stall_check >= w and _stalled(path.Y, w, p):
+            if escapes >= p.max_escapes:
+                return path.result("local_minimum", f"step {k}: stalled at |Y| = "
+                                   f"{np.linalg.norm(Y):.3f} after {escapes} escapes", escapes, t0)
+            escapes += 1
+            gain, escape_left, last_stall_check = p.escape_gain, p.escape_steps, k + 1
+    return path.result("timeout", f"no convergence within {p.max_steps} steps", escapes, t0)
+
+
+def total_force(Y, uv, rho, K, p: PlannerParams, repulsive_gain: float = 1.0) -> np.ndarray:
+    """F = F_Y + gamma F_fs + chi F_os (eq. 7), the repulsive terms mapped by (L M)^+."""
+    F = -np.asarray(Y, dtype=float)
+    grad = np.zeros_like(uv)
+    if p.use_visibility:
+        grad += p.gamma * visibility_potential(uv, p.width_px, p.height_px, p.alpha_px)[1]
+    if p.use_occlusion and p.guarded_pairs:
+        grad += p.chi * occlusion_potential(uv, p.guarded_pairs, p.part_points,
+                                            p.xi_px, p.l_px)[1]
+    if np.any(grad):
+        LM = image_jacobian_Y(uv, rho, Y, K)
+        F = F - repulsive_gain * np.linalg.pinv(LM) @ grad.ravel()
+    return F
+
+
+def _safe_step(Y, step, recon, K, p: PlannerParams):
+    """Y + step, halved until no barrier is crossed (sec. 9.4); None if impossible."""
+    for _ in range(p.max_halvings + 1):
+        Y_next = Y + step
+        try:
+            uv, rho = predict_image(Y_next, recon, K)
+        except ValueError:  # a point predicted behind the camera
+            uv = None
+        if uv is not None and not _unsafe(uv, p, 0.0, p.xi_px):
+            return Y_next, uv, rho
+        step = step / 2
+    return None
+
+
+def _unsafe(uv, p: PlannerParams, margin_px: float, occlusion_px: float) -> str:
+    """Why the image uv violates an active barrier ('' when it does not)."""
+    if p.use_visibility:
+        margin = border_margin(uv, p.width_px, p.height_px).min()
+        if margin <= margin_px:
+            return f"border margin {margin:.1f} px <= {margin_px:.1f} px"
+    if p.use_occlusion and p.guarded_pairs:
+        distance = occlusion_distances(uv, p.guarded_pairs, p.part_points).min()
+        if distance <= occlusion_px:
+            return f"occlusion distance {distance:.1f} px <= {occlusion_px:.1f} px"
+    return ""
+
+
+def _stalled(Ys: list, window: int, p: PlannerParams) -> bool:
+    """Net displacement over the last `window` steps below stall_fraction * window * eps."""
+    if len(Ys) <= window:
+        return False
+    return np.linalg.norm(Ys[-1] - Ys[-1 - window]) < p.stall_fraction * window * p.eps

@@ -1,0 +1,48 @@
+"""Rigid transforms as (4, 4) arrays and the exact motion of a camera under a twist.
+
+Monogram notation: X_AB is the pose of frame B in frame A; X_AC = X_AB @ X_BC.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import as_finite_array, check_rotation
+from .rotation import rotation_from_thetau, skew
+
+
+def make_pose(R_AB, p_AB) -> np.ndarray:
+    """X_AB (4, 4) from R_AB (3, 3) and p_AB (3,)."""
+    X = np.eye(4)
+    X[:3, :3] = check_rotation(R_AB, "R_AB")
+    X[:3, 3] = as_finite_array(p_AB, "p_AB", (3,))
+    return X
+
+
+def invert_pose(X_AB) -> np.ndarray:
+    """X_BA = X_AB^-1."""
+    R, p = X_AB[:3, :3], X_AB[:3, 3]
+    return make_pose(R.T, -R.T @ p)
+
+
+def transform_points(X_AB, p_BQ) -> np.ndarray:
+    """Points (n, 3) expressed in B -> expressed in A."""
+    return np.asarray(p_BQ) @ X_AB[:3, :3].T + X_AB[:3, 3]
+
+
+def twist_displacement(T_c, dt_s: float) -> np.ndarray:
+    """X_CC' (4, 4): where frame C ends up, in C, after moving with the constant twist
+    T_c = [v; w] (expressed in C) during dt_s seconds (the SE(3) exponential)."""
+    T_c = as_finite_array(T_c, "T_c", (6,))
+    v, w = T_c[:3] * dt_s, T_c[3:] * dt_s
+    theta = float(np.linalg.norm(w))
+    W = skew(w)
+    if theta < 1e-9:
+        V = np.eye(3) + 0.5 * W
+    else:
+        V = (
+            np.eye(3)
+            + (1 - np.cos(theta)) / theta**2 * W
+            + (theta - np.sin(theta)) / theta**3 * (W @ W)
+        )
+    return make_pose(rotation_from_thetau(w), V @ v)

@@ -1,0 +1,92 @@
+"""theta*u <-> R round trips, edge cases at 0 and pi, and L_w against finite differences."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ivs_drake.core.rotation import L_w, L_w_inv, rotation_from_thetau, skew, thetau_from_rotation
+
+
+def random_rotation(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+unit_axis = st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda v: np.linalg.norm(v) > 0.1)
+
+
+@settings(max_examples=300, deadline=None)
+@given(axis=unit_axis, theta=st.floats(0.0, np.pi))
+def test_round_trip_thetau(axis, theta):
+    u = np.asarray(axis) / np.linalg.norm(axis)
+    R = rotation_from_thetau(theta * u)
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    back = thetau_from_rotation(R)
+    # At theta = pi, u and -u are the same rotation.
+    np.testing.assert_allclose(rotation_from_thetau(back), R, atol=1e-10)
+    assert 0.0 <= np.linalg.norm(back) <= np.pi + 1e-12
+    if theta < np.pi - 1e-6:
+        np.testing.assert_allclose(back, theta * u, atol=1e-8)
+
+
+def test_round_trip_random_matrices():
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        R = random_rotation(rng)
+        np.testing.assert_allclose(rotation_from_thetau(thetau_from_rotation(R)), R, atol=1e-12)
+
+
+@pytest.mark.parametrize("theta", [0.0, 1e-12, 1e-8, 1e-4, np.pi - 1e-9, np.pi - 1e-5, np.pi])
+def test_edge_angles(theta):
+    u = np.array([1.0, -2.0, 0.5]) / np.linalg.norm([1.0, -2.0, 0.5])
+    R = rotation_from_thetau(theta * u)
+    back = thetau_from_rotation(R)
+    assert abs(np.linalg.norm(back) - theta) < 1e-7
+    np.testing.assert_allclose(rotation_from_thetau(back), R, atol=1e-12)
+
+
+def test_rodrigues_against_series():
+    """exp([w]x) from its truncated power series (independent of Rodrigues' formula)."""
+    w = np.array([0.3, -0.7, 1.1])
+    W = skew(w)
+    expm = np.eye(3)
+    term = np.eye(3)
+    for k in range(1, 40):
+        term = term @ W / k
+        expm = expm + term
+    np.testing.assert_allclose(rotation_from_thetau(w), expm, atol=1e-13)
+
+
+def test_L_w_finite_differences():
+    """d(theta u)/dt = L_w w for dR/dt = R [w]x, and L_w_inv its inverse."""
+    rng = np.random.default_rng(1)
+    h = 1e-6
+    for _ in range(200):
+        axis = rng.normal(size=3)
+        tu = axis / np.linalg.norm(axis) * rng.uniform(0.0, np.pi - 0.05)
+        w = rng.normal(size=3)
+        R = rotation_from_thetau(tu)
+        plus = thetau_from_rotation(R @ rotation_from_thetau(h * w))
+        minus = thetau_from_rotation(R @ rotation_from_thetau(-h * w))
+        np.testing.assert_allclose((plus - minus) / (2 * h), L_w(tu) @ w, atol=1e-6)
+        np.testing.assert_allclose(L_w_inv(tu) @ L_w(tu), np.eye(3), atol=1e-12)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="not a rotation"):
+        thetau_from_rotation(np.diag([1.0, 1.0, -1.0]))
+    with pytest.raises(ValueError, match="shape"):
+        thetau_from_rotation(np.eye(4))
+    with pytest.raises(ValueError, match="NaN"):
+        rotation_from_thetau([np.nan, 0, 0])
+    with pytest.raises(ValueError, match="shape"):
+        L_w([1.0, 2.0])
