@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import border_margin
-from .potentials import occlusion_distances, occlusion_potential, visibility_potential
-from .prediction import Y_of, image_jacobian_Y, predict_image
+from .camera import check_intrinsic_matrix
+from .potentials import GuardedPairs, visibility_potential
+from .prediction import Y_of, _image_jacobian_Y, _predict, prediction_m_star
 from .reconstruction import Reconstruction
 
 # Plan outcomes. "converged": the path reached Y = 0. The others are failures.
@@ -109,22 +109,78 @@ class Plan:
         return self.status == "converged"
 
 
+class _Model:
+    """What the planner evaluates at every step, validated once: the image predicted at
+    Y (eqs. 13-16), its Jacobian L M, the barriers' distances and the total force."""
+
+    def __init__(self, recon: Reconstruction, K, p: PlannerParams):
+        self.p, self.K = p, check_intrinsic_matrix(K)
+        self.m_star_h = prediction_m_star(recon, self.K)
+        self.n_star, self.kappa, self.rho_star = recon.n_star, recon.kappa, recon.rho_star
+        self.pairs = (GuardedPairs(p.guarded_pairs, p.part_points, len(recon.kappa))
+                      if p.guarded_pairs else None)
+
+    def predict(self, Y):
+        """(uv (n, 2), rho (n,)); rho <= 0 marks a point predicted behind the camera."""
+        return _predict(Y, self.m_star_h, self.n_star, self.kappa, self.rho_star, self.K)
+
+    def margin(self, uv) -> float:
+        """Smallest distance of any feature to the image border (negative outside)."""
+        return float(min(uv[:, 0].min(), uv[:, 1].min(),
+                         self.p.width_px - uv[:, 0].max(), self.p.height_px - uv[:, 1].max()))
+
+    def occlusion(self, uv) -> np.ndarray:
+        """Signed distances (P,) of the guarded marks to their parts' hulls (sec. 9.5)."""
+        return self.pairs.distances(uv) if self.pairs else np.zeros(0)
+
+    def unsafe(self, uv, margin_px: float, occlusion_px: float) -> str:
+        """Why the image uv violates an active barrier ('' when it does not)."""
+        p = self.p
+        if p.use_visibility and self.margin(uv) <= margin_px:
+            return f"border margin {self.margin(uv):.1f} px <= {margin_px:.1f} px"
+        if p.use_occlusion and self.pairs and self.occlusion(uv).min() <= occlusion_px:
+            return (f"occlusion distance {self.occlusion(uv).min():.1f} px <= "
+                    f"{occlusion_px:.1f} px")
+        return ""
+
+    def force(self, Y, uv, rho, repulsive_gain: float = 1.0) -> np.ndarray:
+        """F = F_Y + gamma F_fs + chi F_os (eq. 7), the image terms mapped by (L M)^+."""
+        p = self.p
+        F = -Y
+        grad = np.zeros_like(uv)
+        if p.use_visibility and self.margin(uv) < p.alpha_px:
+            grad += p.gamma * visibility_potential(uv, p.width_px, p.height_px, p.alpha_px)[1]
+        if p.use_occlusion and self.pairs:
+            grad += p.chi * self.pairs.potential(uv, p.xi_px, p.l_px)[1]
+        if np.any(grad):
+            LM = _image_jacobian_Y(uv, rho, Y, self.K)
+            F = F - repulsive_gain * np.linalg.pinv(LM) @ grad.ravel()
+        return F
+
+    def safe_step(self, Y, step):
+        """Y + step, halved until no barrier is crossed (sec. 9.4); None if impossible."""
+        for _ in range(self.p.max_halvings + 1):
+            Y_next = Y + step
+            uv, rho = self.predict(Y_next)
+            if rho.min() > 0 and not self.unsafe(uv, 0.0, self.p.xi_px):
+                return Y_next, uv, rho
+            step = step / 2
+        return None
+
+
 class _Path:
     """Accumulates the configurations of a plan and their diagnostics."""
 
-    def __init__(self, params: PlannerParams):
-        self.params = params
+    def __init__(self, model: _Model):
+        self.model = model
         self.Y, self.s, self.rho, self.margin, self.occ = [], [], [], [], []
 
     def append(self, Y, uv, rho):
         self.Y.append(Y)
         self.s.append(uv)
         self.rho.append(rho)
-        self.margin.append(border_margin(uv, self.params.width_px, self.params.height_px).min())
-        self.occ.append(
-            occlusion_distances(uv, self.params.guarded_pairs, self.params.part_points)
-            if self.params.guarded_pairs else np.zeros(0)
-        )
+        self.margin.append(self.model.margin(uv))
+        self.occ.append(self.model.occlusion(uv))
 
     def result(self, status: str, message: str, escapes: int, t0: float) -> Plan:
         return Plan(status, message, np.array(self.Y), np.array(self.s), np.array(self.rho),
@@ -142,20 +198,21 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
         params: planner parameters.
 
     Returns:
-        a Plan; never raises for a plan that fails, its status says why.
+        a Plan; a plan that fails is not an exception, its status says why.
+    Raises ValueError on invalid K or guarded pairs.
     """
     t0 = time.perf_counter()
     p = params
-    path = _Path(p)
+    model = _Model(recon, K, p)
+    path = _Path(model)
     Y = Y_of(recon)
-    uv, rho = predict_image(Y, recon, K)
+    uv, rho = model.predict(Y)
     path.append(Y, uv, rho)
 
-    uv_goal, _ = predict_image(np.zeros(6), recon, K)
-    problem = _unsafe(uv_goal, p, p.alpha_px, p.xi_px + p.l_px)
+    problem = model.unsafe(model.predict(np.zeros(6))[0], p.alpha_px, p.xi_px + p.l_px)
     if problem:
         return path.result("unreachable", f"the desired image is not safe: {problem}", 0, t0)
-    problem = _unsafe(uv, p, 0.0, p.xi_px)
+    problem = model.unsafe(uv, 0.0, p.xi_px)
     if problem:
         status = "occluded" if "occlusion" in problem else "fov_exit"
         return path.result(status, f"the initial image is not safe: {problem}", 0, t0)
@@ -164,12 +221,11 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
     gain, escape_left, escapes, last_stall_check = 1.0, 0, 0, 0
     for k in range(p.max_steps):
         if np.linalg.norm(Y) <= p.eps:
-            uv, rho = predict_image(np.zeros(6), recon, K)
-            path.append(np.zeros(6), uv, rho)
+            Y = np.zeros(6)
+            path.append(Y, *model.predict(Y))
             return path.result("converged", f"reached the goal in {k + 1} steps", escapes, t0)
-        F = total_force(Y, uv, rho, K, p, gain)
-        step = p.eps * F / np.linalg.norm(F)
-        next_state = _safe_step(Y, step, recon, K, p)
+        F = model.force(Y, uv, rho, gain)
+        next_state = model.safe_step(Y, p.eps * F / np.linalg.norm(F))
         if next_state is None:
             return path.result("local_minimum", f"step {k}: every step crosses a barrier",
                                escapes, t0)
@@ -189,48 +245,6 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
             escapes += 1
             gain, escape_left, last_stall_check = p.escape_gain, p.escape_steps, k + 1
     return path.result("timeout", f"no convergence within {p.max_steps} steps", escapes, t0)
-
-
-def total_force(Y, uv, rho, K, p: PlannerParams, repulsive_gain: float = 1.0) -> np.ndarray:
-    """F = F_Y + gamma F_fs + chi F_os (eq. 7), the repulsive terms mapped by (L M)^+."""
-    F = -np.asarray(Y, dtype=float)
-    grad = np.zeros_like(uv)
-    if p.use_visibility:
-        grad += p.gamma * visibility_potential(uv, p.width_px, p.height_px, p.alpha_px)[1]
-    if p.use_occlusion and p.guarded_pairs:
-        grad += p.chi * occlusion_potential(uv, p.guarded_pairs, p.part_points,
-                                            p.xi_px, p.l_px)[1]
-    if np.any(grad):
-        LM = image_jacobian_Y(uv, rho, Y, K)
-        F = F - repulsive_gain * np.linalg.pinv(LM) @ grad.ravel()
-    return F
-
-
-def _safe_step(Y, step, recon, K, p: PlannerParams):
-    """Y + step, halved until no barrier is crossed (sec. 9.4); None if impossible."""
-    for _ in range(p.max_halvings + 1):
-        Y_next = Y + step
-        try:
-            uv, rho = predict_image(Y_next, recon, K)
-        except ValueError:  # a point predicted behind the camera
-            uv = None
-        if uv is not None and not _unsafe(uv, p, 0.0, p.xi_px):
-            return Y_next, uv, rho
-        step = step / 2
-    return None
-
-
-def _unsafe(uv, p: PlannerParams, margin_px: float, occlusion_px: float) -> str:
-    """Why the image uv violates an active barrier ('' when it does not)."""
-    if p.use_visibility:
-        margin = border_margin(uv, p.width_px, p.height_px).min()
-        if margin <= margin_px:
-            return f"border margin {margin:.1f} px <= {margin_px:.1f} px"
-    if p.use_occlusion and p.guarded_pairs:
-        distance = occlusion_distances(uv, p.guarded_pairs, p.part_points).min()
-        if distance <= occlusion_px:
-            return f"occlusion distance {distance:.1f} px <= {occlusion_px:.1f} px"
-    return ""
 
 
 def _stalled(Ys: list, window: int, p: PlannerParams) -> bool:

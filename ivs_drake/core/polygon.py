@@ -22,6 +22,8 @@ to that vertex only. Where the nearest feature switches the distance is not diff
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._checks import as_finite_array, as_points
@@ -38,15 +40,16 @@ def convex_hull_indices(points) -> np.ndarray:
     [0, 2, 1, 3]
     """
     points = as_points(points, "points", min_count=2)
-    return np.asarray(_monotone_chain(points), dtype=np.intp)
+    return np.asarray(hull_of_list(points.tolist()), dtype=np.intp)
 
 
-def _monotone_chain(points: np.ndarray) -> list[int]:
-    """Hull indices of validated points (m, 2); raises ValueError if they all coincide."""
-    if not np.any(np.ptp(points, axis=0) > 0):
-        raise ValueError("points: all points coincide, their hull is degenerate")
-    pts = points.tolist()
-    order = sorted(range(len(pts)), key=lambda i: (pts[i][0], pts[i][1]))
+def hull_of_list(pts: list) -> list[int]:
+    """Hull indices (positive orientation) of finite points given as a list of [x, y].
+
+    Unchecked kernel of :func:`convex_hull_indices` (plain Python: for the few points of a
+    part it is several times faster than numpy). Raises ValueError if all points coincide.
+    """
+    order = sorted(range(len(pts)), key=pts.__getitem__)
 
     def half(sequence):
         chain: list[int] = []
@@ -61,9 +64,10 @@ def _monotone_chain(points: np.ndarray) -> list[int]:
             chain.append(i)
         return chain
 
-    lower = half(order)
-    upper = half(reversed(order))
-    return lower[:-1] + upper[:-1]
+    hull = half(order)[:-1] + half(reversed(order))[:-1]
+    if len(hull) == 2 and pts[hull[0]] == pts[hull[1]]:
+        raise ValueError("points: all points coincide, their hull is degenerate")
+    return hull
 
 
 def signed_distance_to_hull(q, points):
@@ -91,45 +95,98 @@ def signed_distance_to_hull(q, points):
 def signed_distances_to_hull(q, points):
     """Batch form of :func:`signed_distance_to_hull`: k points q (k, 2) against one hull.
 
-    Returns delta (k,), grad_q (k, 2), grad_points (k, m, 2).
+    Vectorized over the (query, edge) pairs. Returns delta (k,), grad_q (k, 2) and
+    grad_points (k, m, 2).
     """
     q = as_points(q, "q")
     points = as_points(points, "points", min_count=2)
-    return hull_distances(q, points, _monotone_chain(points))
+    edges = hull_edges(hull_of_list(points.tolist()))
+    delta, grad_q, index_a, index_b, t = _nearest_edges_numpy(q, points, edges)
+    rows = np.arange(q.shape[0])
+    grad_points = np.zeros((q.shape[0], points.shape[0], 2))
+    grad_points[rows, index_a] = -(1.0 - t)[:, None] * grad_q
+    grad_points[rows, index_b] = -t[:, None] * grad_q
+    return delta, grad_q, grad_points
 
 
-def hull_distances(q: np.ndarray, points: np.ndarray, hull: list[int]):
-    """Signed distances of validated q (k, 2) to the hull ``hull`` (indices) of points (m, 2).
+def hull_edges(hull: list[int]) -> list[tuple[int, int]]:
+    """Edges (a, b) of a hull given by its vertex indices; a single edge for a segment."""
+    return list(zip(hull, hull[1:] + hull[:1])) if len(hull) >= 3 else [(hull[0], hull[1])]
 
-    Unchecked kernel shared by the public functions and the occlusion potential; ``hull``
-    must come from :func:`convex_hull_indices` on the same points.
+
+def nearest_edges(q: list, pts: list, edges: list[tuple[int, int]]) -> list[tuple]:
+    """Unchecked plain-Python kernel for a few queries, used by the occlusion potential.
+
+    Args:
+        q: list of [x, y] query points; pts: list of [x, y] points; edges: from
+            :func:`hull_edges` on the hull of ``pts``.
+
+    Returns:
+        per query, (delta, g_x, g_y, a, b, t): the signed distance, g = d delta / d q, and
+        the nearest edge [pts[a], pts[b]] with the parameter t of the closest point, so that
+        d delta / d pts[a] = -(1 - t) g and d delta / d pts[b] = -t g.
     """
-    k = q.shape[0]
-    is_polygon = len(hull) >= 3
-    ia = np.asarray(hull if is_polygon else hull[:1], dtype=np.intp)
-    ib = np.roll(ia, -1) if is_polygon else np.asarray(hull[1:2], dtype=np.intp)
-    a = points[ia]
-    e = points[ib] - a
-    e2 = np.einsum("ij,ij->i", e, e)
-    w = q[:, None, :] - a[None, :, :]
-    t = np.clip(np.einsum("kij,ij->ki", w, e) / e2, 0.0, 1.0)
-    diff = w - t[..., None] * e
-    d2 = np.einsum("kij,kij->ki", diff, diff)
-    rows = np.arange(k)
-    j = np.argmin(d2, axis=1)
+    geometry = []
+    for ia, ib in edges:
+        (ax, ay), (bx, by) = pts[ia], pts[ib]
+        ex, ey = bx - ax, by - ay
+        geometry.append((ia, ib, ax, ay, ex, ey, 1.0 / (ex * ex + ey * ey)))
+    is_polygon = len(edges) >= 3
+    out = []
+    for qx, qy in q:
+        best = math.inf
+        inside = is_polygon
+        for ia, ib, ax, ay, ex, ey, inv_e2 in geometry:
+            wx, wy = qx - ax, qy - ay
+            if ex * wy - ey * wx <= 0.0:
+                inside = False
+            t = (wx * ex + wy * ey) * inv_e2
+            t = 0.0 if t < 0.0 else min(t, 1.0)
+            dx, dy = wx - t * ex, wy - t * ey
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best, nearest = d2, (ia, ib, t, dx, dy, ex, ey, inv_e2)
+        ia, ib, t, dx, dy, ex, ey, inv_e2 = nearest
+        d = math.sqrt(best)
+        sign = -1.0 if inside else 1.0
+        if d > 0.0:
+            gx, gy = sign * dx / d, sign * dy / d
+        else:  # on the boundary: the outward normal of the edge
+            norm = math.sqrt(inv_e2)
+            gx, gy = ey * norm, -ex * norm
+        out.append((sign * d, gx, gy, ia, ib, t))
+    return out
+
+
+def _nearest_edges_numpy(q: np.ndarray, points: np.ndarray, edges: list[tuple[int, int]]):
+    """:func:`nearest_edges` vectorized over (query, edge), returning arrays.
+
+    Returns delta (k,), grad_q (k, 2), index_a (k,), index_b (k,), t (k,).
+    """
+    ia, ib = (np.array(column, dtype=np.intp) for column in zip(*edges))
+    ax, ay = points[ia, 0], points[ia, 1]
+    ex, ey = points[ib, 0] - ax, points[ib, 1] - ay
+    inv_e2 = 1.0 / (ex * ex + ey * ey)
+    wx = q[:, 0:1] - ax
+    wy = q[:, 1:2] - ay
+    t = np.minimum(np.maximum((wx * ex + wy * ey) * inv_e2, 0.0), 1.0)
+    dx = wx - t * ex
+    dy = wy - t * ey
+    d2 = dx * dx + dy * dy
+    rows = np.arange(q.shape[0])
+    j = d2.argmin(axis=1)
     d = np.sqrt(d2[rows, j])
-    if is_polygon:
-        cross = e[None, :, 0] * w[..., 1] - e[None, :, 1] * w[..., 0]
-        sign = np.where(np.all(cross > 0, axis=1), -1.0, 1.0)
-    else:
-        sign = np.ones(k)
-    ej = e[j]
-    normal = np.column_stack([ej[:, 1], -ej[:, 0]]) / np.sqrt(e2[j])[:, None]
-    dj = diff[rows, j]
-    safe_d = np.where(d > 0, d, 1.0)
-    grad_q = np.where((d > 0)[:, None], sign[:, None] * dj / safe_d[:, None], normal)
-    tj = t[rows, j][:, None]
-    grad_points = np.zeros((k, points.shape[0], 2))
-    grad_points[rows, ia[j]] = -(1.0 - tj) * grad_q
-    grad_points[rows, ib[j]] = -tj * grad_q
-    return sign * d, grad_q, grad_points
+    sign = np.ones(q.shape[0])
+    if len(edges) >= 3:
+        sign[(ex * wy - ey * wx).min(axis=1) > 0] = -1.0
+    grad_q = np.empty(q.shape)
+    on_boundary = d == 0
+    scale = sign / np.where(on_boundary, 1.0, d)
+    grad_q[:, 0] = dx[rows, j] * scale
+    grad_q[:, 1] = dy[rows, j] * scale
+    if on_boundary.any():  # the outward normal of the edge
+        jb = j[on_boundary]
+        norm = np.sqrt(inv_e2[jb])
+        grad_q[on_boundary, 0] = ey[jb] * norm
+        grad_q[on_boundary, 1] = -ex[jb] * norm
+    return sign * d, grad_q, ia[j], ib[j], t[rows, j]

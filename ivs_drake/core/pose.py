@@ -46,3 +46,20 @@ def twist_displacement(T_c, dt_s: float) -> np.ndarray:
             + (theta - np.sin(theta)) / theta**3 * (W @ W)
         )
     return make_pose(rotation_from_thetau(w), V @ v)
+
+
+def look_at(p_AE, p_AT, up_A=(0.0, -1.0, 0.0), roll_rad: float = 0.0) -> np.ndarray:
+    """X_AC (4, 4) of a camera at p_AE looking at p_AT (camera +z toward the target, +y as
+    close as possible to ``up_A`` negated, i.e. image "down"), then rolled by roll_rad about
+    its optical axis."""
+    p_AE = as_finite_array(p_AE, "p_AE", (3,))
+    z = as_finite_array(p_AT, "p_AT", (3,)) - p_AE
+    if np.linalg.norm(z) == 0:
+        raise ValueError("look_at: the eye and the target coincide")
+    z = z / np.linalg.norm(z)
+    x = np.cross(-np.asarray(up_A, dtype=float), z)
+    if np.linalg.norm(x) < 1e-9:
+        raise ValueError("look_at: up_A is parallel to the viewing direction")
+    x = x / np.linalg.norm(x)
+    R = np.column_stack([x, np.cross(z, x), z]) @ rotation_from_thetau([0.0, 0.0, roll_rad])
+    return make_pose(R, p_AE)

@@ -1,0 +1,177 @@
+"""A small typed YAML loader for frozen dataclasses (pure Python: PyYAML only).
+
+``from_data(cls, data, source)`` builds ``cls`` from plain YAML data, guided by the
+dataclass fields and their type hints. Supported annotations: ``float`` (an int is
+accepted, a bool is not; NaN/inf are rejected), ``int``, ``str``, ``bool``,
+``Literal[...]``, ``list[T]``, ``tuple[T, ...]``, fixed tuples ``tuple[A, B]``,
+``Optional[T]`` / ``T | None`` and nested dataclasses. Unknown keys, missing required
+keys (fields without a default) and wrong types raise :class:`FieldError`, a
+``ValueError`` whose message names the source and the dotted field path::
+
+    paper.yaml: planner.gamma: must be > 0, got -1.0
+
+A dataclass's ``__post_init__`` may raise ``FieldError`` with a path relative to itself;
+the loader prefixes the path of the field being built. ``to_data`` is the inverse:
+dataclasses to dicts, tuples to lists, so ``yaml.safe_dump`` can write it back.
+
+The YAML reader also takes ``1e4`` as a float (YAML 1.2 style; PyYAML's YAML 1.1 resolver
+would read it as a string).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import types
+from pathlib import Path
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
+
+import yaml
+
+__all__ = ["FieldError", "format_path", "from_data", "read_yaml", "to_data"]
+
+
+def format_path(path: tuple) -> str:
+    """Dotted path of a field: ("a", "b", 2, "c") -> "a.b[2].c"."""
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text
+
+
+class FieldError(ValueError):
+    """Bad value at a field path; ``str()`` gives "source: path: message"."""
+
+    def __init__(self, path: tuple | str, message: str, source: str | None = None):
+        self.path = (path,) if isinstance(path, str) else tuple(path)
+        self.message = message
+        self.source = source
+        prefix = f"{source}: " if source else ""
+        where = format_path(self.path)
+        super().__init__(f"{prefix}{where}: {message}" if where else f"{prefix}{message}")
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also resolves 1e4, -2.5E-3 ... as floats."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def read_yaml(path: str | Path, source: str | None = None) -> Any:
+    """Parse a YAML file; ValueError naming the file when missing or unparsable."""
+    source = source or str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as error:
+        raise ValueError(f"{source}: cannot read the file ({error.strerror or error})") from None
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as error:
+        raise ValueError(f"{source}: invalid YAML: {error}") from None
+
+
+def _type_name(value) -> str:
+    return "null" if value is None else type(value).__name__
+
+
+def _convert(tp, value, path: tuple):
+    origin = get_origin(tp)
+    if tp is Any:
+        return value
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, path)
+    if origin in (Union, types.UnionType):
+        args = get_args(tp)
+        if value is None:
+            if type(None) in args:
+                return None
+            raise FieldError(path, "must not be null")
+        errors = []
+        for arg in (a for a in args if a is not type(None)):
+            try:
+                return _convert(arg, value, path)
+            except FieldError as error:
+                errors.append(error)
+        raise errors[0] if len(errors) == 1 else FieldError(path, f"no type of {tp} accepts it")
+    if origin is Literal:
+        if value not in get_args(tp) or isinstance(value, bool):
+            choices = ", ".join(repr(a) for a in get_args(tp))
+            raise FieldError(path, f"must be one of {choices}, got {value!r}")
+        return value
+    if origin in (list, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise FieldError(path, f"must be a list, got {_type_name(value)}")
+        args = get_args(tp)
+        if origin is tuple and not (len(args) == 2 and args[1] is Ellipsis):
+            if len(value) != len(args):
+                raise FieldError(path, f"must hold {len(args)} items, got {len(value)}")
+            pairs = enumerate(zip(args, value, strict=True))
+            return tuple(_convert(a, v, (*path, i)) for i, (a, v) in pairs)
+        item = args[0] if args else Any
+        items = [_convert(item, v, (*path, i)) for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise FieldError(path, f"must be a bool, got {_type_name(value)}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise FieldError(path, f"must be an integer, got {_type_name(value)} {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise FieldError(path, f"must be a number, got {_type_name(value)} {value!r}")
+        if not math.isfinite(value):
+            raise FieldError(path, f"must be finite, got {value}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise FieldError(path, f"must be a string, got {_type_name(value)}")
+        return value
+    raise TypeError(f"unsupported annotation {tp!r} at {format_path(path)}")
+
+
+def _build(cls, data, path: tuple):
+    if not isinstance(data, dict):
+        got = _type_name(data)
+        raise FieldError(path, f"must be a mapping of {cls.__name__} fields, got {got}")
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    for key in data:
+        if key not in fields:
+            raise FieldError((*path, str(key)), f"unknown key; expected one of {sorted(fields)}")
+    kwargs = {}
+    for name, field in fields.items():
+        if name in data:
+            kwargs[name] = _convert(hints[name], data[name], (*path, name))
+        elif field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
+            raise FieldError((*path, name), "missing required key")
+    try:
+        return cls(**kwargs)
+    except FieldError as error:
+        raise FieldError(path + error.path, error.message) from None
+    except ValueError as error:
+        raise FieldError(path, str(error)) from None
+
+
+def from_data(cls: type, data, source: str | None = None):
+    """Build dataclass ``cls`` from plain data; FieldError naming source and field path."""
+    try:
+        return _build(cls, data, ())
+    except FieldError as error:
+        raise FieldError(error.path, error.message, source) from None
+
+
+def to_data(obj) -> Any:
+    """Plain data (dicts, lists, scalars) of a dataclass tree, the inverse of from_data."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_data(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (list, tuple)):
+        return [to_data(v) for v in obj]
+    return obj

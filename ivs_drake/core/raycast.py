@@ -1,0 +1,196 @@
+"""Ground-truth visibility of point marks on planar plates, by ray casting in 3D.
+
+Used by the simulator and the tests to say whether a mark is really hidden (paper sec.
+3.5.2, PAPER_CASE.md "steps with a mark hidden"); the planner never sees it, it works on
+the image only (:mod:`ivs_drake.core.potentials`). All positions are in one frame F, in
+metres.
+
+A part of the object is a :class:`Plate`: a planar convex polygon with a front face, the
+one carrying the marks. A mark is hidden when the open segment from the camera centre to
+the mark crosses another plate, or when the camera sees its own plate from behind.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import as_finite_array, as_points
+from .polygon import hull_of_list
+
+
+def _plane_fit(points: np.ndarray):
+    """Centroid (3,), unit normal (3,) and in-plane axis (3,) of the best-fit plane."""
+    centroid = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centroid)
+    return centroid, vt[2], vt[0]
+
+
+@dataclass(frozen=True, eq=False)
+class Plate:
+    """A planar convex polygon in frame F, with a front face.
+
+    Attributes:
+        name: label, e.g. "P1".
+        vertices: (m, 3) corners in F (metres), m >= 3, in any order: they are stored
+            reordered counter-clockwise seen from the front (right-handed about ``normal``).
+            They must be in strictly convex position (no corner inside the hull of the
+            others, none on an edge, no duplicates).
+        normal: (3,) outward normal of the front face (the face carrying the marks); any
+            length > 0. It is stored as the unit normal of the best-fit plane of the
+            vertices, oriented like the given one.
+        planarity_tol_m: largest distance allowed from a vertex to the best-fit plane.
+        normal_tol_rad: largest angle allowed between ``normal`` and the plane's normal.
+
+    Raises ValueError when the vertices are not planar or not convex, or when the normal
+    is zero or not perpendicular to the plane.
+    """
+
+    name: str
+    vertices: np.ndarray
+    normal: np.ndarray
+    planarity_tol_m: float = 1e-6
+    normal_tol_rad: float = 1e-3
+
+    def __post_init__(self):
+        vertices = as_points(self.vertices, "Plate.vertices", dim=3, min_count=3)
+        normal = as_finite_array(self.normal, "Plate.normal", (3,))
+        if np.linalg.norm(normal) == 0:
+            raise ValueError(f"Plate {self.name!r}: normal must be non-zero")
+        centroid, fit_normal, axis_1 = _plane_fit(vertices)
+        off_plane = np.abs((vertices - centroid) @ fit_normal).max()
+        if off_plane > self.planarity_tol_m:
+            raise ValueError(
+                f"Plate {self.name!r}: vertices are not planar ({off_plane:.3g} m off their "
+                f"plane > planarity_tol_m = {self.planarity_tol_m:.3g})"
+            )
+        cosine = fit_normal @ normal / np.linalg.norm(normal)
+        if np.arccos(min(abs(cosine), 1.0)) > self.normal_tol_rad:
+            raise ValueError(f"Plate {self.name!r}: normal is not perpendicular to the plate")
+        fit_normal = fit_normal if cosine > 0 else -fit_normal
+        axis_2 = np.cross(fit_normal, axis_1)
+        in_plane = (vertices - centroid) @ np.column_stack([axis_1, axis_2])
+        hull = hull_of_list(in_plane.tolist())
+        if len(hull) != vertices.shape[0]:
+            raise ValueError(
+                f"Plate {self.name!r}: vertices are not in strictly convex position "
+                f"({vertices.shape[0] - len(hull)} inside, on an edge or duplicated)"
+            )
+        ordered = vertices[hull]
+        ordered.flags.writeable = False
+        fit_normal.flags.writeable = False
+        object.__setattr__(self, "vertices", ordered)
+        object.__setattr__(self, "normal", fit_normal)
+
+    @property
+    def offset(self) -> float:
+        """The plate's plane is normal . x = offset (metres)."""
+        return float(self.normal @ self.vertices.mean(axis=0))
+
+    @property
+    def inward_edge_normals(self) -> np.ndarray:
+        """(m, 3) unit in-plane normals of the edges v_i -> v_{i+1}, pointing inside."""
+        edges = np.roll(self.vertices, -1, axis=0) - self.vertices
+        inward = np.cross(self.normal, edges)
+        return inward / np.linalg.norm(inward, axis=1, keepdims=True)
+
+
+def plate_around_points(name: str, p_FP, normal, grow_m: float, planarity_tol_m: float = 1e-4):
+    """The plate made of the convex hull of points p_FP (k, 3), grown by grow_m in its plane.
+
+    The points (e.g. the marks of one part) are projected on their best-fit plane; each
+    edge of their hull is moved outward by grow_m (>= 0) and consecutive edges are
+    intersected, so every point of the hull is at least grow_m inside the plate.
+    ``normal`` (3,) chooses the front face, as in :class:`Plate`; planarity_tol_m is the
+    largest distance allowed from a point to the fitted plane.
+    """
+    p_FP = as_points(p_FP, "p_FP", dim=3, min_count=3)
+    normal = as_finite_array(normal, "normal", (3,))
+    grow_m = float(grow_m)
+    if not np.isfinite(grow_m) or grow_m < 0:
+        raise ValueError(f"grow_m must be finite and >= 0, got {grow_m}")
+    centroid, fit_normal, axis_1 = _plane_fit(p_FP)
+    off_plane = np.abs((p_FP - centroid) @ fit_normal).max()
+    if off_plane > planarity_tol_m:
+        raise ValueError(f"p_FP: points are {off_plane:.3g} m off their plane (> tolerance)")
+    if fit_normal @ normal < 0:
+        fit_normal = -fit_normal
+    axes = np.column_stack([axis_1, np.cross(fit_normal, axis_1)])
+    in_plane = (p_FP - centroid) @ axes
+    corners = in_plane[hull_of_list(in_plane.tolist())]
+    if corners.shape[0] < 3:
+        raise ValueError("p_FP: the points are collinear, they span no plate")
+    edges = np.roll(corners, -1, axis=0) - corners
+    outward = np.column_stack([edges[:, 1], -edges[:, 0]])
+    outward /= np.linalg.norm(outward, axis=1, keepdims=True)
+    levels = np.einsum("ij,ij->i", outward, corners) + grow_m
+    grown = [
+        np.linalg.solve(np.stack([outward[i - 1], outward[i]]), [levels[i - 1], levels[i]])
+        for i in range(corners.shape[0])
+    ]
+    vertices = centroid + np.asarray(grown) @ axes.T
+    return Plate(name, vertices, fit_normal)
+
+
+def hidden_marks(p_FC, p_FM, mark_plate, plates, eps_m: float = 1e-6):
+    """Which marks the camera centre cannot see, by ray casting (ground truth).
+
+    Mark i is hidden when
+    - back face: the camera is on or behind the front face of the mark's own plate,
+      normal . (p_FC - p_FM[i]) <= 0; hidden_by[i] = its own plate (this takes precedence);
+    - occlusion: the segment from p_FC to p_FM[i] crosses another plate's polygon (closed:
+      a ray through an edge counts) at a point more than eps_m from both end points;
+      hidden_by[i] = the crossed plate nearest to the camera. A segment lying in a plate's
+      plane does not cross it.
+
+    Args:
+        p_FC: (3,) camera centre in F.
+        p_FM: (n, 3) mark centres in F.
+        mark_plate: (n,) index in ``plates`` of the plate each mark lies on (-1: none, no
+            back-face test).
+        plates: sequence of :class:`Plate` in F.
+        eps_m: tolerance (>= 0) along the segment, so that a mark lying on a plate's
+            edge, or a camera touching a plate, does not count as a crossing.
+
+    Returns:
+        hidden (n,) bool and hidden_by (n,) int (-1 when visible).
+    """
+    p_FC = as_finite_array(p_FC, "p_FC", (3,))
+    p_FM = as_points(p_FM, "p_FM", dim=3)
+    mark_plate = as_finite_array(mark_plate, "mark_plate", (p_FM.shape[0],))
+    if np.any(mark_plate != np.round(mark_plate)) or np.any(mark_plate < -1) or np.any(
+        mark_plate >= len(plates)
+    ):
+        raise ValueError(f"mark_plate must hold plate indices in [-1, {len(plates)})")
+    mark_plate = mark_plate.astype(np.intp)
+    if not all(isinstance(plate, Plate) for plate in plates):
+        raise ValueError("plates must be a sequence of Plate")
+    eps_m = float(eps_m)
+    if not np.isfinite(eps_m) or eps_m < 0:
+        raise ValueError(f"eps_m must be finite and >= 0, got {eps_m}")
+
+    segment = p_FM - p_FC
+    length = np.linalg.norm(segment, axis=1)
+    hidden_by = np.full(p_FM.shape[0], -1, dtype=np.intp)
+    nearest = np.full(p_FM.shape[0], np.inf)
+    for k, plate in enumerate(plates):
+        s_C = plate.normal @ p_FC - plate.offset
+        s_M = p_FM @ plate.normal - plate.offset
+        crossing = (s_C * s_M < 0) & (mark_plate != k)
+        lam = np.where(crossing, s_C / np.where(crossing, s_C - s_M, 1.0), np.inf)
+        crossing &= (lam * length > eps_m) & ((1.0 - lam) * length > eps_m)
+        crossing &= lam < nearest
+        if not crossing.any():
+            continue
+        X = p_FC + lam[crossing, None] * segment[crossing]
+        inward = np.einsum("kmj,mj->km", X[:, None, :] - plate.vertices, plate.inward_edge_normals)
+        hit = np.flatnonzero(crossing)[np.all(inward >= 0.0, axis=1)]
+        hidden_by[hit] = k
+        nearest[hit] = lam[hit]
+    own = np.flatnonzero(mark_plate >= 0)
+    if own.size:
+        normals = np.array([plate.normal for plate in plates])[mark_plate[own]]
+        back = np.einsum("ij,ij->i", p_FC - p_FM[own], normals) <= 0.0
+        hidden_by[own[back]] = mark_plate[own[back]]
+    return hidden_by >= 0, hidden_by

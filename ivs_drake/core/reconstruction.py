@@ -1,0 +1,261 @@
+"""Scaled Euclidean reconstruction from the desired and current images (paper sec. 3.1).
+
+From the homography G of the reference plane Pi (eqs. 9, 11), H = A^-1 G A is decomposed
+as H = R_DC^T - R_DC^T t n*^T (eq. 12, t = p_DC / d*). The marks off Pi pick the right one
+of the two decompositions with positive depths (their epipolar lines meet at the epipole
+e ~ A R_DC^T t), and give k_j = d_j / Z*_j (eq. 16) and rho*_j = Z*_j / d* =
+1 / (n*^T m*_j - k_j) (METHOD.md sec. 4). A bundle adjustment in the scaled space then
+refines everything on the pixel reprojection error of eq. 15 in both images (sec. 9.2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.optimize import least_squares
+
+from ._checks import as_finite_array
+from .camera import check_intrinsic_matrix, homogeneous, pixels_to_normalized
+from .homography import estimate_homography
+from .prediction import _project_eq15, _rodrigues
+from .rotation import L_w_inv
+
+
+@dataclass(frozen=True)
+class Reconstruction:
+    """A scaled Euclidean reconstruction of n marks (eqs. 12, 15, 16).
+
+    Attributes:
+        R_DC: (3, 3) rotation of the current camera C in the desired camera D.
+        t: (3,) p_DC / d*, the scaled position of C in D.
+        n_star: (3,) unit normal of Pi in D, with n*^T X_D = d* > 0 on Pi.
+        kappa: (n,) k_j = d_j / Z*_j (0 on Pi).
+        rho_star: (n,) Z*_j / d*.
+        G: (3, 3) projective homography of Pi, p ~ G p* (scaled as estimate_homography's).
+        uv_star: (n, 2) the model's desired image (the refined estimate of the measured
+            desired marks when refined, the measured ones otherwise): the m* of eq. 15.
+        plane_idx: (m,) indices of the marks on Pi.
+        rms_reprojection_px: RMS pixel distance between the model's images (desired and
+            current, eq. 15) and the measured ones, over the 2n image points.
+    """
+
+    R_DC: np.ndarray
+    t: np.ndarray
+    n_star: np.ndarray
+    kappa: np.ndarray
+    rho_star: np.ndarray
+    G: np.ndarray
+    uv_star: np.ndarray
+    plane_idx: np.ndarray
+    rms_reprojection_px: float
+
+
+def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, *,
+                min_translation: float = 1e-9, max_nfev: int = 100) -> Reconstruction:
+    """Scaled Euclidean reconstruction from the desired image uv_star and the current uv.
+
+    Args:
+        uv_star, uv: (n, 2) pixel marks in the desired (D) and current (C) images.
+        K: (3, 3) intrinsic matrix A.
+        plane_idx: marks on the reference plane Pi (see :func:`estimate_homography`);
+            ``None``: all marks on Pi.
+        n_star_prior: (3,) rough normal of Pi in D; used only when the images cannot tell
+            the two decompositions apart (all marks coplanar) or for a pure rotation.
+        refine: run a bundle adjustment in the scaled space (scipy least_squares, analytic
+            Jacobian) over R_DC, t, n*, the k_j of the off-plane marks and the desired
+            marks m*_j, on the pixel residuals of both images (eq. 15). Strongly advised
+            with noisy images (METHOD.md sec. 9.2).
+        min_translation: below this |t| (units of d*) the motion is a pure rotation.
+        max_nfev: bound on the function evaluations of each refinement.
+
+    Choice among the decompositions of H (eq. 12): those with the plane marks in front of
+    both cameras are kept (usually two). With marks off Pi and refine=False, those whose
+    k_j of eq. 16 also put every mark in front are preferred, then the epipole test: the
+    lines m_j x H m*_j of the off-plane marks meet at e ~ R_DC^T t (eq. 15, normalized
+    coordinates); keep the solution whose R_DC^T t is closest to all of them. With
+    refine=True every kept solution is refined and the one with the smallest reprojection
+    error wins (with 0.5 px of noise on 11 marks the epipole test alone chose wrong in 30
+    of 185 two-solution trials, the refined error in none of 200). With all marks coplanar and two solutions, n_star_prior
+    decides; without it a ValueError is raised (the choice is ambiguous).
+
+    Pure rotation (|t| < min_translation): the images hold no depth information, so n*
+    and rho* cannot be measured. Without n_star_prior a ValueError is raised; with it,
+    R_DC is kept, t = 0, n* = n_star_prior, kappa = 0 and rho*_j = 1 / (n*^T m*_j) (every
+    mark is placed on Pi), without refinement.
+
+    Raises:
+        ValueError: bad input (see estimate_homography), an ambiguous choice, a pure
+        rotation without n_star_prior, or marks reconstructed behind a camera.
+    """
+    K = check_intrinsic_matrix(K)
+    G = estimate_homography(uv_star, uv, K, plane_idx)
+    uv_star, uv = np.asarray(uv_star, dtype=float), np.asarray(uv, dtype=float)
+    n = uv.shape[0]
+    plane = np.arange(n) if plane_idx is None else np.sort(np.asarray(plane_idx))
+    off = np.setdiff1d(np.arange(n), plane)
+    prior = _unit_prior(n_star_prior)
+    m_star = homogeneous(pixels_to_normalized(uv_star, K))
+    m = homogeneous(pixels_to_normalized(uv, K))
+    H = np.linalg.solve(K, G @ K)
+    candidates = _decompositions(H, m_star, plane, min_translation)
+    if np.linalg.norm(candidates[0][1]) < min_translation:
+        if prior is None:
+            raise ValueError("the motion is a pure rotation (t = 0): n* and the depths "
+                             "cannot be determined; pass n_star_prior")
+        model = (candidates[0][0], np.zeros(3), prior, np.zeros(n), m_star)
+        return _assemble(model, uv_star, uv, plane, K)
+    if len(candidates) > 1 and off.size == 0:
+        if prior is None:
+            raise ValueError("all marks are coplanar: the two decompositions of the homography "
+                             "are both valid and the choice is ambiguous; pass n_star_prior "
+                             "or marks off the plane")
+        candidates = [max(candidates, key=lambda c: c[2] @ prior)]
+    models = []
+    for R_DC, t, n_star in candidates:
+        kappa = np.zeros(n)
+        kappa[off] = _kappa_eq16(m[off], m_star[off] @ H.T, R_DC.T @ t)
+        models.append((R_DC, t, n_star, kappa, m_star))
+    if refine:
+        models = [_refine(model, uv_star, uv, off, K, max_nfev) for model in models]
+        # Reprojection ignores the sign of depths: drop refined models behind a camera.
+        models = [model for model in models if np.all(_depths(model, K) > 0)] or models
+        costs = [np.sum(_residuals(model, uv_star, uv, K) ** 2) for model in models]
+        model = models[int(np.argmin(costs))]
+    elif len(models) > 1:
+        in_front = [model for model in models if np.all(_depths(model, K) > 0)]
+        models = in_front or models
+        lines = np.cross(_unit(m[off]), _unit(m_star[off] @ H.T))
+        scores = [np.sum((lines @ _unit(R_DC.T @ t)) ** 2) for R_DC, t, *_ in models]
+        model = models[int(np.argmin(scores))]
+    else:
+        model = models[0]
+    return _assemble(model, uv_star, uv, plane, K)
+
+
+def _unit_prior(n_star_prior):
+    if n_star_prior is None:
+        return None
+    prior = as_finite_array(n_star_prior, "n_star_prior", (3,))
+    if np.linalg.norm(prior) == 0:
+        raise ValueError("n_star_prior must be a nonzero vector")
+    return prior / np.linalg.norm(prior)
+
+
+def _decompositions(H, m_star, plane, min_translation):
+    """[(R_DC, t, n*)] of H = R_DC^T - R_DC^T t n*^T with Z* > 0 on the plane marks.
+
+    A pure rotation returns the single solution [(R_DC, 0, nan)].
+    """
+    _, Rs, ts, ns = cv2.decomposeHomographyMat(H, np.eye(3))
+    # OpenCV: H = R + t_cv n^T with R = R_DC^T, t_cv = -R_DC^T t, n = n*.
+    candidates = []
+    for R_cv, t_cv, n_cv in zip(Rs, ts, ns):
+        if np.linalg.norm(t_cv) < min_translation:
+            return [(R_cv.T, np.zeros(3), np.full(3, np.nan))]
+        n_star = n_cv.ravel()
+        if np.all(m_star[plane] @ n_star > 0):  # Z*_j = d* / (n*^T m*_j) > 0 on Pi
+            candidates.append((R_cv.T, -R_cv.T @ t_cv.ravel(), n_star))
+    if not candidates:
+        raise ValueError("no decomposition of the homography puts the plane marks in front "
+                         "of the cameras")
+    return candidates
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _kappa_eq16(m: np.ndarray, Hm_star: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """k_j = -((m_j x H m*_j) . (m_j x a)) / |m_j x a|^2 in normalized coordinates (eq. 16)."""
+    ma = np.cross(m, a)
+    denominator = np.sum(ma**2, axis=1)
+    if np.any(denominator <= 1e-24 * (a @ a)):
+        raise ValueError("a mark off the plane lies at the epipole: its depth is undetermined")
+    return -np.sum(np.cross(m, Hm_star) * ma, axis=1) / denominator
+
+
+def _depths(model, K) -> np.ndarray:
+    """Z*_j / d* and Z_j / d* (2n,) of a model (R_DC, t, n*, kappa, m*_h)."""
+    R_DC, t, n_star, kappa, m_star = model
+    rho_star = 1.0 / (m_star @ n_star - kappa)
+    return np.concatenate([rho_star, _project_eq15(R_DC, t, m_star, n_star, kappa, K)[1]
+                           * rho_star])
+
+
+def _residuals(model, uv_star, uv, K) -> np.ndarray:
+    """Pixel residuals (4n,) of the model: desired image, then current image (eq. 15)."""
+    R_DC, t, n_star, kappa, m_star = model
+    uv_model = _project_eq15(R_DC, t, m_star, n_star, kappa, K)[0]
+    uv_star_model = m_star[:, :2] @ K[:2, :2].T + K[:2, 2]
+    return np.concatenate([(uv_star_model - uv_star).ravel(), (uv_model - uv).ravel()])
+
+
+def _refine(model0, uv_star, uv, off, K, max_nfev):
+    """Bundle adjustment in the scaled space on the pixel residuals of eq. 15.
+
+    Unknowns x: a rotation increment dr (R_DC = R0 exp([dr]_x)), t, a tangent increment
+    dn of n* (n* = unit(n0 + E dn)), the k_j of the off-plane marks, the desired m*_j.
+    Current mark: P_j = R_DC^T (m*_j - c_j t), c_j = n*^T m*_j - k_j = 1 / rho*_j.
+    """
+    R0, t0, n0, kappa0, m_star0 = model0
+    n, n_off = uv.shape[0], off.size
+    E = np.linalg.svd(n0[None, :])[2][1:].T  # (3, 2) tangent basis at n0
+    A2 = K[:2, :2]
+
+    cols = 8 + n_off + 2 * np.arange(n)  # column of x*_j (y*_j: + 1)
+    rows = np.arange(n)
+
+    def unpack(x):
+        kappa = np.zeros(n)
+        kappa[off] = x[8:8 + n_off]
+        n_raw = n0 + E @ x[6:8]
+        m_star = np.ones((n, 3))
+        m_star[:, :2] = x[8 + n_off:].reshape(n, 2)
+        return (R0 @ _rodrigues(x[:3]), x[3:6], n_raw / np.linalg.norm(n_raw), kappa, m_star)
+
+    def jacobian(x):
+        R, t, n_star, kappa, m_star = unpack(x)
+        c = m_star @ n_star - kappa
+        P = (m_star - c[:, None] * t) @ R  # rows R^T (m*_j - c_j t)
+        inv_z = 1.0 / P[:, 2]
+        proj = np.zeros((n, 2, 3))  # d uv_j / d P_j = A2 d(x/z, y/z)/dP
+        proj[:, :, :2] = A2 * inv_z[:, None, None]
+        proj[:, :, 2] = -(P[:, :2] * inv_z[:, None] ** 2) @ A2.T
+        dn = (np.eye(3) - np.outer(n_star, n_star)) @ E / np.linalg.norm(n0 + E @ x[6:8])
+        Rt_t = R.T @ t
+        cross_P = np.zeros((n, 3, 3))  # [P_j]_x
+        cross_P[:, 0, 1], cross_P[:, 0, 2], cross_P[:, 1, 2] = -P[:, 2], P[:, 1], -P[:, 0]
+        cross_P -= cross_P.transpose(0, 2, 1)
+        J = np.zeros((2 * n, 2, x.size))
+        J[n:, :, :3] = proj @ cross_P @ L_w_inv(x[:3])  # dP_j/dr = [P_j]_x J_r(dr)
+        J[n:, :, 3:6] = -c[:, None, None] * (proj @ R.T)  # dP_j/dt = -c_j R^T
+        J[n:, :, 6:8] = -(proj @ Rt_t)[:, :, None] * (m_star @ dn)[:, None, :]
+        J[n + off, :, 8 + np.arange(n_off)] = (proj[off] @ Rt_t)  # dP_j/dk_j = R^T t
+        dP_dm = R.T @ (np.eye(3) - np.outer(t, n_star))[:, :2]  # dP_j/d(x*_j, y*_j)
+        dm = proj @ dP_dm  # (n, 2, 2)
+        J[n + rows, :, cols], J[n + rows, :, cols + 1] = dm[:, :, 0], dm[:, :, 1]
+        J[rows, :, cols], J[rows, :, cols + 1] = A2[:, 0], A2[:, 1]
+        return J.reshape(4 * n, x.size)
+
+    x0 = np.concatenate([np.zeros(3), t0, np.zeros(2), kappa0[off], m_star0[:, :2].ravel()])
+    result = least_squares(lambda x: _residuals(unpack(x), uv_star, uv, K), x0, jac=jacobian,
+                           method="lm", x_scale="jac", max_nfev=max_nfev)
+    return unpack(result.x)
+
+
+def _assemble(model, uv_star, uv, plane, K) -> Reconstruction:
+    """Check the depths, compute rho*, G and the reprojection figure."""
+    R_DC, t, n_star, kappa, m_star = model
+    depths = _depths(model, K)
+    if np.any(depths <= 0):
+        bad = np.flatnonzero((depths[:len(kappa)] <= 0) | (depths[len(kappa):] <= 0)).tolist()
+        raise ValueError(f"marks {bad} are reconstructed behind a camera")
+    residuals = _residuals(model, uv_star, uv, K).reshape(-1, 2)
+    H = R_DC.T - np.outer(R_DC.T @ t, n_star)
+    return Reconstruction(
+        R_DC=R_DC, t=np.asarray(t, dtype=float), n_star=n_star, kappa=kappa,
+        rho_star=depths[:len(kappa)], G=K @ H @ np.linalg.inv(K),
+        uv_star=m_star[:, :2] @ K[:2, :2].T + K[:2, 2], plane_idx=plane,
+        rms_reprojection_px=float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))))

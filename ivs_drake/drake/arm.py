@@ -1,0 +1,71 @@
+"""Load the project's UR5e arm (``models/ur5e.urdf``) into a MultibodyPlant.
+
+The URDF is written from primitives with the published UR5e standard DH kinematics (see the
+comment at its top); it needs no ``package://`` lookup, so loading works offline. Frames:
+``base_link`` is DH frame 0, ``tool0`` the flange (DH frame 6), ``camera_link`` the camera
+frame C (+z optical axis, +x image right, +y image down), 0.05 m along tool0's +z.
+
+Example::
+
+    from pydrake.multibody.plant import MultibodyPlant
+    plant = MultibodyPlant(time_step=0.0)
+    arm = add_arm(plant)
+    plant.Finalize()
+    frame_C = camera_frame(plant, arm)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.tree import Frame, ModelInstanceIndex
+
+#: The arm's URDF, in the repository's models/ directory (two levels above this package).
+UR5E_URDF = Path(__file__).resolve().parents[2] / "models" / "ur5e.urdf"
+
+#: Joint names in the order of the arm's generalized positions q (DH joints 1-6).
+UR5E_JOINTS = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+
+BASE_FRAME = "base_link"
+TOOL_FRAME = "tool0"
+CAMERA_FRAME = "camera_link"
+
+
+def add_arm(plant, X_WBase: RigidTransform | None = None) -> ModelInstanceIndex:
+    """Parse the UR5e into ``plant`` (not yet finalized) and weld base_link to the world.
+
+    Args:
+        plant: a MultibodyPlant before Finalize().
+        X_WBase: pose of base_link (DH frame 0) in the world W; identity if None.
+
+    Returns:
+        The arm's model instance.
+    """
+    if plant.is_finalized():
+        raise ValueError("plant must not be finalized before add_arm")
+    if not UR5E_URDF.is_file():
+        raise FileNotFoundError(f"arm model not found: {UR5E_URDF}")
+    if X_WBase is None:
+        X_WBase = RigidTransform()
+    (arm,) = Parser(plant).AddModels(str(UR5E_URDF))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_FRAME, arm), X_WBase)
+    return arm
+
+
+def camera_frame(plant, arm: ModelInstanceIndex) -> Frame:
+    """The camera frame C (``camera_link``) of the arm ``arm`` in ``plant``."""
+    return plant.GetFrameByName(CAMERA_FRAME, arm)
+
+
+def tool_frame(plant, arm: ModelInstanceIndex) -> Frame:
+    """The flange frame ``tool0`` (DH frame 6) of the arm ``arm`` in ``plant``."""
+    return plant.GetFrameByName(TOOL_FRAME, arm)

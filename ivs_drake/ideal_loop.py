@@ -1,0 +1,225 @@
+"""The closed loop with an ideal camera, without Drake (issue: planner and timing law).
+
+The true marks are projected through the true camera (optionally with pixel noise);
+which marks are hidden is decided by ray casting against the target's plates (ground
+truth the method never sees). The camera moves exactly with the commanded twist,
+held over each video period. This is the paper's ideal velocity-controlled robot.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .core.camera import border_margin, project
+from .core.control import ibvs_law, tracking_law
+from .core.pose import invert_pose, make_pose, transform_points, twist_displacement
+from .core.potentials import occlusion_distances
+from .core.raycast import Plate, hidden_marks
+from .core.rotation import rotation_from_thetau
+from .planning import PlannedTask, plan_task
+from .scenario import Scenario
+
+CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
+
+# Outcomes of a run; "converged" is success, every other one a failure.
+RUN_STATUSES = ("converged", "fov_exit", "occluded", "feature_lost", "local_minimum",
+                "unreachable", "joint_limit", "diverged", "timeout")
+
+
+@dataclass
+class RunLog:
+    """Per-frame record of a run (F frames, n marks, P guarded pairs).
+
+    t_s (F,); s (F, n, 2) measured features; s_star (F, n, 2) the reference s*(t);
+    T_c (F, 6) commanded twist [v; w] in C; p_TC (F, 3) camera position in the target
+    frame; hidden (F, n) ground-truth occlusion; border_margin_px (F,);
+    occlusion_distance_px (F, P) true image distance of each guarded mark to its part;
+    view_angle_deg (F,) the largest angle between a mark's plate normal and the direction
+    from the mark to the camera (90 degrees: seen edge-on, beyond: from behind).
+    """
+
+    t_s: list = field(default_factory=list)
+    s: list = field(default_factory=list)
+    s_star: list = field(default_factory=list)
+    T_c: list = field(default_factory=list)
+    p_TC: list = field(default_factory=list)
+    hidden: list = field(default_factory=list)
+    border_margin_px: list = field(default_factory=list)
+    occlusion_distance_px: list = field(default_factory=list)
+    view_angle_deg: list = field(default_factory=list)
+
+    def arrays(self) -> dict:
+        """The log as numpy arrays."""
+        return {name: np.asarray(value) for name, value in vars(self).items()}
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Status and record of one closed-loop run."""
+
+    status: str
+    message: str
+    controller: str
+    task: PlannedTask | None
+    log: dict
+    wall_time_s: float
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "converged"
+
+    @property
+    def final_error_px(self) -> float:
+        """RMS over the marks of |s - s*| in the last frame."""
+        return _rms(self.log["s"][-1] - self.log["s_star"][-1]) if len(self.log["s"]) else np.nan
+
+    @property
+    def max_tracking_error_px(self) -> float:
+        """Largest |s(t) - s*(t)| of any mark at any frame (the paper's Fig. 7e)."""
+        if not len(self.log["s"]):
+            return np.nan
+        return float(np.linalg.norm(self.log["s"] - self.log["s_star"], axis=2).max())
+
+
+class _TrueCamera:
+    """Projects the true marks from a camera pose and says which ones are hidden."""
+
+    def __init__(self, scenario: Scenario, rng: np.random.Generator):
+        self.K = scenario.camera.intrinsics().K
+        self.size = (scenario.camera.width_px, scenario.camera.height_px)
+        self.p_TM = scenario.p_TM()
+        self.mark_part = scenario.mark_part_index()
+        self.plates = [Plate(name, vertices, normal) for name, (vertices, normal)
+                       in zip(scenario.part_names(), scenario.plates())]
+        self.pairs, self.parts = scenario.guarded_pair_indices(), scenario.part_points()
+        self.noise_px, self.rng = scenario.noise_px, rng
+        self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
+
+    def view_angle_deg(self, X_TC) -> float:
+        """Largest angle (degrees) between a mark's plate normal and the mark-to-camera ray."""
+        ray = X_TC[:3, 3] - self.p_TM
+        cos = np.einsum("ij,ij->i", ray, self.mark_normals) / np.linalg.norm(ray, axis=1)
+        return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max())
+
+    def observe(self, X_TC):
+        """(uv (n, 2), depths Z (n,), hidden (n,)); uv None when a mark is behind."""
+        p_CM = transform_points(invert_pose(X_TC), self.p_TM)
+        hidden, _ = hidden_marks(X_TC[:3, 3], self.p_TM, self.mark_part, self.plates)
+        if np.any(p_CM[:, 2] <= 0):
+            return None, p_CM[:, 2], hidden
+        uv = project(p_CM, self.K)
+        if self.noise_px > 0:
+            uv = uv + self.rng.normal(scale=self.noise_px, size=uv.shape)
+        return uv, p_CM[:, 2], hidden
+
+
+def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
+    """X_TC_k (N, 4, 4) of the planned configurations Y (N, 6) with the distance d*
+    (METHOD.md sec. 5, joint space): X_TC_k = X_TD X_DC_k, p_DC_k = d* t_k."""
+    X = np.empty((len(Y), 4, 4))
+    for k, Y_k in enumerate(np.asarray(Y)):
+        X[k] = X_TD @ make_pose(rotation_from_thetau(Y_k[3:]), d_star_m * Y_k[:3])
+    return X
+
+
+def hidden_along_plan(scenario: Scenario, Y) -> np.ndarray:
+    """Ground truth (N, n) bool: mark j hidden at the planned pose k, placed with the TRUE
+    d* (the planner never sees this; it is how a plan is judged)."""
+    camera = _TrueCamera(scenario, np.random.default_rng(0))
+    poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
+    return np.array([camera.observe(X_TC)[2] for X_TC in poses])
+
+
+def run_ideal(scenario: Scenario, controller: str | None = None,
+              potentials: str | None = None) -> RunResult:
+    """Plan (for "planned") and servo with an ideal camera until a status is reached.
+
+    Args:
+        scenario: the task; controller overrides scenario.control.law and potentials
+            scenario.planner.potentials ("both", "visibility", "none").
+
+    The baselines use the true depths Z (current) and Z* (desired) in L: the most
+    favourable case for them. The planned law uses only what the method knows.
+    """
+    controller = scenario.control.law if controller is None else controller
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+    start = time.perf_counter()
+    camera = _TrueCamera(scenario, np.random.default_rng(scenario.noise_seed))
+    X_TC = scenario.X_TC_initial()
+    s_star, Z_star, _ = camera.observe(scenario.X_TD())  # teaching by showing
+    s_initial, _, hidden0 = camera.observe(X_TC)
+    log = RunLog()
+
+    def finish(status, message, task=None):
+        return RunResult(status, message, controller, task, log.arrays(),
+                         time.perf_counter() - start)
+
+    if hidden0.any():
+        return finish("occluded", f"marks {_ids(scenario, hidden0)} hidden in the initial image")
+    task = None
+    if controller == "planned":
+        task = plan_task(scenario, s_star, s_initial, potentials)
+        if not task.plan.ok:
+            return finish(task.plan.status, f"plan failed: {task.plan.message}", task)
+    return _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish)
+
+
+def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish):
+    """The video-rate loop: observe, check, command, move."""
+    ctrl, T = scenario.control, scenario.camera.period_s
+    K, d_star_est = camera.K, scenario.d_star_estimate_m
+    duration = task.trajectory.duration_s if task else 0.0
+    distance0 = np.linalg.norm(X_TC[:3, 3])
+    held_s = 0.0
+    for frame in range(int(np.ceil((duration + ctrl.timeout_s) / T)) + 1):
+        t = frame * T
+        s, Z, hidden = camera.observe(X_TC)
+        if s is None:
+            return finish("diverged", f"t = {t:.2f} s: a mark is behind the camera", task)
+        s_ref = task.trajectory.s_star(t) if task else s_star
+        log.t_s.append(t)
+        log.s.append(s)
+        log.s_star.append(s_ref)
+        log.p_TC.append(X_TC[:3, 3].copy())
+        log.hidden.append(hidden)
+        log.border_margin_px.append(border_margin(s, *camera.size).min())
+        log.occlusion_distance_px.append(occlusion_distances(s, camera.pairs, camera.parts))
+        log.view_angle_deg.append(camera.view_angle_deg(X_TC))
+        if log.border_margin_px[-1] < 0:
+            log.T_c.append(np.zeros(6))
+            return finish("fov_exit", f"t = {t:.2f} s: a mark left the image", task)
+        if hidden.any():
+            log.T_c.append(np.zeros(6))
+            return finish("occluded", f"t = {t:.2f} s: marks {_ids(scenario, hidden)} hidden",
+                          task)
+        if t >= duration and _rms(s - s_star) < ctrl.converged_error_px:
+            held_s += T
+            if held_s >= ctrl.converged_hold_s:
+                log.T_c.append(np.zeros(6))
+                return finish("converged", f"t = {t:.2f} s: error {_rms(s - s_star):.3f} px "
+                              "RMS", task)
+        else:
+            held_s = 0.0
+        if task:
+            T_c = tracking_law(s, s_ref, task.trajectory.s_star_dot(t),
+                               task.trajectory.rho_star(t), d_star_est, K, ctrl.lambda_per_s)
+        else:
+            T_c = ibvs_law(s, s_star, Z, Z_star, K, ctrl.lambda_per_s,
+                           controller.removeprefix("ibvs-"))
+        log.T_c.append(T_c)
+        X_TC = X_TC @ twist_displacement(T_c, T)
+        if np.linalg.norm(X_TC[:3, 3]) > ctrl.divergence_factor * distance0:
+            return finish("diverged", f"t = {t:.2f} s: the camera ran away", task)
+    return finish("timeout", f"not converged {ctrl.timeout_s} s after the end of the path", task)
+
+
+def _rms(e) -> float:
+    return float(np.sqrt(np.mean(np.sum(np.asarray(e) ** 2, axis=-1))))
+
+
+def _ids(scenario: Scenario, mask) -> list[int]:
+    return [i for i, hidden in zip(scenario.mark_ids(), mask) if hidden]

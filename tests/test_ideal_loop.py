@@ -1,0 +1,72 @@
+"""The closed loop with an ideal camera (no Drake): the paper's Fig. 7 run succeeds, the
+Fig. 5 and Fig. 6 plans fail in execution as they must, classic IBVS fails where stated."""
+
+import numpy as np
+import pytest
+
+from ivs_drake.ideal_loop import RUN_STATUSES, run_ideal
+from ivs_drake.scenario import load_scenario, with_overrides
+
+MARK_7, P1 = 6, 0  # 0-based indices of the paper's mark 7 and plane 1
+FAILURES = set(RUN_STATUSES) - {"converged"}
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_scenario("paper")
+
+
+@pytest.fixture(scope="module")
+def fig7(paper):
+    return run_ideal(paper, "planned", "both")
+
+
+def test_fig7_converges_with_every_mark_visible(paper, fig7):
+    log = fig7.log
+    assert fig7.status == "converged", fig7.message
+    assert fig7.final_error_px < 0.5
+    assert fig7.max_tracking_error_px < 5.0
+    assert not log["hidden"].any()
+    assert log["border_margin_px"].min() > 0
+    # The true image distance of mark 7 to plane 1 stays above xi (the paper's d_min).
+    pair = paper.guarded_pair_indices().index((MARK_7, P1))
+    assert log["occlusion_distance_px"][:, pair].min() > paper.planner.xi_px
+    # The run lasted the planned path and then held the error for the hold time.
+    assert log["t_s"][-1] >= fig7.task.trajectory.duration_s
+
+
+def test_fig7_camera_ends_at_the_desired_pose(paper, fig7):
+    p_end = fig7.log["p_TC"][-1]
+    assert np.linalg.norm(p_end - paper.X_TD()[:3, 3]) < 2e-3  # metres
+
+
+def test_fig5_plan_leaves_the_image_in_execution(paper):
+    run = run_ideal(paper, "planned", "none")
+    assert run.status == "fov_exit", run.message
+    assert np.all(run.log["T_c"][-1] == 0)  # the safe stop commands zero velocity
+
+
+def test_fig6_plan_lets_plane1_hide_mark7(paper):
+    run = run_ideal(paper, "planned", "visibility")
+    assert run.status == "occluded", run.message
+    assert run.log["hidden"][-1, MARK_7]
+    assert run.log["hidden"][-1].sum() == 1
+
+
+@pytest.mark.parametrize("controller", ["ibvs-desired"])
+def test_classic_ibvs_fails_from_the_paper_pose(paper, controller):
+    run = run_ideal(paper, controller)
+    assert run.status in FAILURES, run.message
+
+
+def test_noise_and_wrong_d_star_still_converge(paper):
+    scenario = with_overrides(paper, **{"noise_px": 0.5, "noise_seed": 1,
+                                        "d_star_estimate_m": 1.3 * paper.d_star_m()})
+    run = run_ideal(scenario, "planned", "both")
+    assert run.status == "converged", run.message
+    assert not run.log["hidden"].any()
+
+
+def test_unknown_controller_is_refused(paper):
+    with pytest.raises(ValueError, match="controller must be one of"):
+        run_ideal(paper, "pbvs-magic")

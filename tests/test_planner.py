@@ -1,0 +1,120 @@
+"""The planner (eqs. 1, 7, 17) on the built-in `paper` scenario: the paper's Fig. 5-7
+behaviours judged by ground-truth ray casting, the straight line of attraction alone,
+and the statuses of purpose-built failures."""
+
+import numpy as np
+import pytest
+
+from ivs_drake.core.planner import PLAN_STATUSES
+from ivs_drake.ideal_loop import hidden_along_plan, planned_camera_poses
+from ivs_drake.planning import plan_task
+from ivs_drake.scenario import load_scenario, with_overrides
+
+MARK_7 = 6  # 0-based index of the paper's mark 7
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_scenario("paper")
+
+
+@pytest.fixture(scope="module")
+def plans(paper):
+    return {
+        potentials: plan_task(paper, paper.desired_image(), paper.initial_image(), potentials)
+        for potentials in ("none", "visibility", "both")
+    }
+
+
+def test_every_plan_reaches_the_goal(plans):
+    for task in plans.values():
+        assert task.plan.status == "converged", task.plan.message
+        np.testing.assert_array_equal(task.plan.Y[-1], 0.0)
+        assert task.trajectory is not None
+
+
+def test_attraction_only_leaves_the_image_fig5(paper, plans):
+    plan = plans["none"].plan
+    assert plan.border_margin_px.min() < 0  # planned features leave the image
+    # ...along a straight line of the camera centre (eq. 17), checked on the true poses.
+    p = planned_camera_poses(paper.X_TD(), plan.Y, paper.d_star_m())[:, :3, 3]
+    direction = (p[-1] - p[0]) / np.linalg.norm(p[-1] - p[0])
+    offsets = (p - p[0]) - np.outer((p - p[0]) @ direction, direction)
+    assert np.abs(offsets).max() < 1e-12
+    assert np.all(np.diff((p - p[0]) @ direction) > 0)  # monotonic, no back and forth
+    # and theta*u shrinks along its own direction too.
+    thetau = plan.Y[:, 3:]
+    np.testing.assert_allclose(np.cross(thetau, thetau[0]), 0.0, atol=1e-12)
+
+
+def test_visibility_only_keeps_marks_in_image_but_mark7_hidden_fig6(paper, plans):
+    plan = plans["visibility"].plan
+    assert plan.border_margin_px.min() > 0
+    hidden = hidden_along_plan(paper, plan.Y)
+    assert hidden[:, MARK_7].sum() > 0
+    assert not np.delete(hidden, MARK_7, axis=1).any()
+
+
+def test_both_potentials_keep_every_mark_visible_fig7(paper, plans):
+    plan = plans["both"].plan
+    cfg = paper.planner
+    assert plan.border_margin_px.min() > 0
+    assert plan.occlusion_distance_px.min() > cfg.xi_px  # every guarded pair, predicted
+    assert not hidden_along_plan(paper, plan.Y).any()    # ground truth: nothing hidden
+
+
+def test_plan_diagnostics_are_consistent(paper, plans):
+    plan = plans["both"].plan
+    n = len(paper.mark_ids())
+    assert plan.s.shape == (plan.iterations + 1, n, 2)
+    assert plan.rho.shape == (plan.iterations + 1, n)
+    # The predicted start and goal are the measured initial and desired images.
+    np.testing.assert_allclose(plan.s[0], paper.initial_image(), atol=1e-6)
+    np.testing.assert_allclose(plan.s[-1], paper.desired_image(), atol=1e-6)
+    steps = np.linalg.norm(np.diff(plan.Y, axis=0), axis=1)
+    assert steps.max() <= paper.planner.eps + 1e-12
+
+
+def _plan(scenario, potentials="both"):
+    return plan_task(scenario, scenario.desired_image(), scenario.initial_image(),
+                     potentials).plan
+
+
+def test_unreachable_goal(paper):
+    # A visibility margin larger than the desired image's own margin: the goal is no minimum.
+    margin = _plan(paper).border_margin_px[-1]
+    plan = _plan(with_overrides(paper, **{"planner.alpha_px": float(margin) + 5.0}))
+    assert plan.status == "unreachable" and "desired image" in plan.message
+    assert plan.iterations == 0
+
+
+def test_start_with_a_mark_hidden(paper):
+    # Camera on the line from mark 7 through P1: mark 7 is behind P1 from the start.
+    from ivs_drake.core.pose import look_at
+    from ivs_drake.core.rotation import thetau_from_rotation
+
+    p_TM = paper.p_TM()
+    X = look_at(-5.0 * p_TM[MARK_7], p_TM.mean(axis=0))
+    scenario = with_overrides(paper, **{
+        "poses.X_TC_initial.translation_m": X[:3, 3].tolist(),
+        "poses.X_TC_initial.thetau_rad": thetau_from_rotation(X[:3, :3]).tolist()})
+    assert hidden_along_plan(scenario, _plan(scenario, "none").Y)[0, MARK_7]
+    plan = _plan(scenario)
+    assert plan.status == "occluded" and "initial image" in plan.message
+
+
+def test_local_minimum_is_reported(paper):
+    # METHOD.md sec. 9.8: gamma = 3e4 makes the path stall; the escape does not rescue it.
+    plan = _plan(with_overrides(paper, **{"planner.gamma": 3e4}))
+    assert plan.status == "local_minimum"
+    assert plan.escapes == paper.planner.escape.max_attempts
+    assert np.linalg.norm(plan.Y[-1]) > paper.planner.eps
+
+
+def test_timeout(paper):
+    plan = _plan(with_overrides(paper, **{"planner.max_steps": 10}))
+    assert plan.status == "timeout" and plan.iterations == 10
+
+
+def test_statuses_are_documented(plans):
+    assert {task.plan.status for task in plans.values()} <= set(PLAN_STATUSES)

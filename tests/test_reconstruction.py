@@ -1,0 +1,126 @@
+"""reconstruct against the true pose, plane and depths of synthetic scenes (METHOD.md sec. 4)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from synthetic import K_SKEW, K_SQUARE, paper_scene, random_scene, rotation_angle_deg
+
+from ivs_drake.core.prediction import Y_of, predict_image
+from ivs_drake.core.reconstruction import Reconstruction, reconstruct
+from ivs_drake.core.rotation import rotation_from_thetau
+
+
+def _assert_recovers(recon, scene, tol=1e-9):
+    assert np.max(np.abs(recon.R_DC - scene.R_DC)) < tol
+    assert np.max(np.abs(recon.t - scene.t)) < tol
+    assert np.max(np.abs(recon.n_star - scene.n_star)) < tol
+    assert np.max(np.abs(recon.kappa - scene.kappa)) < tol
+    assert np.max(np.abs(recon.rho_star - scene.rho_star)) < tol
+    assert np.max(np.abs(recon.G - scene.G)) < tol * np.max(np.abs(scene.G))
+    assert np.max(np.abs(recon.uv_star - scene.uv_star)) < 1e-6
+    assert recon.rms_reprojection_px < 1e-6
+
+
+@pytest.mark.parametrize("refine", [False, True], ids=["eq16", "refined"])
+@pytest.mark.parametrize("n_plane, n_off", [(4, 7), (3, 5), (3, 8)])
+def test_exact_random_scenes(refine, n_plane, n_off):
+    rng = np.random.default_rng(10 * n_plane + n_off)
+    for i in range(12 if refine else 30):
+        K = K_SKEW if i % 2 else K_SQUARE
+        scene = random_scene(rng, K, n_plane=n_plane, n_off=n_off)
+        recon = reconstruct(scene.uv_star, scene.uv, K, scene.plane_idx, refine=refine)
+        _assert_recovers(recon, scene)
+        assert np.all(recon.kappa[scene.plane_idx] == 0.0)
+        assert np.all(recon.plane_idx == scene.plane_idx)
+
+
+@pytest.mark.parametrize("plane_idx", [[0, 1, 2, 3], [0, 1, 2], [3, 1, 0]])
+def test_exact_paper_case(plane_idx):
+    scene = paper_scene()
+    recon = reconstruct(scene.uv_star, scene.uv, scene.K, plane_idx)
+    _assert_recovers(recon, scene)
+    assert isinstance(recon, Reconstruction)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        recon.t = np.zeros(3)
+
+
+def test_coplanar_scenes_ambiguous_unless_prior():
+    rng = np.random.default_rng(11)
+    raised = 0
+    for _ in range(30):
+        scene = random_scene(rng, K_SQUARE, n_plane=6, n_off=0)
+        try:
+            recon = reconstruct(scene.uv_star, scene.uv, K_SQUARE)
+        except ValueError as error:
+            assert "ambiguous" in str(error)
+            raised += 1
+        else:  # only one decomposition had positive depths: it must be the true one
+            _assert_recovers(recon, scene)
+        prior = scene.n_star + rng.normal(scale=0.1, size=3)
+        recon = reconstruct(scene.uv_star, scene.uv, K_SQUARE, n_star_prior=prior)
+        _assert_recovers(recon, scene)
+    assert raised >= 15
+    scene = paper_scene()
+    with pytest.raises(ValueError, match="ambiguous; pass n_star_prior"):
+        reconstruct(scene.uv_star[:4], scene.uv[:4], scene.K)
+
+
+def test_pure_rotation():
+    scene = paper_scene()
+    scene = dataclasses.replace(scene, R_DC=rotation_from_thetau([0.05, -0.04, 0.3]),
+                                p_DC=np.zeros(3))
+    with pytest.raises(ValueError, match="pure rotation"):
+        reconstruct(scene.uv_star, scene.uv, scene.K, scene.plane_idx)
+    prior = np.array([0.0, 0.0, 2.0])
+    recon = reconstruct(scene.uv_star, scene.uv, scene.K, scene.plane_idx, n_star_prior=prior)
+    assert np.max(np.abs(recon.R_DC - scene.R_DC)) < 1e-9
+    assert np.all(recon.t == 0.0) and np.all(recon.kappa == 0.0)
+    assert np.allclose(recon.n_star, [0.0, 0.0, 1.0])
+    m_star = np.linalg.solve(scene.K, np.column_stack([scene.uv_star, np.ones(11)]).T).T
+    assert np.allclose(recon.rho_star, 1.0 / m_star[:, 2])
+    uv, _ = predict_image(Y_of(recon), recon, scene.K)  # rotation alone: depths do not matter
+    assert np.max(np.abs(uv - scene.uv)) < 1e-9
+
+
+def test_noisy_marks_with_and_without_refinement():
+    """0.5 px noise on 11 marks (4 on the plane): the figures of METHOD.md sec. 9.2."""
+    rng = np.random.default_rng(12)
+    figures = {False: ([], []), True: ([], [])}
+    failures = {False: 0, True: 0}
+    for i in range(60):
+        scene = paper_scene() if i % 6 == 0 else random_scene(rng, K_SKEW if i % 2 else K_SQUARE)
+        uv_star = scene.uv_star + rng.normal(scale=0.5, size=scene.uv_star.shape)
+        uv = scene.uv + rng.normal(scale=0.5, size=scene.uv.shape)
+        for refine in (False, True):
+            try:
+                recon = reconstruct(uv_star, uv, scene.K, scene.plane_idx, refine=refine)
+            except ValueError as error:
+                assert "behind a camera" in str(error)
+                failures[refine] += 1
+                continue
+            predicted, _ = predict_image(Y_of(recon), recon, scene.K)
+            figures[refine][0].append(rotation_angle_deg(recon.R_DC, scene.R_DC))
+            figures[refine][1].append(np.median(np.linalg.norm(predicted - uv, axis=1)))
+    rotation_deg, image_px = (np.median(f) for f in figures[True])
+    print(f"refined: rotation {rotation_deg:.3f} deg, image {image_px:.3f} px (median); "
+          f"eq. 16 only: {np.median(figures[False][0]):.3f} deg, "
+          f"{np.median(figures[False][1]):.3f} px; failures {failures}")
+    assert failures[True] == 0
+    assert rotation_deg <= 1.0
+    assert image_px <= 2.0
+    assert np.median(figures[False][0]) > rotation_deg  # the refinement helps
+
+
+def test_bad_input():
+    scene = paper_scene()
+    with pytest.raises(ValueError, match=r"n_star_prior must have shape \(3\)"):
+        reconstruct(scene.uv_star, scene.uv, scene.K, n_star_prior=[0.0, 1.0])
+    with pytest.raises(ValueError, match="n_star_prior must be a nonzero vector"):
+        reconstruct(scene.uv_star, scene.uv, scene.K, n_star_prior=np.zeros(3))
+    with pytest.raises(ValueError, match="uv contains NaN"):
+        reconstruct(scene.uv_star, np.full((11, 2), np.nan), scene.K, scene.plane_idx)
+    with pytest.raises(ValueError, match="same number of points"):
+        reconstruct(scene.uv_star, scene.uv[:9], scene.K, scene.plane_idx)
+    with pytest.raises(ValueError, match="K is singular"):
+        reconstruct(scene.uv_star, scene.uv, np.diag([800.0, 0.0, 1.0]), scene.plane_idx)

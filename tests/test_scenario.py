@@ -1,0 +1,285 @@
+"""Tests of ivs_drake.scenario: loading, round trip, validation, and the paper geometry.
+
+Ground truth for the paper scenario is PAPER_CASE.md's table (millimetres, desired frame D),
+projected here with an independent pinhole model and scipy's rotation.
+"""
+
+import copy
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial import ConvexHull
+from scipy.spatial.transform import Rotation
+
+from ivs_drake.scenario import (
+    Scenario,
+    builtin_scenarios,
+    load_scenario,
+    scenario_from_dict,
+    with_overrides,
+)
+
+# PAPER_CASE.md, desired camera frame D, millimetres (rounded to 0.1 mm).
+MARKS_D_MM = np.array([
+    (-78.9, -48.2, 484.1), (18.9, -51.1, 504.7), (18.9, 28.2, 515.9), (-78.9, 31.1, 495.3),
+    (-199.4, -134.3, 689.5), (184.8, 124.3, 594.1), (72.8, 5.0, 626.6), (-189.5, 129.3, 659.6),
+    (-78.2, 111.1, 558.6), (6.4, 96.4, 587.4), (-40.6, 143.9, 610.7),
+])
+K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
+P_DC = np.array([-0.30, 0.53, 0.07])
+THETAU_DC = np.array([0.849052, -0.117362, 1.160727])
+
+
+@pytest.fixture(scope="module")
+def paper() -> Scenario:
+    return load_scenario("paper")
+
+
+def pinhole(p_C):
+    uvw = p_C @ K.T
+    return uvw[:, :2] / uvw[:, 2:]
+
+
+def margin(uv):
+    return np.min(np.column_stack([uv[:, 0], 640 - uv[:, 0], uv[:, 1], 480 - uv[:, 1]]), axis=1)
+
+
+def polygon_distance(point, vertices):
+    """Signed distance of a 2D point to a convex polygon (negative inside)."""
+    hull = vertices[ConvexHull(vertices).vertices]
+    a, b = hull, np.roll(hull, -1, axis=0)
+    t = np.clip(np.sum((point - a) * (b - a), axis=1) / np.sum((b - a) ** 2, axis=1), 0, 1)
+    dist = np.min(np.linalg.norm(point - (a + t[:, None] * (b - a)), axis=1))
+    cross = (b - a)[:, 0] * (point - a)[:, 1] - (b - a)[:, 1] * (point - a)[:, 0]
+    return -dist if np.all(cross > 0) else dist
+
+
+def segment_hits_polygon(o, m, vertices, normal):
+    """Does the open segment o -> m cross the planar convex polygon?"""
+    c = vertices.mean(axis=0)
+    denom = (m - o) @ normal
+    if abs(denom) < 1e-12:
+        return False
+    s = ((c - o) @ normal) / denom
+    if not 1e-9 < s < 1 - 1e-9:
+        return False
+    x = o + s * (m - o)
+    edges = np.roll(vertices, -1, axis=0) - vertices
+    side = np.cross(edges, x - vertices) @ normal
+    return bool(np.all(side > 0) or np.all(side < 0))
+
+
+# ---------------------------------------------------------------- loading and API
+def test_builtin_and_api(paper):
+    assert "paper" in builtin_scenarios()
+    assert paper.mark_ids() == list(range(1, 12))
+    assert paper.p_TM().shape == (11, 3)
+    assert paper.part_names() == ["P1", "P2", "P3"]
+    assert paper.mark_part_index().tolist() == [0] * 4 + [1] * 4 + [2] * 3
+    assert [p.tolist() for p in paper.part_points()] == [[0, 1, 2, 3], [4, 5, 6, 7], [8, 9, 10]]
+    assert paper.reference_part_index() == 0
+    assert paper.reference_indices().tolist() == [0, 1, 2, 3]
+    assert paper.guarded_pair_indices() == [(j, 0) for j in range(4, 11)]
+    assert [V.shape for V, _ in paper.plates()] == [(4, 3), (4, 3), (3, 3)]
+    np.testing.assert_array_equal(paper.camera.intrinsics().K, K)
+    assert paper.camera.period_s == 0.04
+    assert paper.planner.potentials == "both" and paper.control.law == "planned"
+    assert paper.planner.gamma == 1e4 and paper.planner.eps == 0.01
+    np.testing.assert_allclose(paper.X_TD()[:3, :3], np.eye(3), atol=1e-15)  # pure translation
+
+
+def test_round_trip(paper, tmp_path):
+    path = tmp_path / "copy.yaml"
+    path.write_text(paper.to_yaml())
+    again = load_scenario(path)
+    assert again == paper
+    assert again.to_dict() == paper.to_dict()
+    assert scenario_from_dict(yaml.safe_load(paper.to_yaml())) == paper
+
+
+def test_no_pydrake_import():
+    code = "import sys, ivs_drake.scenario; assert 'pydrake' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_overrides_and_replace(paper):
+    changed = with_overrides(paper, **{"planner.gamma": 3e3, "target.parts.0.name": "P1"})
+    assert changed.planner.gamma == 3e3 and changed.target == paper.target
+    with pytest.raises(ValueError, match=r"planner\.gamma: must be > 0"):
+        with_overrides(paper, **{"planner.gamma": -1.0})
+    with pytest.raises(ValueError, match=r"no field .planner\.gama."):
+        with_overrides(paper, **{"planner.gama": 1.0})
+    with pytest.raises(ValueError, match="gamma: must be > 0"):
+        dataclasses.replace(paper.planner, gamma=0.0)
+    new = dataclasses.replace(paper, planner=dataclasses.replace(paper.planner, chi=300.0))
+    assert new.planner.chi == 300.0
+
+
+# ---------------------------------------------------------------- bad input
+def _set(data, dotted, value):
+    *head, last = dotted.split(".")
+    for key in head:
+        data = data[int(key)] if isinstance(data, list) else data[key]
+    if value is KeyError:
+        del data[last]
+    elif isinstance(data, list):
+        data[int(last)] = value
+    else:
+        data[last] = value
+
+
+P1_MARK1 = [-0.0489, -0.0382, -0.0158649]
+BAD = [
+    ("foo", 1, r"foo: unknown key"),
+    ("planner.gamma", KeyError, r"planner\.gamma: missing required key"),
+    ("planner.max_steps", "many", r"planner\.max_steps: must be an integer"),
+    ("camera.fx_px", True, r"camera\.fx_px: must be a number"),
+    ("camera.width_px", 640.0, r"camera\.width_px: must be an integer"),
+    ("poses.X_TD.translation_m", [0.0, 0.0], r"poses\.X_TD\.translation_m: must hold 3"),
+    ("planner.potentials", "some", r"planner\.potentials: must be one of"),
+    ("planner.gamma", -1, r"planner\.gamma: must be > 0, got -1"),
+    ("planner.chi", 0, r"planner\.chi: must be > 0"),
+    ("planner.eps", 0, r"planner\.eps: must be > 0"),
+    ("planner.alpha_px", -40, r"planner\.alpha_px: must be > 0"),
+    ("planner.xi_px", 0, r"planner\.xi_px: must be > 0"),
+    ("planner.alpha_px", 240, r"planner\.alpha_px: must be < half the image"),
+    ("planner.divergence_factor", 1, r"planner\.divergence_factor: must be > 1"),
+    ("planner.stall.window_steps", 0, r"planner\.stall\.window_steps: must be > 0"),
+    ("control.lambda_per_s", -5, r"control\.lambda_per_s: must be > 0"),
+    ("control.timeout_s", 0, r"control\.timeout_s: must be > 0"),
+    ("camera.period_s", 0, r"camera\.period_s: must be > 0"),
+    ("camera.fx_px", 0, r"camera\.fx_px: must be > 0"),
+    ("camera.fy_px", float("nan"), r"camera\.fy_px: must be finite"),
+    ("d_star_estimate_m", 0, r"d_star_estimate_m: must be > 0"),
+    ("noise_px", -1, r"noise_px: must be >= 0"),
+    ("target.mark_radius_m", 0, r"target\.mark_radius_m: must be > 0"),
+    ("target.reference_part", "P9", r"target\.reference_part: unknown part"),
+    ("target.parts.0.marks.2.p_TM_m", [0.0489, 0.0382, 0.0208649],
+     r"target\.parts\[0\]\.marks\[2\]\.p_TM_m: mark 3 is .* off the plane"),
+    ("target.parts.0.marks.0.p_TM_m", [1.3 * v for v in P1_MARK1],
+     r"target\.parts\[0\]\.marks\[0\]\.p_TM_m: mark 1's disk is not inside the plate"),
+    ("target.parts.0.plate_T_m.0", [0.0606378, 0.0533313, 0.0055204 + 0.01],
+     r"target\.parts\[0\]\.plate_T_m\[0\]: off the plane"),
+    ("target.parts.1.marks.0.id", 1, r"target\.parts\[1\]\.marks\[0\]\.id: duplicate mark id 1"),
+    ("target.parts.1.name", "P1", r"target\.parts\[1\]\.name: duplicate part name"),
+    ("target.parts.2.normal_T", [0.0, 0.0, 2.0], r"target\.parts\[2\]\.normal_T: must be a unit"),
+    ("planner.guarded_pairs.0", [42, "P1"], r"planner\.guarded_pairs\[0\]: unknown mark id 42"),
+    ("planner.guarded_pairs.0", [5, "P9"], r"planner\.guarded_pairs\[0\]: unknown part 'P9'"),
+    ("planner.guarded_pairs.0", [2, "P1"], r"planner\.guarded_pairs\[0\]: mark 2 belongs to"),
+    ("planner.guarded_pairs.0", [5], r"planner\.guarded_pairs\[0\]: must hold 2 items"),
+    ("poses.X_TD.translation_m", [0.3, 0.01, -0.5], r"poses\.X_TD: marks .* outside the image"),
+    ("poses.X_TD.thetau_rad", [0.0, np.pi, 0.0], r"poses\.X_TD: marks .* behind the camera"),
+    ("poses.X_TC_initial.thetau_rad", [0.0, np.pi, 0.0],
+     r"poses\.X_TC_initial: marks .* behind the camera"),
+    ("poses.X_TD.thetau_rad", [0.0, 4.0, 0.0], r"poses\.X_TD\.thetau_rad: theta .* <= pi"),
+    ("target.parts.2.normal_T", [-0.341740437, -0.664253216, 0.664816620],
+     r"poses\.X_TD: the camera sees the back of P3"),
+]
+
+
+@pytest.mark.parametrize(("field", "value", "pattern"), BAD)
+def test_bad_input_names_file_and_field(paper, tmp_path, field, value, pattern):
+    data = copy.deepcopy(paper.to_dict())
+    _set(data, field, value)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match=r"bad\.yaml: " + pattern):
+        load_scenario(path)
+
+
+def test_plate_not_convex(paper, tmp_path):
+    data = paper.to_dict()
+    plate = data["target"]["parts"][0]["plate_T_m"]
+    plate[0], plate[1] = plate[1], plate[0]
+    path = tmp_path / "swap.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match=r"swap\.yaml: target\.parts\[0\]\.plate_T_m: .*convex"):
+        load_scenario(path)
+
+
+def test_missing_or_unparsable_file(tmp_path):
+    with pytest.raises(ValueError, match=r"nowhere\.yaml"):
+        load_scenario(tmp_path / "nowhere.yaml")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("name: [1, 2\n")
+    with pytest.raises(ValueError, match=r"broken\.yaml: invalid YAML"):
+        load_scenario(broken)
+    notmap = tmp_path / "list.yaml"
+    notmap.write_text("- 1\n")
+    with pytest.raises(ValueError, match=r"list\.yaml: must be a mapping"):
+        load_scenario(notmap)
+
+
+def test_exponent_floats_without_dot(paper, tmp_path):
+    text = paper.to_yaml().replace("gamma: 10000.0", "gamma: 3e3")
+    path = tmp_path / "exp.yaml"
+    path.write_text(text)
+    assert load_scenario(path).planner.gamma == 3000.0
+
+
+# ---------------------------------------------------------------- paper geometry
+def test_paper_marks_match_paper_case(paper):
+    X_DT = np.linalg.inv(paper.X_TD())
+    p_DM_mm = 1e3 * (paper.p_TM() @ X_DT[:3, :3].T + X_DT[:3, 3])
+    np.testing.assert_allclose(p_DM_mm, MARKS_D_MM, atol=0.05 + 1e-6)  # the table's rounding
+    np.testing.assert_allclose(paper.p_TM()[:4].mean(axis=0), 0.0, atol=1e-6)  # T at P1 centroid
+
+
+def test_true_d_star_and_normal(paper):
+    assert abs(paper.d_star_m() - 0.491913) < 1e-5
+    np.testing.assert_allclose(paper.n_star_D(), [-0.207912, -0.136132, 0.968628], atol=1e-6)
+
+
+def test_planes_and_plates(paper):
+    grown_m = {"P1": 0.012, "P2": 0.020, "P3": 0.020}
+    for part in paper.target.parts:
+        X = np.array([m.p_TM_m for m in part.marks])
+        normal = np.linalg.svd(X - X.mean(axis=0))[2][2]
+        assert abs(abs(normal @ part.normal()) - 1) < 1e-6
+        assert np.max(np.abs((X - X.mean(axis=0)) @ normal)) < 1e-3  # 1 mm tolerance
+        V = part.plate_vertices()
+        assert np.max(np.abs((V - X.mean(axis=0)) @ part.normal())) < 1e-3
+        # Each mark's distance to the plate boundary, in the plane: the hull grown by g puts
+        # the hull's marks at exactly g from the nearest edge.
+        e1 = np.cross(part.normal(), [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        basis = np.array([e1, np.cross(part.normal(), e1)])
+        depth = [-polygon_distance(x @ basis.T, V @ basis.T) for x in X]
+        assert min(depth) == pytest.approx(grown_m[part.name], abs=1e-4)
+
+
+def test_desired_image_is_a_safe_goal(paper):
+    uv = pinhole(MARKS_D_MM / 1e3)
+    np.testing.assert_allclose(paper.desired_image(), uv, atol=0.1)  # 0.05 mm rounding
+    assert margin(uv).min() >= paper.planner.alpha_px
+    hull_P1 = uv[:4]
+    floor = paper.planner.xi_px + paper.planner.l_px
+    for mark_id, part in paper.planner.guarded_pairs:
+        assert part == "P1"
+        assert polygon_distance(uv[mark_id - 1], hull_P1) >= floor
+
+
+def test_initial_image(paper):
+    R_DC = Rotation.from_rotvec(THETAU_DC).as_matrix()
+    np.testing.assert_allclose(paper.X_DC_initial()[:3, :3], R_DC, atol=1e-12)
+    np.testing.assert_allclose(paper.X_DC_initial()[:3, 3], P_DC, atol=1e-9)
+    uv = pinhole((MARKS_D_MM / 1e3 - P_DC) @ R_DC)
+    np.testing.assert_allclose(paper.initial_image(), uv, atol=0.2)
+    assert abs(margin(uv).min() - 51.0) <= 1.0
+    for j in range(4, 11):  # PAPER_CASE: "at least 65 px" (64.56 px with its rounded data)
+        assert polygon_distance(uv[j], uv[:4]) >= 64.5
+
+
+@pytest.mark.parametrize("pose", ["X_TD", "X_TC_initial"])
+def test_no_plate_hides_a_mark(paper, pose):
+    """Ray casting: no plate of another part crosses the segment camera -> mark."""
+    o = getattr(paper, pose)()[:3, 3]
+    owner = paper.mark_part_index()
+    for j, m in enumerate(paper.p_TM()):
+        for i, (V, n) in enumerate(paper.plates()):
+            if i != owner[j]:
+                assert not segment_hits_polygon(o, m, V, n), (pose, j + 1, i)

@@ -1,0 +1,116 @@
+"""Timing law (sec. 4) and control laws (sec. 5) against analytic cases."""
+
+import numpy as np
+import pytest
+
+from ivs_drake.core.camera import project
+from ivs_drake.core.control import ibvs_law, tracking_law
+from ivs_drake.core.interaction import interaction_matrix_pixels
+from ivs_drake.core.pose import invert_pose, transform_points, twist_displacement
+from ivs_drake.core.timing import knot_times, timing_law
+
+K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
+
+
+def test_constant_step_gives_uniform_times():
+    Y = np.linspace([1.0, 0, 0, 0, 0, 0], [0.0] * 6, 11)
+    np.testing.assert_allclose(knot_times(Y, 0.04), 0.04 * np.arange(11), atol=1e-15)
+
+
+def test_times_proportional_to_displacement():
+    rng = np.random.default_rng(0)
+    steps = rng.uniform(0.2, 1.0, (20, 6))
+    Y = np.vstack([np.zeros(6), np.cumsum(steps, axis=0)])
+    t = knot_times(Y, 0.04)
+    dt = np.diff(t)
+    # Delta t_{k+1} / Delta t_k = |Y_{k+2} - Y_{k+1}| / |Y_{k+1} - Y_k| (sec. 4).
+    ratio = np.linalg.norm(steps[1:], axis=1) / np.linalg.norm(steps[:-1], axis=1)
+    np.testing.assert_allclose(dt[1:] / dt[:-1], ratio, rtol=1e-12)
+    assert dt[0] == pytest.approx(0.04)
+
+
+def _random_plan(rng, N=30, n=11):
+    Y = np.linspace(rng.normal(size=6), np.zeros(6), N)
+    s = rng.uniform(50, 600, (N, n, 2)).cumsum(axis=0) / np.arange(1, N + 1)[:, None, None]
+    rho = rng.uniform(0.9, 1.5, (N, n))
+    return Y, s, rho
+
+
+def test_spline_interpolates_and_is_c2_natural():
+    rng = np.random.default_rng(1)
+    Y, s, rho = _random_plan(rng)
+    traj = timing_law(Y, s, rho, 0.04)
+    for k, t in enumerate(traj.times_s):
+        np.testing.assert_allclose(traj.s_star(t), s[k], atol=1e-9)
+        np.testing.assert_allclose(traj.rho_star(t), rho[k], atol=1e-12)
+    h = 1e-7
+    for t in traj.times_s[1:-1]:  # second derivative continuous across knots
+        left, right = traj.s_spline(t - h, 2), traj.s_spline(t + h, 2)
+        np.testing.assert_allclose(left, right, atol=1e-3 * (1 + np.abs(left).max()))
+    np.testing.assert_allclose(traj.s_spline(0.0, 2), 0.0, atol=1e-8)  # natural end
+    np.testing.assert_allclose(traj.s_spline(traj.duration_s, 2), 0.0, atol=1e-8)
+    t = 0.37
+    fd = (traj.s_star(t + 1e-6) - traj.s_star(t - 1e-6)) / 2e-6
+    np.testing.assert_allclose(traj.s_star_dot(t), fd, rtol=1e-5, atol=1e-4)
+    np.testing.assert_array_equal(traj.s_star_dot(traj.duration_s + 1.0), 0.0)
+    np.testing.assert_allclose(traj.s_star(traj.duration_s + 1.0), s[-1], atol=1e-9)
+
+
+def test_timing_bad_input():
+    Y = np.zeros((3, 6))
+    with pytest.raises(ValueError, match="repeated"):
+        knot_times(Y, 0.04)
+    with pytest.raises(ValueError, match="period_s"):
+        knot_times(np.eye(6)[:2], 0.0)
+    with pytest.raises(ValueError, match="shape"):
+        timing_law(np.eye(6)[:2], np.zeros((3, 4, 2)), np.ones((3, 4)), 0.04)
+
+
+def _scene(rng, n=6):
+    return np.column_stack([rng.uniform(-0.2, 0.2, (n, 2)), rng.uniform(0.5, 1.0, n)])
+
+
+def test_tracking_law_reproduces_the_motion_of_the_trajectory():
+    """With s = s*(t), T_c must be the twist that moves s* at ds*/dt."""
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        p_C = _scene(rng)
+        T_true = rng.normal(size=6) * [0.1, 0.1, 0.1, 0.2, 0.2, 0.2]
+        s_star = project(p_C, K)
+        s_star_dot = (interaction_matrix_pixels(s_star, p_C[:, 2], K) @ T_true).reshape(-1, 2)
+        d_star = 0.6
+        T_c = tracking_law(s_star, s_star, s_star_dot, p_C[:, 2] / d_star, d_star, K, 5.0)
+        np.testing.assert_allclose(T_c, T_true, atol=1e-9)
+
+
+def test_ibvs_law_decreases_the_error_exponentially():
+    rng = np.random.default_rng(3)
+    for law in ("current", "desired", "mean"):
+        p_C = _scene(rng)
+        s_star = project(p_C, K)
+        X = twist_displacement(rng.normal(size=6) * 0.02, 1.0)
+        p_C2 = transform_points(invert_pose(X), p_C)
+        s = project(p_C2, K)
+        T_c = ibvs_law(s, s_star, p_C2[:, 2], p_C[:, 2], K, 2.0, law)
+        dt = 1e-6
+        s_next = project(transform_points(invert_pose(twist_displacement(T_c, dt)), p_C2), K)
+        e, e_next = (s - s_star).ravel(), (s_next - s_star).ravel()
+        # d|e|^2/dt < 0: the error decreases (exactly -2 lambda |e|^2 when e is in range(L)).
+        assert np.dot(e, (e_next - e) / dt) < 0
+
+
+def test_twist_displacement_matches_small_steps():
+    T_c = np.array([0.1, -0.2, 0.05, 0.3, -0.1, 0.4])
+    X = np.eye(4)
+    for _ in range(100):
+        X = X @ twist_displacement(T_c, 1e-2)
+    np.testing.assert_allclose(X, twist_displacement(T_c, 1.0), atol=1e-10)
+
+
+def test_control_bad_input():
+    with pytest.raises(ValueError, match="lambda_per_s"):
+        tracking_law(np.zeros((4, 2)), np.zeros((4, 2)), np.zeros((4, 2)), np.ones(4), 1.0, K, -1)
+    with pytest.raises(ValueError, match="same number"):
+        ibvs_law(np.zeros((4, 2)), np.zeros((3, 2)), np.ones(4), np.ones(3), K, 1.0)
+    with pytest.raises(ValueError, match="law must be"):
+        ibvs_law(np.zeros((4, 2)), np.zeros((4, 2)), np.ones(4), np.ones(4), K, 1.0, "magic")
