@@ -18,7 +18,7 @@ from ivs_drake.core.features import MarkTracker, extract_blobs, match_marks
 SUPERSAMPLE = 8
 SHIFT_BITS = 4
 BACKGROUND, WHITE = 40, 230
-PARAMS = dict(threshold=135, min_area_px=12, max_area_px=2000)
+PARAMS = {"threshold": 135, "min_area_px": 12, "max_area_px": 2000}
 
 
 def render_disks(uv, radius_px, width=320, height=240, noise_sigma=0.0, seed=0):
@@ -38,10 +38,13 @@ def render_disks(uv, radius_px, width=320, height=240, noise_sigma=0.0, seed=0):
 def spread_marks(rng, n, width=320, height=240, spacing_px=30.0, border_px=20.0):
     """n random centres, pairwise at least spacing_px apart, border_px inside the image."""
     uv = []
-    while len(uv) < n:
+    for _ in range(100 * n):
+        if len(uv) == n:
+            break
         p = rng.uniform([border_px, border_px], [width - border_px, height - border_px])
         if all(np.linalg.norm(p - q) >= spacing_px for q in uv):
             uv.append(p)
+    assert len(uv) == n, "spread_marks: no room for that many marks"
     return np.array(uv)
 
 
@@ -58,14 +61,18 @@ def centroid_errors(blob_uv, true_uv):
     return np.linalg.norm(uv - true_uv, axis=1)
 
 
-def test_pixel_convention_disk_centred_on_a_pixel_centre():
-    # A disk centred on the centre of pixel (row 50, column 70) is symmetric about it.
-    image = render_disks([[70.5, 50.5]], 6.0)
-    blobs = extract_blobs(image, **PARAMS)
-    np.testing.assert_allclose(blobs.uv, [[70.5, 50.5]], atol=1e-9)
-    # ...and one centred on a pixel corner lands on that corner.
-    blobs = extract_blobs(render_disks([[70.0, 50.0]], 6.0), **PARAMS)
-    np.testing.assert_allclose(blobs.uv, [[70.0, 50.0]], atol=1e-9)
+def test_pixel_convention_index_plus_half():
+    # A pattern symmetric about pixel (row 50, column 70) has its centroid at that pixel's
+    # centre (u, v) = (70.5, 50.5); a 2x2 block of rows 49-50, columns 69-70 at their shared
+    # corner (70, 50).
+    image = np.full((120, 160), BACKGROUND, np.uint8)
+    image[49:52, 69:72] = [[90, 150, 90], [150, 230, 150], [90, 150, 90]]
+    np.testing.assert_allclose(extract_blobs(image, **PARAMS | {"min_area_px": 1}).uv,
+                               [[70.5, 50.5]], atol=1e-9)
+    image = np.full((120, 160), BACKGROUND, np.uint8)
+    image[49:51, 69:71] = 230
+    np.testing.assert_allclose(extract_blobs(image, **PARAMS | {"min_area_px": 1}).uv,
+                               [[70.0, 50.0]], atol=1e-9)
 
 
 @pytest.mark.parametrize("noise_sigma", [0.0, 3.0])
@@ -110,7 +117,7 @@ def test_small_noise_blobs_and_large_regions_are_ignored():
     image[noise] = 255
     image[200:240, 0:60] = 255  # a large bright area (2400 px > max_area_px)
     blobs = extract_blobs(image, **PARAMS)
-    uv, found = match_marks(blobs.uv, true_uv, gate_px=1.0)
+    _, found = match_marks(blobs.uv, true_uv, gate_px=1.0)
     # Specks that fell on a disk only brighten it; only specks off the disks could be blobs.
     assert found.all() and len(blobs) == 6
     assert np.all(blobs.area_px >= PARAMS["min_area_px"])
@@ -172,7 +179,7 @@ def test_assignment_maximizes_pairs_inside_the_gate():
 def accelerating_track(n_frames, accel_px=2.5):
     """Marks moving with a growing displacement per frame: k * accel_px along a direction."""
     rng = np.random.default_rng(6)
-    start = spread_marks(rng, 6, spacing_px=60.0, border_px=80.0)
+    start = spread_marks(rng, 6, width=640, height=480, spacing_px=60.0, border_px=80.0)
     direction = np.array([0.8, 0.6])
     steps = accel_px * np.arange(n_frames)
     offsets = np.cumsum(steps)[:, None] * direction
@@ -224,7 +231,7 @@ def test_timing_640x480(capsys):
     times = []
     for _ in range(60):
         start = time.perf_counter()
-        uv, found = match_marks(extract_blobs(rgb, **PARAMS).uv, true_uv, gate_px=5.0)
+        _, found = match_marks(extract_blobs(rgb, **PARAMS).uv, true_uv, gate_px=5.0)
         times.append(time.perf_counter() - start)
     assert found.all()
     with capsys.disabled():
@@ -238,7 +245,7 @@ def test_bad_input_raises():
         extract_blobs(image.astype(float), **PARAMS)
     with pytest.raises(ValueError, match="shape"):
         extract_blobs(np.zeros((10, 10, 2), np.uint8), **PARAMS)
-    with pytest.raises(ValueError, match="numpy array"):
+    with pytest.raises(ValueError, match="dtype uint8"):
         extract_blobs([[0, 1]], **PARAMS)
     with pytest.raises(ValueError, match="threshold"):
         extract_blobs(image, threshold=300, min_area_px=1, max_area_px=10)

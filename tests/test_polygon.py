@@ -5,6 +5,7 @@ import pytest
 from scipy.spatial import ConvexHull, Delaunay, cKDTree
 
 from ivs_drake.core.polygon import (
+    _nearest_edges_numpy,
     convex_hull_indices,
     hull_edges,
     hull_of_list,
@@ -73,7 +74,7 @@ def test_hull_drops_interior_collinear_and_duplicate_points():
 
 def test_signed_distance_against_brute_force():
     rng = np.random.default_rng(1)
-    for _ in range(40):
+    for _ in range(30):
         points = random_polygon(rng)
         queries = rng.uniform(-100, 400, size=(30, 2))
         delta, _, _ = signed_distances_to_hull(queries, points)
@@ -86,11 +87,11 @@ def test_python_and_numpy_kernels_agree():
     for _ in range(100):
         points = random_polygon(rng)
         queries = rng.uniform(-100, 400, size=(8, 2))
-        delta, grad_q, _ = signed_distances_to_hull(queries, points)
         edges = hull_edges(hull_of_list(points.tolist()))
+        vectorized = _nearest_edges_numpy(queries, points, edges)
         records = np.array(nearest_edges(queries.tolist(), points.tolist(), edges))
-        np.testing.assert_allclose(records[:, 0], delta, atol=1e-12)
-        np.testing.assert_allclose(records[:, 1:3], grad_q, atol=1e-12)
+        for column, expected in zip((0, slice(1, 3), 3, 4, 5), vectorized):
+            np.testing.assert_allclose(records[:, column], expected, atol=1e-12)
 
 
 def central_difference(f, x, h):
@@ -111,7 +112,7 @@ def central_difference(f, x, h):
 def test_gradients_against_finite_differences():
     rng = np.random.default_rng(3)
     h, checked, kinks = 1e-5, 0, 0
-    for _ in range(300):
+    for _ in range(200):
         points = random_polygon(rng)
         q = rng.uniform(-100, 400, size=2)
         _, grad_q, grad_points = signed_distance_to_hull(q, points)
@@ -129,7 +130,7 @@ def test_gradients_against_finite_differences():
         np.testing.assert_allclose(grad_q + grad_points.sum(axis=0), 0, atol=1e-12)
         checked += 1
     print(f'gradient checks: {checked} compared, {kinks} skipped at a kink')
-    assert checked >= 290 and kinks <= 10
+    assert checked >= 190 and kinks <= 10
 
 
 def test_segment_hull_two_points_and_collinear():

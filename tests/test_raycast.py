@@ -152,6 +152,12 @@ def test_plate_around_points_grows_by_the_margin():
     np.testing.assert_allclose(plate.vertices[:, 2], 1.0)
     np.testing.assert_allclose(plate.normal, [0, 0, -1])
     assert plate.offset == pytest.approx(-1.0)
+    with pytest.raises(ValueError, match="one side"):
+        plate_around_points("G", points, [1, 0, 0], 0.1)
+    with pytest.raises(ValueError, match="off their plane"):
+        plate_around_points("G", points + [[0, 0, 0.01], [0] * 3, [0] * 3, [0] * 3], [0, 0, 1], 0)
+    with pytest.raises(ValueError, match="grow_m"):
+        plate_around_points("G", points, [0, 0, 1], -0.1)
 
 
 def test_plate_orders_vertices_counter_clockwise_about_normal():

@@ -14,17 +14,20 @@ All ``uv`` arrays here are in that convention, the one of :mod:`ivs_drake.core.c
 the projection of a point at pixel *index* K X / Z - 0.5 (DRAKE_NOTES.md); so with the Drake
 camera built with cx = W/2, cy = H/2, ``uv`` = K X / Z with the same K: the vision code then
 uses K unchanged, with u0 = W/2, v0 = H/2. (With the index convention instead, the vision
-intrinsics would be cx - 0.5, cy - 0.5; here the +0.5 goes on the centroid.)
+intrinsics would be cx - 0.5, cy - 0.5; here the +0.5 goes on the centroid.) Measured on
+RgbdSensor renderings of thin disks facing the camera (tests/test_arm_model.py): centroid - K X / Z
+within 0.08 px, mean offset below 0.03 px. Beware: Drake's CameraInfo(width, height, fov_y) sets
+cx = W/2 - 0.5, cy = H/2 - 0.5; build it with explicit cx = W/2, cy = H/2.
 
 Centroid. Each connected region (8-connected pixels strictly above ``threshold``) is grown by
 one pixel, to include its partly covered edge pixels below the threshold, and its centre of
 gravity is weighted by the grey level above the local background: sum(w u) / sum(w) with
 w = max(g - b, 0), b the mean grey level of the pixels around the region (within 2 px of its
 bounding box) that are neither above the threshold nor in the grown region. On anti-aliased
-synthetic disks (radius 3-10 px) this was within 0.013 px of the true centre (0.022 px with
-grey-level noise sigma 3), against 0.20 px for the plain binary centroid of the thresholded
-region and 0.15 px for grey-level weights over the thresholded region alone: so it is the one
-kept (tests/test_features.py prints the comparison). Shading across a mark would pull it
+synthetic disks (radius 3-10 px, 220 disks) this was within 0.017 px of the true centre
+(0.025 px with grey-level noise sigma 3), against 0.27 px (0.20 px) for the plain binary
+centroid of the thresholded region, and 0.15 px for grey-level weights over the thresholded
+region alone: so it is the one kept (tests/test_features.py prints the comparison). Shading across a mark would pull it
 towards the mark's bright side (under directional lights a flat disk is evenly lit). Regions
 are found by their external contours (a region inside a hole of another one is ignored).
 
@@ -71,8 +74,7 @@ class Blobs:
 
 def to_gray(image) -> np.ndarray:
     """(H, W) uint8 grey image from an (H, W) grey, (H, W, 3) RGB or (H, W, 4) RGBA uint8 array."""
-    if not isinstance(image, np.ndarray):
-        raise ValueError(f"image must be a numpy array, got {type(image).__name__}")
+    image = np.asarray(image)
     if image.dtype != np.uint8:
         raise ValueError(f"image must have dtype uint8, got {image.dtype}")
     if image.ndim == 2:

@@ -92,16 +92,26 @@ def signed_distance_to_hull(q, points):
     return float(delta[0]), grad_q[0], grad_points[0]
 
 
+# Below this many (query, edge) pairs plain Python beats numpy's per-call overhead (7 queries
+# x 4 edges: 33 us against 99 us, measured); above it the vectorized kernel wins.
+_PYTHON_KERNEL_MAX_PAIRS = 64
+
+
 def signed_distances_to_hull(q, points):
     """Batch form of :func:`signed_distance_to_hull`: k points q (k, 2) against one hull.
 
-    Vectorized over the (query, edge) pairs. Returns delta (k,), grad_q (k, 2) and
+    Vectorized over the (query, edge) pairs for large batches. Returns delta (k,), grad_q (k, 2) and
     grad_points (k, m, 2).
     """
     q = as_points(q, "q")
     points = as_points(points, "points", min_count=2)
     edges = hull_edges(hull_of_list(points.tolist()))
-    delta, grad_q, index_a, index_b, t = _nearest_edges_numpy(q, points, edges)
+    if q.shape[0] * len(edges) <= _PYTHON_KERNEL_MAX_PAIRS:
+        table = np.array(nearest_edges(q.tolist(), points.tolist(), edges))
+        delta, grad_q, t = table[:, 0], table[:, 1:3], table[:, 5]
+        index_a, index_b = table[:, 3].astype(np.intp), table[:, 4].astype(np.intp)
+    else:
+        delta, grad_q, index_a, index_b, t = _nearest_edges_numpy(q, points, edges)
     rows = np.arange(q.shape[0])
     grad_points = np.zeros((q.shape[0], points.shape[0], 2))
     grad_points[rows, index_a] = -(1.0 - t)[:, None] * grad_q

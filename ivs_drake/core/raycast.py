@@ -102,8 +102,9 @@ def plate_around_points(name: str, p_FP, normal, grow_m: float, planarity_tol_m:
     The points (e.g. the marks of one part) are projected on their best-fit plane; each
     edge of their hull is moved outward by grow_m (>= 0) and consecutive edges are
     intersected, so every point of the hull is at least grow_m inside the plate.
-    ``normal`` (3,) chooses the front face, as in :class:`Plate`; planarity_tol_m is the
-    largest distance allowed from a point to the fitted plane.
+    ``normal`` (3,) chooses the front face: any vector on its side, e.g. from the points
+    toward a camera that sees them (the plate's normal is that of the fitted plane).
+    planarity_tol_m is the largest distance allowed from a point to the fitted plane.
     """
     p_FP = as_points(p_FP, "p_FP", dim=3, min_count=3)
     normal = as_finite_array(normal, "normal", (3,))
@@ -114,7 +115,10 @@ def plate_around_points(name: str, p_FP, normal, grow_m: float, planarity_tol_m:
     off_plane = np.abs((p_FP - centroid) @ fit_normal).max()
     if off_plane > planarity_tol_m:
         raise ValueError(f"p_FP: points are {off_plane:.3g} m off their plane (> tolerance)")
-    if fit_normal @ normal < 0:
+    side = fit_normal @ normal
+    if abs(side) <= 1e-9 * np.linalg.norm(normal) or not np.any(normal):
+        raise ValueError("normal must point to one side of the points' plane (not lie in it)")
+    if side < 0:
         fit_normal = -fit_normal
     axes = np.column_stack([axis_1, np.cross(fit_normal, axis_1)])
     in_plane = (p_FP - centroid) @ axes

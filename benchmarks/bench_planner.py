@@ -1,0 +1,44 @@
+"""Planner cost on the built-in `paper` scenario (issue: planner and timing law).
+
+Prints, from one run, the time of each plan (attraction only, visibility, both) and per
+planning step, and the ratio of the Fig. 7 plan's time to one video period (target <= 1:
+the whole plan within 40 ms, so that it could be re-planned every frame).
+
+    python benchmarks/bench_planner.py [--repeat N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from ivs_drake.core.reconstruction import reconstruct
+from ivs_drake.planning import planner_params
+from ivs_drake.core.planner import plan_path
+from ivs_drake.scenario import load_scenario
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5, help="plans per case (best is kept)")
+    args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error("--repeat must be >= 1")
+    scenario = load_scenario("paper")
+    K = scenario.camera.intrinsics().K
+    period_s = scenario.camera.period_s
+    start = time.perf_counter()
+    recon = reconstruct(scenario.desired_image(), scenario.initial_image(), K,
+                        plane_idx=scenario.reference_indices())
+    print(f"reconstruction (with refinement): {1e3 * (time.perf_counter() - start):.1f} ms")
+    for potentials in ("none", "visibility", "both"):
+        params = planner_params(scenario, potentials)
+        best = min((plan_path(recon, K, params) for _ in range(args.repeat)),
+                   key=lambda plan: plan.time_s)
+        print(f"plan {potentials:<10} {best.status:<10} {best.iterations:4d} steps "
+              f"{1e3 * best.time_s:7.1f} ms  {1e6 * best.time_s / best.iterations:6.0f} us/step  "
+              f"plan / video period = {best.time_s / period_s:5.2f}")
+
+
+if __name__ == "__main__":
+    main()
