@@ -21,12 +21,9 @@ from .core.raycast import Plate, hidden_marks
 from .core.rotation import rotation_from_thetau
 from .planning import PlannedTask, plan_task
 from .scenario import Scenario
+from .supervisor import RUN_STATUSES, Supervisor, rms_error_px  # noqa: F401 (re-exported)
 
 CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
-
-# Outcomes of a run; "converged" is success, every other one a failure.
-RUN_STATUSES = ("converged", "fov_exit", "occluded", "feature_lost", "local_minimum",
-                "unreachable", "joint_limit", "diverged", "timeout")
 
 
 @dataclass
@@ -74,7 +71,7 @@ class RunResult:
     @property
     def final_error_px(self) -> float:
         """RMS over the marks of |s - s*| in the last frame."""
-        return _rms(self.log["s"][-1] - self.log["s_star"][-1]) if len(self.log["s"]) else np.nan
+        return rms_error_px(self.log["s"][-1], self.log["s_star"][-1]) if len(self.log["s"]) else np.nan
 
     @property
     def max_tracking_error_px(self) -> float:
@@ -159,7 +156,7 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
                          time.perf_counter() - start)
 
     if hidden0.any():
-        return finish("occluded", f"marks {_ids(scenario, hidden0)} hidden in the initial image")
+        return finish("occluded", f"marks {_mark_ids(hidden0)} hidden in the initial image")
     task = None
     if controller == "planned":
         task = plan_task(scenario, s_star, s_initial, potentials)
@@ -173,37 +170,31 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
     ctrl, T = scenario.control, scenario.camera.period_s
     K, d_star_est = camera.K, scenario.d_star_estimate_m
     duration = task.trajectory.duration_s if task else 0.0
-    distance0 = np.linalg.norm(X_TC[:3, 3])
-    held_s = 0.0
-    for frame in range(int(np.ceil((duration + ctrl.timeout_s) / T)) + 1):
+    supervisor = Supervisor(s_star, duration, ctrl.converged_error_px, ctrl.converged_hold_s,
+                            ctrl.timeout_s, ctrl.divergence_factor * np.linalg.norm(X_TC[:3, 3]),
+                            T)
+    for frame in range(int(np.ceil((duration + ctrl.timeout_s) / T)) + 2):
         t = frame * T
         s, Z, hidden = camera.observe(X_TC)
         if s is None:
             return finish("diverged", f"t = {t:.2f} s: a mark is behind the camera", task)
+        margins = border_margin(s, *camera.size)
         s_ref = task.trajectory.s_star(t) if task else s_star
         log.t_s.append(t)
         log.s.append(s)
         log.s_star.append(s_ref)
         log.p_TC.append(X_TC[:3, 3].copy())
         log.hidden.append(hidden)
-        log.border_margin_px.append(border_margin(s, *camera.size).min())
+        log.border_margin_px.append(margins.min())
         log.occlusion_distance_px.append(occlusion_distances(s, camera.pairs, camera.parts))
         log.view_angle_deg.append(camera.view_angle_deg(X_TC))
-        if log.border_margin_px[-1] < 0:
-            log.T_c.append(np.zeros(6))
-            return finish("fov_exit", f"t = {t:.2f} s: a mark left the image", task)
-        if hidden.any():
-            log.T_c.append(np.zeros(6))
-            return finish("occluded", f"t = {t:.2f} s: marks {_ids(scenario, hidden)} hidden",
-                          task)
-        if t >= duration and _rms(s - s_star) < ctrl.converged_error_px:
-            held_s += T
-            if held_s >= ctrl.converged_hold_s:
-                log.T_c.append(np.zeros(6))
-                return finish("converged", f"t = {t:.2f} s: error {_rms(s - s_star):.3f} px "
-                              "RMS", task)
-        else:
-            held_s = 0.0
+        # The ideal extractor finds every mark that is inside the image and not hidden.
+        found = (margins >= 0) & ~hidden
+        status, message = supervisor.check(t, s, found, margins, hidden,
+                                           np.linalg.norm(X_TC[:3, 3]))
+        if status is not None:
+            log.T_c.append(np.zeros(6))  # safe stop
+            return finish(status, message, task)
         if task:
             T_c = tracking_law(s, s_ref, task.trajectory.s_star_dot(t),
                                task.trajectory.rho_star(t), d_star_est, K, ctrl.lambda_per_s)
@@ -212,14 +203,9 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
                            controller.removeprefix("ibvs-"))
         log.T_c.append(T_c)
         X_TC = X_TC @ twist_displacement(T_c, T)
-        if np.linalg.norm(X_TC[:3, 3]) > ctrl.divergence_factor * distance0:
-            return finish("diverged", f"t = {t:.2f} s: the camera ran away", task)
-    return finish("timeout", f"not converged {ctrl.timeout_s} s after the end of the path", task)
+    raise AssertionError("the supervisor ends every run before the frame budget")
 
 
-def _rms(e) -> float:
-    return float(np.sqrt(np.mean(np.sum(np.asarray(e) ** 2, axis=-1))))
-
-
-def _ids(scenario: Scenario, mask) -> list[int]:
-    return [i for i, hidden in zip(scenario.mark_ids(), mask) if hidden]
+def _mark_ids(mask) -> list[int]:
+    """1-based mark numbers (the paper's) of a boolean mask."""
+    return [int(i) + 1 for i in np.flatnonzero(mask)]

@@ -119,6 +119,9 @@ class Target:
                     raise FieldError(("parts", i, "marks", j, "id"), f"duplicate mark id {mark.id}")
                 seen.add(mark.id)
             self._check_part(i, part)
+        if seen != set(range(1, len(seen) + 1)):
+            raise FieldError("parts", f"mark ids must be 1..{len(seen)} (the paper's numbering), "
+                             f"got {sorted(seen)}")
         n_ref = len(self.parts[names.index(self.reference_part)].marks)
         if n_ref < 3 or (n_ref == 3 and len(seen) < 8):
             raise FieldError("reference_part", "needs >= 4 marks, or 3 and >= 5 others (sec. 3.1)")

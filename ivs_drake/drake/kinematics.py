@@ -1,0 +1,278 @@
+"""Arm kinematics for the servo loop: camera Jacobian, joint velocities, IK, joint paths.
+
+METHOD.md sec. 7: the camera twist T_c = [v; w] (linear then angular velocity of the camera
+frame C relative to the world, both expressed in C) is mapped to joint velocities with a
+damped pseudo-inverse of the camera Jacobian J_C(q), scaled to the velocity limits, with
+the joint limits kept. METHOD.md sec. 5 ("Joint space"): a planned camera path X_WC_k is
+mapped to a joint path by inverse kinematics and checked against the joint limits.
+
+Drake orders spatial vectors [w; v]; the paper (and ViSP) [v; w]. The conversion is done in
+:func:`drake_to_paper_twist` / :func:`paper_to_drake_twist` and nowhere else.
+
+``joint_velocities`` and ``damped_pseudoinverse_solve`` are pure numpy (no plant needed).
+
+Example::
+
+    J = camera_jacobian(plant, ctx, frame_C)                  # (6, n_q), rows [v; w] in C
+    qdot, info = joint_velocities(J, T_c, q, damping=0.05, sigma_threshold=0.05,
+                                  qdot_max=qd_max, q_min=lo, q_max=hi,
+                                  limit_margin_rad=0.1, dt_s=0.04)
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from ..core._checks import as_finite_array
+
+PATH_STATUSES = ("ok", "unreachable", "joint_limit")
+
+
+def drake_to_paper_twist(V):
+    """[w; v] (Drake's spatial-vector order) -> [v; w] (the paper's T_c order).
+
+    V: (6,) vector or (6, k) matrix whose rows are in Drake's order (e.g. a Jacobian).
+    """
+    V = np.asarray(V, dtype=float)
+    if V.shape[:1] != (6,):
+        raise ValueError(f"V must have 6 rows, got shape {V.shape}")
+    return np.concatenate([V[3:], V[:3]])
+
+
+def paper_to_drake_twist(T_c):
+    """[v; w] (the paper's order) -> [w; v] (Drake's). Inverse of drake_to_paper_twist."""
+    T_c = np.asarray(T_c, dtype=float)
+    if T_c.shape[:1] != (6,):
+        raise ValueError(f"T_c must have 6 rows, got shape {T_c.shape}")
+    return np.concatenate([T_c[3:], T_c[:3]])
+
+
+def camera_pose(plant, plant_context, frame_C) -> np.ndarray:
+    """X_WC (4, 4): pose of frame_C in the world at the context's positions."""
+    return plant.CalcRelativeTransform(plant_context, plant.world_frame(), frame_C).GetAsMatrix4()
+
+
+def camera_jacobian(plant, plant_context, frame_C) -> np.ndarray:
+    """J_C (6, n_q) with T_c = J_C qdot, T_c = [v; w] of frame_C in the world, expressed in C.
+
+    v is the velocity of C's origin. Taken with respect to qdot (for the arm's revolute
+    joints qdot = v); n_q = plant.num_positions().
+    """
+    J_drake = plant.CalcJacobianSpatialVelocity(
+        plant_context, JacobianWrtVariable.kQDot, frame_C, np.zeros(3),
+        plant.world_frame(), frame_C)
+    return drake_to_paper_twist(J_drake)
+
+
+def damped_pseudoinverse_solve(J, T, *, damping, sigma_threshold):
+    """x = J^T (J J^T + mu^2 I)^-1 T, the damped least-squares solution of J x = T.
+
+    Damping rule (Nakamura-Hanafusa / Chiaverini style, grown only near singularities):
+    mu^2 = damping^2 * max(0, 1 - (sigma_min / sigma_threshold)^2), sigma_min the smallest
+    singular value of J (m, n) among its min(m, n) ones. Far from a singularity
+    (sigma_min >= sigma_threshold) mu = 0 and x is the exact (pseudo-)inverse solution; at a
+    singularity mu = damping and |x| <= |T| / (2 damping).
+
+    Returns (x (n,), sigma_min, mu).
+    """
+    if not damping > 0 or not sigma_threshold > 0:
+        raise ValueError(f"damping and sigma_threshold must be > 0, got {damping}, "
+                         f"{sigma_threshold}")
+    U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
+    sigma_min = float(sigma.min())
+    mu2 = damping**2 * max(0.0, 1.0 - (sigma_min / sigma_threshold) ** 2)
+    # V diag(sigma / (sigma^2 + mu^2)) U^T == J^T (J J^T + mu^2 I)^-1, stable at sigma = 0.
+    denom = sigma**2 + mu2
+    gain = np.divide(sigma, denom, out=np.zeros_like(sigma), where=denom > 0)
+    return Vt.T @ (gain * (U.T @ T)), sigma_min, float(np.sqrt(mu2))
+
+
+def joint_velocities(J, T_c, q, *, damping, sigma_threshold, qdot_max, q_min, q_max,
+                     limit_margin_rad, dt_s):
+    """Joint velocities qdot (n,) realizing the camera twist T_c (6,) = [v; w] in C (sec. 7).
+
+    1. Damped least squares (see :func:`damped_pseudoinverse_solve`; damping,
+       sigma_threshold are its parameters) of J (6, n) qdot = T_c.
+    2. Joint limits, margin: a joint with q_i <= q_min_i + limit_margin_rad and qdot_i < 0
+       (or q_i >= q_max_i - limit_margin_rad and qdot_i > 0) is stopped: its column of J is
+       removed and step 1 is redone with the other joints (repeated until no new joint stops).
+    3. Velocity limits: qdot is scaled uniformly by s_v = min(1, min_i qdot_max_i / |qdot_i|),
+       so |qdot_i| <= qdot_max_i with the direction kept.
+    4. Joint limits, step: qdot is scaled uniformly again by s_q <= 1 so that q + qdot dt_s
+       stays inside [q_min, q_max] (direction kept; a joint already outside its limits may
+       only move back toward them).
+
+    Returns (qdot, info), info a dict: "scale" = s_v s_q, "velocity_scale" s_v, "step_scale"
+    s_q, "sigma_min" of the full J, "damping" mu used in the final solve, "limit_hit" (n,) bool
+    (joint stopped at its margin, or the joint that set s_q < 1), "stopped" (n,) bool.
+    """
+    J = as_finite_array(J, "J", (6, None))
+    n = J.shape[1]
+    T_c = as_finite_array(T_c, "T_c", (6,))
+    q = as_finite_array(q, "q", (n,))
+    qdot_max = as_finite_array(qdot_max, "qdot_max", (n,))
+    q_min, q_max = as_finite_array(q_min, "q_min", (n,)), as_finite_array(q_max, "q_max", (n,))
+    if np.any(qdot_max <= 0):
+        raise ValueError("qdot_max must be > 0 for every joint")
+    if np.any(q_min >= q_max):
+        raise ValueError("q_min must be < q_max for every joint")
+    if not limit_margin_rad >= 0 or not dt_s > 0:
+        raise ValueError(f"need limit_margin_rad >= 0 and dt_s > 0, got {limit_margin_rad}, "
+                         f"{dt_s}")
+    stopped = np.zeros(n, dtype=bool)
+    qdot, sigma_min, mu = damped_pseudoinverse_solve(
+        J, T_c, damping=damping, sigma_threshold=sigma_threshold)
+    low, high = q <= q_min + limit_margin_rad, q >= q_max - limit_margin_rad
+    for _ in range(n):
+        blocked = ~stopped & ((low & (qdot < 0)) | (high & (qdot > 0)))
+        if not blocked.any():
+            break
+        stopped |= blocked
+        qdot = np.zeros(n)
+        if not stopped.all():
+            free = ~stopped
+            qdot[free], _, mu = damped_pseudoinverse_solve(
+                J[:, free], T_c, damping=damping, sigma_threshold=sigma_threshold)
+    speed = np.abs(qdot)
+    s_v = float(min(1.0, np.min(np.divide(qdot_max, speed, out=np.full(n, np.inf),
+                                          where=speed > 0))))
+    qdot = s_v * qdot
+    step = qdot * dt_s
+    room = np.where(step > 0, q_max - q, q_min - q)  # signed room toward the motion
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(step != 0, np.maximum(room / step, 0.0), np.inf)
+    s_q = float(min(1.0, ratio.min()))
+    qdot = s_q * qdot
+    limit_hit = stopped | ((ratio <= s_q) & (s_q < 1.0))
+    info = {"scale": s_v * s_q, "velocity_scale": s_v, "step_scale": s_q,
+            "sigma_min": sigma_min, "damping": mu, "limit_hit": limit_hit, "stopped": stopped}
+    return qdot, info
+
+
+def _limits(plant, q_min, q_max) -> tuple[np.ndarray, np.ndarray]:
+    """Position limits (n_q,) x 2: the given ones (+-inf allowed, NaN not) or the plant's."""
+    n = plant.num_positions()
+    lo = plant.GetPositionLowerLimits() if q_min is None else np.asarray(q_min, dtype=float)
+    hi = plant.GetPositionUpperLimits() if q_max is None else np.asarray(q_max, dtype=float)
+    for name, value in (("q_min", lo), ("q_max", hi)):
+        if value.shape != (n,) or np.isnan(value).any():
+            raise ValueError(f"{name} must be ({n},) without NaN, got shape {value.shape}")
+    if np.any(lo >= hi):
+        raise ValueError("q_min must be < q_max for every joint")
+    return lo, hi
+
+
+class PoseError(NamedTuple):
+    """Residual of an IK solve: position (m), rotation angle (rad), iterations used."""
+
+    position_m: float
+    rotation_rad: float
+    iterations: int
+
+
+def _pose_error_C(X_WC: RigidTransform, X_WCd: RigidTransform) -> np.ndarray:
+    """e (6,) = [p_CCd; theta*u(R_CCd)] in C: the twist direction toward the desired pose."""
+    X_CCd = X_WC.InvertAndCompose(X_WCd)
+    angle_axis = X_CCd.rotation().ToAngleAxis()
+    return np.concatenate([X_CCd.translation(), angle_axis.angle() * angle_axis.axis()])
+
+
+def _as_rigid_transform(X, name: str) -> RigidTransform:
+    if isinstance(X, RigidTransform):
+        return X
+    X = as_finite_array(X, name, (4, 4))
+    R = X[:3, :3]
+    if (np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) <= 0
+            or np.any(X[3] != [0.0, 0.0, 0.0, 1.0])):
+        raise ValueError(f"{name} is not a rigid transform (rotation block not orthonormal "
+                         "with det +1, or last row not [0, 0, 0, 1])")
+    return RigidTransform(X)
+
+
+def solve_ik(plant, plant_context, frame_C, X_WC_desired, q_seed, *, tol_m, tol_rad,
+             max_iters, q_min=None, q_max=None, damping=1e-2, sigma_threshold=1e-2,
+             max_step_rad=0.5):
+    """Joint positions q putting frame_C at X_WC_desired (4x4 or RigidTransform).
+
+    Damped Newton iterations on the 6D pose error e = [p_CCd; theta*u(R_CCd)] (in C):
+    q += clip(DLS(J_C, e)), the step scaled uniformly to at most max_step_rad per joint
+    (damping, sigma_threshold: see damped_pseudoinverse_solve), q clamped to [q_min, q_max]
+    (default: the plant's position limits) after every step. Deterministic. Leaves the
+    context's positions at the returned q.
+
+    Returns (q (n_q,), ok, PoseError): ok when |p_CCd| <= tol_m and |theta| <= tol_rad.
+    """
+    X_d = _as_rigid_transform(X_WC_desired, "X_WC_desired")
+    n = plant.num_positions()
+    q = as_finite_array(q_seed, "q_seed", (n,)).copy()
+    lo, hi = _limits(plant, q_min, q_max)
+    q = np.clip(q, lo, hi)
+    for it in range(max_iters + 1):
+        plant.SetPositions(plant_context, q)
+        X_WC = plant.CalcRelativeTransform(plant_context, plant.world_frame(), frame_C)
+        e = _pose_error_C(X_WC, X_d)
+        err_m, err_rad = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+        if err_m <= tol_m and err_rad <= tol_rad:
+            return q, True, PoseError(err_m, err_rad, it)
+        if it == max_iters:
+            break
+        J = camera_jacobian(plant, plant_context, frame_C)
+        dq, _, _ = damped_pseudoinverse_solve(J, e, damping=damping,
+                                              sigma_threshold=sigma_threshold)
+        biggest = np.abs(dq).max()
+        if biggest > max_step_rad:
+            dq *= max_step_rad / biggest
+        q = np.clip(q + dq, lo, hi)
+    return q, False, PoseError(err_m, err_rad, max_iters)
+
+
+def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_rad, max_iters,
+               limit_margin_rad, max_joint_step_rad, q_min=None, q_max=None):
+    """Joint path q_path (N, n_q) following the camera poses X_WC_path (N, 4, 4) (sec. 5).
+
+    Each pose is solved by solve_ik (limits [q_min, q_max], default the plant's), seeded
+    with the previous solution (q_start for the first pose). Status, at the first failure:
+      "unreachable": a pose not reached within (tol_m, tol_rad) even without joint limits,
+          or a jump max_i |q_k,i - q_k-1,i| > max_joint_step_rad (a branch switch);
+      "joint_limit": a pose reached only by crossing a limit, or a joint within
+          limit_margin_rad of a limit;
+      "ok" otherwise. On failure q_path holds the poses solved before it (fewer than N rows).
+
+    Returns (q_path, status, message).
+    """
+    X_path = as_finite_array(X_WC_path, "X_WC_path", (None, 4, 4))
+    n = plant.num_positions()
+    lo, hi = _limits(plant, q_min, q_max)
+    q_prev = as_finite_array(q_start, "q_start", (n,))
+    opts = {"tol_m": tol_m, "tol_rad": tol_rad, "max_iters": max_iters}
+    q_path = []
+    for k, X_WC in enumerate(X_path):
+        q, ok, err = solve_ik(plant, plant_context, frame_C, X_WC, q_prev, q_min=lo, q_max=hi,
+                              **opts)
+        if not ok:
+            _, free_ok, _ = solve_ik(plant, plant_context, frame_C, X_WC, q_prev,
+                                     q_min=np.full(n, -np.inf), q_max=np.full(n, np.inf), **opts)
+            if free_ok:
+                return np.array(q_path), "joint_limit", f"pose {k}: reachable only beyond the joint limits"
+            return (np.array(q_path), "unreachable",
+                    f"pose {k}: not reached (error {err.position_m:.3g} m, "
+                    f"{err.rotation_rad:.3g} rad after {err.iterations} iterations)")
+        jump = np.abs(q - q_prev)
+        if jump.max() > max_joint_step_rad:
+            i = int(jump.argmax())
+            return (np.array(q_path), "unreachable",
+                    f"pose {k}: joint {i} jumps {jump[i]:.3g} rad > {max_joint_step_rad} "
+                    "(branch switch)")
+        margin = np.minimum(q - lo, hi - q)
+        if margin.min() < limit_margin_rad:
+            i = int(margin.argmin())
+            return (np.array(q_path), "joint_limit",
+                    f"pose {k}: joint {i} at q = {q[i]:.4g} rad is {margin[i]:.3g} rad from its "
+                    f"limit [{lo[i]:.4g}, {hi[i]:.4g}] (margin {limit_margin_rad})")
+        q_path.append(q)
+        q_prev = q
+    return np.array(q_path), "ok", f"{len(q_path)} poses reached"
