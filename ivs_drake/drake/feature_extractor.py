@@ -11,7 +11,8 @@ state: the frame taken at t_k is matched with the prediction from the frames bef
 The computation is cached, so the image is rendered and processed once per frame. An
 unrestricted update, at initialization and then every ``period_s`` from t = 0 (the video
 rate), commits that frame's tracker to the state; a system sampling the features at t_k
-(a zero-order hold, the planner's initialization) sees the frame of t_k. The
+(a zero-order hold, the planner's initialization) sees the frame of t_k. Between frames
+the outputs hold the last committed frame (a sampled camera). The
 initialization event and the periodic event at t = 0 see the same frame: the second is
 skipped (a frame is committed once per distinct time).
 
@@ -130,9 +131,10 @@ class FeatureExtractor(LeafSystem):
 
     # --- event and outputs ---
     def _calc_measurement(self, context, output):
-        previous = self.extractor_state(context)
-        if context.get_time() == previous.time_s:  # this frame is already committed
-            output.set_value(previous)
+        previous, t = self.extractor_state(context), context.get_time()
+        committed = not np.isnan(previous.time_s)
+        if t == previous.time_s or (committed and not self._is_frame_time(t)):
+            output.set_value(previous)  # this frame is committed, or between frames: held
             return
         image = self._image_port.Eval(context)
         blobs = extract_blobs(image.data, threshold=self._threshold,
@@ -141,6 +143,11 @@ class FeatureExtractor(LeafSystem):
         tracker = copy.deepcopy(previous.tracker)
         tracker.update(uv)
         output.set_value(ExtractorState(tracker, blobs, float(context.get_time())))
+
+    def _is_frame_time(self, t: float) -> bool:
+        """t = k period_s for an integer k (the camera's sampling instants)."""
+        k = round(t / self._period_s)
+        return abs(t - k * self._period_s) <= 1e-12 * max(1.0, abs(t))
 
     def _commit_frame(self, context, state):
         state.get_mutable_abstract_state(int(self._state_index)).set_value(

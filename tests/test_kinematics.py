@@ -1,0 +1,273 @@
+"""Camera Jacobian, joint velocities, IK and joint paths of ivs_drake.drake.kinematics.
+
+Ground truth: central finite differences of the plant's forward kinematics, constructed
+matrices with known singular values, known joint configurations (IK round trips).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pydrake.multibody.plant import MultibodyPlant
+
+from ivs_drake.drake.arm import add_arm, camera_frame
+from ivs_drake.drake.kinematics import (
+    camera_jacobian,
+    camera_pose,
+    damped_pseudoinverse_solve,
+    drake_to_paper_twist,
+    joint_path,
+    joint_velocities,
+    paper_to_drake_twist,
+    solve_ik,
+)
+from ivs_drake.drake.placement import _segment_distance, clearances, elbow_height
+
+IK = {"tol_m": 1e-9, "tol_rad": 1e-9, "max_iters": 50}
+N_Q = 6
+
+
+@pytest.fixture(scope="module")
+def arm():
+    plant = MultibodyPlant(time_step=0.0)
+    model = add_arm(plant)
+    plant.Finalize()
+    return plant, plant.CreateDefaultContext(), camera_frame(plant, model)
+
+
+def fk(arm, q) -> np.ndarray:
+    plant, ctx, frame_C = arm
+    plant.SetPositions(ctx, q)
+    return camera_pose(plant, ctx, frame_C)
+
+
+def pose_error(X_a, X_b) -> tuple[float, float]:
+    """(translation distance, rotation angle) between two 4x4 poses, plain numpy."""
+    R = X_a[:3, :3].T @ X_b[:3, :3]
+    angle = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+    return float(np.linalg.norm(X_a[:3, 3] - X_b[:3, 3])), float(angle)
+
+
+def comfortable_q(rng) -> np.ndarray:
+    """A random elbow-bent, wrist-bent configuration (away from the UR singularities)."""
+    q = rng.uniform(-np.pi, np.pi, N_Q)
+    q[2] = rng.choice([-1, 1]) * rng.uniform(0.6, 2.4)
+    q[4] = rng.choice([-1, 1]) * rng.uniform(0.6, 2.4)
+    return q
+
+
+# --- twist order and Jacobian ---
+def test_twist_order_round_trip():
+    V = np.arange(6.0)  # [w; v] in Drake's order
+    assert np.array_equal(drake_to_paper_twist(V), [3, 4, 5, 0, 1, 2])
+    assert np.array_equal(paper_to_drake_twist(drake_to_paper_twist(V)), V)
+    with pytest.raises(ValueError, match="6 rows"):
+        drake_to_paper_twist(np.zeros(5))
+
+
+def test_camera_jacobian_matches_finite_differences(arm):
+    rng, h = np.random.default_rng(1), 1e-6
+    for _ in range(5):
+        q = rng.uniform(-np.pi, np.pi, N_Q)
+        X = fk(arm, q)
+        J = camera_jacobian(*arm)
+        R_WC = X[:3, :3]
+        J_fd = np.empty((6, N_Q))
+        for i in range(N_Q):
+            dX = (fk(arm, q + h * np.eye(N_Q)[i]) - fk(arm, q - h * np.eye(N_Q)[i])) / (2 * h)
+            W = R_WC.T @ dX[:3, :3]  # [w]x in C
+            J_fd[:3, i] = R_WC.T @ dX[:3, 3]  # v of C's origin, in C
+            J_fd[3:, i] = [W[2, 1], W[0, 2], W[1, 0]]
+        assert J.shape == (6, N_Q)
+        assert np.abs(J - J_fd).max() < 1e-6
+
+
+# --- damped least squares and limits (pure numpy) ---
+LIMITS = {"q_min": -np.full(N_Q, 3.0), "q_max": np.full(N_Q, 3.0), "limit_margin_rad": 0.1,
+          "dt_s": 0.04, "damping": 0.05, "sigma_threshold": 0.05}
+
+
+def test_exact_inverse_far_from_singularity():
+    rng = np.random.default_rng(2)
+    U, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    V, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    J = U @ np.diag([2.0, 1.5, 1.0, 0.8, 0.5, 0.3]) @ V.T
+    T_c = rng.normal(scale=0.1, size=6)
+    qdot, info = joint_velocities(J, T_c, np.zeros(6), qdot_max=np.full(6, 100.0), **LIMITS)
+    assert np.allclose(J @ qdot, T_c, atol=1e-12)
+    assert info["damping"] == 0 and info["scale"] == 1 and not info["limit_hit"].any()
+    assert info["sigma_min"] == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("sigma_last", [0.0, 1e-9, 1e-4])
+def test_bounded_at_singularity(sigma_last):
+    rng = np.random.default_rng(3)
+    U, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    V, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    J = U @ np.diag([2.0, 1.5, 1.0, 0.8, 0.5, sigma_last]) @ V.T
+    T_c = U[:, 5]  # entirely along the lost direction: the worst case
+    x, sigma_min, mu = damped_pseudoinverse_solve(J, T_c, damping=0.05, sigma_threshold=0.05)
+    assert np.all(np.isfinite(x))
+    assert np.linalg.norm(x) <= 1 / (2 * 0.05) + 1e-9
+    assert mu == pytest.approx(0.05 * np.sqrt(1 - (sigma_last / 0.05) ** 2))
+    assert sigma_min == pytest.approx(sigma_last, abs=1e-12)
+
+
+def test_velocity_limits_keep_direction():
+    rng = np.random.default_rng(4)
+    J = rng.normal(size=(6, 6)) + 3 * np.eye(6)
+    T_c = rng.normal(scale=10.0, size=6)
+    qdot_max = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])
+    qdot, info = joint_velocities(J, T_c, np.zeros(6), qdot_max=qdot_max, **LIMITS)
+    free = np.linalg.solve(J, T_c)
+    assert np.all(np.abs(qdot) <= qdot_max + 1e-12)
+    assert np.isclose(np.max(np.abs(qdot) / qdot_max), 1.0)  # the binding joint is at its limit
+    assert np.allclose(qdot, info["scale"] * free, atol=1e-12)  # same direction
+    assert 0 < info["velocity_scale"] < 1
+
+
+def test_joint_at_margin_moving_toward_limit_is_stopped():
+    J = np.eye(6)
+    q = np.zeros(6)
+    q[2] = LIMITS["q_max"][2] - 0.05  # inside the 0.1 rad margin
+    T_c = np.array([0.1, 0.2, 0.3, -0.1, 0.0, 0.1])
+    qdot, info = joint_velocities(J, T_c, q, qdot_max=np.full(6, 10.0), **LIMITS)
+    assert qdot[2] == 0 and info["limit_hit"][2] and info["stopped"][2]
+    assert np.allclose(np.delete(qdot, 2), np.delete(T_c, 2))  # the others unaffected
+    qdot, info = joint_velocities(J, -T_c, q, qdot_max=np.full(6, 10.0), **LIMITS)
+    assert qdot[2] == -0.3 and not info["limit_hit"].any()  # moving away is allowed
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_step_never_crosses_joint_limits(seed):
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(6, 6))
+    q = rng.uniform(-3.0, 3.0, 6)
+    T_c = rng.normal(scale=rng.uniform(0.1, 100.0), size=6)
+    qdot_max = rng.uniform(0.5, 50.0, 6)
+    qdot, info = joint_velocities(J, T_c, q, qdot_max=qdot_max, **LIMITS)
+    q_next = q + qdot * LIMITS["dt_s"]
+    assert np.all(q_next >= LIMITS["q_min"] - 1e-12) and np.all(q_next <= LIMITS["q_max"] + 1e-12)
+    assert np.all(np.abs(qdot) <= qdot_max + 1e-12)
+    assert 0 <= info["scale"] <= 1
+
+
+def test_joint_velocities_rejects_bad_input():
+    kwargs = dict(LIMITS, qdot_max=np.ones(6))
+    with pytest.raises(ValueError, match="T_c"):
+        joint_velocities(np.eye(6), [0, 0, np.nan, 0, 0, 0], np.zeros(6), **kwargs)
+    with pytest.raises(ValueError, match="J must have shape"):
+        joint_velocities(np.eye(5), np.zeros(6), np.zeros(5), **kwargs)
+    with pytest.raises(ValueError, match="qdot_max"):
+        joint_velocities(np.eye(6), np.zeros(6), np.zeros(6), **dict(kwargs, qdot_max=np.zeros(6)))
+
+
+# --- inverse kinematics ---
+def test_ik_round_trip(arm):
+    plant, ctx, frame_C = arm
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q_true = comfortable_q(rng)
+        X_WC = fk(arm, q_true)
+        seed = q_true + rng.normal(scale=0.15, size=N_Q)
+        q, ok, err = solve_ik(plant, ctx, frame_C, X_WC, seed, **IK)
+        assert ok and err.iterations < 20
+        dist, angle = pose_error(fk(arm, q), X_WC)
+        assert dist < 1e-6 and angle < 1e-6
+        q_again, _, _ = solve_ik(plant, ctx, frame_C, X_WC, seed, **IK)
+        assert np.array_equal(q, q_again)  # deterministic
+
+
+def test_ik_respects_limits_and_rejects_bad_pose(arm):
+    plant, ctx, frame_C = arm
+    q0 = np.array([0.3, -1.2, 1.4, -1.5, 1.2, 0.4])
+    X_WC = fk(arm, q0)
+    lo, hi = q0 - 0.01, q0 + 0.01
+    q, ok, _ = solve_ik(plant, ctx, frame_C, X_WC, q0 + 0.3, q_min=lo, q_max=hi, **IK)
+    assert np.all(q >= lo) and np.all(q <= hi)
+    bad = X_WC.copy()
+    bad[:3, :3] *= 1.1
+    with pytest.raises(ValueError, match="X_WC_desired"):
+        solve_ik(plant, ctx, frame_C, bad, q0, **IK)
+
+
+# --- joint paths ---
+Q0 = np.array([0.3, -1.2, 1.4, -1.5, 1.2, 0.4])
+PATH = {**IK, "limit_margin_rad": 0.3, "max_joint_step_rad": 0.3}
+
+
+def line_path(arm, q0, delta_m, n):
+    """Camera poses translating by delta_m (world) from FK(q0), orientation fixed."""
+    X0 = fk(arm, q0)
+    X = np.repeat(X0[None], n, axis=0)
+    X[:, :3, 3] += np.linspace(0, 1, n)[:, None] * np.asarray(delta_m)
+    return X
+
+
+def test_joint_path_straight_line_ok(arm):
+    plant, ctx, frame_C = arm
+    X_path = line_path(arm, Q0, [0.1, -0.1, 0.05], 20)
+    q_path, status, message = joint_path(plant, ctx, frame_C, X_path, Q0, **PATH)
+    assert status == "ok", message
+    assert q_path.shape == (20, N_Q)
+    for q, X in zip(q_path, X_path):
+        dist, angle = pose_error(fk(arm, q), X)
+        assert dist < 1e-6 and angle < 1e-6
+    assert np.abs(np.diff(q_path, axis=0)).max() < 0.3
+
+
+def test_joint_path_out_of_workspace_unreachable(arm):
+    plant, ctx, frame_C = arm
+    X_path = line_path(arm, Q0, [1.5, 0.0, 0.0], 30)
+    q_path, status, message = joint_path(plant, ctx, frame_C, X_path, Q0, **PATH)
+    assert status == "unreachable", message
+    assert 0 < len(q_path) < 30
+    assert np.linalg.norm(X_path[len(q_path)][:3, 3]) > 0.8  # the failing pose is out of reach
+
+
+def test_joint_path_tight_limits_joint_limit(arm):
+    plant, ctx, frame_C = arm
+    X_path = line_path(arm, Q0, [0.1, -0.1, 0.05], 20)
+    kwargs = dict(PATH, q_min=Q0 - 0.35, q_max=Q0 + 0.35)
+    _, status, message = joint_path(plant, ctx, frame_C, X_path, Q0, **kwargs)
+    assert status == "joint_limit", message
+    kwargs = dict(PATH, q_min=Q0 - 0.05, q_max=Q0 + 0.05, limit_margin_rad=0.0)
+    _, status, message = joint_path(plant, ctx, frame_C, X_path, Q0, **kwargs)
+    assert status == "joint_limit" and "beyond the joint limits" in message
+
+
+def test_joint_path_branch_switch_unreachable(arm):
+    plant, ctx, frame_C = arm
+    X_path = line_path(arm, Q0, [0.1, -0.1, 0.05], 3)
+    _, status, message = joint_path(plant, ctx, frame_C, X_path, Q0,
+                                    **dict(PATH, max_joint_step_rad=1e-3))
+    assert status == "unreachable" and "branch switch" in message
+
+
+# --- placement geometry helpers ---
+def test_segment_distance_against_sampling():
+    rng = np.random.default_rng(6)
+    t = np.linspace(0, 1, 2001)[:, None]
+    for _ in range(20):
+        p0, p1, q0, q1 = rng.normal(size=(4, 3))
+        a, b = p0 + t * (p1 - p0), q0 + t * (q1 - q0)
+        brute = np.min(np.linalg.norm(a[::10, None] - b[None, ::10], axis=2))
+        assert _segment_distance(p0, p1, q0, q1) == pytest.approx(brute, abs=2e-3)
+    assert _segment_distance(np.zeros(3), np.zeros(3), np.array([1.0, -1, 2]),
+                             np.array([1.0, 1, 2])) == pytest.approx(np.sqrt(5))
+
+
+def test_elbow_height_and_clearances():
+    # shoulder at origin, wrist 1 m along x, elbow 0.2 m above / below the line
+    pts = np.array([[0, 0, -0.2], [0, 0, 0], [0.5, 0, 0.2], [1, 0, 0], [1, 0, -0.1],
+                    [1, 0, -0.2], [1, 0, -0.3]], dtype=float)
+    assert elbow_height(pts) == pytest.approx(0.2)
+    down = pts.copy()
+    down[2, 2] = -0.2
+    assert elbow_height(down) == pytest.approx(-0.2)
+    cam, sight = clearances(pts, np.array([[1.0, 0.0, -1.0]]))
+    assert cam == pytest.approx(np.hypot(0.3, 0.0))  # camera 0.3 m below wrist 1
+    assert sight <= cam
