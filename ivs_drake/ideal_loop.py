@@ -9,7 +9,6 @@ held over each video period. This is the paper's ideal velocity-controlled robot
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -19,66 +18,12 @@ from .core.pose import invert_pose, make_pose, transform_points, twist_displacem
 from .core.potentials import occlusion_distances
 from .core.raycast import Plate, hidden_marks
 from .core.rotation import rotation_from_thetau
-from .planning import PlannedTask, plan_task
+from .planning import plan_task
+from .results import RunLog, RunResult
 from .scenario import Scenario
-from .supervisor import RUN_STATUSES, Supervisor, rms_error_px  # noqa: F401 (re-exported)
+from .supervisor import RUN_STATUSES, Supervisor  # noqa: F401 (re-exported)
 
 CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
-
-
-@dataclass
-class RunLog:
-    """Per-frame record of a run (F frames, n marks, P guarded pairs).
-
-    t_s (F,); s (F, n, 2) measured features; s_star (F, n, 2) the reference s*(t);
-    T_c (F, 6) commanded twist [v; w] in C; p_TC (F, 3) camera position in the target
-    frame; hidden (F, n) ground-truth occlusion; border_margin_px (F,);
-    occlusion_distance_px (F, P) true image distance of each guarded mark to its part;
-    view_angle_deg (F,) the largest angle between a mark's plate normal and the direction
-    from the mark to the camera (90 degrees: seen edge-on, beyond: from behind).
-    """
-
-    t_s: list = field(default_factory=list)
-    s: list = field(default_factory=list)
-    s_star: list = field(default_factory=list)
-    T_c: list = field(default_factory=list)
-    p_TC: list = field(default_factory=list)
-    hidden: list = field(default_factory=list)
-    border_margin_px: list = field(default_factory=list)
-    occlusion_distance_px: list = field(default_factory=list)
-    view_angle_deg: list = field(default_factory=list)
-
-    def arrays(self) -> dict:
-        """The log as numpy arrays."""
-        return {name: np.asarray(value) for name, value in vars(self).items()}
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """Status and record of one closed-loop run."""
-
-    status: str
-    message: str
-    controller: str
-    task: PlannedTask | None
-    log: dict
-    wall_time_s: float
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "converged"
-
-    @property
-    def final_error_px(self) -> float:
-        """RMS over the marks of |s - s*| in the last frame."""
-        return rms_error_px(self.log["s"][-1], self.log["s_star"][-1]) if len(self.log["s"]) else np.nan
-
-    @property
-    def max_tracking_error_px(self) -> float:
-        """Largest |s(t) - s*(t)| of any mark at any frame (the paper's Fig. 7e)."""
-        if not len(self.log["s"]):
-            return np.nan
-        return float(np.linalg.norm(self.log["s"] - self.log["s_star"], axis=2).max())
 
 
 class _TrueCamera:

@@ -14,6 +14,6 @@ def test_core_does_not_import_pydrake():
         "assert not bad, bad\n"
         "print(len([m for m in sys.modules if m.startswith('ivs_drake.core')]))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr
     assert int(out.stdout.strip()) >= 5  # the core's modules were really imported

@@ -60,8 +60,8 @@ def test_classic_ibvs_fails_from_the_paper_pose(paper, controller):
 
 
 def test_noise_and_wrong_d_star_still_converge(paper):
-    scenario = with_overrides(paper, **{"noise_px": 0.5, "noise_seed": 1,
-                                        "d_star_estimate_m": 1.3 * paper.d_star_m()})
+    scenario = with_overrides(paper, noise_px=0.5, noise_seed=1,
+                              d_star_estimate_m=1.3 * paper.d_star_m())
     run = run_ideal(scenario, "planned", "both")
     assert run.status == "converged", run.message
     assert not run.log["hidden"].any()

@@ -186,7 +186,7 @@ def test_ik_respects_limits_and_rejects_bad_pose(arm):
     q0 = np.array([0.3, -1.2, 1.4, -1.5, 1.2, 0.4])
     X_WC = fk(arm, q0)
     lo, hi = q0 - 0.01, q0 + 0.01
-    q, ok, _ = solve_ik(plant, ctx, frame_C, X_WC, q0 + 0.3, q_min=lo, q_max=hi, **IK)
+    q, _, _ = solve_ik(plant, ctx, frame_C, X_WC, q0 + 0.3, q_min=lo, q_max=hi, **IK)
     assert np.all(q >= lo) and np.all(q <= hi)
     bad = X_WC.copy()
     bad[:3, :3] *= 1.1

@@ -19,12 +19,11 @@ def as_finite_array(value, name: str, shape: tuple | None = None) -> np.ndarray:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as error:
         raise ValueError(f"{name} must be numeric, got {type(value).__name__}") from error
-    if shape is not None:
-        if array.ndim != len(shape) or any(
-            expected is not None and got != expected for got, expected in zip(array.shape, shape)
-        ):
-            wanted = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
-            raise ValueError(f"{name} must have shape {wanted}, got {array.shape}")
+    if shape is not None and (array.ndim != len(shape) or any(
+        expected is not None and got != expected for got, expected in zip(array.shape, shape)
+    )):
+        wanted = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+        raise ValueError(f"{name} must have shape {wanted}, got {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} contains NaN or inf")
     return array

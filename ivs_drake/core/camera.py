@@ -59,7 +59,7 @@ class Intrinsics:
         return np.array([[self.fx, self.skew, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @classmethod
-    def from_matrix(cls, K, width: int, height: int) -> "Intrinsics":
+    def from_matrix(cls, K, width: int, height: int) -> Intrinsics:
         """Intrinsics from a (3, 3) upper-triangular matrix A and the image size."""
         K = check_intrinsic_matrix(K)
         return cls(K[0, 0], K[1, 1], K[0, 2], K[1, 2], int(width), int(height), K[0, 1])

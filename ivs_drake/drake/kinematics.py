@@ -251,28 +251,35 @@ def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_
     opts = {"tol_m": tol_m, "tol_rad": tol_rad, "max_iters": max_iters}
     q_path = []
     for k, X_WC in enumerate(X_path):
-        q, ok, err = solve_ik(plant, plant_context, frame_C, X_WC, q_prev, q_min=lo, q_max=hi,
-                              **opts)
-        if not ok:
-            _, free_ok, _ = solve_ik(plant, plant_context, frame_C, X_WC, q_prev,
-                                     q_min=np.full(n, -np.inf), q_max=np.full(n, np.inf), **opts)
-            if free_ok:
-                return np.array(q_path), "joint_limit", f"pose {k}: reachable only beyond the joint limits"
-            return (np.array(q_path), "unreachable",
-                    f"pose {k}: not reached (error {err.position_m:.3g} m, "
-                    f"{err.rotation_rad:.3g} rad after {err.iterations} iterations)")
-        jump = np.abs(q - q_prev)
-        if jump.max() > max_joint_step_rad:
-            i = int(jump.argmax())
-            return (np.array(q_path), "unreachable",
-                    f"pose {k}: joint {i} jumps {jump[i]:.3g} rad > {max_joint_step_rad} "
-                    "(branch switch)")
-        margin = np.minimum(q - lo, hi - q)
-        if margin.min() < limit_margin_rad:
-            i = int(margin.argmin())
-            return (np.array(q_path), "joint_limit",
-                    f"pose {k}: joint {i} at q = {q[i]:.4g} rad is {margin[i]:.3g} rad from its "
-                    f"limit [{lo[i]:.4g}, {hi[i]:.4g}] (margin {limit_margin_rad})")
-        q_path.append(q)
-        q_prev = q
+        status, message = _path_step(plant, plant_context, frame_C, X_WC, q_prev, lo, hi, opts,
+                                     limit_margin_rad, max_joint_step_rad)
+        if status != "ok":
+            return np.array(q_path).reshape(-1, n), status, f"pose {k}: {message}"
+        q_path.append(message)
+        q_prev = message
     return np.array(q_path), "ok", f"{len(q_path)} poses reached"
+
+
+def _path_step(plant, ctx, frame_C, X_WC, q_prev, lo, hi, opts, limit_margin_rad,
+               max_joint_step_rad):
+    """One pose of joint_path: ("ok", q) or (status, reason)."""
+    n = len(q_prev)
+    q, ok, err = solve_ik(plant, ctx, frame_C, X_WC, q_prev, q_min=lo, q_max=hi, **opts)
+    if not ok:
+        free = np.full(n, np.inf)
+        if solve_ik(plant, ctx, frame_C, X_WC, q_prev, q_min=-free, q_max=free, **opts)[1]:
+            return "joint_limit", "reachable only beyond the joint limits"
+        return "unreachable", (f"not reached (error {err.position_m:.3g} m, "
+                               f"{err.rotation_rad:.3g} rad after {err.iterations} iterations)")
+    jump = np.abs(q - q_prev)
+    if jump.max() > max_joint_step_rad:
+        i = int(jump.argmax())
+        return "unreachable", (f"joint {i} jumps {jump[i]:.3g} rad > {max_joint_step_rad} "
+                               "(branch switch)")
+    margin = np.minimum(q - lo, hi - q)
+    if margin.min() < limit_margin_rad:
+        i = int(margin.argmin())
+        return "joint_limit", (f"joint {i} at q = {q[i]:.4g} rad is {margin[i]:.3g} rad from "
+                               f"its limit [{lo[i]:.4g}, {hi[i]:.4g}] (margin "
+                               f"{limit_margin_rad})")
+    return "ok", q
