@@ -12,50 +12,16 @@ import time
 
 import numpy as np
 
-from .core.camera import border_margin, project
 from .core.control import ibvs_law, tracking_law
-from .core.pose import invert_pose, make_pose, transform_points, twist_displacement
-from .core.potentials import occlusion_distances
-from .core.raycast import Plate, hidden_marks
+from .core.pose import make_pose, twist_displacement
 from .core.rotation import rotation_from_thetau
 from .planning import plan_task
 from .results import RunLog, RunResult
 from .scenario import Scenario
 from .supervisor import RUN_STATUSES, Supervisor  # noqa: F401 (re-exported)
+from .true_camera import TrueCamera
 
 CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
-
-
-class _TrueCamera:
-    """Projects the true marks from a camera pose and says which ones are hidden."""
-
-    def __init__(self, scenario: Scenario, rng: np.random.Generator):
-        self.K = scenario.camera.intrinsics().K
-        self.size = (scenario.camera.width_px, scenario.camera.height_px)
-        self.p_TM = scenario.p_TM()
-        self.mark_part = scenario.mark_part_index()
-        self.plates = [Plate(name, vertices, normal) for name, (vertices, normal)
-                       in zip(scenario.part_names(), scenario.plates())]
-        self.pairs, self.parts = scenario.guarded_pair_indices(), scenario.part_points()
-        self.noise_px, self.rng = scenario.noise_px, rng
-        self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
-
-    def view_angle_deg(self, X_TC) -> float:
-        """Largest angle (degrees) between a mark's plate normal and the mark-to-camera ray."""
-        ray = X_TC[:3, 3] - self.p_TM
-        cos = np.einsum("ij,ij->i", ray, self.mark_normals) / np.linalg.norm(ray, axis=1)
-        return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max())
-
-    def observe(self, X_TC):
-        """(uv (n, 2), depths Z (n,), hidden (n,)); uv None when a mark is behind."""
-        p_CM = transform_points(invert_pose(X_TC), self.p_TM)
-        hidden, _ = hidden_marks(X_TC[:3, 3], self.p_TM, self.mark_part, self.plates)
-        if np.any(p_CM[:, 2] <= 0):
-            return None, p_CM[:, 2], hidden
-        uv = project(p_CM, self.K)
-        if self.noise_px > 0:
-            uv = uv + self.rng.normal(scale=self.noise_px, size=uv.shape)
-        return uv, p_CM[:, 2], hidden
 
 
 def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
@@ -70,9 +36,9 @@ def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
 def hidden_along_plan(scenario: Scenario, Y) -> np.ndarray:
     """Ground truth (N, n) bool: mark j hidden at the planned pose k, placed with the TRUE
     d* (the planner never sees this; it is how a plan is judged)."""
-    camera = _TrueCamera(scenario, np.random.default_rng(0))
+    camera = TrueCamera(scenario)
     poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
-    return np.array([camera.observe(X_TC)[2] for X_TC in poses])
+    return np.array([camera.view(X_TC).hidden for X_TC in poses])
 
 
 def run_ideal(scenario: Scenario, controller: str | None = None,
@@ -90,10 +56,10 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     start = time.perf_counter()
-    camera = _TrueCamera(scenario, np.random.default_rng(scenario.noise_seed))
+    camera = TrueCamera(scenario)
     X_TC = scenario.X_TC_initial()
-    s_star, Z_star, _ = camera.observe(scenario.X_TD())  # teaching by showing
-    s_initial, _, hidden0 = camera.observe(X_TC)
+    desired, initial = camera.view(scenario.X_TD()), camera.view(X_TC)  # teaching by showing
+    s_star, Z_star, s_initial, hidden0 = desired.uv, desired.depth, initial.uv, initial.hidden
     log = RunLog()
 
     def finish(status, message, task=None):
@@ -120,22 +86,20 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
                             T)
     for frame in range(int(np.ceil((duration + ctrl.timeout_s) / T)) + 2):
         t = frame * T
-        s, Z, hidden = camera.observe(X_TC)
-        if s is None:
+        view = camera.view(X_TC)
+        if np.any(view.depth <= 0):
             return finish("diverged", f"t = {t:.2f} s: a mark is behind the camera", task)
-        margins = border_margin(s, *camera.size)
+        s, Z = view.uv, view.depth
         s_ref = task.trajectory.s_star(t) if task else s_star
         log.t_s.append(t)
         log.s.append(s)
         log.s_star.append(s_ref)
         log.p_TC.append(X_TC[:3, 3].copy())
-        log.hidden.append(hidden)
-        log.border_margin_px.append(margins.min())
-        log.occlusion_distance_px.append(occlusion_distances(s, camera.pairs, camera.parts))
-        log.view_angle_deg.append(camera.view_angle_deg(X_TC))
-        # The ideal extractor finds every mark that is inside the image and not hidden.
-        found = (margins >= 0) & ~hidden
-        status, message = supervisor.check(t, s, found, margins, hidden,
+        log.hidden.append(view.hidden)
+        log.border_margin_px.append(view.margin_px.min())
+        log.occlusion_distance_px.append(view.occlusion_distance_px)
+        log.view_angle_deg.append(view.view_angle_deg)
+        status, message = supervisor.check(t, s, view.found, view.margin_px, view.hidden,
                                            np.linalg.norm(X_TC[:3, 3]))
         if status is not None:
             log.T_c.append(np.zeros(6))  # safe stop

@@ -29,193 +29,17 @@ import numpy as np
 import yaml
 
 from ._typed_yaml import FieldError, from_data, read_yaml, to_data
-from .core.camera import Intrinsics, border_margin, project
-from .core.rotation import rotation_from_thetau, thetau_from_rotation
-
-Vec3 = tuple[float, float, float]
-
-
-def _positive(obj, *names: str) -> None:
-    for name in names:
-        if not getattr(obj, name) > 0:
-            raise FieldError(name, f"must be > 0, got {getattr(obj, name)}")
-
-
-def _plane_basis(n: np.ndarray) -> np.ndarray:
-    """(2, 3) orthonormal in-plane axes e1, e2 with e1 x e2 = n."""
-    e1 = np.cross(n, [0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    return np.array([e1, np.cross(n, e1)])
-
-
-@dataclass(frozen=True)
-class Mark:
-    """A white disk mark: its id (the paper's 1..11) and centre p_TM_m (metres, in T)."""
-
-    id: int
-    p_TM_m: Vec3
-
-
-@dataclass(frozen=True)
-class Part:
-    """A plane of the target: its marks and the dark plate carrying them.
-
-    normal_T: unit outward normal of the face (toward the cameras), in T.
-    plate_T_m: vertices (m >= 3) of the convex plate outline, in T, metres, in the plane.
-    """
-
-    name: str
-    normal_T: Vec3
-    marks: tuple[Mark, ...]
-    plate_T_m: tuple[Vec3, ...]
-
-    def __post_init__(self):
-        if not self.marks:
-            raise FieldError("marks", "needs at least one mark")
-        if len(self.plate_T_m) < 3:
-            raise FieldError("plate_T_m", f"needs >= 3 vertices, got {len(self.plate_T_m)}")
-        if abs(np.linalg.norm(self.normal_T) - 1.0) > 1e-6:
-            norm = np.linalg.norm(self.normal_T)
-            raise FieldError("normal_T", f"must be a unit vector, |n| = {norm}")
-
-    def normal(self) -> np.ndarray:
-        """Unit outward normal (3,) in T."""
-        n = np.asarray(self.normal_T, dtype=float)
-        return n / np.linalg.norm(n)
-
-    def plate_vertices(self) -> np.ndarray:
-        """Plate outline vertices (m, 3) in T, metres."""
-        return np.asarray(self.plate_T_m, dtype=float)
-
-
-@dataclass(frozen=True)
-class Target:
-    """The object: its parts, the reference plane (METHOD sec. 4) and the mark radius.
-
-    Every mark and plate vertex lies within ``coplanarity_tol_m`` of its part's plane
-    (through the plate's centroid, normal ``normal_T``); every mark's disk lies inside
-    its convex plate.
-    """
-
-    parts: tuple[Part, ...]
-    reference_part: str
-    mark_radius_m: float
-    coplanarity_tol_m: float = 1e-3
-
-    def __post_init__(self):
-        _positive(self, "mark_radius_m", "coplanarity_tol_m")
-        names = [part.name for part in self.parts]
-        for i, name in enumerate(names):
-            if name in names[:i]:
-                raise FieldError(("parts", i, "name"), f"duplicate part name {name!r}")
-        if self.reference_part not in names:
-            raise FieldError(
-                "reference_part", f"unknown part {self.reference_part!r}; parts: {names}"
-            )
-        seen = set()
-        for i, part in enumerate(self.parts):
-            for j, mark in enumerate(part.marks):
-                if mark.id in seen:
-                    raise FieldError(("parts", i, "marks", j, "id"), f"duplicate mark id {mark.id}")
-                seen.add(mark.id)
-            self._check_part(i, part)
-        if seen != set(range(1, len(seen) + 1)):
-            raise FieldError("parts", f"mark ids must be 1..{len(seen)} (the paper's numbering), "
-                             f"got {sorted(seen)}")
-        n_ref = len(self.parts[names.index(self.reference_part)].marks)
-        if n_ref < 3 or (n_ref == 3 and len(seen) < 8):
-            raise FieldError("reference_part", "needs >= 4 marks, or 3 and >= 5 others (sec. 3.1)")
-
-    def _check_part(self, i: int, part: Part) -> None:
-        n, V = part.normal(), part.plate_vertices()
-        c = V.mean(axis=0)
-        tol = self.coplanarity_tol_m
-        for k, v in enumerate(V):
-            if abs((v - c) @ n) > tol:
-                off = (v - c) @ n
-                raise FieldError(("parts", i, "plate_T_m", k), f"off the plane by {off:.4g} m")
-        for j, mark in enumerate(part.marks):
-            off = (np.asarray(mark.p_TM_m) - c) @ n
-            if abs(off) > tol:
-                raise FieldError(
-                    ("parts", i, "marks", j, "p_TM_m"),
-                    f"mark {mark.id} is {off * 1e3:.3g} mm off the plane of {part.name} "
-                    f"(tolerance {tol * 1e3:.3g} mm)",
-                )
-        q = (V - c) @ _plane_basis(n).T
-        edges = np.roll(q, -1, axis=0) - q
-        after = np.roll(edges, -1, axis=0)
-        turns = edges[:, 0] * after[:, 1] - edges[:, 1] * after[:, 0]
-        if not (np.all(turns > 0) or np.all(turns < 0)):
-            raise FieldError(("parts", i, "plate_T_m"), "the plate outline is not strictly convex")
-        inward = np.sign(turns[0]) * np.column_stack([-edges[:, 1], edges[:, 0]])
-        inward /= np.linalg.norm(inward, axis=1, keepdims=True)
-        for j, mark in enumerate(part.marks):
-            m = (np.asarray(mark.p_TM_m) - c) @ _plane_basis(n).T
-            depth = np.min(np.sum((m - q) * inward, axis=1))
-            if depth < self.mark_radius_m:
-                raise FieldError(
-                    ("parts", i, "marks", j, "p_TM_m"),
-                    f"mark {mark.id}'s disk is not inside the plate of {part.name} "
-                    f"(centre {depth * 1e3:.3g} mm inside its nearest edge, radius "
-                    f"{self.mark_radius_m * 1e3:.3g} mm)",
-                )
-
-
-@dataclass(frozen=True)
-class CameraConfig:
-    """Pinhole intrinsics of the vision model (core.camera convention) and video period."""
-
-    fx_px: float
-    fy_px: float
-    cx_px: float
-    cy_px: float
-    width_px: int
-    height_px: int
-    period_s: float
-    skew_px: float = 0.0
-
-    def __post_init__(self):
-        _positive(self, "fx_px", "fy_px", "width_px", "height_px", "period_s")
-
-    def intrinsics(self) -> Intrinsics:
-        return Intrinsics(self.fx_px, self.fy_px, self.cx_px, self.cy_px,
-                          self.width_px, self.height_px, self.skew_px)
-
-
-@dataclass(frozen=True)
-class Pose:
-    """A rigid pose X_AB: translation_m = p_AB (metres), thetau_rad = theta*u of R_AB."""
-
-    translation_m: Vec3
-    thetau_rad: Vec3
-
-    def __post_init__(self):
-        if np.linalg.norm(self.thetau_rad) > np.pi + 1e-9:
-            raise FieldError("thetau_rad", "theta = |thetau_rad| must be <= pi")
-
-    def R(self) -> np.ndarray:
-        return rotation_from_thetau(self.thetau_rad)
-
-    def p(self) -> np.ndarray:
-        return np.asarray(self.translation_m, dtype=float)
-
-    def X(self) -> np.ndarray:
-        """The (4, 4) homogeneous transform."""
-        X = np.eye(4)
-        X[:3, :3], X[:3, 3] = self.R(), self.p()
-        return X
-
-    @classmethod
-    def from_matrix(cls, X) -> Pose:
-        X = np.asarray(X, dtype=float)
-        return cls(tuple(X[:3, 3].tolist()), tuple(thetau_from_rotation(X[:3, :3]).tolist()))
-
-
-@dataclass(frozen=True)
-class Poses:
-    X_TD: Pose
-    X_TC_initial: Pose
+from .core.camera import border_margin, project
+from .scenario_types import (  # noqa: F401 (re-exported: the scenario's data types)
+    CameraConfig,
+    Mark,
+    Part,
+    Pose,
+    Poses,
+    Target,
+    Vec3,
+    _positive,
+)
 
 
 @dataclass(frozen=True)
@@ -299,8 +123,61 @@ class ControlConfig:
 
 
 @dataclass(frozen=True)
+class RobotConfig:
+    """The eye-in-hand arm in the Drake simulation (issue: the Drake diagram).
+
+    X_WBase: pose of the arm's base in the world W; X_WT: pose of the target frame T in W.
+    q_seed_rad: joint seed of the inverse kinematics of the initial pose (picks the arm's
+    branch: shoulder, elbow up, wrist). damping, sigma_threshold: damped least squares of
+    qdot = J_C^+ T_c (damping grows as the smallest singular value of J_C falls below
+    sigma_threshold). joint_limit_margin_rad: a joint this close to a limit stops moving
+    toward it. ik_tol_m, ik_tol_rad, ik_max_iters: inverse kinematics tolerance;
+    max_joint_step_rad: largest joint change between two planned poses (larger: a branch
+    switch, the plan is refused).
+    """
+
+    X_WBase: Pose
+    X_WT: Pose
+    q_seed_rad: tuple[float, float, float, float, float, float]
+    damping: float = 0.05
+    sigma_threshold: float = 0.05
+    joint_limit_margin_rad: float = 0.1
+    ik_tol_m: float = 1e-6
+    ik_tol_rad: float = 1e-6
+    ik_max_iters: int = 100
+    max_joint_step_rad: float = 0.5
+
+    def __post_init__(self):
+        _positive(self, "damping", "sigma_threshold", "ik_tol_m", "ik_tol_rad", "ik_max_iters",
+                  "max_joint_step_rad")
+        if self.joint_limit_margin_rad < 0:
+            raise FieldError("joint_limit_margin_rad",
+                             f"must be >= 0, got {self.joint_limit_margin_rad}")
+
+
+@dataclass(frozen=True)
+class VisionConfig:
+    """Feature extraction (OpenCV): marks are the regions brighter than threshold_gray
+    (0-255) with an area in [min_area_px, max_area_px]; a mark is matched to the blob
+    nearest its predicted position within gate_px, or reported missing."""
+
+    threshold_gray: float = 128.0
+    min_area_px: float = 4.0
+    max_area_px: float = 20000.0
+    gate_px: float = 20.0
+
+    def __post_init__(self):
+        _positive(self, "min_area_px", "gate_px")
+        if not 0 <= self.threshold_gray < 255:
+            raise FieldError("threshold_gray", f"must be in [0, 255), got {self.threshold_gray}")
+        if self.max_area_px < self.min_area_px:
+            raise FieldError("max_area_px", f"must be >= min_area_px, got {self.max_area_px}")
+
+
+@dataclass(frozen=True)
 class Scenario:
-    """Everything a run needs. d_star_estimate_m is the rough d* given to the method."""
+    """Everything a run needs. d_star_estimate_m is the rough d* given to the method.
+    ``robot`` (the arm's placement) is needed by the Drake diagram only."""
 
     name: str
     target: Target
@@ -312,6 +189,8 @@ class Scenario:
     noise_px: float = 0.0
     noise_seed: int = 0
     description: str = ""
+    robot: RobotConfig | None = None
+    vision: VisionConfig = VisionConfig()
 
     def __post_init__(self):
         _positive(self, "d_star_estimate_m")

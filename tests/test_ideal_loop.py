@@ -53,18 +53,29 @@ def test_fig6_plan_lets_plane1_hide_mark7(paper):
     assert run.log["hidden"][-1].sum() == 1
 
 
-@pytest.mark.parametrize("controller", ["ibvs-desired"])
-def test_classic_ibvs_fails_from_the_paper_pose(paper, controller):
+def test_classic_ibvs_with_L_desired_leaves_the_image(paper):
+    run = run_ideal(paper, "ibvs-desired")
+    assert run.status == "fov_exit", run.message
+
+
+@pytest.mark.parametrize("controller", ["ibvs-current", "ibvs-mean"])
+def test_classic_ibvs_with_current_depths_converges_here(paper, controller):
+    """Documented in paper.yaml: with the true current depths these two laws converge
+    from this pose; the planned method's advantage here is over L desired."""
     run = run_ideal(paper, controller)
-    assert run.status in FAILURES, run.message
+    assert run.status == "converged", run.message
 
 
 def test_noise_and_wrong_d_star_still_converge(paper):
+    # 0.5 px of noise on both s and s* (taught by showing) floors the RMS error near 0.7 px:
+    # convergence is judged at 1.5 px.
     scenario = with_overrides(paper, noise_px=0.5, noise_seed=1,
-                              d_star_estimate_m=1.3 * paper.d_star_m())
+                              d_star_estimate_m=1.3 * paper.d_star_m(),
+                              **{"control.converged_error_px": 1.5})
     run = run_ideal(scenario, "planned", "both")
     assert run.status == "converged", run.message
     assert not run.log["hidden"].any()
+    assert run.max_tracking_error_px < 10.0
 
 
 def test_unknown_controller_is_refused(paper):

@@ -23,7 +23,13 @@ from ivs_drake.drake.kinematics import (
     paper_to_drake_twist,
     solve_ik,
 )
-from ivs_drake.drake.placement import _segment_distance, clearances, elbow_height
+from ivs_drake.drake.placement import (
+    ArmModel,
+    _segment_distance,
+    check_reachability,
+    clearances,
+    elbow_height,
+)
 
 IK = {"tol_m": 1e-9, "tol_rad": 1e-9, "max_iters": 50}
 N_Q = 6
@@ -271,3 +277,16 @@ def test_elbow_height_and_clearances():
     cam, sight = clearances(pts, np.array([[1.0, 0.0, -1.0]]))
     assert cam == pytest.approx(np.hypot(0.3, 0.0))  # camera 0.3 m below wrist 1
     assert sight <= cam
+
+
+def test_check_reachability_grades_a_simple_path(arm):
+    model = ArmModel()
+    q0 = np.array([1.4, -1.2, 1.4, -1.8, -1.4, 0.0])  # elbow up, camera looking down-forward
+    X_path = line_path(arm, q0, [0.05, 0.05, 0.0], 5)
+    p_BM = X_path[0][:3, 3] + X_path[0][:3, 2] * 0.5  # a mark 0.5 m along the optical axis
+    grade = check_reachability(model, X_path, p_BM[None], ik=IK, max_joint_step_rad=0.3)
+    assert grade.status == "ok", grade.message
+    assert grade.q_path.shape == (5, N_Q) and grade.elbow_height_m > 0
+    far = line_path(arm, q0, [3.0, 0.0, 0.0], 3)
+    assert check_reachability(model, far, p_BM[None], ik=IK,
+                              max_joint_step_rad=0.3).status == "unreachable"

@@ -103,10 +103,11 @@ def test_start_with_a_mark_hidden(paper):
     assert plan.status == "occluded" and "initial image" in plan.message
 
 
-def test_local_minimum_is_reported(paper):
-    # METHOD.md sec. 9.8: gamma = 3e4 makes the path stall; the escape does not rescue it.
-    plan = _plan(with_overrides(paper, **{"planner.gamma": 3e4}))
-    assert plan.status == "local_minimum"
+def test_stall_is_reported_as_local_minimum(paper):
+    # A stall test that every window fails (net displacement < 1.0 * window * eps unless the
+    # path is exactly straight): the escapes are tried, then the plan ends local_minimum.
+    plan = _plan(with_overrides(paper, **{"planner.stall.fraction": 1.0}))
+    assert plan.status == "local_minimum" and "stalled" in plan.message
     assert plan.escapes == paper.planner.escape.max_attempts
     assert np.linalg.norm(plan.Y[-1]) > paper.planner.eps
 

@@ -1,7 +1,8 @@
 """Tests of ivs_drake.scenario: loading, round trip, validation, and the paper geometry.
 
-Ground truth for the paper scenario is PAPER_CASE.md's table (millimetres, desired frame D),
-projected here with an independent pinhole model and scipy's rotation.
+Ground truth for the paper scenario is PAPER_CASE.md's table (millimetres, desired frame D)
+with the design values of paper.yaml (P3 turned, new initial pose), projected here with an
+independent pinhole model and scipy's rotation.
 """
 
 import copy
@@ -23,15 +24,17 @@ from ivs_drake.scenario import (
     with_overrides,
 )
 
-# PAPER_CASE.md, desired camera frame D, millimetres (rounded to 0.1 mm).
+# PAPER_CASE.md, desired camera frame D, millimetres (rounded to 0.1 mm); marks 9-11 of P3 as
+# turned in paper.yaml (about their centroid).
 MARKS_D_MM = np.array([
     (-78.9, -48.2, 484.1), (18.9, -51.1, 504.7), (18.9, 28.2, 515.9), (-78.9, 31.1, 495.3),
     (-199.4, -134.3, 689.5), (184.8, 124.3, 594.1), (72.8, 5.0, 626.6), (-189.5, 129.3, 659.6),
-    (-78.2, 111.1, 558.6), (6.4, 96.4, 587.4), (-40.6, 143.9, 610.7),
+    (-68.1, 79.2, 592.4), (-3.1, 128.7, 553.2), (-41.2, 143.5, 611.1),
 ])
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
-P_DC = np.array([-0.30, 0.53, 0.07])
-THETAU_DC = np.array([0.849052, -0.117362, 1.160727])
+# paper.yaml's initial pose in D (a look-at plus a roll, found by a seeded search).
+P_DC = np.array([-0.30304187687513573, 0.5237804902178096, 0.08751537699787337])
+THETAU_DC = np.array([0.8340223175004494, 0.033448507803655575, 1.0695480542850075])
 
 
 @pytest.fixture(scope="module")
@@ -176,7 +179,7 @@ BAD = [
     ("poses.X_TC_initial.thetau_rad", [0.0, np.pi, 0.0],
      r"poses\.X_TC_initial: marks .* behind the camera"),
     ("poses.X_TD.thetau_rad", [0.0, 4.0, 0.0], r"poses\.X_TD\.thetau_rad: theta .* <= pi"),
-    ("target.parts.2.normal_T", [-0.341740437, -0.664253216, 0.664816620],
+    ("target.parts.2.normal_T", [0.6876829012456406, -0.4526132377467923, 0.5676561321352428],
      r"poses\.X_TD: the camera sees the back of P3"),
 ]
 
@@ -269,9 +272,9 @@ def test_initial_image(paper):
     np.testing.assert_allclose(paper.X_DC_initial()[:3, 3], P_DC, atol=1e-9)
     uv = pinhole((MARKS_D_MM / 1e3 - P_DC) @ R_DC)
     np.testing.assert_allclose(paper.initial_image(), uv, atol=0.2)
-    assert abs(margin(uv).min() - 51.0) <= 1.0
-    for j in range(4, 11):  # PAPER_CASE: "at least 65 px" (64.56 px with its rounded data)
-        assert polygon_distance(uv[j], uv[:4]) >= 64.5
+    assert abs(margin(uv).min() - 25.1) <= 0.1  # paper.yaml: every mark >= 25 px inside
+    for j in range(4, 11):  # paper.yaml: the guarded marks >= 66.9 px from P1's hull
+        assert polygon_distance(uv[j], uv[:4]) >= 66.9
 
 
 @pytest.mark.parametrize("pose", ["X_TD", "X_TC_initial"])

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from scipy.optimize import least_squares
 
 from ._checks import as_finite_array
 from .camera import check_intrinsic_matrix, homogeneous, pixels_to_normalized
+from .decomposition import decompose_homography
 from .homography import estimate_homography
 from .prediction import _project_eq15, _rodrigues
 from .rotation import L_w_inv
@@ -148,15 +148,13 @@ def _decompositions(H, m_star, plane, min_translation):
 
     A pure rotation returns the single solution [(R_DC, 0, nan)].
     """
-    _, Rs, ts, ns = cv2.decomposeHomographyMat(H, np.eye(3))
-    # OpenCV: H = R + t_cv n^T with R = R_DC^T, t_cv = -R_DC^T t, n = n*.
+    # H = R + t_cv n^T with R = R_DC^T, t_cv = -R_DC^T t, n = n* (sec. 4 of METHOD.md).
     candidates = []
-    for R_cv, t_cv, n_cv in zip(Rs, ts, ns):
+    for R_cv, t_cv, n_star in decompose_homography(H):
         if np.linalg.norm(t_cv) < min_translation:
             return [(R_cv.T, np.zeros(3), np.full(3, np.nan))]
-        n_star = n_cv.ravel()
         if np.all(m_star[plane] @ n_star > 0):  # Z*_j = d* / (n*^T m*_j) > 0 on Pi
-            candidates.append((R_cv.T, -R_cv.T @ t_cv.ravel(), n_star))
+            candidates.append((R_cv.T, -R_cv.T @ t_cv, n_star))
     if not candidates:
         raise ValueError("no decomposition of the homography puts the plane marks in front "
                          "of the cameras")

@@ -85,8 +85,9 @@ def clearances(points, p_M) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class Reachability:
-    """Grade of one placement. Margins are minima over the path; score = the smallest of
-    the margins divided by their requirements (>= 1: every requirement met)."""
+    """Grade of one placement. Margins are minima over the path; ratios = the margins
+    divided by their requirements, sorted ascending; score = ratios[0] (>= 1: every
+    requirement met). Grades compare by ratios, lexicographically (rank)."""
 
     status: str
     message: str
@@ -97,6 +98,11 @@ class Reachability:
     camera_clearance_m: float = np.nan
     sight_clearance_m: float = np.nan
     score: float = -np.inf
+    ratios: tuple = ()
+
+    def rank(self) -> tuple:
+        """Sort key: the sorted ratios rounded to 1e-6 (ties go to the next margin)."""
+        return tuple(np.round(self.ratios, 6)) if self.ratios else (-np.inf,)
 
 
 @dataclass(frozen=True)
@@ -108,6 +114,7 @@ class Requirements:
     elbow_height_m: float = 0.05
     camera_clearance_m: float = 0.15
     sight_clearance_m: float = 0.08
+    base_clearance_m: float = 0.15
 
 
 class ArmModel:
@@ -174,36 +181,44 @@ def check_reachability(model: ArmModel, X_BC_path, p_BM, *, ik, max_joint_step_r
         elbow = min(elbow_height(p) for p in pts)
         cam, sight = np.min([clearances(p, p_BM) for p in pts], axis=0)
         r = required
-        score = min(margin / r.limit_margin_rad, sigma / r.sigma_min,
-                    elbow / r.elbow_height_m, cam / r.camera_clearance_m,
-                    sight / r.sight_clearance_m)
-        if score > best.score:
-            best = Reachability("ok", message, q_path, margin, sigma, elbow, float(cam),
-                                float(sight), float(score))
+        ratios = tuple(sorted(float(x) for x in (
+            margin / r.limit_margin_rad, sigma / r.sigma_min, elbow / r.elbow_height_m,
+            cam / r.camera_clearance_m, sight / r.sight_clearance_m)))
+        grade = Reachability("ok", message, q_path, margin, sigma, elbow, float(cam),
+                             float(sight), ratios[0], ratios)
+        if grade.rank() > best.rank():
+            best = grade
     return best
 
 
-def place_base(X_WT, poses_T, p_TM, *, base_x_m, base_y_m, base_z_m, base_yaw_rad, ik,
+def place_base(X_WT, poses_T, p_TM, target_points_T, *, base_x_m, base_y_m, base_z_m, base_yaw_rad, ik,
                max_joint_step_rad, required: Requirements = Requirements(), model=None):
     """Best base pose X_WBase (RigidTransform) on a grid, for camera poses poses_T (N, 4, 4)
     in the target frame T and marks p_TM (n, 3), with the target at X_WT (4, 4).
 
     The grid is the product of base_x_m, base_y_m, base_z_m (world position of base_link)
-    and base_yaw_rad (rotation about world +z; the base stands upright). Returns
-    (X_WBase, Reachability of the best, list of (x, y, z, yaw, score, status) per cell).
+    and base_yaw_rad (rotation about world +z; the base stands upright on a pedestal). A cell
+    whose vertical base axis passes within required.base_clearance_m (horizontally) of a
+    point of target_points_T (m, 3: e.g. marks and plate vertices, in T) is skipped (status
+    "base_collision"). Returns (X_WBase, Reachability of the best, list of
+    (x, y, z, yaw, score, status, rank) per cell).
     """
     model = ArmModel() if model is None else model
     X_WT = np.asarray(X_WT, dtype=float)
     X_WC = X_WT @ np.asarray(poses_T, dtype=float)
     p_WM = np.asarray(p_TM, dtype=float) @ X_WT[:3, :3].T + X_WT[:3, 3]
+    p_WP = np.asarray(target_points_T, dtype=float) @ X_WT[:3, :3].T + X_WT[:3, 3]
     best, best_X, table = None, None, []
     for x, y, z, yaw in itertools.product(base_x_m, base_y_m, base_z_m, base_yaw_rad):
+        if np.hypot(p_WP[:, 0] - x, p_WP[:, 1] - y).min() < required.base_clearance_m:
+            table.append((x, y, z, yaw, -np.inf, "base_collision", ()))
+            continue
         X_WB = RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]).GetAsMatrix4()
         X_BW = np.linalg.inv(X_WB)
         p_BM = p_WM @ X_BW[:3, :3].T + X_BW[:3, 3]
         grade = check_reachability(model, X_BW @ X_WC, p_BM, ik=ik,
                                    max_joint_step_rad=max_joint_step_rad, required=required)
-        table.append((x, y, z, yaw, grade.score, grade.status))
-        if best is None or grade.score > best.score:
+        table.append((x, y, z, yaw, grade.score, grade.status, grade.rank()))
+        if best is None or grade.rank() > best.rank():
             best, best_X = grade, RigidTransform(X_WB)
     return best_X, best, table

@@ -1,0 +1,92 @@
+"""IbvsController: the image-based control law (sec. 5) mapped to joint velocities.
+
+T_c = -lambda L^+ (s - s*(t)) + L^+ ds*/dt with L at s*(t), rho*(t) and the estimate of
+d* (the planned law, :func:`ivs_drake.core.control.tracking_law`), or classic IBVS to s*
+(:func:`ivs_drake.core.control.ibvs_law`). The twist [v; w] in the camera frame C is
+mapped to qdot through the camera Jacobian J_C(q) (damped near singularities, velocity
+limits kept by uniform scaling, joint limits kept; :func:`ivs_drake.drake.kinematics.
+joint_velocities`). Safe stop: when any mark is not found, qdot = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..core.control import ibvs_law, tracking_law
+from ..scenario import Scenario
+from .kinematics import camera_jacobian, joint_velocities
+
+CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
+
+
+class IbvsController(LeafSystem):
+    """Input ports: ``features`` (2n pixels, NaN where missing), ``found`` (n), ``s_star``,
+    ``s_star_dot`` (2n), ``rho_star`` (n), ``depth`` (n, metres: the depths Z used by the
+    classic laws; unused by ``planned``), ``q`` (6). Output ports: ``qdot`` (6, rad/s) and
+    ``T_c`` (6, the commanded camera twist [v; w] in C, m/s and rad/s).
+
+    Args:
+        scenario: gains, d* estimate, robot limits (scenario.robot).
+        plant: a finalized MultibodyPlant with the arm (used for J_C only; this system
+            keeps its own plant context). frame_C: the camera frame.
+        controller: one of CONTROLLERS. s_star_final: (n, 2) desired image (for the
+            classic laws: s* and its depths Z*). Z_star: (n,) depths at the desired pose.
+    """
+
+    def __init__(self, scenario: Scenario, plant, frame_C, controller: str, s_star_final,
+                 Z_star):
+        super().__init__()
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+        if scenario.robot is None:
+            raise ValueError(f"scenario {scenario.name!r} has no robot section")
+        n = len(scenario.mark_ids())
+        self._scenario, self._controller = scenario, controller
+        self._plant, self._frame_C = plant, frame_C
+        self._plant_context = plant.CreateDefaultContext()
+        self._s_star_final = np.asarray(s_star_final, dtype=float).reshape(n, 2)
+        self._Z_star = np.asarray(Z_star, dtype=float).reshape(n)
+        self._K = scenario.camera.intrinsics().K
+        self._qdot_max = plant.GetVelocityUpperLimits()
+        self._q_min, self._q_max = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+        self._inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in (
+            ("features", 2 * n), ("found", n), ("s_star", 2 * n), ("s_star_dot", 2 * n),
+            ("rho_star", n), ("depth", n), ("q", plant.num_positions()))}
+        self._T_c_port = self.DeclareVectorOutputPort("T_c", 6, self._calc_T_c)
+        self.DeclareVectorOutputPort("qdot", plant.num_positions(), self._calc_qdot)
+
+    def _read(self, context, name):
+        return self._inputs[name].Eval(context)
+
+    def _calc_T_c(self, context, output: BasicVector):
+        found = self._read(context, "found").astype(bool)
+        if not found.all():
+            output.SetFromVector(np.zeros(6))  # safe stop: never servo on missing features
+            return
+        s = self._read(context, "features").reshape(-1, 2)
+        ctrl = self._scenario.control
+        if self._controller == "planned":
+            T_c = tracking_law(s, self._read(context, "s_star").reshape(-1, 2),
+                               self._read(context, "s_star_dot").reshape(-1, 2),
+                               self._read(context, "rho_star"),
+                               self._scenario.d_star_estimate_m, self._K, ctrl.lambda_per_s)
+        else:
+            T_c = ibvs_law(s, self._s_star_final, self._read(context, "depth"), self._Z_star,
+                           self._K, ctrl.lambda_per_s, self._controller.removeprefix("ibvs-"))
+        output.SetFromVector(T_c)
+
+    def _calc_qdot(self, context, output: BasicVector):
+        T_c = self._T_c_port.Eval(context)
+        if not np.any(T_c):
+            output.SetFromVector(np.zeros(self._plant.num_positions()))
+            return
+        q = self._read(context, "q")
+        self._plant.SetPositions(self._plant_context, q)
+        J = camera_jacobian(self._plant, self._plant_context, self._frame_C)
+        robot = self._scenario.robot
+        qdot, _ = joint_velocities(
+            J, T_c, q, damping=robot.damping, sigma_threshold=robot.sigma_threshold,
+            qdot_max=self._qdot_max, q_min=self._q_min, q_max=self._q_max,
+            limit_margin_rad=robot.joint_limit_margin_rad, dt_s=self._scenario.camera.period_s)
+        output.SetFromVector(qdot)

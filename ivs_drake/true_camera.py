@@ -1,0 +1,80 @@
+"""The true camera: what a perfect pinhole camera sees of the scenario's marks.
+
+Ground truth that the method never sees: the projection of the true mark centres
+(optionally with pixel noise), their depths, which marks are hidden by ray casting
+against the target's plates, and how obliquely the plates are seen. Used by the ideal
+closed loop, by the Drake IdealCamera system and to judge plans.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .core.camera import border_margin, project
+from .core.pose import invert_pose, transform_points
+from .core.potentials import occlusion_distances
+from .core.raycast import Plate, hidden_marks
+from .scenario import Scenario
+
+
+class View(NamedTuple):
+    """One frame of the true camera (n marks, P guarded pairs).
+
+    uv (n, 2) pixels (NaN for a mark behind the camera); depth (n,) Z in C, metres;
+    hidden (n,) by ray casting; margin_px (n,) distance of each projection to the image
+    border (negative outside, -inf behind); found (n,) what an ideal extractor finds
+    (in front, inside the image, not hidden); view_angle_deg, the largest angle between
+    a mark's plate normal and the mark-to-camera ray (90: seen edge-on);
+    occlusion_distance_px (P,) image distance of each guarded mark to its part (NaN
+    when a mark is behind the camera).
+    """
+
+    uv: np.ndarray
+    depth: np.ndarray
+    hidden: np.ndarray
+    margin_px: np.ndarray
+    found: np.ndarray
+    view_angle_deg: float
+    occlusion_distance_px: np.ndarray
+
+
+class TrueCamera:
+    """Projects the true marks from a camera pose X_TC (in the target frame T).
+
+    Args:
+        scenario: marks, plates, intrinsics and noise_px.
+        rng: the generator of the pixel noise (scenario.noise_px; none when 0).
+    """
+
+    def __init__(self, scenario: Scenario, rng: np.random.Generator | None = None):
+        self.K = scenario.camera.intrinsics().K
+        self.size = (scenario.camera.width_px, scenario.camera.height_px)
+        self.p_TM = scenario.p_TM()
+        self.mark_part = scenario.mark_part_index()
+        self.plates = [Plate(name, vertices, normal) for name, (vertices, normal)
+                       in zip(scenario.part_names(), scenario.plates())]
+        self.pairs, self.parts = scenario.guarded_pair_indices(), scenario.part_points()
+        self.noise_px = scenario.noise_px
+        self.rng = np.random.default_rng(scenario.noise_seed) if rng is None else rng
+        self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
+
+    def view(self, X_TC) -> View:
+        """The frame seen from the camera pose X_TC (4, 4)."""
+        p_CM = transform_points(invert_pose(X_TC), self.p_TM)
+        hidden, _ = hidden_marks(X_TC[:3, 3], self.p_TM, self.mark_part, self.plates)
+        depth = p_CM[:, 2]
+        front = depth > 0
+        uv = np.full((len(depth), 2), np.nan)
+        uv[front] = project(p_CM[front], self.K)
+        if self.noise_px > 0:
+            uv[front] += self.rng.normal(scale=self.noise_px, size=(int(front.sum()), 2))
+        margin = np.full(len(depth), -np.inf)
+        margin[front] = border_margin(uv[front], *self.size)
+        ray = X_TC[:3, 3] - self.p_TM
+        cos = np.einsum("ij,ij->i", ray, self.mark_normals) / np.linalg.norm(ray, axis=1)
+        occlusion = (occlusion_distances(uv, self.pairs, self.parts) if front.all() and self.pairs
+                     else np.full(len(self.pairs), np.nan))
+        return View(uv, depth, hidden, margin, front & (margin >= 0) & ~hidden,
+                    float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max()), occlusion)
