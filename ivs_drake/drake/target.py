@@ -33,6 +33,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from ..scenario import Scenario
 
+#: Render label of mark 0 (mark k gets MARK_LABEL_BASE + k).
+MARK_LABEL_BASE = 100
 #: Marks: white; plates: dark grey (RGBA in [0, 1]).
 MARK_RGBA = (1.0, 1.0, 1.0, 1.0)
 PLATE_RGBA = (0.1, 0.1, 0.1, 1.0)
@@ -85,7 +87,7 @@ def add_target(
     plant,
     scenario: Scenario,
     X_WT,
-    mark_label_base: int = 100,
+    mark_label_base: int = MARK_LABEL_BASE,
     *,
     plate_label: int | None = None,
     mark_rgba=MARK_RGBA,

@@ -1,0 +1,151 @@
+"""The eye-in-hand servoing diagram (issue: the Drake diagram).
+
+    q ──> MultibodyPositionToGeometryPose ──> SceneGraph ──> RgbdSensor ──> FeatureExtractor
+    ^                                                                              │
+    │                      IdealCamera (ground truth; features in ideal mode) <── q │
+    │                                                                              v
+    Integrator <── ZeroOrderHold(T) <── IbvsController <── TrajectorySource <── features
+
+The arm is kinematic (the paper's ideal velocity-controlled robot): the joint velocities
+commanded at each video period T are held (zero-order hold) and integrated exactly. The
+plant is finalized but not in the diagram: the systems that need kinematics keep their
+own plant context. In "ideal" mode the IdealCamera's features replace rendering plus
+extraction (no renderer is added).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Integrator, ZeroOrderHold
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from ..scenario import Scenario
+from .arm import add_arm, camera_frame
+from .camera import add_camera
+from .feature_extractor import FeatureExtractor
+from .ibvs_controller import IbvsController
+from .ideal_camera import IdealCamera
+from .target import add_target
+from .trajectory_source import TrajectorySource
+
+MODES = ("rendered", "ideal")
+
+
+@dataclass
+class Station:
+    """The arm and the target on a finalized plant registered with a SceneGraph."""
+
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    arm: object
+    frame_C: object
+    X_WT: np.ndarray
+    target: dict
+
+
+def make_station(builder: DiagramBuilder, scenario: Scenario) -> Station:
+    """Add a SceneGraph to ``builder`` and build the plant (not added to the diagram)."""
+    if scenario.robot is None:
+        raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
+    scene_graph = builder.AddSystem(SceneGraph())
+    plant = MultibodyPlant(time_step=0.0)
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    arm = add_arm(plant, RigidTransform(scenario.robot.X_WBase.X()))
+    X_WT = scenario.robot.X_WT.X()
+    target = add_target(plant, scenario, X_WT)
+    plant.Finalize()
+    return Station(plant, scene_graph, arm, camera_frame(plant, arm), X_WT, target)
+
+
+@dataclass
+class ServoDiagram:
+    """The built diagram and handles on its systems (sensor and extractor None in ideal)."""
+
+    diagram: object
+    station: Station
+    integrator: Integrator
+    ideal_camera: IdealCamera
+    sensor: object
+    extractor: FeatureExtractor | None
+    source: TrajectorySource
+    controller: IbvsController
+    visualizer: MeshcatVisualizer | None
+
+    def features_system(self):
+        """The system whose ``features`` and ``found`` ports the controller uses."""
+        return self.extractor if self.extractor is not None else self.ideal_camera
+
+
+def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star, Z_star,
+                       initial_uv, potentials: str | None = None,
+                       meshcat: Meshcat | None = None) -> ServoDiagram:
+    """Build the servoing diagram.
+
+    Args:
+        scenario: the task (scenario.robot places the arm and the target).
+        mode: "rendered" (RgbdSensor + FeatureExtractor) or "ideal" (IdealCamera).
+        controller: "planned" or a classic IBVS law (see IbvsController).
+        s_star: (n, 2) desired image, taught by showing; Z_star (n,) its true depths
+            (used by the classic laws only).
+        initial_uv: (n, 2) where the marks are in the first image (the operator's
+            correspondence for the tracker; rendered mode).
+        potentials: the planner's repulsive potentials (None: the scenario's).
+        meshcat: if given, a MeshcatVisualizer draws the scene (illustration role).
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    builder = DiagramBuilder()
+    station = make_station(builder, scenario)
+    plant, scene_graph = station.plant, station.scene_graph
+    n_q = plant.num_positions()
+    period_s = scenario.camera.period_s
+
+    integrator = builder.AddSystem(Integrator(n_q))
+    to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
+    builder.Connect(integrator.get_output_port(), to_pose.get_input_port())
+    builder.Connect(to_pose.get_output_port(),
+                    scene_graph.get_source_pose_port(plant.get_source_id()))
+
+    ideal = builder.AddSystem(IdealCamera(scenario, plant, station.frame_C, station.X_WT))
+    builder.Connect(integrator.get_output_port(), ideal.GetInputPort("q"))
+    sensor = extractor = None
+    features = ideal
+    if mode == "rendered":
+        sensor = add_camera(builder, scene_graph, plant, station.frame_C,
+                            scenario.camera.intrinsics())
+        vision = scenario.vision
+        extractor = builder.AddSystem(FeatureExtractor(
+            initial_uv, period_s=period_s, threshold=vision.threshold_gray,
+            min_area_px=vision.min_area_px, max_area_px=vision.max_area_px,
+            gate_px=vision.gate_px))
+        builder.Connect(sensor.color_image_output_port(), extractor.color_image_input_port())
+        features = extractor
+
+    source = builder.AddSystem(TrajectorySource(scenario, s_star, controller == "planned",
+                                                potentials))
+    ibvs = builder.AddSystem(IbvsController(scenario, plant, station.frame_C, controller,
+                                            s_star, Z_star))
+    for name in ("features", "found"):
+        port = features.GetOutputPort(name)
+        builder.Connect(port, source.GetInputPort(name))
+        builder.Connect(port, ibvs.GetInputPort(name))
+    for name in ("s_star", "s_star_dot", "rho_star"):
+        builder.Connect(source.GetOutputPort(name), ibvs.GetInputPort(name))
+    builder.Connect(ideal.GetOutputPort("depth"), ibvs.GetInputPort("depth"))
+    builder.Connect(integrator.get_output_port(), ibvs.GetInputPort("q"))
+    hold = builder.AddSystem(ZeroOrderHold(period_s, n_q))
+    builder.Connect(ibvs.GetOutputPort("qdot"), hold.get_input_port())
+    builder.Connect(hold.get_output_port(), integrator.get_input_port())
+
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+    return ServoDiagram(builder.Build(), station, integrator, ideal, sensor, extractor, source,
+                        ibvs, visualizer)

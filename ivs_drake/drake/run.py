@@ -1,0 +1,226 @@
+"""Run the servoing diagram to a status (issue: the Drake diagram).
+
+Sequence (paper sec. 1): inverse kinematics of the initial and desired camera poses;
+teaching by showing (the desired image rendered at the desired pose); the diagram starts
+at the initial pose, the TrajectorySource plans from the first image; the planned camera
+path is mapped to joints and checked (phase b) before anything moves; then the loop runs
+at the video rate until the Supervisor gives a status. Ground truth for the status and the
+log: the IdealCamera (projection, ray casting) and, in rendered mode, the label image.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, Rgba
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+
+from ..core.features import extract_blobs, match_marks
+from ..core.pose import invert_pose
+from ..ideal_loop import planned_camera_poses
+from ..planning import POTENTIALS
+from ..results import RunLog, RunResult
+from ..scenario import Scenario
+from ..supervisor import Supervisor
+from ..true_camera import TrueCamera
+from .arm import add_arm, camera_frame
+from .camera import render_images, render_scene
+from .diagram import MODES, make_servo_diagram
+from .ibvs_controller import CONTROLLERS
+from .kinematics import joint_path, solve_ik
+from .target import MARK_LABEL_BASE
+
+PLANNED_RGBA = Rgba(0.1, 0.4, 1.0, 1.0)
+EXECUTED_RGBA = Rgba(1.0, 0.5, 0.0, 1.0)
+
+
+class _Kinematics:
+    """The arm alone, for inverse kinematics in the world frame."""
+
+    def __init__(self, scenario: Scenario):
+        self.robot = scenario.robot
+        self.plant = MultibodyPlant(time_step=0.0)
+        arm = add_arm(self.plant, RigidTransform(self.robot.X_WBase.X()))
+        self.plant.Finalize()
+        self.context = self.plant.CreateDefaultContext()
+        self.frame_C = camera_frame(self.plant, arm)
+
+    def ik(self, X_WC, q_seed):
+        r = self.robot
+        return solve_ik(self.plant, self.context, self.frame_C, X_WC, q_seed,
+                        tol_m=r.ik_tol_m, tol_rad=r.ik_tol_rad, max_iters=r.ik_max_iters)
+
+    def path(self, X_WC_path, q_start):
+        r = self.robot
+        return joint_path(self.plant, self.context, self.frame_C, X_WC_path, q_start,
+                          tol_m=r.ik_tol_m, tol_rad=r.ik_tol_rad, max_iters=r.ik_max_iters,
+                          limit_margin_rad=r.joint_limit_margin_rad,
+                          max_joint_step_rad=r.max_joint_step_rad)
+
+
+def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | None = None,
+              potentials: str | None = None, meshcat: Meshcat | None = None) -> RunResult:
+    """Simulate the task in the Drake diagram and return its status and log.
+
+    Args:
+        mode: "rendered" (RgbdSensor + OpenCV) or "ideal" (IdealCamera).
+        controller: "planned" or "ibvs-current" | "ibvs-desired" | "ibvs-mean"
+            (None: scenario.control.law). potentials: "both" | "visibility" | "none".
+        meshcat: if given, the run is recorded there (robot, target, the planned and the
+            executed camera paths); see :func:`save_recording`.
+    """
+    controller = scenario.control.law if controller is None else controller
+    for name, value, allowed in (("mode", mode, MODES), ("controller", controller, CONTROLLERS),
+                                 ("potentials", potentials, (None, *POTENTIALS))):
+        if value not in allowed:
+            raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+    if scenario.robot is None:
+        raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
+    start = time.perf_counter()
+    log = RunLog()
+
+    def finish(status, message, task=None):
+        return RunResult(status, message, controller, task, log.arrays(),
+                         time.perf_counter() - start)
+
+    kin = _Kinematics(scenario)
+    X_WT = scenario.robot.X_WT.X()
+    q_initial, ok, error = kin.ik(X_WT @ scenario.X_TC_initial(), scenario.robot.q_seed_rad)
+    if not ok:
+        return finish("unreachable", f"the arm cannot reach the initial pose ({error})")
+    q_desired, ok, error = kin.ik(X_WT @ scenario.X_TD(), q_initial)
+    if not ok:
+        return finish("unreachable", f"the arm cannot reach the desired pose ({error})")
+
+    truth = TrueCamera(scenario)
+    desired = truth.view(scenario.X_TD())
+    if mode == "rendered":  # teaching by showing: the image rendered at the desired pose
+        s_star, found = _taught_image(scenario, X_WT, q_desired, desired.uv)
+        if not found.all():
+            return finish("feature_lost", "marks "
+                          f"{(np.flatnonzero(~found) + 1).tolist()} not found in the desired image")
+    else:
+        s_star = desired.uv
+    system = make_servo_diagram(
+        scenario, mode=mode, controller=controller, s_star=s_star, Z_star=desired.depth,
+        initial_uv=truth.view(scenario.X_TC_initial()).uv, potentials=potentials,
+        meshcat=meshcat)
+    simulator = Simulator(system.diagram)
+    context = simulator.get_mutable_context()
+    system.integrator.set_integral_value(
+        system.integrator.GetMyMutableContextFromRoot(context), q_initial)
+    simulator.Initialize()  # the TrajectorySource plans from the first image here
+    source_context = system.source.GetMyContextFromRoot(context)
+    task = system.source.task(source_context)
+    duration_s = 0.0
+    if controller == "planned":
+        if task is None:
+            return finish("feature_lost", "a mark is missing from the first image: no plan")
+        if not task.plan.ok:
+            return finish(task.plan.status, f"plan failed: {task.plan.message}", task)
+        refused = _check_joint_path(scenario, kin, task, X_WT @ scenario.X_TC_initial(),
+                                    q_initial, meshcat)
+        if refused:
+            return finish(*refused, task)
+        duration_s = task.trajectory.duration_s
+    return _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, meshcat)
+
+
+def _taught_image(scenario, X_WT, q_desired, expected_uv):
+    """s* (n, 2) and found (n,) from the colour image rendered at the desired pose."""
+    rgba, _ = render_scene(scenario, X_WT, q=q_desired,
+                           X_WBase=RigidTransform(scenario.robot.X_WBase.X()))
+    v = scenario.vision
+    blobs = extract_blobs(rgba, threshold=v.threshold_gray, min_area_px=v.min_area_px,
+                          max_area_px=v.max_area_px)
+    return match_marks(blobs.uv[~blobs.touches_border], expected_uv, gate_px=v.gate_px)
+
+
+def _check_joint_path(scenario, kin, task, X_WC_initial, q_initial, meshcat):
+    """Phase b: the planned poses (placed with the d* estimate) mapped to joints.
+
+    X_WD is estimated as X_WC_i X_DC_i^-1 with p_DC_i = d*_est t_i (METHOD.md sec. 5).
+    Returns None when the arm can follow, else (status, message).
+    """
+    d_est = scenario.d_star_estimate_m
+    X_DC = planned_camera_poses(np.eye(4), task.plan.Y, d_est)
+    X_WD_est = X_WC_initial @ invert_pose(X_DC[0])
+    X_WC = np.einsum("ij,kjl->kil", X_WD_est, X_DC)
+    if meshcat is not None:
+        meshcat.SetLine("paths/planned", X_WC[:, :3, 3].T.copy(), 3.0, PLANNED_RGBA)
+    _, status, message = kin.path(X_WC, q_initial)
+    if status != "ok":
+        return status, f"the arm cannot follow the plan: {message}"
+    return None
+
+
+def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, meshcat):
+    """The video-rate loop: advance one period, record, ask the supervisor."""
+    ctrl, T = scenario.control, scenario.camera.period_s
+    context = simulator.get_context()
+    sub = {name: getattr(system, name).GetMyContextFromRoot(context) for name in (
+        "ideal_camera", "source", "controller", "integrator")}
+    features = system.features_system()
+    features_context = features.GetMyContextFromRoot(context)
+    X_TW = invert_pose(system.station.X_WT)
+    ideal = system.ideal_camera
+    distance0 = np.linalg.norm((X_TW @ _X_WC(ideal, sub))[:3, 3])
+    supervisor = Supervisor(s_star, duration_s, ctrl.converged_error_px, ctrl.converged_hold_s,
+                            ctrl.timeout_s, ctrl.divergence_factor * distance0, T)
+    truth = TrueCamera(scenario)
+    if meshcat is not None and system.visualizer is not None:
+        system.visualizer.StartRecording()
+    status = None
+    for frame in range(int(np.ceil((duration_s + ctrl.timeout_s) / T)) + 2):
+        t = frame * T
+        simulator.AdvanceTo(t)
+        X_TC = X_TW @ _X_WC(ideal, sub)
+        view = truth.view(X_TC)
+        s = features.GetOutputPort("features").Eval(features_context).reshape(-1, 2)
+        found = features.GetOutputPort("found").Eval(features_context).astype(bool)
+        hidden = view.hidden
+        if system.sensor is not None:  # rendered: the label image is the ground truth
+            _, label = render_images(system.sensor, context)
+            labels = np.unique(label)
+            hidden = ~np.isin(MARK_LABEL_BASE + np.arange(len(found)), labels) & (
+                view.margin_px >= 0)
+        log.t_s.append(t)
+        log.s.append(s)
+        log.s_star.append(system.source.GetOutputPort("s_star").Eval(sub["source"])
+                          .reshape(-1, 2))
+        log.T_c.append(system.controller.GetOutputPort("T_c").Eval(sub["controller"]).copy())
+        log.qdot.append(system.controller.GetOutputPort("qdot").Eval(sub["controller"]).copy())
+        log.q.append(system.integrator.get_output_port().Eval(sub["integrator"]).copy())
+        log.p_TC.append(X_TC[:3, 3].copy())
+        log.hidden.append(hidden)
+        log.border_margin_px.append(view.margin_px.min())
+        log.occlusion_distance_px.append(view.occlusion_distance_px)
+        log.view_angle_deg.append(view.view_angle_deg)
+        status, message = supervisor.check(t, s, found, view.margin_px, hidden,
+                                           np.linalg.norm(X_TC[:3, 3]))
+        if status is not None:
+            break
+    if meshcat is not None:
+        p_WC = system.station.X_WT[:3, :3] @ np.array(log.p_TC).T + system.station.X_WT[:3, 3:]
+        meshcat.SetLine("paths/executed", p_WC.copy(), 3.0, EXECUTED_RGBA)
+        if system.visualizer is not None:
+            system.visualizer.StopRecording()
+            system.visualizer.PublishRecording()
+    if status is None:
+        raise AssertionError("the supervisor ends every run before the frame budget")
+    return finish(status, message, task)
+
+
+def _X_WC(ideal, sub) -> np.ndarray:
+    return ideal.GetOutputPort("X_WC").Eval(sub["ideal_camera"]).reshape(4, 4)
+
+
+def save_recording(meshcat: Meshcat, path) -> Path:
+    """Write the Meshcat scene (with its recording) as one self-contained HTML file."""
+    path = Path(path)
+    path.write_text(meshcat.StaticHtml())
+    return path
