@@ -8,15 +8,13 @@ held over each video period. This is the paper's ideal velocity-controlled robot
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from .core.control import ibvs_law, tracking_law
 from .core.pose import make_pose, twist_displacement
 from .core.rotation import rotation_from_thetau
 from .planning import plan_task
-from .results import RunLog, RunResult
+from .results import RunRecorder, RunResult
 from .scenario import Scenario
 from .supervisor import RUN_STATUSES, Supervisor  # noqa: F401 (re-exported)
 from .true_camera import TrueCamera
@@ -55,16 +53,13 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
     controller = scenario.control.law if controller is None else controller
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
-    start = time.perf_counter()
+    recorder = RunRecorder(controller)
+    log, finish = recorder.log, recorder.finish
     camera = TrueCamera(scenario)
     X_TC = scenario.X_TC_initial()
     desired, initial = camera.view(scenario.X_TD()), camera.view(X_TC)  # teaching by showing
     s_star, Z_star, s_initial, hidden0 = desired.uv, desired.depth, initial.uv, initial.hidden
-    log = RunLog()
-
-    def finish(status, message, task=None):
-        return RunResult(status, message, controller, task, log.arrays(),
-                         time.perf_counter() - start)
+    recorder.s_goal = s_star
 
     if hidden0.any():
         return finish("occluded", f"marks {_mark_ids(hidden0)} hidden in the initial image")
@@ -99,7 +94,7 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
         log.border_margin_px.append(view.margin_px.min())
         log.occlusion_distance_px.append(view.occlusion_distance_px)
         log.view_angle_deg.append(view.view_angle_deg)
-        status, message = supervisor.check(t, s, view.found, view.margin_px, view.hidden,
+        status, message = supervisor.check(t, s, view.found, view.margin_px < 0, view.hidden,
                                            np.linalg.norm(X_TC[:3, 3]))
         if status is not None:
             log.T_c.append(np.zeros(6))  # safe stop

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,6 +20,7 @@ class RunLog:
     frame; hidden (F, n) ground-truth occlusion; border_margin_px (F,);
     occlusion_distance_px (F, P) true image distance of each guarded mark to its part;
     q (F, 6), qdot (F, 6) the arm's joints in a Drake run (empty otherwise);
+    visible_fraction (F, n) label pixels of each mark over its expected area (rendered);
     view_angle_deg (F,) the largest angle between a mark's plate normal and the direction
     from the mark to the camera (90 degrees: seen edge-on, beyond: from behind).
     """
@@ -34,6 +36,7 @@ class RunLog:
     view_angle_deg: list = field(default_factory=list)
     q: list = field(default_factory=list)
     qdot: list = field(default_factory=list)
+    visible_fraction: list = field(default_factory=list)
 
     def arrays(self) -> dict:
         """The log as numpy arrays."""
@@ -50,6 +53,7 @@ class RunResult:
     task: PlannedTask | None
     log: dict
     wall_time_s: float
+    s_goal: np.ndarray | None = None  # the desired image s* (n, 2), taught by showing
 
     @property
     def ok(self) -> bool:
@@ -57,8 +61,10 @@ class RunResult:
 
     @property
     def final_error_px(self) -> float:
-        """RMS over the marks of |s - s*| in the last frame."""
-        return rms_error_px(self.log["s"][-1], self.log["s_star"][-1]) if len(self.log["s"]) else np.nan
+        """RMS over the marks of |s - s*| in the last frame (s* the desired image)."""
+        if not len(self.log["s"]) or self.s_goal is None:
+            return np.nan
+        return rms_error_px(self.log["s"][-1], self.s_goal)
 
     @property
     def max_tracking_error_px(self) -> float:
@@ -66,3 +72,16 @@ class RunResult:
         if not len(self.log["s"]):
             return np.nan
         return float(np.linalg.norm(self.log["s"] - self.log["s_star"], axis=2).max())
+
+
+class RunRecorder:
+    """Collects the log of a run and turns it into a RunResult with its wall time."""
+
+    def __init__(self, controller: str):
+        self.controller, self.log = controller, RunLog()
+        self.s_goal: np.ndarray | None = None
+        self._start = time.perf_counter()
+
+    def finish(self, status: str, message: str, task: PlannedTask | None = None) -> RunResult:
+        return RunResult(status, message, self.controller, task, self.log.arrays(),
+                         time.perf_counter() - self._start, self.s_goal)

@@ -40,21 +40,34 @@ class Supervisor:
     period_s: float
     _held_s: float = 0.0
 
-    def check(self, t_s, s, found, true_margin_px, hidden, distance_m):
+    def check(self, t_s, s, found, outside, hidden, distance_m, *, touching=None,
+              partly_hidden=None):
         """(status, message) after the frame at t_s, or (None, "") to go on.
+
+        The run stops when a mark is not found, or the ground truth says it is outside
+        the image or hidden. The status says why: "fov_exit" when a mark outside, or a
+        lost mark touching the border, explains it; else "occluded" when a mark hidden,
+        or a lost mark partly hidden, does; else "feature_lost".
 
         Args:
             s: (n, 2) extracted features (NaN where not found); found: (n,) bool.
-            true_margin_px: (n,) ground-truth border margin of each mark's projection.
-            hidden: (n,) ground-truth occlusion. distance_m: camera to target origin.
+            outside: (n,) ground truth: the mark's centre is outside the image.
+            hidden: (n,) ground truth: the mark is hidden.
+            distance_m: camera to target origin.
+            touching, partly_hidden: (n,) the mark's disk touches the border / is partly
+                hidden (default: outside / hidden), to explain a lost mark.
         """
         lost = ~np.asarray(found, dtype=bool)
-        if lost.any() or np.any(true_margin_px < 0) or np.any(hidden):
-            out = np.asarray(true_margin_px) < 0
-            if out.any():
-                return "fov_exit", f"t = {t_s:.2f} s: marks {_ids(out)} left the image"
-            if np.any(hidden):
-                return "occluded", f"t = {t_s:.2f} s: marks {_ids(hidden)} hidden"
+        outside, hidden = np.asarray(outside, dtype=bool), np.asarray(hidden, dtype=bool)
+        touching = outside if touching is None else np.asarray(touching, dtype=bool) | outside
+        partly = hidden if partly_hidden is None else np.asarray(partly_hidden, dtype=bool) | hidden
+        if lost.any() or outside.any() or hidden.any():
+            at_border = outside | (touching & lost)
+            if at_border.any():
+                return "fov_exit", f"t = {t_s:.2f} s: marks {_ids(at_border)} left the image"
+            occluded = hidden | (partly & lost)
+            if occluded.any():
+                return "occluded", f"t = {t_s:.2f} s: marks {_ids(occluded)} hidden"
             return "feature_lost", f"t = {t_s:.2f} s: marks {_ids(lost)} not found"
         if distance_m > self.divergence_distance_m:
             return "diverged", f"t = {t_s:.2f} s: the camera ran away ({distance_m:.2f} m)"

@@ -26,7 +26,9 @@ class View(NamedTuple):
     hidden (n,) by ray casting; margin_px (n,) distance of each projection to the image
     border (negative outside, -inf behind); found (n,) what an ideal extractor finds
     (in front, inside the image, not hidden); view_angle_deg, the largest angle between
-    a mark's plate normal and the mark-to-camera ray (90: seen edge-on);
+    a mark's plate normal and the mark-to-camera ray (90: seen edge-on); view_cos (n,)
+    the cosine of that angle for each mark; radius_px (n,) the image radius of each mark's
+    disk (f r / Z);
     occlusion_distance_px (P,) image distance of each guarded mark to its part (NaN
     when a mark is behind the camera).
     """
@@ -38,6 +40,8 @@ class View(NamedTuple):
     found: np.ndarray
     view_angle_deg: float
     occlusion_distance_px: np.ndarray
+    view_cos: np.ndarray
+    radius_px: np.ndarray
 
 
 class TrueCamera:
@@ -59,6 +63,7 @@ class TrueCamera:
         self.noise_px = scenario.noise_px
         self.rng = np.random.default_rng(scenario.noise_seed) if rng is None else rng
         self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
+        self.radius_m = scenario.target.mark_radius_m
 
     def view(self, X_TC) -> View:
         """The frame seen from the camera pose X_TC (4, 4)."""
@@ -77,4 +82,5 @@ class TrueCamera:
         occlusion = (occlusion_distances(uv, self.pairs, self.parts) if front.all() and self.pairs
                      else np.full(len(self.pairs), np.nan))
         return View(uv, depth, hidden, margin, front & (margin >= 0) & ~hidden,
-                    float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max()), occlusion)
+                    float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max()), occlusion,
+                    cos, np.where(front, self.K[0, 0] * self.radius_m / np.abs(depth), 0.0))

@@ -10,7 +10,6 @@ log: the IdealCamera (projection, ray casting) and, in rendered mode, the label 
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ from ..core.features import extract_blobs, match_marks
 from ..core.pose import invert_pose
 from ..ideal_loop import planned_camera_poses
 from ..planning import POTENTIALS
-from ..results import RunLog, RunResult
+from ..results import RunRecorder, RunResult
 from ..scenario import Scenario
 from ..supervisor import Supervisor
 from ..true_camera import TrueCamera
@@ -34,6 +33,11 @@ from .ibvs_controller import CONTROLLERS
 from .kinematics import joint_path, solve_ik
 from .target import MARK_LABEL_BASE
 
+#: A mark whose label covers less than this fraction of its expected area is hidden (the
+#: run stops), less than PARTLY_HIDDEN explains a lost mark as occluded.
+MOSTLY_HIDDEN, PARTLY_HIDDEN = 0.5, 0.9
+#: A disk closer than this to the border (pixels, beyond its radius) touches it.
+BORDER_TOUCH_PX = 1.5
 PLANNED_RGBA = Rgba(0.1, 0.4, 1.0, 1.0)
 EXECUTED_RGBA = Rgba(1.0, 0.5, 0.0, 1.0)
 
@@ -80,13 +84,8 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
     if scenario.robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
-    start = time.perf_counter()
-    log = RunLog()
-
-    def finish(status, message, task=None):
-        return RunResult(status, message, controller, task, log.arrays(),
-                         time.perf_counter() - start)
-
+    recorder = RunRecorder(controller)
+    log, finish = recorder.log, recorder.finish
     kin = _Kinematics(scenario)
     X_WT = scenario.robot.X_WT.X()
     q_initial, ok, error = kin.ik(X_WT @ scenario.X_TC_initial(), scenario.robot.q_seed_rad)
@@ -105,6 +104,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
                           f"{(np.flatnonzero(~found) + 1).tolist()} not found in the desired image")
     else:
         s_star = desired.uv
+    recorder.s_goal = s_star
     system = make_servo_diagram(
         scenario, mode=mode, controller=controller, s_star=s_star, Z_star=desired.depth,
         initial_uv=truth.view(scenario.X_TC_initial()).uv, potentials=potentials,
@@ -182,12 +182,13 @@ def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, me
         view = truth.view(X_TC)
         s = features.GetOutputPort("features").Eval(features_context).reshape(-1, 2)
         found = features.GetOutputPort("found").Eval(features_context).astype(bool)
-        hidden = view.hidden
+        outside, hidden, partly = view.margin_px < 0, view.hidden, view.hidden
+        touching = view.margin_px < view.radius_px + BORDER_TOUCH_PX
         if system.sensor is not None:  # rendered: the label image is the ground truth
-            _, label = render_images(system.sensor, context)
-            labels = np.unique(label)
-            hidden = ~np.isin(MARK_LABEL_BASE + np.arange(len(found)), labels) & (
-                view.margin_px >= 0)
+            visible = _visible_fractions(render_images(system.sensor, context)[1], view)
+            hidden, partly = visible < MOSTLY_HIDDEN, visible < PARTLY_HIDDEN
+            hidden &= ~touching  # a mark cut by the border is not hidden by the target
+            log.visible_fraction.append(visible)
         log.t_s.append(t)
         log.s.append(s)
         log.s_star.append(system.source.GetOutputPort("s_star").Eval(sub["source"])
@@ -200,8 +201,9 @@ def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, me
         log.border_margin_px.append(view.margin_px.min())
         log.occlusion_distance_px.append(view.occlusion_distance_px)
         log.view_angle_deg.append(view.view_angle_deg)
-        status, message = supervisor.check(t, s, found, view.margin_px, hidden,
-                                           np.linalg.norm(X_TC[:3, 3]))
+        status, message = supervisor.check(t, s, found, outside, hidden,
+                                           np.linalg.norm(X_TC[:3, 3]), touching=touching,
+                                           partly_hidden=partly)
         if status is not None:
             break
     if meshcat is not None:
@@ -213,6 +215,14 @@ def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, me
     if status is None:
         raise AssertionError("the supervisor ends every run before the frame budget")
     return finish(status, message, task)
+
+
+def _visible_fractions(label, view) -> np.ndarray:
+    """(n,) pixels of each mark's label over its expected area pi (f r / Z)^2 cos(angle)."""
+    counts = np.bincount(np.clip(label.ravel().astype(np.int64) - MARK_LABEL_BASE, -1,
+                                 len(view.depth)) + 1, minlength=len(view.depth) + 2)[1:-1]
+    expected = np.pi * view.radius_px**2 * np.clip(view.view_cos, 0.0, 1.0)
+    return np.where(expected > 0, counts / np.maximum(expected, 1e-9), 0.0)
 
 
 def _X_WC(ideal, sub) -> np.ndarray:
