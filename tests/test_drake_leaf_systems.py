@@ -1,0 +1,111 @@
+"""Each servoing LeafSystem alone, with fixed inputs (CreateDefaultContext, FixValue, Eval)."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+
+from ivs_drake.core.interaction import interaction_matrix_pixels
+from ivs_drake.core.pose import invert_pose, transform_points
+from ivs_drake.drake.arm import add_arm, camera_frame
+from ivs_drake.drake.ibvs_controller import IbvsController
+from ivs_drake.drake.ideal_camera import IdealCamera
+from ivs_drake.drake.kinematics import camera_jacobian, solve_ik
+from ivs_drake.drake.trajectory_source import TrajectorySource
+from ivs_drake.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_scenario("paper")
+
+
+@pytest.fixture(scope="module")
+def arm(paper):
+    plant = MultibodyPlant(time_step=0.0)
+    model = add_arm(plant, RigidTransform(paper.robot.X_WBase.X()))
+    plant.Finalize()
+    frame_C = camera_frame(plant, model)
+    context = plant.CreateDefaultContext()
+    X_WT = paper.robot.X_WT.X()
+    q_i, ok, _ = solve_ik(plant, context, frame_C, X_WT @ paper.X_TC_initial(),
+                          paper.robot.q_seed_rad, tol_m=1e-9, tol_rad=1e-9, max_iters=100)
+    assert ok
+    return plant, frame_C, q_i
+
+
+def test_trajectory_source_plans_once_from_the_first_image(paper):
+    source = TrajectorySource(paper, paper.desired_image())
+    context = source.CreateDefaultContext()
+    source.GetInputPort("features").FixValue(context, paper.initial_image().ravel())
+    source.GetInputPort("found").FixValue(context, np.ones(11))
+    Simulator(source, context).Initialize()
+    task = source.task(context)
+    assert task.plan.status == "converged"
+    s0 = source.GetOutputPort("s_star").Eval(context).reshape(-1, 2)
+    np.testing.assert_allclose(s0, paper.initial_image(), atol=1e-6)  # s*(0) = s_i
+    context.SetTime(task.trajectory.duration_s + 1.0)
+    np.testing.assert_allclose(source.GetOutputPort("s_star").Eval(context).reshape(-1, 2),
+                               task.plan.s[-1], atol=1e-9)  # then the desired image, held
+    np.testing.assert_array_equal(source.GetOutputPort("s_star_dot").Eval(context), 0.0)
+
+
+def test_trajectory_source_without_every_mark_does_not_plan(paper):
+    source = TrajectorySource(paper, paper.desired_image())
+    context = source.CreateDefaultContext()
+    source.GetInputPort("features").FixValue(context, paper.initial_image().ravel())
+    found = np.ones(11)
+    found[3] = 0.0
+    source.GetInputPort("found").FixValue(context, found)
+    Simulator(source, context).Initialize()
+    assert source.task(context) is None
+    with pytest.raises(ValueError, match="s_star must be"):
+        TrajectorySource(paper, np.zeros((3, 2)))
+
+
+def test_ideal_camera_projects_the_true_marks(paper, arm):
+    plant, frame_C, q_i = arm
+    X_WT = paper.robot.X_WT.X()
+    camera = IdealCamera(paper, plant, frame_C, X_WT)
+    context = camera.CreateDefaultContext()
+    camera.GetInputPort("q").FixValue(context, q_i)
+    uv = camera.GetOutputPort("features").Eval(context).reshape(-1, 2)
+    np.testing.assert_allclose(uv, paper.initial_image(), atol=1e-6)  # IK to 1e-9
+    assert camera.GetOutputPort("found").Eval(context).all()
+    assert not camera.GetOutputPort("hidden").Eval(context).any()
+
+
+def test_controller_realizes_the_tracking_law_in_joint_space(paper, arm):
+    plant, frame_C, q_i = arm
+    s_star = paper.desired_image()
+    X_TC = paper.X_TC_initial()
+    depth = transform_points(invert_pose(X_TC), paper.p_TM())[:, 2]
+    controller = IbvsController(paper, plant, frame_C, "planned", s_star, depth)
+    context = controller.CreateDefaultContext()
+    s = paper.initial_image()
+    # s = s*(t): the command is the feed-forward term alone; make ds*/dt a real motion.
+    T_true = np.array([0.01, -0.02, 0.005, 0.02, 0.01, -0.03])
+    s_dot = (interaction_matrix_pixels(s, depth, paper.camera.intrinsics().K) @ T_true)
+    rho = depth / paper.d_star_estimate_m
+    for name, value in (("features", s.ravel()), ("found", np.ones(11)), ("s_star", s.ravel()),
+                        ("s_star_dot", s_dot), ("rho_star", rho), ("depth", depth), ("q", q_i)):
+        controller.GetInputPort(name).FixValue(context, value)
+    T_c = controller.GetOutputPort("T_c").Eval(context)
+    np.testing.assert_allclose(T_c, T_true, atol=1e-9)
+    qdot = controller.GetOutputPort("qdot").Eval(context)
+    plant_context = plant.CreateDefaultContext()
+    plant.SetPositions(plant_context, q_i)
+    np.testing.assert_allclose(camera_jacobian(plant, plant_context, frame_C) @ qdot, T_true,
+                               atol=1e-6)
+    # A missing mark: safe stop.
+    found = np.ones(11)
+    found[6] = 0.0
+    controller.GetInputPort("found").FixValue(context, found)
+    np.testing.assert_array_equal(controller.GetOutputPort("qdot").Eval(context), 0.0)
+
+
+def test_controller_refuses_unknown_law(paper, arm):
+    plant, frame_C, _ = arm
+    with pytest.raises(ValueError, match="controller must be one of"):
+        IbvsController(paper, plant, frame_C, "magic", paper.desired_image(), np.ones(11))
