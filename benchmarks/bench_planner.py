@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 import time
 
+from ivs_drake.core.planner import plan_path
 from ivs_drake.core.reconstruction import reconstruct
 from ivs_drake.planning import planner_params
-from ivs_drake.core.planner import plan_path
 from ivs_drake.scenario import load_scenario
 
 

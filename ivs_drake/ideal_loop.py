@@ -68,6 +68,7 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
         task = plan_task(scenario, s_star, s_initial, potentials)
         if not task.plan.ok:
             return finish(task.plan.status, f"plan failed: {task.plan.message}", task)
+    recorder.loop_starts()
     return _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish)
 
 

@@ -54,6 +54,7 @@ class RunResult:
     log: dict
     wall_time_s: float
     s_goal: np.ndarray | None = None  # the desired image s* (n, 2), taught by showing
+    loop_time_s: float = 0.0  # wall time of the video-rate loop alone (no set-up, no plan)
 
     @property
     def ok(self) -> bool:
@@ -81,7 +82,14 @@ class RunRecorder:
         self.controller, self.log = controller, RunLog()
         self.s_goal: np.ndarray | None = None
         self._start = time.perf_counter()
+        self._loop_start: float | None = None
+
+    def loop_starts(self) -> None:
+        """Mark the start of the video-rate loop (after set-up and planning)."""
+        self._loop_start = time.perf_counter()
 
     def finish(self, status: str, message: str, task: PlannedTask | None = None) -> RunResult:
+        now = time.perf_counter()
+        loop_s = now - self._loop_start if self._loop_start is not None else 0.0
         return RunResult(status, message, self.controller, task, self.log.arrays(),
-                         time.perf_counter() - self._start, self.s_goal)
+                         now - self._start, self.s_goal, loop_s)

@@ -73,7 +73,7 @@ def test_ideal_camera_projects_the_true_marks(paper, arm):
     uv = camera.GetOutputPort("features").Eval(context).reshape(-1, 2)
     np.testing.assert_allclose(uv, paper.initial_image(), atol=1e-6)  # IK to 1e-9
     assert camera.GetOutputPort("found").Eval(context).all()
-    assert not camera.GetOutputPort("hidden").Eval(context).any()
+    assert not camera.GetOutputPort("view").Eval(context).hidden.any()
 
 
 def test_controller_realizes_the_tracking_law_in_joint_space(paper, arm):

@@ -155,6 +155,7 @@ class GuardedPairs:
             by_part.setdefault(part, []).append((row, mark))
         self.count = sum(len(members) for members in by_part.values())
         self._groups = []
+        self._last: tuple = (None, None)  # (uv bytes, records) of the last evaluation
         for part, members in by_part.items():
             try:
                 entries = list(part_points[part])
@@ -172,10 +173,22 @@ class GuardedPairs:
             self._groups.append((part_marks, members))
 
     def _records(self, uv):
-        """Validated uv (n, 2) and, per pair row, (mark, part_marks, nearest-edge record)."""
+        """Validated uv (n, 2) and, per pair row, (mark, part_marks, nearest-edge record).
+
+        The last evaluation is kept: a planner asks for the distances (barrier check) and
+        then the potential of the same image, which costs one evaluation, not two.
+        """
         uv = as_points(uv, "uv")
         if uv.shape[0] != self.n_marks:
             raise ValueError(f"uv must hold {self.n_marks} points, got {uv.shape[0]}")
+        key = uv.tobytes()
+        if self._last[0] == key:
+            return uv, self._last[1]
+        records = self._compute_records(uv)
+        self._last = (key, records)
+        return uv, records
+
+    def _compute_records(self, uv):
         pts = uv.tolist()
         records = [None] * self.count
         for part_marks, members in self._groups:
@@ -187,7 +200,7 @@ class GuardedPairs:
             found = nearest_edges([pts[mark] for _, mark in members], hull_pts, edges)
             for (row, mark), record in zip(members, found):
                 records[row] = (mark, part_marks, record)
-        return uv, records
+        return records
 
     def distances(self, uv) -> np.ndarray:
         """Signed distances delta_jP (count,), pixels: see :func:`occlusion_distances`."""

@@ -127,6 +127,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
         if refused:
             return finish(*refused, task)
         duration_s = task.trajectory.duration_s
+    recorder.loop_starts()
     return _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, meshcat)
 
 
@@ -169,9 +170,9 @@ def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, me
     X_TW = invert_pose(system.station.X_WT)
     ideal = system.ideal_camera
     distance0 = np.linalg.norm((X_TW @ _X_WC(ideal, sub))[:3, 3])
+    view_port = ideal.GetOutputPort("view")
     supervisor = Supervisor(s_star, duration_s, ctrl.converged_error_px, ctrl.converged_hold_s,
                             ctrl.timeout_s, ctrl.divergence_factor * distance0, T)
-    truth = TrueCamera(scenario)
     if meshcat is not None and system.visualizer is not None:
         system.visualizer.StartRecording()
     status = None
@@ -179,7 +180,7 @@ def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, me
         t = frame * T
         simulator.AdvanceTo(t)
         X_TC = X_TW @ _X_WC(ideal, sub)
-        view = truth.view(X_TC)
+        view = view_port.Eval(sub["ideal_camera"])
         s = features.GetOutputPort("features").Eval(features_context).reshape(-1, 2)
         found = features.GetOutputPort("found").Eval(features_context).astype(bool)
         outside, hidden, partly = view.margin_px < 0, view.hidden, view.hidden
@@ -219,8 +220,10 @@ def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, me
 
 def _visible_fractions(label, view) -> np.ndarray:
     """(n,) pixels of each mark's label over its expected area pi (f r / Z)^2 cos(angle)."""
-    counts = np.bincount(np.clip(label.ravel().astype(np.int64) - MARK_LABEL_BASE, -1,
-                                 len(view.depth)) + 1, minlength=len(view.depth) + 2)[1:-1]
+    n = len(view.depth)
+    flat = label.ravel()
+    marks = flat[(flat >= MARK_LABEL_BASE) & (flat < MARK_LABEL_BASE + n)]
+    counts = np.bincount(marks.astype(np.intp) - MARK_LABEL_BASE, minlength=n)
     expected = np.pi * view.radius_px**2 * np.clip(view.view_cos, 0.0, 1.0)
     return np.where(expected > 0, counts / np.maximum(expected, 1e-9), 0.0)
 
