@@ -55,6 +55,7 @@ class RunResult:
     wall_time_s: float
     s_goal: np.ndarray | None = None  # the desired image s* (n, 2), taught by showing
     loop_time_s: float = 0.0  # wall time of the video-rate loop alone (no set-up, no plan)
+    joint_limits_rad: tuple | None = None  # (q_min (6,), q_max (6,)) of the arm, Drake runs
 
     @property
     def ok(self) -> bool:
@@ -81,6 +82,7 @@ class RunRecorder:
     def __init__(self, controller: str):
         self.controller, self.log = controller, RunLog()
         self.s_goal: np.ndarray | None = None
+        self.joint_limits_rad: tuple | None = None
         self._start = time.perf_counter()
         self._loop_start: float | None = None
 
@@ -92,4 +94,4 @@ class RunRecorder:
         now = time.perf_counter()
         loop_s = now - self._loop_start if self._loop_start is not None else 0.0
         return RunResult(status, message, self.controller, task, self.log.arrays(),
-                         now - self._start, self.s_goal, loop_s)
+                         now - self._start, self.s_goal, loop_s, self.joint_limits_rad)

@@ -10,8 +10,6 @@ log: the IdealCamera (projection, ray casting) and, in rendered mode, the label 
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from pydrake.geometry import Meshcat, Rgba
 from pydrake.math import RigidTransform
@@ -75,7 +73,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
         controller: "planned" or "ibvs-current" | "ibvs-desired" | "ibvs-mean"
             (None: scenario.control.law). potentials: "both" | "visibility" | "none".
         meshcat: if given, the run is recorded there (robot, target, the planned and the
-            executed camera paths); see :func:`save_recording`.
+            executed camera paths); see :func:`ivs_drake.drake.visualization.save_recording`.
     """
     controller = scenario.control.law if controller is None else controller
     for name, value, allowed in (("mode", mode, MODES), ("controller", controller, CONTROLLERS),
@@ -87,6 +85,8 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     recorder = RunRecorder(controller)
     log, finish = recorder.log, recorder.finish
     kin = _Kinematics(scenario)
+    recorder.joint_limits_rad = (kin.plant.GetPositionLowerLimits(),
+                                 kin.plant.GetPositionUpperLimits())
     X_WT = scenario.robot.X_WT.X()
     q_initial, ok, error = kin.ik(X_WT @ scenario.X_TC_initial(), scenario.robot.q_seed_rad)
     if not ok:
@@ -231,9 +231,3 @@ def _visible_fractions(label, view) -> np.ndarray:
 def _X_WC(ideal, sub) -> np.ndarray:
     return ideal.GetOutputPort("X_WC").Eval(sub["ideal_camera"]).reshape(4, 4)
 
-
-def save_recording(meshcat: Meshcat, path) -> Path:
-    """Write the Meshcat scene (with its recording) as one self-contained HTML file."""
-    path = Path(path)
-    path.write_text(meshcat.StaticHtml())
-    return path
