@@ -56,6 +56,7 @@ class RunResult:
     s_goal: np.ndarray | None = None  # the desired image s* (n, 2), taught by showing
     loop_time_s: float = 0.0  # wall time of the video-rate loop alone (no set-up, no plan)
     joint_limits_rad: tuple | None = None  # (q_min (6,), q_max (6,)) of the arm, Drake runs
+    images: dict | None = None  # rendered runs: {"first", "last"} RGBA (H, W, 4) uint8 frames
 
     @property
     def ok(self) -> bool:
@@ -83,6 +84,7 @@ class RunRecorder:
         self.controller, self.log = controller, RunLog()
         self.s_goal: np.ndarray | None = None
         self.joint_limits_rad: tuple | None = None
+        self.images: dict | None = None
         self._start = time.perf_counter()
         self._loop_start: float | None = None
 
@@ -94,4 +96,5 @@ class RunRecorder:
         now = time.perf_counter()
         loop_s = now - self._loop_start if self._loop_start is not None else 0.0
         return RunResult(status, message, self.controller, task, self.log.arrays(),
-                         now - self._start, self.s_goal, loop_s, self.joint_limits_rad)
+                         now - self._start, self.s_goal, loop_s, self.joint_limits_rad,
+                         self.images)

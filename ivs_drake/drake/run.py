@@ -83,7 +83,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     if scenario.robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
     recorder = RunRecorder(controller)
-    log, finish = recorder.log, recorder.finish
+    finish = recorder.finish
     kin = _Kinematics(scenario)
     recorder.joint_limits_rad = (kin.plant.GetPositionLowerLimits(),
                                  kin.plant.GetPositionUpperLimits())
@@ -128,7 +128,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             return finish(*refused, task)
         duration_s = task.trajectory.duration_s
     recorder.loop_starts()
-    return _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, meshcat)
+    return _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat)
 
 
 def _taught_image(scenario, X_WT, q_desired, expected_uv):
@@ -159,8 +159,9 @@ def _check_joint_path(scenario, kin, task, X_WC_initial, q_initial, meshcat):
     return None
 
 
-def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, meshcat):
+def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat):
     """The video-rate loop: advance one period, record, ask the supervisor."""
+    log = recorder.log
     ctrl, T = scenario.control, scenario.camera.period_s
     context = simulator.get_context()
     sub = {name: getattr(system, name).GetMyContextFromRoot(context) for name in (
@@ -186,7 +187,10 @@ def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, me
         outside, hidden, partly = view.margin_px < 0, view.hidden, view.hidden
         touching = view.margin_px < view.radius_px + BORDER_TOUCH_PX
         if system.sensor is not None:  # rendered: the label image is the ground truth
-            visible = _visible_fractions(render_images(system.sensor, context)[1], view)
+            rgba, label = render_images(system.sensor, context)
+            recorder.images = {"first": rgba} if frame == 0 else recorder.images
+            recorder.images["last"] = rgba
+            visible = _visible_fractions(label, view)
             hidden, partly = visible < MOSTLY_HIDDEN, visible < PARTLY_HIDDEN
             hidden &= ~touching  # a mark cut by the border is not hidden by the target
             log.visible_fraction.append(visible)
@@ -215,7 +219,7 @@ def _loop(scenario, system, simulator, log, finish, task, s_star, duration_s, me
             system.visualizer.PublishRecording()
     if status is None:
         raise AssertionError("the supervisor ends every run before the frame budget")
-    return finish(status, message, task)
+    return recorder.finish(status, message, task)
 
 
 def _visible_fractions(label, view) -> np.ndarray:
