@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .choices import CONTROLLERS
 from .core.control import ibvs_law, tracking_law
 from .core.pose import make_pose, twist_displacement
 from .core.rotation import rotation_from_thetau
@@ -18,8 +19,6 @@ from .results import RunRecorder, RunResult
 from .scenario import Scenario
 from .supervisor import RUN_STATUSES, Supervisor  # noqa: F401 (re-exported)
 from .true_camera import TrueCamera
-
-CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
 
 
 def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .choices import POTENTIALS
 from .core.planner import Plan, PlannerParams, plan_path
 from .core.reconstruction import Reconstruction, reconstruct
 from .core.timing import ImageTrajectory, timing_law
 from .scenario import Scenario
-
-POTENTIALS = ("both", "visibility", "none")
 
 
 @dataclass(frozen=True)

@@ -321,6 +321,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     else:
         source = str(name_or_path)
         path = Path(name_or_path)
+        if not path.exists() and path.suffix not in (".yaml", ".yml"):
+            raise ValueError(f"{source}: neither a built-in scenario "
+                             f"({', '.join(builtin_scenarios())}) nor a file")
     return scenario_from_dict(read_yaml(path, source), source)
 
 

@@ -25,6 +25,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Integrator, ZeroOrderHold
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
+from ..choices import MODES
 from ..scenario import Scenario
 from .arm import add_arm, camera_frame
 from .camera import add_camera
@@ -33,8 +34,6 @@ from .ibvs_controller import IbvsController
 from .ideal_camera import IdealCamera
 from .target import add_target
 from .trajectory_source import TrajectorySource
-
-MODES = ("rendered", "ideal")
 
 
 @dataclass

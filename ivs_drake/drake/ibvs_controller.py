@@ -13,11 +13,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..choices import CONTROLLERS
 from ..core.control import ibvs_law, tracking_law
 from ..scenario import Scenario
 from .kinematics import camera_jacobian, joint_velocities
-
-CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
 
 
 class IbvsController(LeafSystem):

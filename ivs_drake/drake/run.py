@@ -16,18 +16,17 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
+from ..choices import CONTROLLERS, MODES, POTENTIALS
 from ..core.features import extract_blobs, match_marks
 from ..core.pose import invert_pose
 from ..ideal_loop import planned_camera_poses
-from ..planning import POTENTIALS
 from ..results import RunRecorder, RunResult
 from ..scenario import Scenario
 from ..supervisor import Supervisor
 from ..true_camera import TrueCamera
 from .arm import add_arm, camera_frame
 from .camera import render_images, render_scene
-from .diagram import MODES, make_servo_diagram
-from .ibvs_controller import CONTROLLERS
+from .diagram import make_servo_diagram
 from .kinematics import joint_path, solve_ik
 from .target import MARK_LABEL_BASE
 
@@ -65,7 +64,8 @@ class _Kinematics:
 
 
 def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | None = None,
-              potentials: str | None = None, meshcat: Meshcat | None = None) -> RunResult:
+              potentials: str | None = None, meshcat: Meshcat | None = None,
+              progress=None) -> RunResult:
     """Simulate the task in the Drake diagram and return its status and log.
 
     Args:
@@ -74,6 +74,8 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             (None: scenario.control.law). potentials: "both" | "visibility" | "none".
         meshcat: if given, the run is recorded there (robot, target, the planned and the
             executed camera paths); see :func:`ivs_drake.drake.visualization.save_recording`.
+        progress: optional callable(t_s, horizon_s) called after every frame (the horizon
+            is the end of the path plus the timeout, an upper bound of the run's length).
     """
     controller = scenario.control.law if controller is None else controller
     for name, value, allowed in (("mode", mode, MODES), ("controller", controller, CONTROLLERS),
@@ -128,7 +130,8 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             return finish(*refused, task)
         duration_s = task.trajectory.duration_s
     recorder.loop_starts()
-    return _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat)
+    return _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat,
+                 progress)
 
 
 def _taught_image(scenario, X_WT, q_desired, expected_uv):
@@ -159,7 +162,7 @@ def _check_joint_path(scenario, kin, task, X_WC_initial, q_initial, meshcat):
     return None
 
 
-def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat):
+def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat, progress):
     """The video-rate loop: advance one period, record, ask the supervisor."""
     log = recorder.log
     ctrl, T = scenario.control, scenario.camera.period_s
@@ -209,6 +212,8 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
         status, message = supervisor.check(t, s, found, outside, hidden,
                                            np.linalg.norm(X_TC[:3, 3]), touching=touching,
                                            partly_hidden=partly)
+        if progress is not None:
+            progress(t, duration_s + ctrl.timeout_s)
         if status is not None:
             break
     if meshcat is not None:

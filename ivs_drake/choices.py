@@ -1,0 +1,14 @@
+"""The options of a run, shared by the Python API and the command line."""
+
+#: The planner's repulsive potentials: both (the paper's Fig. 7), the visibility potential
+#: only (Fig. 6), none: attraction only (Fig. 5).
+POTENTIALS = ("both", "visibility", "none")
+
+#: The control laws: the paper's tracking of the planned trajectories, and classic IBVS
+#: to s* with the interaction matrix at the current features, at the desired ones, or
+#: their mean (the baselines).
+CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
+
+#: How the camera is simulated in the Drake diagram: rendered images and OpenCV feature
+#: extraction, or the ideal camera (exact projections, ray-cast occlusion).
+MODES = ("rendered", "ideal")

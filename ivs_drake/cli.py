@@ -1,0 +1,152 @@
+"""The command line: ``ivs-drake run [SCENARIO] ...`` and ``ivs-drake scenarios``.
+
+Exit codes: 0 when the task converged, 3 when it ran and failed (any failure status:
+the run's or the plan's), 2 for bad usage or bad input (one line on stderr, no
+traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .choices import CONTROLLERS, MODES, POTENTIALS
+
+EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error and exit code 2."""
+
+    def error(self, message):
+        raise _UsageError(message)
+
+
+class _UsageError(Exception):
+    pass
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="ivs-drake", description=(
+        "Image-based visual servoing with path planning in the image (Mezouar & Chaumette "
+        "2002), simulated in Drake."))
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = commands.add_parser("run", help="plan and servo one task; write results to --out")
+    run.add_argument("scenario", nargs="?", default="paper",
+                     help="a built-in scenario name (see `ivs-drake scenarios`) or a YAML file "
+                          "(default: paper)")
+    run.add_argument("--mode", choices=MODES, default="rendered",
+                     help="rendered: Drake camera + OpenCV features; ideal: exact projections")
+    run.add_argument("--potentials", choices=POTENTIALS, default=None,
+                     help="repulsive potentials of the planner: both (Fig. 7), visibility "
+                          "(Fig. 6), none (Fig. 5); default: the scenario's")
+    run.add_argument("--controller", choices=CONTROLLERS, default=None,
+                     help="planned (the paper's method) or a classic IBVS baseline; "
+                          "default: the scenario's")
+    run.add_argument("--out", type=Path, default=None,
+                     help="results folder (default: out/SCENARIO-MODE-POTENTIALS-CONTROLLER)")
+    run.add_argument("--meshcat", action="store_true",
+                     help="also serve the live Meshcat viewer on localhost and keep it open "
+                          "after the run until Ctrl-C")
+    commands.add_parser("scenarios", help="list the built-in scenarios")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``ivs-drake`` and ``python -m ivs_drake``; returns the exit code."""
+    try:
+        args = _parser().parse_args(argv)
+        if args.command == "scenarios":
+            return _list_scenarios()
+        return _run(args)
+    except _UsageError as error:
+        print(f"ivs-drake: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("ivs-drake: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+
+
+def _list_scenarios() -> int:
+    from .scenario import builtin_scenarios, load_scenario
+
+    for name in builtin_scenarios():
+        print(f"{name:<12} {load_scenario(name).description.splitlines()[0][:100]}")
+    return EXIT_OK
+
+
+def _run(args) -> int:
+    from .scenario import load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except ValueError as error:  # names the file and the field
+        raise _UsageError(str(error)) from None
+    potentials = args.potentials or scenario.planner.potentials
+    controller = args.controller or scenario.control.law
+    if scenario.robot is None:
+        raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
+                          "placement)")
+    out = args.out or Path("out") / f"{scenario.name}-{args.mode}-{potentials}-{controller}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise _UsageError(f"--out {out}: cannot create the folder ({error.strerror})") from None
+
+    from .drake.run import run_drake
+    from .drake.visualization import save_recording, start_meshcat
+    from .report.figures import save_figures
+    from .report.metrics import run_metrics, write_metrics
+
+    meshcat = start_meshcat()
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+    print(f"{scenario.name}: {args.mode} mode, controller {controller}, potentials "
+          f"{potentials}", file=sys.stderr)
+    run = run_drake(scenario, mode=args.mode, controller=controller, potentials=potentials,
+                    meshcat=meshcat, progress=_Progress())
+    metrics = run_metrics(run, scenario, mode=args.mode, potentials=potentials,
+                          controller=controller)
+    write_metrics(metrics, out / "metrics.json")
+    save_figures(run, scenario, out)
+    save_recording(meshcat, out / "replay.html")
+    print(_summary(metrics, out))
+    if args.meshcat:
+        print("Meshcat stays open; Ctrl-C to quit.", file=sys.stderr)
+        while True:
+            time.sleep(1.0)
+    return EXIT_OK if run.status == "converged" else EXIT_FAILED
+
+
+class _Progress:
+    """Prints the simulated time on stderr about once a wall-clock second."""
+
+    def __init__(self, every_s: float = 1.0):
+        self.every_s, self.last = every_s, 0.0
+
+    def __call__(self, t_s: float, horizon_s: float) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every_s:
+            self.last = now
+            print(f"  t = {t_s:5.1f} s (at most {horizon_s:.1f} s)", file=sys.stderr)
+
+
+def _summary(metrics: dict, out: Path) -> str:
+    run, plan = metrics["run"], metrics["plan"]
+    parts = [run["status"]]
+    if plan and plan.get("status") and plan["status"] != "converged":
+        parts.append(f"plan {plan['status']}")
+    for key, label, unit in (("final_error_px", "final error", "px RMS"),
+                             ("max_tracking_error_px", "max tracking error", "px"),
+                             ("frames", "frames", ""),
+                             ("sim_time_s", "simulated", "s"),
+                             ("real_time_factor", "real-time factor", "")):
+        value = run.get(key)
+        if value is not None:
+            text = f"{value:.3g}" if isinstance(value, float) else str(value)
+            parts.append(f"{label} {text}{' ' + unit if unit else ''}")
+    hidden = run.get("hidden_mark_frames") or {}
+    parts.append("no mark hidden" if not hidden else f"hidden frames {hidden}")
+    return f"{'; '.join(parts)} -> {out}"

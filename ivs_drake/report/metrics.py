@@ -1,0 +1,208 @@
+"""Figures of merit of one run, as a JSON-serializable dict (issue: report).
+
+Works on a :class:`~ivs_drake.results.RunResult` of the ideal loop (``run_ideal``) or of
+the Drake diagram (``run_drake``, ideal or rendered camera). Every value is a plain
+float, int, str, list, dict or ``null`` (never NaN): a quantity that does not exist for a
+run (no plan, no frame, no arm) is ``null``. Pixels: the image frame, u right, v down.
+Marks are named by their paper id (1..n).
+
+Top level:
+
+- ``scenario``: the scenario's name; ``mode``, ``potentials``, ``controller``: labels of
+  how the run was made, as given by the caller (e.g. "ideal-loop", "drake-ideal",
+  "drake-rendered"; "both" | "visibility" | "none" | null; "planned" | "ibvs-...").
+- ``statuses``: the documented run statuses (``supervisor.RUN_STATUSES``; "converged" is
+  success, any other a failure); ``plan_statuses``: those of a plan
+  (``core.planner.PLAN_STATUSES``).
+
+``plan`` (every field null when the run has no plan: classic IBVS, or no first image):
+
+- ``status``, ``message``: the planner's outcome; ``iterations``: steps taken (N - 1 for
+  N configurations); ``time_s``: planning wall time.
+- ``min_border_margin_px``: smallest distance of any predicted feature to the image
+  border over the plan (negative: outside the image).
+- ``min_occlusion_distance_px``: smallest signed image distance of any guarded mark to
+  its guarded part's hull over the plan (negative: inside the hull, i.e. occluded);
+  ``min_occlusion_distance_per_pair_px``: the same per guarded pair, keyed "7:P1".
+- ``hidden_marks``: sorted ids of the marks hidden at some planned pose by the ground
+  truth (``ideal_loop.hidden_along_plan``: the planned poses placed with the true d*,
+  ray casting against the plates) -- how a plan is judged, never seen by the planner.
+
+``run`` (with 0 frames when the loop never started, e.g. the plan failed or the arm
+cannot reach it: then every quantity of the log is null, and ``hidden_mark_frames`` {}):
+
+- ``status``, ``message``: the supervisor's outcome (one of ``statuses``).
+- ``frames``: number of video frames logged (len of the log's t_s).
+- ``final_error_px``: RMS over the marks of |s_j - s*_j| in the last frame, s* the
+  desired image (``RunResult.s_goal``); ``final_error_max_px``: the largest of these
+  |s_j - s*_j|. Marks not found in that frame (NaN features, rendered runs) are left out;
+  ``final_marks_found``: how many were found.
+- ``max_tracking_error_px``: largest |s_j(t) - s*_j(t)| of any found mark at any frame,
+  s*(t) the reference the controller tracked (the planned trajectory; s* for classic
+  IBVS). The paper's Fig. 7e.
+- ``min_border_margin_px``: smallest distance of any mark's true projection to the image
+  border over the run (negative outside).
+- ``min_occlusion_distance_px``: smallest true image distance of a guarded mark to its
+  part over the run (null without guarded pairs).
+- ``frames_all_marks_visible``: frames where every mark is found, none is hidden (ground
+  truth) and every true projection is inside the image.
+- ``hidden_mark_frames``: mark id (str) -> number of frames it was hidden (ground truth:
+  ray casting, or the label image in rendered runs); only marks hidden at least once.
+- ``camera_path_length_m``: sum over frames of |p_TC(k+1) - p_TC(k)| (camera centre in
+  the target frame); ``straight_line_length_m``: |p_TD - p_TC_initial| from the scenario.
+- ``sim_time_s``: simulated time of the last frame; ``wall_time_s``: wall time of the
+  whole run (set-up, planning, loop); ``real_time_factor``: sim_time_s / wall_time_s;
+  ``loop_time_s``: wall time of the video-rate loop alone; ``loop_real_time_factor``:
+  sim_time_s / loop_time_s.
+- ``max_joint_speed_rad_s``: largest |qdot_i| of any joint at any frame;
+  ``min_joint_limit_margin_rad``: smallest distance of any joint to its nearer limit
+  (``RunResult.joint_limits_rad``) at any frame. Both null for runs without an arm.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..core.planner import PLAN_STATUSES
+from ..ideal_loop import hidden_along_plan
+from ..results import RunResult
+from ..scenario import Scenario
+from ..supervisor import RUN_STATUSES
+
+PLAN_FIELDS = ("status", "message", "iterations", "time_s", "min_border_margin_px",
+               "min_occlusion_distance_px", "min_occlusion_distance_per_pair_px",
+               "hidden_marks")
+
+
+def run_metrics(run: RunResult, scenario: Scenario, *, mode: str, potentials: str | None,
+                controller: str) -> dict:
+    """The figures of merit of ``run`` (see the module docstring for every field)."""
+    if not isinstance(run, RunResult):
+        raise ValueError(f"run must be a RunResult, got {type(run).__name__}")
+    return {
+        "scenario": scenario.name,
+        "mode": mode,
+        "potentials": potentials,
+        "controller": controller,
+        "statuses": list(RUN_STATUSES),
+        "plan_statuses": list(PLAN_STATUSES),
+        "plan": plan_metrics(run, scenario),
+        "run": loop_metrics(run, scenario),
+    }
+
+
+def plan_metrics(run: RunResult, scenario: Scenario) -> dict:
+    """The ``plan`` section: the planner's outcome and its ground-truth judgement."""
+    if run.task is None:
+        return dict.fromkeys(PLAN_FIELDS)
+    plan = run.task.plan
+    hidden = hidden_along_plan(scenario, plan.Y).reshape(len(plan.Y), -1)
+    ids = scenario.mark_ids()
+    return {
+        "status": plan.status,
+        "message": plan.message,
+        "iterations": int(plan.iterations),
+        "time_s": _float(plan.time_s),
+        "min_border_margin_px": _min(plan.border_margin_px),
+        "min_occlusion_distance_px": _min(plan.occlusion_distance_px),
+        "min_occlusion_distance_per_pair_px": _per_pair_min(plan.occlusion_distance_px,
+                                                            scenario),
+        "hidden_marks": [int(ids[j]) for j in np.flatnonzero(np.any(hidden, axis=0))],
+    }
+
+
+def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
+    """The ``run`` section: outcome and quantities of the logged video frames."""
+    log = run.log
+    t_s, s, s_ref = (np.asarray(log[k], dtype=float) for k in ("t_s", "s", "s_star"))
+    frames = len(t_s)
+    straight = float(np.linalg.norm(scenario.X_TD()[:3, 3] - scenario.X_TC_initial()[:3, 3]))
+    out = {
+        "status": run.status, "message": run.message, "frames": frames,
+        "straight_line_length_m": straight,
+        "wall_time_s": _float(run.wall_time_s), "loop_time_s": _float(run.loop_time_s),
+        "hidden_mark_frames": {},
+    }
+    empty = ("final_error_px", "final_error_max_px", "final_marks_found",
+             "max_tracking_error_px", "min_border_margin_px", "min_occlusion_distance_px",
+             "frames_all_marks_visible", "camera_path_length_m", "sim_time_s",
+             "real_time_factor", "loop_real_time_factor", "max_joint_speed_rad_s",
+             "min_joint_limit_margin_rad")
+    out.update(dict.fromkeys(empty))
+    if frames == 0:
+        return out
+    if run.s_goal is not None:
+        last = np.linalg.norm(s[-1] - run.s_goal, axis=1)
+        last = last[np.isfinite(last)]
+        out["final_marks_found"] = int(len(last))
+        if len(last):
+            out["final_error_px"] = float(np.sqrt(np.mean(last**2)))
+            out["final_error_max_px"] = float(last.max())
+    out["max_tracking_error_px"] = _max(np.linalg.norm(s - s_ref, axis=2))
+    margin = np.asarray(log["border_margin_px"], dtype=float)
+    out["min_border_margin_px"] = _min(margin)
+    out["min_occlusion_distance_px"] = _min(log["occlusion_distance_px"])
+    hidden = np.asarray(log["hidden"], dtype=bool).reshape(frames, -1)
+    found = np.all(np.isfinite(s), axis=(1, 2))
+    out["frames_all_marks_visible"] = int(np.sum(found & ~hidden.any(axis=1) & (margin >= 0)))
+    ids = scenario.mark_ids()
+    out["hidden_mark_frames"] = {str(ids[j]): int(c) for j, c in enumerate(hidden.sum(axis=0))
+                                 if c > 0}
+    p_TC = np.asarray(log["p_TC"], dtype=float)
+    out["camera_path_length_m"] = float(np.linalg.norm(np.diff(p_TC, axis=0), axis=1).sum())
+    sim = float(t_s[-1])
+    out["sim_time_s"] = sim
+    out["real_time_factor"] = _ratio(sim, run.wall_time_s)
+    out["loop_real_time_factor"] = _ratio(sim, run.loop_time_s)
+    out.update(_joint_metrics(log, run.joint_limits_rad))
+    return out
+
+
+def write_metrics(metrics: dict, path) -> Path:
+    """Write ``metrics`` as JSON (indent 2, sorted keys; NaN refused) and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(metrics, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    return path
+
+
+def _joint_metrics(log, joint_limits_rad) -> dict:
+    q, qdot = np.asarray(log["q"], dtype=float), np.asarray(log["qdot"], dtype=float)
+    out = {"max_joint_speed_rad_s": _max(np.abs(qdot)) if qdot.size else None}
+    if q.size and joint_limits_rad is not None:
+        q_min, q_max = (np.asarray(limit, dtype=float) for limit in joint_limits_rad)
+        out["min_joint_limit_margin_rad"] = _min(np.minimum(q - q_min, q_max - q))
+    return out
+
+
+def _per_pair_min(distances, scenario: Scenario) -> dict:
+    d = np.asarray(distances, dtype=float)
+    pairs = scenario.planner.guarded_pairs
+    if d.ndim != 2 or d.shape[1] != len(pairs):
+        return {}
+    return {f"{mark}:{part}": _min(d[:, k]) for k, (mark, part) in enumerate(pairs)}
+
+
+def _float(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _min(x) -> float | None:
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(x.min()) if x.size else None
+
+
+def _max(x) -> float | None:
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(x.max()) if x.size else None
+
+
+def _ratio(a: float, b: float) -> float | None:
+    return _float(a / b) if b > 0 else None
