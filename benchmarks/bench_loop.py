@@ -49,8 +49,7 @@ def main() -> None:
     assert ok
     simulator = Simulator(system.diagram)
     context = simulator.get_mutable_context()
-    system.integrator.set_integral_value(
-        system.integrator.GetMyMutableContextFromRoot(context), q)
+    system.set_initial_positions(context, q)
     simulator.Initialize()
     sensor_context = system.sensor.GetMyContextFromRoot(context)
     color, label = system.sensor.color_image_output_port(), system.sensor.label_image_output_port()

@@ -133,12 +133,19 @@ class RobotConfig:
     sigma_threshold). joint_limit_margin_rad: a joint this close to a limit stops moving
     toward it. ik_tol_m, ik_tol_rad, ik_max_iters: inverse kinematics tolerance;
     max_joint_step_rad: largest joint change between two planned poses (larger: a branch
-    switch, the plan is refused).
+    switch, the plan is refused). arm_model: "kinematic" (the paper's ideal velocity-
+    controlled robot: joint velocities integrated exactly) or "dynamic" (a discrete
+    MultibodyPlant of plant_time_step_s, gravity off, each joint's actuator a PD
+    controller of the given gains tracking the integrated command [q_d; qdot_d]).
     """
 
     X_WBase: Pose
     X_WT: Pose
     q_seed_rad: tuple[float, float, float, float, float, float]
+    arm_model: Literal["kinematic", "dynamic"] = "kinematic"
+    pd_stiffness_Nm_per_rad: float = 2000.0
+    pd_damping_Nms_per_rad: float = 100.0
+    plant_time_step_s: float = 0.004
     damping: float = 0.05
     sigma_threshold: float = 0.05
     joint_limit_margin_rad: float = 0.1
@@ -149,7 +156,8 @@ class RobotConfig:
 
     def __post_init__(self):
         _positive(self, "damping", "sigma_threshold", "ik_tol_m", "ik_tol_rad", "ik_max_iters",
-                  "max_joint_step_rad")
+                  "max_joint_step_rad", "pd_stiffness_Nm_per_rad", "pd_damping_Nms_per_rad",
+                  "plant_time_step_s")
         if self.joint_limit_margin_rad < 0:
             raise FieldError("joint_limit_margin_rad",
                              f"must be >= 0, got {self.joint_limit_margin_rad}")

@@ -92,3 +92,16 @@ def test_bad_arguments(paper):
     no_robot = with_overrides(paper, robot=None)
     with pytest.raises(ValueError, match="no robot section"):
         run_drake(no_robot)
+
+
+def test_dynamic_arm_tracks_the_command_and_converges(paper):
+    dynamic = with_overrides(paper, **{"robot.arm_model": "dynamic"})
+    run = run_drake(dynamic, mode="ideal")
+    assert run.status == "converged", run.message
+    assert run.max_tracking_error_px < 5.0
+    assert np.linalg.norm(run.log["p_TC"][-1] - paper.X_TD()[:3, 3]) < 3e-3
+    # The arm is a real dynamic system: its measured joints differ from a kinematic run's.
+    kinematic = run_drake(paper, mode="ideal")
+    frames = min(len(run.log["q"]), len(kinematic.log["q"]))
+    lag = np.abs(run.log["q"][:frames] - kinematic.log["q"][:frames]).max()
+    assert 1e-4 < lag < 0.1

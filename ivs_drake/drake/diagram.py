@@ -6,10 +6,12 @@
     │                                                                              v
     Integrator <── ZeroOrderHold(T) <── IbvsController <── TrajectorySource <── features
 
-The arm is kinematic (the paper's ideal velocity-controlled robot): the joint velocities
-commanded at each video period T are held (zero-order hold) and integrated exactly. The
-plant is finalized but not in the diagram: the systems that need kinematics keep their
-own plant context. In "ideal" mode the IdealCamera's features replace rendering plus
+The arm is kinematic by default (the paper's ideal velocity-controlled robot): the joint
+velocities commanded at each video period T are held (zero-order hold) and integrated
+exactly; the plant is finalized but not in the diagram, and the systems that need
+kinematics keep their own plant context. With scenario.robot.arm_model "dynamic", a
+discrete plant in the diagram follows the integrated command with PD-controlled actuators
+(:func:`_add_arm_drive`); the arm's measured q feeds the camera and the controller. In "ideal" mode the IdealCamera's features replace rendering plus
 extraction (no renderer is added).
 """
 
@@ -20,9 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Integrator, ZeroOrderHold
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    Integrator,
+    Multiplexer,
+    ZeroOrderHold,
+)
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from ..choices import MODES
@@ -49,17 +57,56 @@ class Station:
 
 
 def make_station(builder: DiagramBuilder, scenario: Scenario) -> Station:
-    """Add a SceneGraph to ``builder`` and build the plant (not added to the diagram)."""
-    if scenario.robot is None:
+    """Add a SceneGraph to ``builder`` and build the plant with the arm and the target.
+
+    Kinematic arm: the plant is finalized but not added to the diagram. Dynamic arm: a
+    discrete plant in the diagram, gravity off, PD-controlled actuators.
+    """
+    robot = scenario.robot
+    if robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
-    scene_graph = builder.AddSystem(SceneGraph())
-    plant = MultibodyPlant(time_step=0.0)
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    arm = add_arm(plant, RigidTransform(scenario.robot.X_WBase.X()))
-    X_WT = scenario.robot.X_WT.X()
+    if robot.arm_model == "dynamic":
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, robot.plant_time_step_s)
+    else:
+        scene_graph = builder.AddSystem(SceneGraph())
+        plant = MultibodyPlant(time_step=0.0)
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
+    arm = add_arm(plant, RigidTransform(robot.X_WBase.X()))
+    X_WT = robot.X_WT.X()
     target = add_target(plant, scenario, X_WT)
+    if robot.arm_model == "dynamic":
+        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+        for i in range(plant.num_actuators()):  # the arm's six (indices exist before Finalize)
+            plant.get_mutable_joint_actuator(JointActuatorIndex(i)).set_controller_gains(
+                PdControllerGains(p=robot.pd_stiffness_Nm_per_rad,
+                                  d=robot.pd_damping_Nms_per_rad))
     plant.Finalize()
     return Station(plant, scene_graph, arm, camera_frame(plant, arm), X_WT, target)
+
+
+def _add_arm_drive(builder, station: Station, qdot_command):
+    """Drive the arm with the held joint velocities; returns (integrator, q output port).
+
+    Kinematic: q = the integral of the command, posed into the SceneGraph. Dynamic: the
+    integral is the PD actuators' desired position, the command their desired velocity,
+    and q is the plant's measured position.
+    """
+    plant, n_q = station.plant, station.plant.num_positions()
+    integrator = builder.AddSystem(Integrator(n_q))
+    builder.Connect(qdot_command, integrator.get_input_port())
+    if plant.time_step() == 0.0:  # kinematic
+        to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
+        builder.Connect(integrator.get_output_port(), to_pose.get_input_port())
+        builder.Connect(to_pose.get_output_port(),
+                        station.scene_graph.get_source_pose_port(plant.get_source_id()))
+        return integrator, integrator.get_output_port()
+    desired = builder.AddSystem(Multiplexer([n_q, n_q]))
+    builder.Connect(integrator.get_output_port(), desired.get_input_port(0))
+    builder.Connect(qdot_command, desired.get_input_port(1))
+    builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(station.arm))
+    measured = builder.AddSystem(Demultiplexer([n_q, n_q]))
+    builder.Connect(plant.get_state_output_port(station.arm), measured.get_input_port())
+    return integrator, measured.get_output_port(0)
 
 
 @dataclass
@@ -75,6 +122,19 @@ class ServoDiagram:
     source: TrajectorySource
     controller: IbvsController
     visualizer: MeshcatVisualizer | None
+
+    def set_initial_positions(self, root_context, q) -> None:
+        """Start the arm (and its command) at the joint positions q."""
+        self.integrator.set_integral_value(
+            self.integrator.GetMyMutableContextFromRoot(root_context), q)
+        plant = self.station.plant
+        if plant.time_step() > 0.0:  # dynamic: the plant has its own state
+            plant.SetPositions(plant.GetMyMutableContextFromRoot(root_context),
+                               self.station.arm, q)
+
+    def q(self, root_context):
+        """The arm's joint positions (the plant's measured ones with a dynamic arm)."""
+        return self.diagram.GetOutputPort("q").Eval(root_context)
 
     def features_system(self):
         """The system whose ``features`` and ``found`` ports the controller uses."""
@@ -105,14 +165,11 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star
     n_q = plant.num_positions()
     period_s = scenario.camera.period_s
 
-    integrator = builder.AddSystem(Integrator(n_q))
-    to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
-    builder.Connect(integrator.get_output_port(), to_pose.get_input_port())
-    builder.Connect(to_pose.get_output_port(),
-                    scene_graph.get_source_pose_port(plant.get_source_id()))
+    hold = builder.AddSystem(ZeroOrderHold(period_s, n_q))
+    integrator, q_port = _add_arm_drive(builder, station, hold.get_output_port())
 
     ideal = builder.AddSystem(IdealCamera(scenario, plant, station.frame_C, station.X_WT))
-    builder.Connect(integrator.get_output_port(), ideal.GetInputPort("q"))
+    builder.Connect(q_port, ideal.GetInputPort("q"))
     sensor = extractor = None
     features = ideal
     if mode == "rendered":
@@ -137,10 +194,9 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star
     for name in ("s_star", "s_star_dot", "rho_star"):
         builder.Connect(source.GetOutputPort(name), ibvs.GetInputPort(name))
     builder.Connect(ideal.GetOutputPort("depth"), ibvs.GetInputPort("depth"))
-    builder.Connect(integrator.get_output_port(), ibvs.GetInputPort("q"))
-    hold = builder.AddSystem(ZeroOrderHold(period_s, n_q))
+    builder.Connect(q_port, ibvs.GetInputPort("q"))
     builder.Connect(ibvs.GetOutputPort("qdot"), hold.get_input_port())
-    builder.Connect(hold.get_output_port(), integrator.get_input_port())
+    builder.ExportOutput(q_port, "q")
 
     visualizer = None
     if meshcat is not None:

@@ -113,8 +113,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
         meshcat=meshcat)
     simulator = Simulator(system.diagram)
     context = simulator.get_mutable_context()
-    system.integrator.set_integral_value(
-        system.integrator.GetMyMutableContextFromRoot(context), q_initial)
+    system.set_initial_positions(context, q_initial)
     simulator.Initialize()  # the TrajectorySource plans from the first image here
     source_context = system.source.GetMyContextFromRoot(context)
     task = system.source.task(source_context)
@@ -168,7 +167,7 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
     ctrl, T = scenario.control, scenario.camera.period_s
     context = simulator.get_context()
     sub = {name: getattr(system, name).GetMyContextFromRoot(context) for name in (
-        "ideal_camera", "source", "controller", "integrator")}
+        "ideal_camera", "source", "controller")}
     features = system.features_system()
     features_context = features.GetMyContextFromRoot(context)
     X_TW = invert_pose(system.station.X_WT)
@@ -182,7 +181,12 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
     status = None
     for frame in range(int(np.ceil((duration_s + ctrl.timeout_s) / T)) + 2):
         t = frame * T
-        simulator.AdvanceTo(t)
+        try:
+            simulator.AdvanceTo(t)
+        except RuntimeError as error:  # e.g. the dynamic arm's contact solver diverged
+            status = "diverged"
+            message = f"t = {t:.2f} s: the simulation failed: {str(error).splitlines()[0]}"
+            break
         X_TC = X_TW @ _X_WC(ideal, sub)
         view = view_port.Eval(sub["ideal_camera"])
         s = features.GetOutputPort("features").Eval(features_context).reshape(-1, 2)
@@ -203,7 +207,7 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
                           .reshape(-1, 2))
         log.T_c.append(system.controller.GetOutputPort("T_c").Eval(sub["controller"]).copy())
         log.qdot.append(system.controller.GetOutputPort("qdot").Eval(sub["controller"]).copy())
-        log.q.append(system.integrator.get_output_port().Eval(sub["integrator"]).copy())
+        log.q.append(system.q(context).copy())
         log.p_TC.append(X_TC[:3, 3].copy())
         log.hidden.append(hidden)
         log.border_margin_px.append(view.margin_px.min())
