@@ -73,7 +73,14 @@ def read_yaml(path: str | Path, source: str | None = None) -> Any:
     try:
         return yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as error:
-        raise ValueError(f"{source}: invalid YAML: {error}") from None
+        raise ValueError(f"{source}: invalid YAML: {_one_line(error)}") from None
+
+
+def _one_line(error: yaml.YAMLError) -> str:
+    """'line L, column C: problem' of a parser error (its text spans several lines)."""
+    mark = getattr(error, "problem_mark", None)
+    problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+    return f"line {mark.line + 1}, column {mark.column + 1}: {problem}" if mark else problem
 
 
 def _type_name(value) -> str:

@@ -84,12 +84,16 @@ def _run(args) -> int:
         scenario = load_scenario(args.scenario)
     except ValueError as error:  # names the file and the field
         raise _UsageError(str(error)) from None
-    potentials = args.potentials or scenario.planner.potentials
     controller = args.controller or scenario.control.law
+    if controller != "planned" and args.potentials:
+        raise _UsageError(f"--potentials applies to the planned controller, not {controller}")
+    potentials = (args.potentials or scenario.planner.potentials) if controller == "planned" \
+        else None
     if scenario.robot is None:
         raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
                           "placement)")
-    out = args.out or Path("out") / f"{scenario.name}-{args.mode}-{potentials}-{controller}"
+    out = args.out or Path("out") / "-".join(
+        part for part in (scenario.name, args.mode, potentials, controller) if part)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -103,8 +107,8 @@ def _run(args) -> int:
     meshcat = start_meshcat()
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
-    print(f"{scenario.name}: {args.mode} mode, controller {controller}, potentials "
-          f"{potentials}", file=sys.stderr)
+    print(f"{scenario.name}: {args.mode} mode, controller {controller}"
+          + (f", potentials {potentials}" if potentials else ""), file=sys.stderr)
     run = run_drake(scenario, mode=args.mode, controller=controller, potentials=potentials,
                     meshcat=meshcat, progress=_Progress())
     metrics = run_metrics(run, scenario, mode=args.mode, potentials=potentials,

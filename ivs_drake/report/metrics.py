@@ -40,8 +40,9 @@ cannot reach it: then every quantity of the log is null, and ``hidden_mark_frame
 - ``max_tracking_error_px``: largest |s_j(t) - s*_j(t)| of any found mark at any frame,
   s*(t) the reference the controller tracked (the planned trajectory; s* for classic
   IBVS). The paper's Fig. 7e.
-- ``min_border_margin_px``: smallest distance of any mark's true projection to the image
-  border over the run (negative outside).
+- ``min_border_margin_px``: smallest distance of any mark's true projected centre to the
+  image border over the run (negative outside; a rendered disk touches the border, and is
+  lost, about one disk radius earlier).
 - ``min_occlusion_distance_px``: smallest true image distance of a guarded mark to its
   part over the run (null without guarded pairs).
 - ``frames_all_marks_visible``: frames where every mark is found, none is hidden (ground
@@ -82,7 +83,7 @@ def run_metrics(run: RunResult, scenario: Scenario, *, mode: str, potentials: st
                 controller: str) -> dict:
     """The figures of merit of ``run`` (see the module docstring for every field)."""
     if not isinstance(run, RunResult):
-        raise ValueError(f"run must be a RunResult, got {type(run).__name__}")
+        raise TypeError(f"run must be a RunResult, got {type(run).__name__}")
     return {
         "scenario": scenario.name,
         "mode": mode,
@@ -138,7 +139,7 @@ def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
     if run.s_goal is not None:
         last = np.linalg.norm(s[-1] - run.s_goal, axis=1)
         last = last[np.isfinite(last)]
-        out["final_marks_found"] = int(len(last))
+        out["final_marks_found"] = len(last)
         if len(last):
             out["final_error_px"] = float(np.sqrt(np.mean(last**2)))
             out["final_error_max_px"] = float(last.max())

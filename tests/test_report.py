@@ -1,0 +1,164 @@
+"""Reports: metrics of runs checked against the logs, figures written and not blank."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from ivs_drake.ideal_loop import run_ideal
+from ivs_drake.report import FIGURES, run_metrics, save_figures, write_metrics
+from ivs_drake.report.figures import (
+    figure_first_image,
+    plot_planned_image_trajectories,
+    synthetic_image,
+)
+from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.supervisor import RUN_STATUSES
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("paper")
+
+
+@pytest.fixture(scope="module")
+def fig7(scenario):
+    return run_ideal(scenario, "planned", "both")
+
+
+@pytest.fixture(scope="module")
+def fig6(scenario):
+    return run_ideal(scenario, "planned", "visibility")
+
+
+@pytest.fixture(scope="module")
+def classic(scenario):
+    return run_ideal(scenario, "ibvs-desired")
+
+
+@pytest.fixture(scope="module")
+def refused(scenario):
+    # the desired image's margin (52 px) is inside the visibility margin: the plan refuses
+    harsh = with_overrides(scenario, **{"planner.alpha_px": 150.0})
+    return harsh, run_ideal(harsh, "planned", "both")
+
+
+def _json_round_trip(metrics):
+    text = json.dumps(metrics, allow_nan=False)
+    assert json.loads(text) == metrics
+    return text
+
+
+def test_fig7_metrics_match_the_log(scenario, fig7):
+    m = run_metrics(fig7, scenario, mode="ideal-loop", potentials="both", controller="planned")
+    run, log = m["run"], fig7.log
+    assert m["scenario"] == "paper" and m["statuses"] == list(RUN_STATUSES)
+    assert run["status"] == "converged" and m["plan"]["status"] == "converged"
+    s_end, goal = log["s"][-1], scenario.desired_image()  # ideal loop: s* = true projection
+    per_mark = np.hypot(*(s_end - goal).T)
+    assert run["final_error_px"] == pytest.approx(np.sqrt(np.mean(per_mark**2)), rel=1e-9)
+    assert run["final_error_max_px"] == pytest.approx(per_mark.max(), rel=1e-9)
+    e = log["s"] - log["s_star"]
+    assert run["max_tracking_error_px"] == pytest.approx(np.hypot(e[..., 0], e[..., 1]).max())
+    assert run["max_tracking_error_px"] < 5.0  # the paper's Fig. 7e bound
+    assert m["plan"]["hidden_marks"] == [] and run["hidden_mark_frames"] == {}
+    assert run["frames"] == len(log["t_s"]) == run["frames_all_marks_visible"]
+    assert run["camera_path_length_m"] > run["straight_line_length_m"] > 0
+    assert m["plan"]["min_occlusion_distance_per_pair_px"]["7:P1"] >= scenario.planner.xi_px
+    assert run["sim_time_s"] == pytest.approx(log["t_s"][-1])
+    assert run["max_joint_speed_rad_s"] is None and run["min_joint_limit_margin_rad"] is None
+    _json_round_trip(m)
+
+
+def test_fig6_plan_hides_mark_7(scenario, fig6):
+    m = run_metrics(fig6, scenario, mode="ideal-loop", potentials="visibility",
+                    controller="planned")
+    assert m["plan"]["hidden_marks"] == [7]
+    assert m["plan"]["min_occlusion_distance_per_pair_px"]["7:P1"] < 0
+    assert m["run"]["status"] == "occluded"
+    assert set(m["run"]["hidden_mark_frames"]) == {"7"}
+    assert m["run"]["hidden_mark_frames"]["7"] >= 1
+    assert m["run"]["frames_all_marks_visible"] < m["run"]["frames"]
+    _json_round_trip(m)
+
+
+def test_classic_ibvs_has_no_plan(scenario, classic):
+    m = run_metrics(classic, scenario, mode="ideal-loop", potentials=None,
+                    controller="ibvs-desired")
+    assert all(value is None for value in m["plan"].values())
+    assert m["run"]["status"] == "fov_exit" and m["run"]["min_border_margin_px"] < 0
+    _json_round_trip(m)
+
+
+def test_refused_run_gives_a_complete_dict(refused, fig7, scenario, tmp_path):
+    harsh, run = refused
+    m = run_metrics(run, harsh, mode="ideal-loop", potentials="both", controller="planned")
+    full = run_metrics(fig7, scenario, mode="ideal-loop", potentials="both",
+                       controller="planned")
+    assert m["plan"]["status"] == "unreachable" and m["run"]["status"] == "unreachable"
+    assert set(m["run"]) == set(full["run"]) and set(m["plan"]) == set(full["plan"])
+    assert m["run"]["frames"] == 0
+    for key in ("final_error_px", "max_tracking_error_px", "min_border_margin_px",
+                "camera_path_length_m", "sim_time_s", "real_time_factor"):
+        assert m["run"][key] is None
+    path = write_metrics(m, tmp_path / "metrics.json")
+    assert json.loads(path.read_text()) == json.loads(_json_round_trip(m))
+    assert save_figures(run, harsh, tmp_path / "figs") == []  # one configuration, no frame
+
+
+def _check_png(path):
+    assert path.read_bytes()[:8] == PNG_SIGNATURE
+    assert path.stat().st_size > 5000
+    pixels = imread(path)
+    assert pixels.ndim == 3 and pixels[..., :3].std() > 0.02  # not a blank canvas
+
+
+def test_save_figures_fig7(scenario, fig7, tmp_path):
+    written = save_figures(fig7, scenario, tmp_path, dpi=60)
+    assert [p.name for p in written] == [f"{stem}.png" for stem in FIGURES]
+    for path in written:
+        _check_png(path)
+
+
+def test_classic_ibvs_skips_plan_figures(scenario, classic, tmp_path):
+    names = {p.name for p in save_figures(classic, scenario, tmp_path, dpi=50)}
+    assert "planned_image_trajectories.png" not in names and "mark7_distance.png" not in names
+    assert {"followed_image_trajectories.png", "camera_velocities.png"} <= names
+    fig = figure_first_image(classic, scenario)
+    assert "synthetic" in fig.axes[0].get_title()
+    with pytest.raises(ValueError, match="no planned path"):
+        plot_planned_image_trajectories(classic, scenario, fig.axes[0])
+
+
+def test_synthetic_image_disks():
+    image = synthetic_image([[100.0, 50.0], [np.nan, np.nan]], 200, 120, 5.0)
+    assert image.shape == (120, 200) and image.dtype == np.uint8
+    assert abs(np.count_nonzero(image) - np.pi * 25) < 10  # one disk, the NaN one skipped
+    v, u = np.nonzero(image)
+    assert np.mean(u + 0.5) == pytest.approx(100.0) and np.mean(v + 0.5) == pytest.approx(50.0)
+
+
+def test_rendered_run_images(scenario, tmp_path):
+    from ivs_drake.drake.run import run_drake
+
+    run = run_drake(scenario, mode="rendered", potentials="none")
+    assert run.status == "fov_exit"
+    m = run_metrics(run, scenario, mode="drake-rendered", potentials="none",
+                    controller="planned")
+    q, (q_min, q_max) = run.log["q"], run.joint_limits_rad
+    assert m["run"]["min_joint_limit_margin_rad"] == pytest.approx(
+        np.minimum(q - q_min, q_max - q).min())
+    assert m["run"]["max_joint_speed_rad_s"] == pytest.approx(np.abs(run.log["qdot"]).max())
+    _json_round_trip(m)  # features lost in the last frame are NaN in the log
+    fig = figure_first_image(run, scenario)
+    np.testing.assert_array_equal(fig.axes[0].images[0].get_array(), run.images["first"])
+    assert "rendered" in fig.axes[0].get_title()
+    written = save_figures(run, scenario, tmp_path, dpi=50, only=("first_image", "last_image"))
+    assert [p.name for p in written] == ["first_image.png", "last_image.png"]
+    for path in written:
+        _check_png(path)
