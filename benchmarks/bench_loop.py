@@ -26,7 +26,7 @@ from ivs_drake.true_camera import TrueCamera
 
 def _median_ms(fn, repeat: int) -> float:
     times = []
-    for k in range(repeat):
+    for k in range(repeat):  # k spreads over the run's poses (replay) or repeats
         start = time.perf_counter()
         fn(k)
         times.append(time.perf_counter() - start)
@@ -35,7 +35,8 @@ def _median_ms(fn, repeat: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=30, help="frames per measurement")
+    parser.add_argument("--frames", type=int, default=100,
+                        help="frames per measurement of rendering, extraction, control")
     args = parser.parse_args()
     if args.frames < 1:
         parser.error("--frames must be >= 1")
@@ -54,13 +55,18 @@ def main() -> None:
     sensor_context = system.sensor.GetMyContextFromRoot(context)
     color, label = system.sensor.color_image_output_port(), system.sensor.label_image_output_port()
 
-    def invalidate(k):
-        context.SetTime(1e-3 * (k + 1))  # a new time invalidates the cached images
+    run = run_drake(scenario, mode="rendered")  # the closed loop, Fig. 7 settings
+    poses = run.log["q"]
+
+    def replay(k):  # the camera at the run's k-th pose: rendering alone, the same frames
+        system.set_initial_positions(context, poses[k % len(poses)])
+        context.SetTime(1e-3 * (k + 1))
 
     color.Eval(sensor_context)  # warm up the renderer
-    render_ms = _median_ms(lambda k: (invalidate(k), color.Eval(sensor_context)), args.frames)
-    both_ms = _median_ms(lambda k: (invalidate(k), color.Eval(sensor_context),
-                                    label.Eval(sensor_context)), args.frames)
+    frames_n = min(args.frames, len(poses))
+    render_ms = _median_ms(lambda k: (replay(k), color.Eval(sensor_context)), frames_n)
+    both_ms = _median_ms(lambda k: (replay(k), color.Eval(sensor_context),
+                                    label.Eval(sensor_context)), frames_n)
     rgba = color.Eval(sensor_context).data
     v = scenario.vision
     extract_ms = _median_ms(lambda k: match_marks(
@@ -81,7 +87,6 @@ def main() -> None:
         features_port.FixValue(controller_context, initial.uv.ravel() + 1e-3 * (k + 1)),
         qdot.Eval(controller_context)), args.frames)
 
-    run = run_drake(scenario, mode="rendered")
     frames = len(run.log["t_s"])
     sim_s = float(run.log["t_s"][-1])
     loop_ms = 1e3 * run.loop_time_s / frames
