@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .choices import POTENTIALS
-from .core.planner import Plan, PlannerParams, plan_path
+from .core.planner import Plan, PlannerParams, failed_plan, plan_path
 from .core.reconstruction import Reconstruction, reconstruct
 from .core.timing import ImageTrajectory, timing_law
 from .scenario import Scenario
@@ -18,9 +18,10 @@ from .scenario import Scenario
 
 @dataclass(frozen=True)
 class PlannedTask:
-    """The reconstruction, the plan and, when the plan reached the goal, its timing law."""
+    """The reconstruction (None when it failed), the plan and, when the plan reached the
+    goal, its timing law."""
 
-    recon: Reconstruction
+    recon: Reconstruction | None
     plan: Plan
     trajectory: ImageTrajectory | None
 
@@ -55,7 +56,12 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
         s_star: (n, 2) desired image (pixels), s_initial: (n, 2) initial image.
     """
     K = scenario.camera.intrinsics().K
-    recon = reconstruct(s_star, s_initial, K, plane_idx=scenario.reference_indices())
+    try:
+        recon = reconstruct(s_star, s_initial, K, plane_idx=scenario.reference_indices())
+    except ValueError as error:  # e.g. a pure rotation: n* and the depths are undetermined
+        plan = failed_plan("reconstruction_failed", f"reconstruction: {error}",
+                           len(scenario.mark_ids()), len(scenario.guarded_pair_indices()))
+        return PlannedTask(None, plan, None)
     plan = plan_path(recon, K, planner_params(scenario, potentials))
     trajectory = None
     if plan.ok:

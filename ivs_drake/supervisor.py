@@ -14,7 +14,7 @@ import numpy as np
 
 # Outcomes of a run: "converged" is success, every other one a failure.
 RUN_STATUSES = ("converged", "fov_exit", "occluded", "feature_lost", "local_minimum",
-                "unreachable", "joint_limit", "diverged", "timeout")
+                "unreachable", "joint_limit", "diverged", "timeout", "reconstruction_failed")
 
 
 @dataclass

@@ -119,3 +119,16 @@ def test_timeout(paper):
 
 def test_statuses_are_documented(plans):
     assert {task.plan.status for task in plans.values()} <= set(PLAN_STATUSES)
+
+
+def test_pure_rotation_is_a_reconstruction_failure_not_an_exception(paper):
+    from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
+
+    X_TD = paper.X_TD()
+    R = X_TD[:3, :3] @ rotation_from_thetau([0.0, 0.0, 0.2])  # turn about the optical axis
+    spun = with_overrides(paper, **{
+        "poses.X_TC_initial.translation_m": X_TD[:3, 3].tolist(),
+        "poses.X_TC_initial.thetau_rad": thetau_from_rotation(R).tolist()})
+    task = plan_task(spun, spun.desired_image(), spun.initial_image())
+    assert task.plan.status == "reconstruction_failed" and "pure rotation" in task.plan.message
+    assert task.recon is None and task.trajectory is None and task.plan.iterations == 0

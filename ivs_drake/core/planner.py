@@ -26,7 +26,7 @@ from .reconstruction import Reconstruction
 
 # Plan outcomes. "converged": the path reached Y = 0. The others are failures.
 PLAN_STATUSES = ("converged", "fov_exit", "occluded", "unreachable", "local_minimum",
-                 "diverged", "timeout")
+                 "diverged", "timeout", "reconstruction_failed")
 
 
 @dataclass(frozen=True)
@@ -101,8 +101,8 @@ class Plan:
 
     @property
     def iterations(self) -> int:
-        """Number of planning steps taken."""
-        return self.Y.shape[0] - 1
+        """Number of planning steps taken (0 for a plan that never started)."""
+        return max(self.Y.shape[0] - 1, 0)
 
     @property
     def ok(self) -> bool:
@@ -186,6 +186,12 @@ class _Path:
         return Plan(status, message, np.array(self.Y), np.array(self.s), np.array(self.rho),
                     np.array(self.margin), np.array(self.occ).reshape(len(self.Y), -1),
                     escapes, time.perf_counter() - t0)
+
+
+def failed_plan(status: str, message: str, n_marks: int, n_pairs: int) -> Plan:
+    """A plan that could not start (no configuration), e.g. when the reconstruction failed."""
+    return Plan(status, message, np.zeros((0, 6)), np.zeros((0, n_marks, 2)),
+                np.zeros((0, n_marks)), np.zeros(0), np.zeros((0, n_pairs)), 0, 0.0)
 
 
 def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:

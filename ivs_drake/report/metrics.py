@@ -101,7 +101,8 @@ def plan_metrics(run: RunResult, scenario: Scenario) -> dict:
     if run.task is None:
         return dict.fromkeys(PLAN_FIELDS)
     plan = run.task.plan
-    hidden = hidden_along_plan(scenario, plan.Y).reshape(len(plan.Y), -1)
+    hidden = (hidden_along_plan(scenario, plan.Y) if len(plan.Y)
+              else np.zeros((0, len(scenario.mark_ids())), dtype=bool))
     ids = scenario.mark_ids()
     return {
         "status": plan.status,
