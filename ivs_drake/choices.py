@@ -6,8 +6,9 @@ POTENTIALS = ("both", "visibility", "none")
 
 #: The control laws: the paper's tracking of the planned trajectories, and classic IBVS
 #: to s* with the interaction matrix at the current features, at the desired ones, or
-#: their mean (the baselines).
-CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean")
+#: their mean (the baselines), and position-based servoing on the pose reconstructed from
+#: s* and s at every frame (sec. 3.1; baseline, :func:`ivs_drake.core.control.pbvs_law`).
+CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs")
 
 #: How the camera is simulated in the Drake diagram: rendered images and OpenCV feature
 #: extraction, or the ideal camera (exact projections, ray-cast occlusion).

@@ -1,8 +1,9 @@
-"""The command line: ``ivs-drake run [SCENARIO] ...`` and ``ivs-drake scenarios``.
+"""The command line: ``ivs-drake run [SCENARIO] ...``, ``ivs-drake campaign [SCENARIO] ...``
+and ``ivs-drake scenarios``.
 
-Exit codes: 0 when the task converged, 3 when it ran and failed (any failure status:
-the run's or the plan's), 2 for bad usage or bad input (one line on stderr, no
-traceback).
+Exit codes of ``run``: 0 when the task converged, 3 when it ran and failed (any failure
+status: the run's or the plan's); of ``campaign``: 0 when it ran, whatever the trials'
+outcomes. 2 for bad usage or bad input (one line on stderr, no traceback).
 """
 
 from __future__ import annotations
@@ -50,8 +51,55 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--meshcat", action="store_true",
                      help="also serve the live Meshcat viewer on localhost and keep it open "
                           "after the run until Ctrl-C")
+    _add_campaign(commands)
     commands.add_parser("scenarios", help="list the built-in scenarios")
     return parser
+
+
+def _add_campaign(commands) -> None:
+    from .campaign import sampling
+
+    defaults = sampling.PoseRanges()
+    distribution = sampling.__doc__.split("\n\n", 1)[1]
+    campaign = commands.add_parser(
+        "campaign", help="every controller from many random initial poses; write trials.csv, "
+        "summary.md, summary.png, campaign.json to --out",
+        description="Run every controller from TRIALS random initial poses drawn around the\n"
+        "scenario's initial pose. Exit code 0 when the campaign ran (whatever the trials'\n"
+        "outcomes), 2 for bad input.\n\n" + distribution,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    campaign.add_argument("scenario", nargs="?", default="paper",
+                          help="a built-in scenario name or a YAML file (default: paper)")
+    campaign.add_argument("--trials", type=int, default=20,
+                          help="number of random initial poses (default: 20)")
+    campaign.add_argument("--seed", type=int, default=0,
+                          help="campaign seed, an int >= 0 (default: 0)")
+    campaign.add_argument("--mode", choices=MODES, default="ideal",
+                          help="ideal: exact projections (default); rendered: Drake camera "
+                               "+ OpenCV features")
+    campaign.add_argument("--controllers", nargs="+", default=None, metavar="CONTROLLER",
+                          help=f"controllers to run (default: all: {' '.join(CONTROLLERS)})")
+    campaign.add_argument("--radius-m", type=float, default=defaults.radius_m,
+                          help="radius of the ball of camera positions around the scenario's "
+                               f"(m, default: {defaults.radius_m})")
+    campaign.add_argument("--tilt-deg", type=float, default=defaults.tilt_deg,
+                          help="largest angle of the optical axis to the marks' centroid "
+                               f"(deg, default: {defaults.tilt_deg})")
+    campaign.add_argument("--roll-deg", type=float, default=defaults.roll_deg,
+                          help="largest roll about the optical axis, uniform in [-ROLL, ROLL] "
+                               f"(deg, default: {defaults.roll_deg})")
+    campaign.add_argument("--max-attempts", type=int, default=defaults.max_attempts,
+                          help="candidate poses per trial before the trial fails "
+                               f"(default: {defaults.max_attempts})")
+    campaign.add_argument("--workers", type=int, default=None,
+                          help="local worker processes (default: os.cpu_count(); 1: no pool)")
+    campaign.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                          help="run on a Dask distributed scheduler (e.g. tcp://host:8786) "
+                               "instead of local processes (pip install 'ivs_drake[cluster]')")
+    campaign.add_argument("--scheduler-timeout-s", type=float, default=5.0,
+                          help="seconds to wait for the scheduler to answer (default: 5)")
+    campaign.add_argument("--out", type=Path, default=None,
+                          help="results folder (default: out/campaign-SCENARIO-MODE-seedSEED)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         args = _parser().parse_args(argv)
         if args.command == "scenarios":
             return _list_scenarios()
+        if args.command == "campaign":
+            return _campaign(args)
         return _run(args)
     except _UsageError as error:
         print(f"ivs-drake: error: {error}", file=sys.stderr)
@@ -154,3 +204,78 @@ def _summary(metrics: dict, out: Path) -> str:
     hidden = run.get("hidden_mark_frames") or {}
     parts.append("no mark hidden" if not hidden else f"hidden frames {hidden}")
     return f"{'; '.join(parts)} -> {out}"
+
+
+def _campaign(args) -> int:
+    from .campaign import (
+        PoseRanges,
+        campaign_params,
+        connect_scheduler,
+        run_campaign,
+        summarize,
+        write_outputs,
+    )
+    from .campaign.runner import check_controllers
+    from .scenario import load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+        controllers = check_controllers(
+            None if args.controllers is None
+            else [name for item in args.controllers for name in item.split(",") if name])
+        ranges = PoseRanges(args.radius_m, args.tilt_deg, args.roll_deg, args.max_attempts)
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+    if args.trials < 1:
+        raise _UsageError(f"--trials must be >= 1, got {args.trials}")
+    if args.seed < 0:
+        raise _UsageError(f"--seed must be >= 0, got {args.seed}")
+    if args.workers is not None and args.workers < 1:
+        raise _UsageError(f"--workers must be >= 1, got {args.workers}")
+    if scenario.robot is None:
+        raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
+                          "placement)")
+    out = args.out or Path("out") / f"campaign-{scenario.name}-{args.mode}-seed{args.seed}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise _UsageError(f"--out {out}: cannot create the folder ({error.strerror})") from None
+    client = None
+    if args.scheduler:
+        try:
+            client = connect_scheduler(args.scheduler, args.scheduler_timeout_s)
+        except ValueError as error:
+            raise _UsageError(str(error)) from None
+    print(f"{scenario.name}: campaign of {args.trials} trials x {len(controllers)} controllers, "
+          f"{args.mode} mode, seed {args.seed}, "
+          + (f"scheduler {args.scheduler}" if client else f"{args.workers or 'all'} workers"),
+          file=sys.stderr)
+    try:
+        rows = run_campaign(scenario, trials=args.trials, seed=args.seed, mode=args.mode,
+                            controllers=controllers, ranges=ranges, workers=args.workers,
+                            client=client, progress=_Bar())
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+    finally:
+        if client is not None:
+            client.close()
+    params = campaign_params(scenario, source=args.scenario, trials=args.trials, seed=args.seed,
+                             mode=args.mode, controllers=controllers, ranges=ranges,
+                             workers=None if client else args.workers, scheduler=args.scheduler)
+    write_outputs(rows, params, out)
+    for controller, stats in summarize(rows).items():
+        print(f"{controller}: {stats['successes']}/{stats['trials']} succeeded")
+    print(f"-> {out}")
+    return EXIT_OK
+
+
+class _Bar:
+    """A plain-text progress bar on stderr: "\\r[#####.....] 12/40 runs"."""
+
+    def __init__(self, width: int = 30):
+        self.width = width
+
+    def __call__(self, done: int, total: int) -> None:
+        filled = self.width * done // max(total, 1)
+        print(f"\r[{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} runs",
+              end="\n" if done == total else "", file=sys.stderr, flush=True)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .choices import CONTROLLERS
-from .core.control import ibvs_law, tracking_law
+from .core.control import ibvs_law, pbvs_from_images, tracking_law
 from .core.pose import make_pose, twist_displacement
 from .core.rotation import rotation_from_thetau
 from .planning import plan_task
@@ -46,8 +46,11 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
         scenario: the task; controller overrides scenario.control.law and potentials
             scenario.planner.potentials ("both", "visibility", "none").
 
-    The baselines use the true depths Z (current) and Z* (desired) in L: the most
-    favourable case for them. The planned law uses only what the method knows.
+    The classic IBVS baselines use the true depths Z (current) and Z* (desired) in L: the
+    most favourable case for them. The planned law and "pbvs" (which reconstructs R_DC
+    and p_DC / d* from s* and s at every frame, :func:`pbvs_from_images`) use only what
+    the method knows; a frame whose reconstruction fails stops the run with the status
+    "reconstruction_failed".
     """
     controller = scenario.control.law if controller is None else controller
     if controller not in CONTROLLERS:
@@ -102,6 +105,13 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
         if task:
             T_c = tracking_law(s, s_ref, task.trajectory.s_star_dot(t),
                                task.trajectory.rho_star(t), d_star_est, K, ctrl.lambda_per_s)
+        elif controller == "pbvs":
+            try:
+                T_c, _ = pbvs_from_images(s, s_star, K, scenario.reference_indices(),
+                                          d_star_est, ctrl.lambda_per_s)
+            except ValueError as error:
+                log.T_c.append(np.zeros(6))  # safe stop
+                return finish("reconstruction_failed", f"t = {t:.2f} s: {error}", task)
         else:
             T_c = ibvs_law(s, s_star, Z, Z_star, K, ctrl.lambda_per_s,
                            controller.removeprefix("ibvs-"))

@@ -103,7 +103,8 @@ class ControlConfig:
 
     law: "planned" tracks the planned trajectory (sec. 5); "ibvs-current", "ibvs-desired",
     "ibvs-mean" are classic IBVS to s* with L at the current features, the desired ones or
-    their mean (the baselines). A run has diverged when the camera is farther from the
+    their mean; "pbvs": position-based servoing from the same scaled reconstruction (the
+    baselines). A run has diverged when the camera is farther from the
     target's origin than divergence_factor times its initial distance.
     """
 
@@ -111,7 +112,7 @@ class ControlConfig:
     converged_error_px: float
     converged_hold_s: float
     timeout_s: float
-    law: Literal["planned", "ibvs-current", "ibvs-desired", "ibvs-mean"] = "planned"
+    law: Literal["planned", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs"] = "planned"
     divergence_factor: float = 3.0
 
     def __post_init__(self):

@@ -72,11 +72,13 @@ class TrueCamera:
         depth = p_CM[:, 2]
         front = depth > 0
         uv = np.full((len(depth), 2), np.nan)
-        uv[front] = project(p_CM[front], self.K)
+        if front.any():
+            uv[front] = project(p_CM[front], self.K)
         if self.noise_px > 0:
             uv[front] += self.rng.normal(scale=self.noise_px, size=(int(front.sum()), 2))
         margin = np.full(len(depth), -np.inf)
-        margin[front] = border_margin(uv[front], *self.size)
+        if front.any():
+            margin[front] = border_margin(uv[front], *self.size)
         ray = X_TC[:3, 3] - self.p_TM
         cos = np.einsum("ij,ij->i", ray, self.mark_normals) / np.linalg.norm(ray, axis=1)
         occlusion = (occlusion_distances(uv, self.pairs, self.parts) if front.all() and self.pairs

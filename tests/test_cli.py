@@ -18,7 +18,8 @@ def ivs_drake(*args, cwd=None):
 def test_scenarios_lists_the_builtin_ones():
     out = ivs_drake("scenarios")
     assert out.returncode == 0
-    assert out.stdout.split()[0] == "paper"
+    names = [line.split()[0] for line in out.stdout.splitlines()]
+    assert {"paper", "rotation170", "large_motion"} <= set(names)
 
 
 def test_run_writes_results_and_exits_0_on_success(tmp_path):
@@ -87,6 +88,6 @@ def test_unparsable_yaml_and_missing_file_exit_2(tmp_path):
 
 
 def test_bad_usage_exits_2():
-    for args in (("run", "--mode", "dreamt"), ("fly",), ("run", "--controller", "pbvs")):
+    for args in (("run", "--mode", "dreamt"), ("fly",), ("run", "--controller", "magic")):
         out = ivs_drake(*args)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1

@@ -88,7 +88,7 @@ def test_bad_arguments(paper):
     with pytest.raises(ValueError, match="mode must be one of"):
         run_drake(paper, mode="dreamt")
     with pytest.raises(ValueError, match="controller must be one of"):
-        run_drake(paper, controller="pbvs")
+        run_drake(paper, controller="pbvs-magic")
     no_robot = with_overrides(paper, robot=None)
     with pytest.raises(ValueError, match="no robot section"):
         run_drake(no_robot)

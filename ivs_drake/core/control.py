@@ -1,15 +1,19 @@
-"""Control laws: the trajectory-tracking law of sec. 5 and classic IBVS baselines.
+"""Control laws: the trajectory-tracking law of sec. 5 and the baselines (classic IBVS,
+and PBVS from the scaled reconstruction of sec. 3.1).
 
 All laws return the camera twist T_c = [v; w] (m/s, rad/s), expressed in the camera
-frame C, from pixel features s (n, 2). L is the pixel interaction matrix of eq. 20.
+frame C. The image laws take pixel features s (n, 2); L is the pixel interaction matrix
+of eq. 20.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._checks import as_points, same_count
+from ._checks import as_finite_array, as_points, check_rotation, same_count
 from .interaction import interaction_matrix_pixels, interaction_matrix_rho
+from .reconstruction import Reconstruction, reconstruct
+from .rotation import thetau_from_rotation
 
 IBVS_LAWS = ("current", "desired", "mean")
 
@@ -46,6 +50,68 @@ def ibvs_law(s, s_star, Z, Z_star, K, lambda_per_s, law: str = "current") -> np.
     else:
         L = 0.5 * (interaction_matrix_pixels(s, Z, K) + interaction_matrix_pixels(s_star, Z_star, K))
     return -_gain(lambda_per_s) * np.linalg.pinv(L) @ (s - s_star).ravel()
+
+
+def pbvs_law(R_DC, t, d_star_est_m, lambda_per_s) -> np.ndarray:
+    """Position-based visual servoing T_c (6,) to the desired camera frame D.
+
+    The c*Tc variant of Chaumette & Hutchinson (2006): the error is
+    e = (p_DC, theta*u), the position of C in D (estimated as d*_est t, t = p_DC / d*
+    from the reconstruction, eq. 12) and the theta*u of R_DC. The law
+
+        v = -lambda R_DC^T p_DC = -lambda d*_est R_DC^T t,     w = -lambda theta*u
+
+    Derivation (METHOD.md sec. 2: T_c = [v; w] in C, dR_DC/dt = R_DC [w]_x,
+    dp_DC/dt = R_DC v): imposing dp_DC/dt = -lambda p_DC gives R_DC v = -lambda p_DC,
+    the first line. Imposing d(theta*u)/dt = L_w w = -lambda theta*u gives
+    w = -lambda L_w^-1 theta*u = -lambda theta*u, since [u]_x u = 0 makes
+    L_w theta*u = theta*u (:func:`ivs_drake.core.rotation.L_w`). Hence, in continuous
+    time, p_DC(t) = exp(-lambda t) p_DC(0): the camera centre goes to D's origin on a
+    straight line, theta(t) = exp(-lambda t) theta(0) about the fixed axis u, both
+    exponentially. A wrong d*_est only scales the translation's rate (d*_est / d*), not
+    its direction. Held over a video period T (the ideal loop), theta still decays exactly
+    as (1 - lambda T)^k, but w turns the direction of v about u during each period: the
+    centre bends off the line by at most about theta_0 lambda T / 4 of the initial
+    distance (first order; tests/test_pbvs.py measured 0.5 % for theta_0 = 0.32 rad,
+    lambda T = 0.2, bound 1.6 %).
+
+    Args:
+        R_DC: (3, 3) rotation of C in D; t: (3,) p_DC / d* (units of d*).
+        d_star_est_m: the estimate of d* (m, > 0); lambda_per_s the gain (1/s, > 0).
+    """
+    R_DC = check_rotation(R_DC, "R_DC")
+    t = as_finite_array(t, "t", (3,))
+    if not (np.isfinite(d_star_est_m) and d_star_est_m > 0):
+        raise ValueError(f"d_star_est_m must be a finite distance > 0, got {d_star_est_m}")
+    gain = _gain(lambda_per_s)
+    return np.concatenate([-gain * d_star_est_m * (R_DC.T @ t),
+                           -gain * thetau_from_rotation(R_DC)])
+
+
+def pbvs_from_images(s, s_star, K, plane_idx, d_star_est_m, lambda_per_s, *, refine=True,
+                     n_star_prior=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, Reconstruction]:
+    """(T_c (6,), reconstruction): :func:`pbvs_law` on the pose reconstructed from the
+    desired image s* and the current image s (sec. 3.1, :func:`reconstruct`).
+
+    Args:
+        s, s_star: (n, 2) current and desired features (pixels); K (3, 3) intrinsics;
+            plane_idx the marks on the reference plane Pi.
+        refine: run reconstruct's bundle adjustment. Measured on the ``paper`` scenario
+            (11 marks, initial pose): without noise both are exact (rotation 5e-13 deg,
+            position 1e-7 m), unrefined 2.9 ms and refined 16 ms a frame; with 0.5 px of
+            noise the rotation error is 5.9 deg median (13 max) unrefined, 0.74 (2.1)
+            refined, the position error 60 mm (175) and 9 mm (27). Refined by default: it
+            fits the 40 ms video period and extracted features are never exact.
+        n_star_prior: normal given to reconstruct for a pure rotation (t = 0 near the goal,
+            where the images cannot give n*). PBVS uses only R_DC and t, so any rough
+            normal does; the default is the optical axis of D.
+
+    Raises:
+        ValueError: bad input, or the reconstruction failed (see :func:`reconstruct`).
+    """
+    recon = reconstruct(s_star, s, K, plane_idx=plane_idx, n_star_prior=n_star_prior,
+                        refine=refine)
+    return pbvs_law(recon.R_DC, recon.t, d_star_est_m, lambda_per_s), recon
 
 
 def _features(**arrays) -> list[np.ndarray]:

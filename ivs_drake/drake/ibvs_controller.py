@@ -1,20 +1,23 @@
 """IbvsController: the image-based control law (sec. 5) mapped to joint velocities.
 
 T_c = -lambda L^+ (s - s*(t)) + L^+ ds*/dt with L at s*(t), rho*(t) and the estimate of
-d* (the planned law, :func:`ivs_drake.core.control.tracking_law`), or classic IBVS to s*
-(:func:`ivs_drake.core.control.ibvs_law`). The twist [v; w] in the camera frame C is
-mapped to qdot through the camera Jacobian J_C(q) (damped near singularities, velocity
-limits kept by uniform scaling, joint limits kept; :func:`ivs_drake.drake.kinematics.
-joint_velocities`). Safe stop: when any mark is not found, qdot = 0.
+d* (the planned law, :func:`ivs_drake.core.control.tracking_law`), classic IBVS to s*
+(:func:`ivs_drake.core.control.ibvs_law`), or PBVS on the pose reconstructed from s* and
+s at every frame (:func:`ivs_drake.core.control.pbvs_from_images`). The twist [v; w] in
+the camera frame C is mapped to qdot through the camera Jacobian J_C(q) (damped near
+singularities, velocity limits kept by uniform scaling, joint limits kept;
+:func:`ivs_drake.drake.kinematics.joint_velocities`). Safe stop: when any mark is not
+found, or the reconstruction fails (reported on the ``failure`` port), qdot = 0.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..choices import CONTROLLERS
-from ..core.control import ibvs_law, tracking_law
+from ..core.control import ibvs_law, pbvs_from_images, tracking_law
 from ..scenario import Scenario
 from .kinematics import camera_jacobian, joint_velocities
 
@@ -22,15 +25,19 @@ from .kinematics import camera_jacobian, joint_velocities
 class IbvsController(LeafSystem):
     """Input ports: ``features`` (2n pixels, NaN where missing), ``found`` (n), ``s_star``,
     ``s_star_dot`` (2n), ``rho_star`` (n), ``depth`` (n, metres: the depths Z used by the
-    classic laws; unused by ``planned``), ``q`` (6). Output ports: ``qdot`` (6, rad/s) and
-    ``T_c`` (6, the commanded camera twist [v; w] in C, m/s and rad/s).
+    classic laws; unused by ``planned`` and ``pbvs``), ``q`` (6). Output ports: ``qdot``
+    (6, rad/s), ``T_c`` (6, the commanded camera twist [v; w] in C, m/s and rad/s) and
+    ``failure`` (abstract str: why no command could be computed, e.g. the reconstruction
+    of ``pbvs`` failed; "" otherwise), both read from ``command`` (abstract (T_c, failure):
+    the law computed once per input change, Drake's output cache).
 
     Args:
         scenario: gains, d* estimate, robot limits (scenario.robot).
         plant: a finalized MultibodyPlant with the arm (used for J_C only; this system
             keeps its own plant context). frame_C: the camera frame.
         controller: one of CONTROLLERS. s_star_final: (n, 2) desired image (for the
-            classic laws: s* and its depths Z*). Z_star: (n,) depths at the desired pose.
+            classic laws and pbvs: s* and its depths Z*). Z_star: (n,) depths at the
+            desired pose.
     """
 
     def __init__(self, scenario: Scenario, plant, frame_C, controller: str, s_star_final,
@@ -52,20 +59,35 @@ class IbvsController(LeafSystem):
         self._inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in (
             ("features", 2 * n), ("found", n), ("s_star", 2 * n), ("s_star_dot", 2 * n),
             ("rho_star", n), ("depth", n), ("q", plant.num_positions()))}
-        self._T_c_port = self.DeclareVectorOutputPort("T_c", 6, self._calc_T_c)
+        self._command = self.DeclareAbstractOutputPort(
+            "command", lambda: AbstractValue.Make((np.zeros(6), "")), self._calc_command)
+        self._T_c_port = self.DeclareVectorOutputPort(
+            "T_c", 6, lambda context, out: out.SetFromVector(self._command.Eval(context)[0]))
+        self.DeclareAbstractOutputPort(
+            "failure", lambda: AbstractValue.Make(""),
+            lambda context, out: out.set_value(self._command.Eval(context)[1]))
         self.DeclareVectorOutputPort("qdot", plant.num_positions(), self._calc_qdot)
 
     def _read(self, context, name):
         return self._inputs[name].Eval(context)
 
-    def _calc_T_c(self, context, output: BasicVector):
+    def _calc_command(self, context, output):
+        """(T_c (6,), failure message) of the control law; zero twist on a safe stop."""
         found = self._read(context, "found").astype(bool)
         if not found.all():
-            output.SetFromVector(np.zeros(6))  # safe stop: never servo on missing features
+            output.set_value((np.zeros(6), ""))  # safe stop: never servo on missing features
             return
         s = self._read(context, "features").reshape(-1, 2)
         ctrl = self._scenario.control
-        if self._controller == "planned":
+        if self._controller == "pbvs":
+            try:
+                T_c, _ = pbvs_from_images(s, self._s_star_final, self._K,
+                                          self._scenario.reference_indices(),
+                                          self._scenario.d_star_estimate_m, ctrl.lambda_per_s)
+            except ValueError as error:
+                output.set_value((np.zeros(6), f"reconstruction: {error}"))
+                return
+        elif self._controller == "planned":
             T_c = tracking_law(s, self._read(context, "s_star").reshape(-1, 2),
                                self._read(context, "s_star_dot").reshape(-1, 2),
                                self._read(context, "rho_star"),
@@ -73,7 +95,7 @@ class IbvsController(LeafSystem):
         else:
             T_c = ibvs_law(s, self._s_star_final, self._read(context, "depth"), self._Z_star,
                            self._K, ctrl.lambda_per_s, self._controller.removeprefix("ibvs-"))
-        output.SetFromVector(T_c)
+        output.set_value((np.asarray(T_c, dtype=float), ""))
 
     def _calc_qdot(self, context, output: BasicVector):
         T_c = self._T_c_port.Eval(context)

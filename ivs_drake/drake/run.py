@@ -70,8 +70,9 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
 
     Args:
         mode: "rendered" (RgbdSensor + OpenCV) or "ideal" (IdealCamera).
-        controller: "planned" or "ibvs-current" | "ibvs-desired" | "ibvs-mean"
-            (None: scenario.control.law). potentials: "both" | "visibility" | "none".
+        controller: "planned", "ibvs-current" | "ibvs-desired" | "ibvs-mean" or "pbvs"
+            (None: scenario.control.law). A pbvs frame whose reconstruction fails ends
+            the run with the status "reconstruction_failed". potentials: "both" | "visibility" | "none".
         meshcat: if given, the run is recorded there (robot, target, the planned and the
             executed camera paths); see :func:`ivs_drake.drake.visualization.save_recording`.
         progress: optional callable(t_s, horizon_s) called after every frame (the horizon
@@ -216,6 +217,10 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
         status, message = supervisor.check(t, s, found, outside, hidden,
                                            np.linalg.norm(X_TC[:3, 3]), touching=touching,
                                            partly_hidden=partly)
+        if status is None:  # the controller could not compute a command (it stopped the arm)
+            failure = system.controller.GetOutputPort("failure").Eval(sub["controller"])
+            if failure:
+                status, message = "reconstruction_failed", f"t = {t:.2f} s: {failure}"
         if progress is not None:
             progress(t, duration_s + ctrl.timeout_s)
         if status is not None:

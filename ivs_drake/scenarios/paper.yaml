@@ -110,7 +110,7 @@ planner:
     steps: 20
     max_attempts: 3
 control:
-  law: planned            # planned (sec. 5) | ibvs-current | ibvs-desired | ibvs-mean
+  law: planned            # planned (sec. 5) | ibvs-current | ibvs-desired | ibvs-mean | pbvs
   lambda_per_s: 5.0
   converged_error_px: 0.5 # RMS over the marks
   converged_hold_s: 1.0

@@ -1,0 +1,18 @@
+"""Campaigns: every controller from many random initial poses (issue: campaigns).
+
+    from ivs_drake.campaign import PoseRanges, run_campaign, write_outputs
+    rows = run_campaign(load_scenario("paper"), trials=20, seed=0, mode="ideal",
+                        controllers=None, ranges=PoseRanges(radius_m=0.05))
+    write_outputs(rows, params, "out/campaign")
+
+:mod:`.sampling` documents the distribution of the initial poses and the seeding,
+:mod:`.runner` the rows and success, :mod:`.summary` the output files.
+"""
+
+from .runner import COLUMNS, connect_scheduler, run_campaign, run_trial
+from .sampling import PoseRanges, draw_initial_pose, trial_scenario
+from .summary import campaign_params, summarize, write_outputs
+
+__all__ = ["COLUMNS", "PoseRanges", "campaign_params", "connect_scheduler",
+           "draw_initial_pose", "run_campaign", "run_trial", "summarize", "trial_scenario",
+           "write_outputs"]

@@ -1,0 +1,227 @@
+"""Run every controller from every random initial pose, in parallel (issue: campaigns).
+
+One task per (trial, controller): :func:`run_trial`, a top-level function of a picklable
+:class:`TrialTask`, so local processes (``spawn``), a Dask cluster or this process run it
+alike. It draws trial i's pose (:mod:`.sampling`: seeded by (seed, i) only), runs the
+Drake diagram (:func:`ivs_drake.drake.run.run_drake`, ``mode`` "ideal" or "rendered") and
+turns :func:`ivs_drake.report.metrics.run_metrics` into one row (:data:`COLUMNS`). Any
+exception of a trial becomes a row with status "error" and its one-line message; it never
+stops the campaign.
+
+Success of a row: status "converged", every mark visible in every frame, no mark ever
+hidden, and (with an arm) every joint kept off its limits (min_joint_limit_margin_rad > 0).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+
+from .. import choices
+from ..scenario import Scenario
+from .sampling import PoseRanges, trial_noise_seed, trial_scenario
+
+#: The columns of trials.csv, in order (units in the names; hidden_frames counts
+#: mark-frames: the sum over the marks of the frames each was hidden).
+COLUMNS = ("trial", "controller", "seed", "noise_seed", "mode", "potentials",
+           "p_TC_x_m", "p_TC_y_m", "p_TC_z_m", "thetau_TC_x_rad", "thetau_TC_y_rad",
+           "thetau_TC_z_rad", "offset_m", "tilt_deg", "roll_deg", "redraws",
+           "status", "success", "plan_status", "final_error_px", "max_tracking_error_px",
+           "path_ratio", "frames", "frames_all_marks_visible", "hidden_frames",
+           "fov_margin_px", "min_joint_limit_margin_rad", "wall_time_s", "message", "error")
+
+
+@dataclass(frozen=True)
+class TrialTask:
+    """One (trial, controller) of a campaign. simulate: None (run_drake) or a picklable
+    callable(scenario, mode, controller, potentials) -> RunResult (a test hook)."""
+
+    scenario: Scenario
+    seed: int
+    trial: int
+    controller: str
+    mode: str
+    ranges: PoseRanges
+    simulate: Callable | None = None
+
+
+def simulate_drake(scenario: Scenario, mode: str, controller: str, potentials):
+    """The default simulation of a trial: the Drake diagram, without a viewer."""
+    from ..drake.run import run_drake
+
+    return run_drake(scenario, mode=mode, controller=controller, potentials=potentials)
+
+
+def run_trial(task: TrialTask) -> dict:
+    """The row of one (trial, controller); never raises (a crash is an "error" row)."""
+    start = time.perf_counter()
+    row = dict.fromkeys(COLUMNS)
+    row.update(trial=task.trial, controller=task.controller, seed=task.seed, mode=task.mode,
+               noise_seed=trial_noise_seed(task.seed, task.trial), success=False)
+    try:
+        scenario, pose = trial_scenario(task.scenario, task.seed, task.trial, task.ranges)
+        p, thetau = scenario.poses.X_TC_initial.translation_m, \
+            scenario.poses.X_TC_initial.thetau_rad
+        row.update(zip(COLUMNS[6:12], (*p, *thetau)))
+        row.update(offset_m=pose.offset_m, tilt_deg=pose.tilt_deg, roll_deg=pose.roll_deg,
+                   redraws=pose.redraws)
+        potentials = scenario.planner.potentials if task.controller == "planned" else None
+        row["potentials"] = potentials
+        run = (task.simulate or simulate_drake)(scenario, task.mode, task.controller,
+                                                potentials)
+        from ..report.metrics import run_metrics
+
+        row.update(row_figures(run_metrics(run, scenario, mode=task.mode,
+                                           potentials=potentials, controller=task.controller)))
+    except Exception as error:  # noqa: BLE001 (any crash becomes a failed row)
+        row.update(status="error", success=False, error=one_line(error))
+    row["wall_time_s"] = time.perf_counter() - start
+    return row
+
+
+def row_figures(metrics: dict) -> dict:
+    """The row's outcome columns from a run_metrics dict (nothing recomputed)."""
+    run, plan = metrics["run"], metrics["plan"]
+    hidden = sum(run["hidden_mark_frames"].values())
+    path, straight = run["camera_path_length_m"], run["straight_line_length_m"]
+    margin = run["min_joint_limit_margin_rad"]
+    success = (run["status"] == "converged" and run["frames"] > 0
+               and run["frames_all_marks_visible"] == run["frames"] and hidden == 0
+               and (margin is None or margin > 0))
+    return {"status": run["status"], "success": success, "plan_status": plan["status"],
+            "final_error_px": run["final_error_px"],
+            "max_tracking_error_px": run["max_tracking_error_px"],
+            "path_ratio": path / straight if path is not None and straight > 0 else None,
+            "frames": run["frames"], "frames_all_marks_visible": run["frames_all_marks_visible"],
+            "hidden_frames": hidden, "fov_margin_px": run["min_border_margin_px"],
+            "min_joint_limit_margin_rad": margin, "message": one_line(run["message"])}
+
+
+def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ideal",
+                 controllers=None, ranges: PoseRanges | None = None, workers: int | None = None,
+                 client=None, progress: Callable | None = None,
+                 simulate: Callable | None = None) -> list[dict]:
+    """Run every controller from every drawn pose; the rows sorted by (trial, controller).
+
+    Args:
+        scenario: the task (its initial pose is the centre of the distribution; it needs
+            a robot section). trials (>= 1) initial poses, seeded by ``seed`` (int >= 0).
+        mode: "ideal" or "rendered" (ivs_drake.choices.MODES). controllers: names from
+            ivs_drake.choices.CONTROLLERS (None: all of them). ranges: the distribution
+            (None: PoseRanges()).
+        workers: local processes (None: os.cpu_count(); 1: this process, no pool).
+        client: a dask.distributed Client; when given, the trials run there instead.
+        progress: optional callable(done, total) after each finished row.
+        simulate: optional picklable hook replacing run_drake (see TrialTask).
+    """
+    controllers = check_controllers(controllers)
+    ranges = PoseRanges() if ranges is None else ranges
+    _check_inputs(scenario, trials, seed, mode, ranges, workers)
+    tasks = [TrialTask(scenario, seed, trial, controller, mode, ranges, simulate)
+             for trial in range(trials) for controller in controllers]
+    report = progress or (lambda done, total: None)
+    report(0, len(tasks))
+    if client is not None:
+        rows = _run_dask(client, tasks, report)
+    elif (workers or os.cpu_count() or 1) == 1 or len(tasks) == 1:
+        rows = []
+        for task in tasks:
+            rows.append(run_trial(task))
+            report(len(rows), len(tasks))
+    else:
+        rows = _run_processes(tasks, min(workers or os.cpu_count(), len(tasks)), report)
+    return sorted(rows, key=lambda row: (row["trial"], controllers.index(row["controller"])))
+
+
+def check_controllers(controllers) -> list[str]:
+    """The controllers as a list (None: all of choices.CONTROLLERS); ValueError if unknown."""
+    known = choices.CONTROLLERS
+    if controllers is None:
+        return list(known)
+    controllers = list(controllers)
+    unknown = [c for c in controllers if c not in known]
+    if unknown or not controllers or len(set(controllers)) != len(controllers):
+        what = f"unknown {unknown}" if unknown else "empty or repeated names"
+        raise ValueError(f"controllers: {what}; choose from {', '.join(known)}")
+    return controllers
+
+
+def connect_scheduler(address: str, timeout_s: float = 5.0):
+    """A dask.distributed Client of the scheduler at ``address``; ValueError when dask is
+    not installed or the scheduler does not answer within timeout_s seconds."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ValueError("--scheduler needs dask.distributed: pip install "
+                         "'ivs_drake[cluster]'") from None
+    try:
+        return Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError, ValueError) as error:
+        raise ValueError(f"scheduler {address}: not reachable within {timeout_s:g} s "
+                         f"({one_line(error)})") from None
+
+
+def one_line(error) -> str:
+    """'Type: first line' of an exception, or the first line of a message."""
+    if isinstance(error, BaseException):
+        text = str(error).strip().splitlines()
+        return f"{type(error).__name__}: {text[0] if text else ''}".rstrip(": ")
+    lines = str(error or "").strip().splitlines()
+    return lines[0] if lines else ""
+
+
+def _run_processes(tasks, workers, report) -> list[dict]:
+    rows = []
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(run_trial, task): task for task in tasks}
+        for future in as_completed(futures):
+            rows.append(_result_or_error_row(future, futures[future]))
+            report(len(rows), len(tasks))
+    return rows
+
+
+def _run_dask(client, tasks, report) -> list[dict]:
+    from distributed import as_completed as dask_completed
+
+    futures = {client.submit(run_trial, task, pure=False): task for task in tasks}
+    rows = []
+    for future in dask_completed(list(futures)):
+        rows.append(_result_or_error_row(future, futures[future]))
+        report(len(rows), len(tasks))
+    return rows
+
+
+def _result_or_error_row(future, task) -> dict:
+    """The future's row, or an "error" row when the worker itself failed (e.g. died)."""
+    try:
+        return future.result()
+    except Exception as error:  # noqa: BLE001
+        row = dict.fromkeys(COLUMNS)
+        row.update(trial=task.trial, controller=task.controller, seed=task.seed,
+                   mode=task.mode, noise_seed=trial_noise_seed(task.seed, task.trial),
+                   status="error", success=False, error=one_line(error))
+        return row
+
+
+def _check_inputs(scenario, trials, seed, mode, ranges, workers) -> None:
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    if scenario.robot is None:
+        raise ValueError(f"scenario {scenario.name!r}: robot: missing (the Drake diagram "
+                         "needs the arm's placement)")
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ValueError(f"trials must be an int >= 1, got {trials!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+    if mode not in choices.MODES:
+        raise ValueError(f"mode must be one of {choices.MODES}, got {mode!r}")
+    if not isinstance(ranges, PoseRanges):
+        raise TypeError(f"ranges must be a PoseRanges, got {type(ranges).__name__}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ValueError(f"workers must be an int >= 1 or None, got {workers!r}")

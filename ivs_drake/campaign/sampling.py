@@ -1,0 +1,162 @@
+"""Random initial camera poses around a scenario's initial pose (issue: campaigns).
+
+The distribution of a candidate pose X_TC (frame T: the target; C: the camera, +z its
+optical axis), every range a field of PoseRanges (CLI: --radius-m, --tilt-deg, --roll-deg,
+--max-attempts), recorded in campaign.json:
+
+1. Position: p_TC = p_TC_initial + radius_m * u, u uniform in the unit ball (uniform in
+   volume), p_TC_initial the scenario's initial camera position.
+2. Optical axis: the unit direction from p_TC to the centroid of the marks, tilted by an
+   angle tilt uniform on the spherical cap of half-angle tilt_deg (cos(tilt) uniform in
+   [cos(tilt_deg), 1]), i.e. a rotation about an axis perpendicular to the look-at
+   direction whose azimuth is uniform in [0, 2 pi).
+3. Roll: the camera frame of ivs_drake.core.pose.look_at along that axis (image "down",
+   +y, as close as possible to T's +y; in paper.yaml, where R_TD = I, the desired
+   camera's), then rotated about its optical axis by roll uniform in [-roll_deg, roll_deg].
+
+A candidate the scenario loader refuses (a mark behind the camera or outside the image, a
+plate seen from its back) is redrawn, up to max_attempts candidates per trial: accepted
+poses follow the distribution above conditioned on validity. The number of redraws is
+reported per trial.
+
+Seeding (the same pose and noise whatever process runs trial i, in any order): the
+candidates of trial i of a campaign of seed S come from ``numpy.random.default_rng([S, i,
+0])``; the scenario's pixel-noise seed (``noise_seed``) of that trial is the first 32-bit
+word of ``SeedSequence([S, i, 1])``. Every controller of a trial starts from the same pose
+with the same noise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..core.pose import look_at
+from ..core.rotation import rotation_from_thetau, thetau_from_rotation
+from ..scenario import Scenario, with_overrides
+
+
+@dataclass(frozen=True)
+class PoseRanges:
+    """The ranges of the initial-pose distribution (see the module docstring).
+
+    radius_m: radius of the ball of camera positions around p_TC_initial (metres, >= 0).
+    tilt_deg: largest angle of the optical axis to the look-at direction ([0, 90)).
+    roll_deg: largest rotation about the optical axis ([0, 180]).
+    max_attempts: candidates drawn per trial before giving up (>= 1).
+    """
+
+    radius_m: float = 0.05
+    tilt_deg: float = 5.0
+    roll_deg: float = 170.0
+    max_attempts: int = 100
+
+    def __post_init__(self):
+        for name, low, high in (("radius_m", 0.0, math.inf), ("tilt_deg", 0.0, 90.0),
+                                ("roll_deg", 0.0, 180.0)):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)
+                    and low <= value <= high) or (name == "tilt_deg" and value == high):
+                bound = "< 90" if name == "tilt_deg" else f"<= {high}"
+                raise ValueError(f"{name} must be finite, >= {low} and {bound}, got {value!r}")
+        if not (isinstance(self.max_attempts, int) and self.max_attempts >= 1):
+            raise ValueError(f"max_attempts must be an int >= 1, got {self.max_attempts!r}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class DrawnPose(NamedTuple):
+    """An accepted initial pose: X_TC (4, 4) in T; the drawn offset_m = |p_TC -
+    p_TC_initial|, tilt_deg and roll_deg; redraws: candidates refused before it."""
+
+    X_TC: np.ndarray
+    offset_m: float
+    tilt_deg: float
+    roll_deg: float
+    redraws: int
+
+
+def trial_rng(seed: int, trial: int) -> np.random.Generator:
+    """The generator of trial ``trial``'s candidate poses in a campaign of seed ``seed``."""
+    return np.random.default_rng([_seed_word(seed, "seed"), _seed_word(trial, "trial"), 0])
+
+
+def trial_noise_seed(seed: int, trial: int) -> int:
+    """The scenario ``noise_seed`` of trial ``trial`` (pixel noise, when noise_px > 0)."""
+    words = np.random.SeedSequence([_seed_word(seed, "seed"), _seed_word(trial, "trial"), 1])
+    return int(words.generate_state(1)[0])
+
+
+def draw_candidate(rng: np.random.Generator, p_TC0, p_T_aim, ranges: PoseRanges):
+    """One candidate of the distribution, unchecked: (X_TC (4, 4), offset_m, tilt_deg,
+    roll_deg). p_TC0 (3,): the centre of the positions; p_T_aim (3,): the look-at point."""
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
+    offset_m = ranges.radius_m * rng.random() ** (1.0 / 3.0)
+    p_TC = np.asarray(p_TC0, dtype=float) + offset_m * direction
+    axis = np.asarray(p_T_aim, dtype=float) - p_TC
+    axis /= np.linalg.norm(axis)
+    cos_tilt = 1.0 - rng.random() * (1.0 - math.cos(math.radians(ranges.tilt_deg)))
+    azimuth = rng.uniform(0.0, 2.0 * math.pi)
+    e1, e2 = _perpendicular_basis(axis)
+    sin_tilt = math.sqrt(max(0.0, 1.0 - cos_tilt**2))
+    z_C = cos_tilt * axis + sin_tilt * (math.cos(azimuth) * e1 + math.sin(azimuth) * e2)
+    roll_deg = rng.uniform(-ranges.roll_deg, ranges.roll_deg)
+    X_TC = look_at(p_TC, p_TC + z_C, roll_rad=math.radians(roll_deg))
+    return X_TC, offset_m, math.degrees(math.acos(min(1.0, cos_tilt))), roll_deg
+
+
+def draw_initial_pose(scenario: Scenario, rng: np.random.Generator,
+                      ranges: PoseRanges) -> tuple[Scenario, DrawnPose]:
+    """The scenario with a random initial pose the loader accepts, and that pose.
+
+    Raises ValueError when max_attempts candidates were all refused (with the last reason).
+    """
+    p_TC0 = scenario.X_TC_initial()[:3, 3]
+    aim = scenario.p_TM().mean(axis=0)
+    reason = ""
+    for attempt in range(ranges.max_attempts):
+        try:
+            X_TC, offset_m, tilt_deg, roll_deg = draw_candidate(rng, p_TC0, aim, ranges)
+            drawn = with_pose(scenario, X_TC)
+        except ValueError as error:
+            reason = str(error).splitlines()[0]
+            continue
+        return drawn, DrawnPose(drawn.X_TC_initial(), offset_m, tilt_deg, roll_deg, attempt)
+    raise ValueError(f"no valid initial pose in {ranges.max_attempts} attempts "
+                     f"(last refusal: {reason})")
+
+
+def trial_scenario(scenario: Scenario, seed: int, trial: int,
+                   ranges: PoseRanges) -> tuple[Scenario, DrawnPose]:
+    """Trial ``trial``'s scenario (drawn initial pose, its noise_seed) and the pose."""
+    drawn, pose = draw_initial_pose(scenario, trial_rng(seed, trial), ranges)
+    return with_overrides(drawn, noise_seed=trial_noise_seed(seed, trial)), pose
+
+
+def with_pose(scenario: Scenario, X_TC) -> Scenario:
+    """The scenario with X_TC_initial = X_TC (4, 4), validated by the loader."""
+    thetau = thetau_from_rotation(X_TC[:3, :3])
+    if not np.allclose(rotation_from_thetau(thetau), X_TC[:3, :3], atol=1e-9):
+        raise ValueError("with_pose: X_TC's rotation does not round-trip through theta*u")
+    return with_overrides(scenario, **{
+        "poses.X_TC_initial.translation_m": [float(x) for x in X_TC[:3, 3]],
+        "poses.X_TC_initial.thetau_rad": [float(x) for x in thetau]})
+
+
+def _perpendicular_basis(axis) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (3,) completing the unit ``axis`` to a right-handed basis."""
+    helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(axis, e1)
+
+
+def _seed_word(value, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name} must be an int >= 0, got {value!r}")
+    return int(value)

@@ -1,0 +1,180 @@
+"""The outputs of a campaign: trials.csv, summary.md, summary.png, campaign.json.
+
+Per controller (:func:`summarize`): trials run, successes and success rate (success as
+defined in :mod:`.runner`), median and worst final error (px RMS), median largest tracking
+error (px), median path ratio (camera path length / straight line), and the failures
+counted by status ("error" for a crashed trial; a run that converged but hid a mark, lost
+sight of one or touched a joint limit counts under "converged"). Medians and worst values
+ignore rows where the quantity does not exist (e.g. no frame).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from .runner import COLUMNS
+
+
+def summarize(rows: list[dict]) -> dict[str, dict]:
+    """Per controller (in the rows' order), the figures of the module docstring."""
+    out = {}
+    for controller in dict.fromkeys(row["controller"] for row in rows):
+        mine = [row for row in rows if row["controller"] == controller]
+        successes = sum(bool(row["success"]) for row in mine)
+        final = _values(mine, "final_error_px")
+        out[controller] = {
+            "trials": len(mine),
+            "successes": successes,
+            "success_rate": successes / len(mine),
+            "median_final_error_px": _median(final),
+            "worst_final_error_px": max(final) if final else None,
+            "median_max_tracking_error_px": _median(_values(mine, "max_tracking_error_px")),
+            "median_path_ratio": _median(_values(mine, "path_ratio")),
+            "failures_by_status": dict(sorted(Counter(
+                row["status"] for row in mine if not row["success"]).items())),
+        }
+    return out
+
+
+def write_outputs(rows: list[dict], params: dict, out_dir) -> dict[str, Path]:
+    """Write the four files into out_dir (created) and return their paths by name."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stats = summarize(rows)
+    paths = {name: out_dir / name for name in
+             ("trials.csv", "summary.md", "summary.png", "campaign.json")}
+    write_csv(rows, paths["trials.csv"])
+    paths["summary.md"].write_text(summary_markdown(stats, params, rows))
+    save_summary_figure(stats, rows, paths["summary.png"])
+    redraws = {row["trial"]: row["redraws"] or 0 for row in rows}  # one pose per trial
+    record = {**params, "redraws": sum(redraws.values()), "summary": stats}
+    paths["campaign.json"].write_text(json.dumps(_plain(record), indent=2, sort_keys=True)
+                                      + "\n")
+    return paths
+
+
+def campaign_params(scenario, *, source: str, trials: int, seed: int, mode: str,
+                    controllers, ranges, workers, scheduler) -> dict:
+    """What campaign.json records to reproduce a campaign (the scenario in full too)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        package_version = version("ivs_drake")
+    except PackageNotFoundError:
+        package_version = None
+    return {"scenario": scenario.name, "scenario_source": str(source), "trials": trials,
+            "seed": seed, "mode": mode, "controllers": list(controllers),
+            "potentials": scenario.planner.potentials, "ranges": ranges.to_dict(),
+            "workers": workers, "scheduler": scheduler, "package_version": package_version,
+            "numpy_version": np.__version__, "scenario_data": scenario.to_dict()}
+
+
+def write_csv(rows: list[dict], path) -> Path:
+    """One line per row, the columns of runner.COLUMNS; None is an empty cell, floats
+    are written with repr (round-trip exact)."""
+    path = Path(path)
+    with path.open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=COLUMNS, extrasaction="raise")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({key: "" if row.get(key) is None else row[key] for key in COLUMNS})
+    return path
+
+
+def summary_markdown(stats: dict, params: dict, rows: list[dict]) -> str:
+    """The summary table (one line per controller) and the campaign's parameters."""
+    ranges = params.get("ranges", {})
+    title = (f"# Campaign: {params.get('scenario')}, {params.get('trials')} trials, "
+             f"seed {params.get('seed')}, mode {params.get('mode')}")
+    poses = ("Initial poses: position within {radius_m} m of the scenario's, optical axis "
+             "within {tilt_deg} deg of the marks' centroid, roll within +-{roll_deg} deg "
+             "(ivs_drake.campaign.sampling).".format(**ranges)) if ranges else ""
+    header = ("| controller | trials | success | median final error (px) | worst final "
+              "error (px) | median max tracking error (px) | median path ratio | failures "
+              "by status |")
+    lines = [title, "", poses, "", header, "|---|---:|---:|---:|---:|---:|---:|---|"]
+    for controller, s in stats.items():
+        failures = ", ".join(f"{k} {v}" for k, v in s["failures_by_status"].items()) or "-"
+        lines.append(f"| {controller} | {s['trials']} | {s['successes']} "
+                     f"({100 * s['success_rate']:.0f} %) | {_fmt(s['median_final_error_px'])} "
+                     f"| {_fmt(s['worst_final_error_px'])} | "
+                     f"{_fmt(s['median_max_tracking_error_px'])} | "
+                     f"{_fmt(s['median_path_ratio'])} | {failures} |")
+    errors = [row for row in rows if row["error"]]
+    if errors:
+        lines += ["", "Crashed trials:", ""]
+        lines += [f"- trial {row['trial']}, {row['controller']}: {row['error']}" for row in errors]
+    return "\n".join(lines) + "\n"
+
+
+def save_summary_figure(stats: dict, rows: list[dict], path) -> Path:
+    """Two panels: outcomes per controller (stacked bars), final errors per controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(stats)
+    outcomes = ["success", *sorted({k for s in stats.values() for k in s["failures_by_status"]})]
+    fig, (ax_bar, ax_err) = plt.subplots(1, 2, figsize=(11, 4.2))
+    bottom = np.zeros(len(names))
+    for outcome in outcomes:
+        counts = np.array([stats[c]["successes"] if outcome == "success"
+                           else stats[c]["failures_by_status"].get(outcome, 0) for c in names])
+        ax_bar.bar(names, counts, bottom=bottom, label=outcome)
+        bottom += counts
+    ax_bar.set_ylim(0, 1.4 * max(bottom.max(), 1))  # room for the legend
+    ax_bar.set_ylabel("trials")
+    ax_bar.set_title("outcome per controller")
+    ax_bar.legend(fontsize=8)
+    for k, controller in enumerate(names):
+        mine = [row for row in rows if row["controller"] == controller]
+        for ok, marker in ((True, "o"), (False, "x")):
+            errors = _values([row for row in mine if bool(row["success"]) == ok],
+                             "final_error_px")
+            ax_err.scatter(np.full(len(errors), k), np.maximum(errors, 1e-4), marker=marker,
+                           color="tab:green" if ok else "tab:red",
+                           label=("success" if ok else "failure") if k == 0 else None)
+    ax_err.set_xticks(range(len(names)), names)
+    ax_err.set_yscale("log")
+    ax_err.set_ylabel("final error (px RMS)")
+    ax_err.set_title("final error per trial")
+    ax_err.legend(fontsize=8)
+    for ax in (ax_bar, ax_err):
+        ax.tick_params(axis="x", labelrotation=20)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)
+
+
+def _values(rows, key) -> list[float]:
+    return [float(row[key]) for row in rows
+            if row.get(key) is not None and math.isfinite(float(row[key]))]
+
+
+def _median(values) -> float | None:
+    return float(np.median(values)) if values else None
+
+
+def _fmt(value) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
+def _plain(value):
+    """JSON-safe: numpy scalars to Python, NaN/inf to None."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
