@@ -98,6 +98,10 @@ def _add_campaign(commands) -> None:
                                "instead of local processes (pip install 'ivs_drake[cluster]')")
     campaign.add_argument("--scheduler-timeout-s", type=float, default=5.0,
                           help="seconds to wait for the scheduler to answer (default: 5)")
+    campaign.add_argument("--sweep", action="append", default=None, metavar="KIND",
+                          help="robustness sweep, repeatable or a comma list: intrinsics, "
+                          "dstar, noise, mount (levels: ivs_drake.campaign.sweeps); every "
+                          "trial and controller runs at every level")
     campaign.add_argument("--out", type=Path, default=None,
                           help="results folder (default: out/campaign-SCENARIO-MODE-seedSEED)")
 
@@ -213,9 +217,11 @@ def _campaign(args) -> int:
         connect_scheduler,
         run_campaign,
         summarize,
+        summarize_sweeps,
         write_outputs,
     )
     from .campaign.runner import check_controllers
+    from .campaign.sweeps import sweep_levels
     from .scenario import load_scenario
 
     try:
@@ -224,6 +230,7 @@ def _campaign(args) -> int:
             None if args.controllers is None
             else [name for item in args.controllers for name in item.split(",") if name])
         ranges = PoseRanges(args.radius_m, args.tilt_deg, args.roll_deg, args.max_attempts)
+        levels = None if args.sweep is None else sweep_levels(scenario, args.sweep)
     except ValueError as error:
         raise _UsageError(str(error)) from None
     if args.trials < 1:
@@ -246,14 +253,15 @@ def _campaign(args) -> int:
             client = connect_scheduler(args.scheduler, args.scheduler_timeout_s)
         except ValueError as error:
             raise _UsageError(str(error)) from None
-    print(f"{scenario.name}: campaign of {args.trials} trials x {len(controllers)} controllers, "
+    print(f"{scenario.name}: campaign of {args.trials} trials x {len(controllers)} controllers"
+          + (f" x {len(levels)} sweep levels" if levels else "") + ", "
           f"{args.mode} mode, seed {args.seed}, "
           + (f"scheduler {args.scheduler}" if client else f"{args.workers or 'all'} workers"),
           file=sys.stderr)
     try:
         rows = run_campaign(scenario, trials=args.trials, seed=args.seed, mode=args.mode,
                             controllers=controllers, ranges=ranges, workers=args.workers,
-                            client=client, progress=_Bar())
+                            client=client, progress=_Bar(), levels=levels)
     except ValueError as error:
         raise _UsageError(str(error)) from None
     finally:
@@ -261,10 +269,15 @@ def _campaign(args) -> int:
             client.close()
     params = campaign_params(scenario, source=args.scenario, trials=args.trials, seed=args.seed,
                              mode=args.mode, controllers=controllers, ranges=ranges,
-                             workers=None if client else args.workers, scheduler=args.scheduler)
+                             workers=None if client else args.workers, scheduler=args.scheduler,
+                             levels=levels)
     write_outputs(rows, params, out)
     for controller, stats in summarize(rows).items():
         print(f"{controller}: {stats['successes']}/{stats['trials']} succeeded")
+    for sweep, by_level in summarize_sweeps(rows).items():
+        for level, cells in by_level.items():
+            print(f"sweep {sweep}, {level}: " + ", ".join(
+                f"{c} {cell['successes']}/{cell['trials']}" for c, cell in cells.items()))
     print(f"-> {out}")
     return EXIT_OK
 

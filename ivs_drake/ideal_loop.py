@@ -1,9 +1,13 @@
 """The closed loop with an ideal camera, without Drake (issue: planner and timing law).
 
-The true marks are projected through the true camera (optionally with pixel noise);
+The true marks are projected through the true camera (optionally with pixel noise; with
+scenario.truth its intrinsics and mount differ from the model the method uses);
 which marks are hidden is decided by ray casting against the target's plates (ground
 truth the method never sees). The camera moves exactly with the commanded twist,
 held over each video period. This is the paper's ideal velocity-controlled robot.
+The commanded twist moves the nominal camera frame C (the method's model of where the
+camera is); the true camera rides on it with the mount error X_CC', like the paper's
+hand-eye calibration error. The logged p_TC is the nominal frame's.
 """
 
 from __future__ import annotations
@@ -77,7 +81,7 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
 def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish):
     """The video-rate loop: observe, check, command, move."""
     ctrl, T = scenario.control, scenario.camera.period_s
-    K, d_star_est = camera.K, scenario.d_star_estimate_m
+    K, d_star_est = scenario.camera.intrinsics().K, scenario.d_star_estimate_m  # the model
     duration = task.trajectory.duration_s if task else 0.0
     supervisor = Supervisor(s_star, duration, ctrl.converged_error_px, ctrl.converged_hold_s,
                             ctrl.timeout_s, ctrl.divergence_factor * np.linalg.norm(X_TC[:3, 3]),

@@ -20,7 +20,8 @@ checked only by the loader); :func:`with_overrides` goes through the loader::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Literal
@@ -29,7 +30,7 @@ import numpy as np
 import yaml
 
 from ._typed_yaml import FieldError, from_data, read_yaml, to_data
-from .core.camera import border_margin, project
+from .core.camera import Intrinsics, border_margin, project
 from .scenario_types import (  # noqa: F401 (re-exported: the scenario's data types)
     CameraConfig,
     Mark,
@@ -184,9 +185,43 @@ class VisionConfig:
 
 
 @dataclass(frozen=True)
+class TruthConfig:
+    """How the real camera differs from the model the method uses (robustness sweeps).
+
+    The method always uses ``camera`` (intrinsics) and the nominal camera frame C on the
+    flange; the ground truth (the true camera, the rendered sensor, the taught image s*)
+    uses the true camera: intrinsics fx, fy (and skew) times focal_scale (> 0), principal
+    point cx, cy plus principal_point_offset_px (px); pose X_CC' of the true camera frame
+    C' in the nominal frame C: translation mount_offset_m (metres, in C) and rotation
+    theta*u mount_thetau_rad (radians, |theta| <= pi). A mount error is the paper's
+    hand-eye calibration error. The default is no error.
+    """
+
+    focal_scale: float = 1.0
+    principal_point_offset_px: tuple[float, float] = (0.0, 0.0)
+    mount_offset_m: Vec3 = (0.0, 0.0, 0.0)
+    mount_thetau_rad: Vec3 = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        if not (isinstance(self.focal_scale, (int, float)) and math.isfinite(self.focal_scale)
+                and self.focal_scale > 0):
+            raise FieldError("focal_scale", f"must be finite and > 0, got {self.focal_scale}")
+        for name, size in (("principal_point_offset_px", 2), ("mount_offset_m", 3),
+                           ("mount_thetau_rad", 3)):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (size,) or not np.all(np.isfinite(value)):
+                raise FieldError(name, f"must be {size} finite numbers, got "
+                                 f"{getattr(self, name)!r}")
+        if np.linalg.norm(self.mount_thetau_rad) > np.pi + 1e-9:
+            raise FieldError("mount_thetau_rad", "theta = |mount_thetau_rad| must be <= pi")
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Everything a run needs. d_star_estimate_m is the rough d* given to the method.
-    ``robot`` (the arm's placement) is needed by the Drake diagram only."""
+    ``robot`` (the arm's placement) is needed by the Drake diagram only. ``truth``: how
+    the real camera differs from ``camera`` and the nominal frame (default: not at all);
+    the desired and initial poses are validated with the model camera."""
 
     name: str
     target: Target
@@ -200,6 +235,7 @@ class Scenario:
     description: str = ""
     robot: RobotConfig | None = None
     vision: VisionConfig = VisionConfig()
+    truth: TruthConfig = TruthConfig()
 
     def __post_init__(self):
         _positive(self, "d_star_estimate_m")
@@ -302,6 +338,23 @@ class Scenario:
         X_DT = np.linalg.inv(self.X_TD())
         c_D = X_DT[:3, :3] @ self.p_TM()[self.reference_indices()].mean(axis=0) + X_DT[:3, 3]
         return float(self.n_star_D() @ c_D)
+
+    # --- the true camera (TruthConfig) ---
+    def true_camera_config(self) -> CameraConfig:
+        """The camera section with the TRUE intrinsics (truth.focal_scale, offsets)."""
+        t = self.truth
+        cam, (du, dv) = self.camera, t.principal_point_offset_px
+        return replace(cam, fx_px=cam.fx_px * t.focal_scale, fy_px=cam.fy_px * t.focal_scale,
+                       skew_px=cam.skew_px * t.focal_scale, cx_px=cam.cx_px + du,
+                       cy_px=cam.cy_px + dv)
+
+    def true_intrinsics(self) -> Intrinsics:
+        """The intrinsics of the true camera (the model's ones when truth is default)."""
+        return self.true_camera_config().intrinsics()
+
+    def X_CC_true(self) -> np.ndarray:
+        """X_CC' (4, 4): the true camera frame C' in the nominal camera frame C."""
+        return Pose(self.truth.mount_offset_m, self.truth.mount_thetau_rad).X()
 
     # --- serialization ---
     def to_dict(self) -> dict:

@@ -4,6 +4,11 @@ Ground truth that the method never sees: the projection of the true mark centres
 (optionally with pixel noise), their depths, which marks are hidden by ray casting
 against the target's plates, and how obliquely the plates are seen. Used by the ideal
 closed loop, by the Drake IdealCamera system and to judge plans.
+
+The true camera is the scenario's TRUE camera (:class:`ivs_drake.scenario.TruthConfig`):
+its intrinsics are scenario.true_intrinsics(), and it rides on the nominal camera frame C
+with the mount error X_CC' (scenario.X_CC_true()): callers give the pose X_TC of the
+nominal frame (the one the robot moves) and get the view of the true camera X_TC X_CC'.
 """
 
 from __future__ import annotations
@@ -45,15 +50,18 @@ class View(NamedTuple):
 
 
 class TrueCamera:
-    """Projects the true marks from a camera pose X_TC (in the target frame T).
+    """Projects the true marks from a nominal camera pose X_TC (in the target frame T).
+
+    ``K`` (3, 3) is the TRUE camera's matrix, ``X_CC_true`` (4, 4) its pose in C.
 
     Args:
-        scenario: marks, plates, intrinsics and noise_px.
+        scenario: marks, plates, the true camera (scenario.truth) and noise_px.
         rng: the generator of the pixel noise (scenario.noise_px; none when 0).
     """
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator | None = None):
-        self.K = scenario.camera.intrinsics().K
+        self.K = scenario.true_intrinsics().K
+        self.X_CC_true = scenario.X_CC_true()
         self.size = (scenario.camera.width_px, scenario.camera.height_px)
         self.p_TM = scenario.p_TM()
         self.mark_part = scenario.mark_part_index()
@@ -66,7 +74,9 @@ class TrueCamera:
         self.radius_m = scenario.target.mark_radius_m
 
     def view(self, X_TC) -> View:
-        """The frame seen from the camera pose X_TC (4, 4)."""
+        """The frame the true camera sees when the nominal camera frame is at X_TC (4, 4):
+        depths, margins and angles are those of the true camera X_TC X_CC'."""
+        X_TC = np.asarray(X_TC, dtype=float) @ self.X_CC_true
         p_CM = transform_points(invert_pose(X_TC), self.p_TM)
         hidden, _ = hidden_marks(X_TC[:3, 3], self.p_TM, self.mark_part, self.plates)
         depth = p_CM[:, 2]

@@ -6,13 +6,15 @@
     write_outputs(rows, params, "out/campaign")
 
 :mod:`.sampling` documents the distribution of the initial poses and the seeding,
-:mod:`.runner` the rows and success, :mod:`.summary` the output files.
+:mod:`.runner` the rows and success, :mod:`.summary` the output files, :mod:`.sweeps` the
+robustness sweeps (``run_campaign(..., levels=sweep_levels(scenario, ["dstar"]))``).
 """
 
 from .runner import COLUMNS, connect_scheduler, run_campaign, run_trial
 from .sampling import PoseRanges, draw_initial_pose, trial_scenario
-from .summary import campaign_params, summarize, write_outputs
+from .summary import campaign_params, summarize, summarize_sweeps, write_outputs
+from .sweeps import SWEEPS, Level, sweep_levels
 
-__all__ = ["COLUMNS", "PoseRanges", "campaign_params", "connect_scheduler",
-           "draw_initial_pose", "run_campaign", "run_trial", "summarize", "trial_scenario",
-           "write_outputs"]
+__all__ = ["COLUMNS", "SWEEPS", "Level", "PoseRanges", "campaign_params", "connect_scheduler",
+           "draw_initial_pose", "run_campaign", "run_trial", "summarize", "summarize_sweeps",
+           "sweep_levels", "trial_scenario", "write_outputs"]

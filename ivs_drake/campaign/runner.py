@@ -10,6 +10,10 @@ stops the campaign.
 
 Success of a row: status "converged", every mark visible in every frame, no mark ever
 hidden, and (with an arm) every joint kept off its limits (min_joint_limit_margin_rad > 0).
+
+Sweeps (:mod:`.sweeps`): with ``levels``, every (trial, controller) runs once per level, on
+the scenario at that level; the rows' ``sweep`` and ``level`` columns name it (empty
+without sweeps).
 """
 
 from __future__ import annotations
@@ -25,11 +29,14 @@ from .. import choices
 from ..scenario import Scenario
 from .sampling import PoseRanges, trial_noise_seed, trial_scenario
 
+#: The initial pose's columns (p_TC and theta*u of R_TC, in T).
+POSE_COLUMNS = ("p_TC_x_m", "p_TC_y_m", "p_TC_z_m", "thetau_TC_x_rad", "thetau_TC_y_rad",
+                "thetau_TC_z_rad")
 #: The columns of trials.csv, in order (units in the names; hidden_frames counts
-#: mark-frames: the sum over the marks of the frames each was hidden).
-COLUMNS = ("trial", "controller", "seed", "noise_seed", "mode", "potentials",
-           "p_TC_x_m", "p_TC_y_m", "p_TC_z_m", "thetau_TC_x_rad", "thetau_TC_y_rad",
-           "thetau_TC_z_rad", "offset_m", "tilt_deg", "roll_deg", "redraws",
+#: mark-frames: the sum over the marks of the frames each was hidden; sweep and level:
+#: the sweep level of the row, None without sweeps).
+COLUMNS = ("trial", "controller", "sweep", "level", "seed", "noise_seed", "mode",
+           "potentials", *POSE_COLUMNS, "offset_m", "tilt_deg", "roll_deg", "redraws",
            "status", "success", "plan_status", "final_error_px", "max_tracking_error_px",
            "path_ratio", "frames", "frames_all_marks_visible", "hidden_frames",
            "fov_margin_px", "min_joint_limit_margin_rad", "wall_time_s", "message", "error")
@@ -38,7 +45,8 @@ COLUMNS = ("trial", "controller", "seed", "noise_seed", "mode", "potentials",
 @dataclass(frozen=True)
 class TrialTask:
     """One (trial, controller) of a campaign. simulate: None (run_drake) or a picklable
-    callable(scenario, mode, controller, potentials) -> RunResult (a test hook)."""
+    callable(scenario, mode, controller, potentials) -> RunResult (a test hook). sweep,
+    level: the sweep level's names (None without sweeps; scenario is already at it)."""
 
     scenario: Scenario
     seed: int
@@ -47,6 +55,8 @@ class TrialTask:
     mode: str
     ranges: PoseRanges
     simulate: Callable | None = None
+    sweep: str | None = None
+    level: str | None = None
 
 
 def simulate_drake(scenario: Scenario, mode: str, controller: str, potentials):
@@ -59,14 +69,13 @@ def simulate_drake(scenario: Scenario, mode: str, controller: str, potentials):
 def run_trial(task: TrialTask) -> dict:
     """The row of one (trial, controller); never raises (a crash is an "error" row)."""
     start = time.perf_counter()
-    row = dict.fromkeys(COLUMNS)
-    row.update(trial=task.trial, controller=task.controller, seed=task.seed, mode=task.mode,
-               noise_seed=trial_noise_seed(task.seed, task.trial), success=False)
+    row = _base_row(task)
+    row["success"] = False
     try:
         scenario, pose = trial_scenario(task.scenario, task.seed, task.trial, task.ranges)
         p, thetau = scenario.poses.X_TC_initial.translation_m, \
             scenario.poses.X_TC_initial.thetau_rad
-        row.update(zip(COLUMNS[6:12], (*p, *thetau)))
+        row.update(zip(POSE_COLUMNS, (*p, *thetau)))
         row.update(offset_m=pose.offset_m, tilt_deg=pose.tilt_deg, roll_deg=pose.roll_deg,
                    redraws=pose.redraws)
         potentials = scenario.planner.potentials if task.controller == "planned" else None
@@ -104,8 +113,9 @@ def row_figures(metrics: dict) -> dict:
 def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ideal",
                  controllers=None, ranges: PoseRanges | None = None, workers: int | None = None,
                  client=None, progress: Callable | None = None,
-                 simulate: Callable | None = None) -> list[dict]:
-    """Run every controller from every drawn pose; the rows sorted by (trial, controller).
+                 simulate: Callable | None = None, levels=None) -> list[dict]:
+    """Run every controller from every drawn pose; the rows sorted by (level, trial,
+    controller).
 
     Args:
         scenario: the task (its initial pose is the centre of the distribution; it needs
@@ -117,11 +127,20 @@ def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ide
         client: a dask.distributed Client; when given, the trials run there instead.
         progress: optional callable(done, total) after each finished row.
         simulate: optional picklable hook replacing run_drake (see TrialTask).
+        levels: optional sweep levels (:func:`.sweeps.sweep_levels`): every trial and
+            controller at each level (None: the scenario as it is, no sweep).
     """
     controllers = check_controllers(controllers)
     ranges = PoseRanges() if ranges is None else ranges
     _check_inputs(scenario, trials, seed, mode, ranges, workers)
-    tasks = [TrialTask(scenario, seed, trial, controller, mode, ranges, simulate)
+    at_levels = [(None, scenario)] if levels is None else \
+        [(level, level.apply(scenario)) for level in levels]
+    names = [(None, None) if level is None else (level.sweep, level.label)
+             for level, _ in at_levels]
+    if not names or len(set(names)) != len(names):
+        raise ValueError("levels: empty or repeated (sweep, label)")
+    tasks = [TrialTask(at, seed, trial, controller, mode, ranges, simulate, *name)
+             for name, (_, at) in zip(names, at_levels)
              for trial in range(trials) for controller in controllers]
     report = progress or (lambda done, total: None)
     report(0, len(tasks))
@@ -134,7 +153,8 @@ def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ide
             report(len(rows), len(tasks))
     else:
         rows = _run_processes(tasks, min(workers or os.cpu_count(), len(tasks)), report)
-    return sorted(rows, key=lambda row: (row["trial"], controllers.index(row["controller"])))
+    return sorted(rows, key=lambda row: (names.index((row["sweep"], row["level"])),
+                                         row["trial"], controllers.index(row["controller"])))
 
 
 def check_controllers(controllers) -> list[str]:
@@ -201,11 +221,18 @@ def _result_or_error_row(future, task) -> dict:
     try:
         return future.result()
     except Exception as error:  # noqa: BLE001
-        row = dict.fromkeys(COLUMNS)
-        row.update(trial=task.trial, controller=task.controller, seed=task.seed,
-                   mode=task.mode, noise_seed=trial_noise_seed(task.seed, task.trial),
-                   status="error", success=False, error=one_line(error))
+        row = _base_row(task)
+        row.update(status="error", success=False, error=one_line(error))
         return row
+
+
+def _base_row(task: TrialTask) -> dict:
+    """A row with the task's identity filled in, every other column None."""
+    row = dict.fromkeys(COLUMNS)
+    row.update(trial=task.trial, controller=task.controller, sweep=task.sweep,
+               level=task.level, seed=task.seed, mode=task.mode,
+               noise_seed=trial_noise_seed(task.seed, task.trial))
+    return row
 
 
 def _check_inputs(scenario, trials, seed, mode, ranges, workers) -> None:

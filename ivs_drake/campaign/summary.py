@@ -1,11 +1,15 @@
-"""The outputs of a campaign: trials.csv, summary.md, summary.png, campaign.json.
+"""The outputs of a campaign: trials.csv, summary.md, summary.png, campaign.json (and
+sweeps.png with sweeps).
 
 Per controller (:func:`summarize`): trials run, successes and success rate (success as
 defined in :mod:`.runner`), median and worst final error (px RMS), median largest tracking
 error (px), median path ratio (camera path length / straight line), and the failures
 counted by status ("error" for a crashed trial; a run that converged but hid a mark, lost
 sight of one or touched a joint limit counts under "converged"). Medians and worst values
-ignore rows where the quantity does not exist (e.g. no frame).
+ignore rows where the quantity does not exist (e.g. no frame). With sweeps (rows with a
+``sweep``), these figures pool every level, and :func:`summarize_sweeps` gives per sweep
+the success rate per level per controller (summary.md: one table per sweep; sweeps.png:
+one panel per sweep).
 """
 
 from __future__ import annotations
@@ -46,22 +50,28 @@ def write_outputs(rows: list[dict], params: dict, out_dir) -> dict[str, Path]:
     """Write the four files into out_dir (created) and return their paths by name."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    stats = summarize(rows)
-    paths = {name: out_dir / name for name in
-             ("trials.csv", "summary.md", "summary.png", "campaign.json")}
+    stats, sweeps = summarize(rows), summarize_sweeps(rows)
+    names = ["trials.csv", "summary.md", "summary.png", "campaign.json"]
+    paths = {name: out_dir / name for name in names + (["sweeps.png"] if sweeps else [])}
     write_csv(rows, paths["trials.csv"])
-    paths["summary.md"].write_text(summary_markdown(stats, params, rows))
+    paths["summary.md"].write_text(summary_markdown(stats, params, rows)
+                                   + sweeps_markdown(sweeps))
     save_summary_figure(stats, rows, paths["summary.png"])
+    if sweeps:
+        save_sweeps_figure(sweeps, paths["sweeps.png"])
     redraws = {row["trial"]: row["redraws"] or 0 for row in rows}  # one pose per trial
     record = {**params, "redraws": sum(redraws.values()), "summary": stats}
+    if sweeps:
+        record["sweep_summary"] = sweeps
     paths["campaign.json"].write_text(json.dumps(_plain(record), indent=2, sort_keys=True)
                                       + "\n")
     return paths
 
 
 def campaign_params(scenario, *, source: str, trials: int, seed: int, mode: str,
-                    controllers, ranges, workers, scheduler) -> dict:
-    """What campaign.json records to reproduce a campaign (the scenario in full too)."""
+                    controllers, ranges, workers, scheduler, levels=None) -> dict:
+    """What campaign.json records to reproduce a campaign (the scenario in full too; the
+    sweep levels and their overrides when ``levels`` is given)."""
     from importlib.metadata import PackageNotFoundError, version
 
     try:
@@ -72,7 +82,68 @@ def campaign_params(scenario, *, source: str, trials: int, seed: int, mode: str,
             "seed": seed, "mode": mode, "controllers": list(controllers),
             "potentials": scenario.planner.potentials, "ranges": ranges.to_dict(),
             "workers": workers, "scheduler": scheduler, "package_version": package_version,
-            "numpy_version": np.__version__, "scenario_data": scenario.to_dict()}
+            "numpy_version": np.__version__, "scenario_data": scenario.to_dict(),
+            **({"sweeps": [level.to_dict() for level in levels]} if levels else {})}
+
+
+def summarize_sweeps(rows: list[dict]) -> dict[str, dict]:
+    """{sweep: {level: {controller: {trials, successes, success_rate}}}}, in the rows'
+    order; empty without sweeps."""
+    out: dict[str, dict] = {}
+    for row in rows:
+        if row.get("sweep") is None:
+            continue
+        cell = out.setdefault(row["sweep"], {}).setdefault(row["level"], {}).setdefault(
+            row["controller"], {"trials": 0, "successes": 0})
+        cell["trials"] += 1
+        cell["successes"] += bool(row["success"])
+    for levels in out.values():
+        for cells in levels.values():
+            for cell in cells.values():
+                cell["success_rate"] = cell["successes"] / cell["trials"]
+    return out
+
+
+def sweeps_markdown(sweeps: dict) -> str:
+    """Per sweep, a table: one line per level, successes (rate) per controller."""
+    lines = []
+    for sweep, levels in sweeps.items():
+        controllers = list(dict.fromkeys(c for cells in levels.values() for c in cells))
+        lines += ["", f"## Sweep: {sweep} (success per level; ivs_drake.campaign.sweeps)", "",
+                  "| level | " + " | ".join(controllers) + " |",
+                  "|---|" + "---:|" * len(controllers)]
+        for level, cells in levels.items():
+            lines.append(f"| {level} | " + " | ".join(
+                f"{cells[c]['successes']}/{cells[c]['trials']} "
+                f"({100 * cells[c]['success_rate']:.0f} %)" if c in cells else "-"
+                for c in controllers) + " |")
+    return "\n".join(lines) + ("\n" if lines else "")
+
+
+def save_sweeps_figure(sweeps: dict, path) -> Path:
+    """One panel per sweep: success rate (%) per level, one line per controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(sweeps), figsize=(4.5 * len(sweeps), 4.2), squeeze=False)
+    for ax, (sweep, levels) in zip(axes[0], sweeps.items()):
+        labels = list(levels)
+        controllers = list(dict.fromkeys(c for cells in levels.values() for c in cells))
+        for controller in controllers:
+            rates = [100 * levels[lv][controller]["success_rate"] if controller in levels[lv]
+                     else np.nan for lv in labels]
+            ax.plot(range(len(labels)), rates, marker="o", label=controller)
+        ax.set_xticks(range(len(labels)), labels, rotation=35, ha="right", fontsize=8)
+        ax.set_ylim(-5, 105)
+        ax.set_ylabel("success rate (%)")
+        ax.set_title(f"sweep: {sweep}")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)
 
 
 def write_csv(rows: list[dict], path) -> Path:

@@ -173,8 +173,8 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star
     sensor = extractor = None
     features = ideal
     if mode == "rendered":
-        sensor = add_camera(builder, scene_graph, plant, station.frame_C,
-                            scenario.camera.intrinsics())
+        sensor = add_camera(builder, scene_graph, plant, station.frame_C,  # the true camera
+                            scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
         vision = scenario.vision
         extractor = builder.AddSystem(FeatureExtractor(
             initial_uv, period_s=period_s, threshold=vision.threshold_gray,

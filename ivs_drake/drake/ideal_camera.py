@@ -4,7 +4,14 @@ Replaces rendering plus feature extraction for fast runs of the same diagram, an
 the ground truth of a rendered run (:class:`ivs_drake.true_camera.TrueCamera`: the
 pinhole projection of the true mark centres, the occlusion by ray casting against the
 target's plates). The method itself never sees the depths or the occlusion flags; the
-classic IBVS baselines get the true depths (their best case).
+classic IBVS baselines get the true depths (their best case). It is the TRUE camera
+(scenario.truth: true intrinsics, riding on the nominal camera frame with the mount
+error X_CC'); ``X_WC`` is the nominal frame's pose.
+
+Pixel noise (scenario.noise_px > 0) is added to the ``features`` port only (what the
+controller sees in ideal mode), never to ``view``: the noise of frame k = round(t / T)
+(T the video period) is drawn from ``numpy.random.default_rng([noise_seed, k])``, a pure
+function of the time, so repeated evaluations of a frame agree.
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ class IdealCamera(LeafSystem):
     ``depth`` (n, metres, Z in C) and ``X_WC`` (16, the camera pose, row-major).
 
     Args:
-        scenario: marks, plates and camera (noise_px is ignored: the ideal camera is exact).
+        scenario: marks, plates, the true camera, noise_px and noise_seed (features only).
         plant, frame_C: the arm and its camera frame (this system keeps its own plant
             context). X_WT: (4, 4) target pose in W.
     """
@@ -36,7 +43,9 @@ class IdealCamera(LeafSystem):
         self._plant, self._frame_C = plant, frame_C
         self._plant_context = plant.CreateDefaultContext()
         self._truth = TrueCamera(scenario)
-        self._truth.noise_px = 0.0
+        self._truth.noise_px = 0.0  # the view is exact; features get the noise below
+        self._noise_px, self._noise_seed = scenario.noise_px, scenario.noise_seed
+        self._period_s = scenario.camera.period_s
         self._X_TW = invert_pose(X_WT)
         n = len(scenario.mark_ids())
         self._q = self.DeclareVectorInputPort("q", plant.num_positions())
@@ -57,7 +66,12 @@ class IdealCamera(LeafSystem):
 
     def _calc_features(self, context, output: BasicVector):
         view = self._view.Eval(context)
-        output.SetFromVector(np.where(view.found[:, None], view.uv, np.nan).ravel())
+        uv = view.uv
+        if self._noise_px > 0:
+            frame = round(context.get_time() / self._period_s)
+            rng = np.random.default_rng([self._noise_seed, frame])
+            uv = uv + rng.normal(scale=self._noise_px, size=uv.shape)
+        output.SetFromVector(np.where(view.found[:, None], uv, np.nan).ravel())
 
     def _calc_found(self, context, output: BasicVector):
         output.SetFromVector(self._view.Eval(context).found.astype(float))

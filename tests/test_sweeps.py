@@ -1,0 +1,145 @@
+"""The true camera (scenario.truth) and the campaign's robustness sweeps.
+
+Ground truth: pinhole projections written here from the scenario's geometry (not through
+ivs_drake.core.camera), rotations about x built from cos / sin.
+"""
+
+import csv
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ivs_drake.campaign import run_campaign, sweep_levels, write_outputs
+from ivs_drake.campaign.runner import POSE_COLUMNS, simulate_drake
+from ivs_drake.campaign.summary import campaign_params
+from ivs_drake.campaign.sweeps import SWEEPS
+from ivs_drake.ideal_loop import run_ideal
+from ivs_drake.scenario import TruthConfig, load_scenario, with_overrides
+from ivs_drake.true_camera import TrueCamera
+
+
+@pytest.fixture(scope="module")
+def paper():
+    # eps 0.04: the same plan outcomes 3-4x faster (METHOD.md sec. 9.8)
+    return with_overrides(load_scenario("paper"), **{"planner.eps": 0.04})
+
+
+def _pinhole(scenario, X_TC, fx, fy, cx, cy):
+    """uv (n, 2), written out: p_CM = R_TC^T (p_TM - p_TC), u = fx x / z + cx."""
+    p_CM = (scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3]
+    return np.column_stack([fx * p_CM[:, 0] / p_CM[:, 2] + cx,
+                            fy * p_CM[:, 1] / p_CM[:, 2] + cy])
+
+
+@pytest.mark.parametrize("field, value", [
+    ("focal_scale", 0.0), ("focal_scale", -1.1), ("principal_point_offset_px", [1.0]),
+    ("mount_offset_m", [0.0, 0.0]), ("mount_thetau_rad", [4.0, 0.0, 0.0])])
+def test_bad_truth_is_refused_naming_the_field(paper, field, value):
+    with pytest.raises(ValueError, match=f"truth.{field}"):
+        with_overrides(paper, **{f"truth.{field}": value})
+    with pytest.raises(ValueError, match=field):
+        TruthConfig(**{field: value})
+    with pytest.raises(ValueError, match="focal_scale"):
+        TruthConfig(focal_scale=math.nan)
+
+
+def test_default_truth_is_the_model_camera(paper):
+    assert paper.true_intrinsics() == paper.camera.intrinsics()
+    assert np.array_equal(paper.X_CC_true(), np.eye(4))
+    X_TC = paper.X_TC_initial()
+    assert np.allclose(TrueCamera(paper).view(X_TC).uv, paper.project_marks(X_TC), atol=1e-9)
+
+
+def test_intrinsics_error_scales_and_shifts_the_true_image(paper):
+    c = paper.camera
+    wrong = with_overrides(paper, **{"truth.focal_scale": 1.1,
+                                     "truth.principal_point_offset_px": [10.0, -10.0]})
+    X_TC = paper.X_TC_initial()
+    uv_true = TrueCamera(wrong).view(X_TC).uv
+    uv_model = wrong.project_marks(X_TC)  # the method's model is unchanged
+    assert np.allclose(uv_model, paper.project_marks(X_TC), atol=0)
+    expected = _pinhole(paper, X_TC, 1.1 * c.fx_px, 1.1 * c.fy_px, c.cx_px + 10, c.cy_px - 10)
+    assert np.allclose(uv_true, expected, atol=1e-9)
+    centre = np.array([c.cx_px, c.cy_px])  # the expected difference from the model's image
+    assert np.allclose(uv_true - uv_model, 0.1 * (uv_model - centre) + [10, -10], atol=1e-9)
+
+
+def test_mount_error_moves_the_true_camera(paper):
+    c, X_TC = paper.camera, paper.X_TC_initial()
+    shifted = with_overrides(paper, **{"truth.mount_offset_m": [0.01, 0.0, 0.0]})
+    X_true = X_TC.copy()
+    X_true[:3, 3] += 0.01 * X_TC[:3, 0]  # 1 cm along the camera's x, in T
+    view = TrueCamera(shifted).view(X_TC)
+    assert np.linalg.norm(X_true[:3, 3] - X_TC[:3, 3]) == pytest.approx(0.01, abs=1e-15)
+    assert np.allclose(view.uv, _pinhole(paper, X_true, c.fx_px, c.fy_px, c.cx_px, c.cy_px),
+                       atol=1e-9)
+    assert np.abs(view.uv - paper.project_marks(X_TC)).max() > 5  # ~ f 1 cm / Z
+    a = math.radians(1.0)
+    tilted = with_overrides(paper, **{"truth.mount_thetau_rad": [a, 0.0, 0.0]})
+    R_x = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    X_true = X_TC.copy()
+    X_true[:3, :3] = X_TC[:3, :3] @ R_x
+    assert np.allclose(TrueCamera(tilted).view(X_TC).uv,
+                       _pinhole(paper, X_true, c.fx_px, c.fy_px, c.cx_px, c.cy_px), atol=1e-9)
+
+
+def test_documented_levels(paper):
+    levels = sweep_levels(paper, list(SWEEPS))
+    by_sweep = {kind: [lv for lv in levels if lv.sweep == kind] for kind in SWEEPS}
+    assert [len(by_sweep[k]) for k in SWEEPS] == [9, 5, 3, 6]
+    d_est = [lv.apply(paper).d_star_estimate_m for lv in by_sweep["dstar"]]
+    assert d_est == pytest.approx([0.5 * paper.d_star_estimate_m * f for f in (1, 1.5, 2, 3, 4)])
+    noisy = [lv.apply(paper) for lv in by_sweep["noise"]]
+    assert [(s.noise_px, s.control.converged_error_px) for s in noisy] == \
+        [(0.0, 0.5), (0.5, 1.5), (1.0, 3.0)]
+    assert sweep_levels(paper, ["dstar,noise"]) == by_sweep["dstar"] + by_sweep["noise"]
+    for bad in (["nope"], ["dstar", "dstar"], [""]):
+        with pytest.raises(ValueError, match="sweep"):
+            sweep_levels(paper, bad)
+
+
+def test_tiny_sweep_campaign_rows_and_tables(paper, tmp_path):
+    levels = sweep_levels(paper, ["dstar"])[1:3]  # d* x0.75 and x1
+    rows = run_campaign(paper, trials=1, seed=0, controllers=["planned"], workers=1,
+                        levels=levels)
+    assert [(r["sweep"], r["level"]) for r in rows] == [("dstar", "d* x0.75"), ("dstar", "d* x1")]
+    assert [r[k] for k in POSE_COLUMNS for r in rows[:1]] == \
+        [r[k] for k in POSE_COLUMNS for r in rows[1:]]  # the same seeded pose at each level
+    assert all(not r["error"] for r in rows)
+    from ivs_drake.campaign import trial_scenario
+    from ivs_drake.campaign.sampling import PoseRanges
+
+    drawn, _ = trial_scenario(levels[0].apply(paper), 0, 0, PoseRanges())
+    assert drawn.d_star_estimate_m == pytest.approx(0.75 * paper.d_star_estimate_m)
+    direct = simulate_drake(drawn, "ideal", "planned", "both")
+    assert rows[0]["final_error_px"] == pytest.approx(direct.final_error_px, abs=1e-12)
+    assert rows[0]["final_error_px"] != rows[1]["final_error_px"]  # the level was applied
+    params = campaign_params(paper, source="paper", trials=1, seed=0, mode="ideal",
+                             controllers=["planned"], ranges=PoseRanges(), workers=1,
+                             scheduler=None, levels=levels)
+    paths = write_outputs(rows, params, tmp_path)
+    assert paths["sweeps.png"].stat().st_size > 0
+    with paths["trials.csv"].open() as stream:
+        table = list(csv.DictReader(stream))
+    assert [(r["sweep"], r["level"]) for r in table] == [("dstar", "d* x0.75"), ("dstar", "d* x1")]
+    text = paths["summary.md"].read_text()
+    assert "## Sweep: dstar" in text
+    for row in rows:
+        ok = int(bool(row["success"]))
+        assert f"| {row['level']} | {ok}/1 ({100 * ok} %) |" in text
+
+
+def test_paper_without_error_still_converges(paper):
+    run = run_ideal(paper)
+    assert run.status == "converged" and run.final_error_px < 0.5
+
+
+def test_cli_unknown_sweep_exits_2(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "ivs_drake", "campaign", "--sweep", "dstar,nope",
+                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=60,
+                         check=False)
+    assert out.returncode == 2 and "nope" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
