@@ -143,3 +143,21 @@ def test_cli_unknown_sweep_exits_2(tmp_path):
                          check=False)
     assert out.returncode == 2 and "nope" in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_rendered_camera_is_the_true_camera():
+    """With intrinsics and mount errors, the rendered image is the TRUE camera's."""
+    from ivs_drake.drake.run import run_drake
+    from ivs_drake.true_camera import TrueCamera
+
+    base = load_scenario("paper")
+    scenario = with_overrides(base, **{"truth.focal_scale": 1.05,
+                                       "truth.mount_offset_m": [0.005, 0.0, 0.0]})
+    run = run_drake(scenario, mode="rendered", potentials="none")
+    first = run.log["s"][0]
+    true_first = TrueCamera(scenario).view(scenario.X_TC_initial()).uv
+    model_first = scenario.initial_image()
+    assert np.abs(first - true_first).max() < 0.5
+    assert np.abs(first - model_first).max() > 5.0  # the errors are really there
+    np.testing.assert_allclose(run.s_goal, TrueCamera(scenario).view(scenario.X_TD()).uv,
+                               atol=0.5)  # s* taught by the true camera

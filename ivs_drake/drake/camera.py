@@ -167,6 +167,7 @@ def render_scene(
     q=None,
     X_WBase=None,
     X_WC=None,
+    intrinsics: Intrinsics | None = None,
     mark_label_base: int = 100,
     extra_geometry=None,
     **camera_kwargs,
@@ -182,6 +183,7 @@ def render_scene(
         X_WT: pose of the target frame T in the world.
         extra_geometry: optional callable(plant) registering more geometry before Finalize
             (e.g. an occluder for tests).
+        intrinsics: the camera's intrinsics (default: the scenario's camera section).
         camera_kwargs: passed to :func:`add_camera` (near_m, far_m, lights...).
     """
     if (q is None) == (X_WC is None):
@@ -193,7 +195,7 @@ def render_scene(
     if extra_geometry is not None:
         extra_geometry(plant)
     plant.Finalize()
-    intrinsics = scenario.camera.intrinsics()
+    intrinsics = scenario.camera.intrinsics() if intrinsics is None else intrinsics
     if arm is not None:
         sensor = add_camera(builder, scene_graph, plant, camera_frame(plant, arm), intrinsics,
                             **camera_kwargs)

@@ -10,8 +10,6 @@ log: the IdealCamera (projection, ray casting) and, in rendered mode, the label 
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from pydrake.geometry import Meshcat, Rgba
 from pydrake.math import RigidTransform
@@ -105,7 +103,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     if mode == "rendered":  # teaching by showing: the image rendered at the desired pose
         try:
             s_star, found = _taught_image(scenario, X_WT, q_desired, desired.uv)
-        except ValueError as error:  # the true camera's scenario refused (marks outside)
+        except ValueError as error:  # a mark behind the true camera at the desired pose
             return finish("feature_lost", f"the true camera at the desired pose: {error}")
         if not found.all():
             return finish("feature_lost", "marks "
@@ -141,16 +139,10 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
 
 def _taught_image(scenario, X_WT, q_desired, expected_uv):
     """s* (n, 2) and found (n,) from the colour image the TRUE camera (scenario.truth:
-    intrinsics, mount X_CC') renders with the arm at the desired joints. With a truth
-    other than the default, the render gets a copy of the scenario whose camera section
-    is the true one: ValueError when that copy's poses fail validation (marks outside the
-    true image)."""
-    seen_by = scenario
-    if scenario.truth != type(scenario.truth)():
-        seen_by = dataclasses.replace(scenario, camera=scenario.true_camera_config())
-    rgba, _ = render_scene(seen_by, X_WT, q=q_desired,
+    intrinsics, mount X_CC') renders with the arm at the desired joints."""
+    rgba, _ = render_scene(scenario, X_WT, q=q_desired,
                            X_WBase=RigidTransform(scenario.robot.X_WBase.X()),
-                           X_PC=scenario.X_CC_true())
+                           intrinsics=scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
     v = scenario.vision
     blobs = extract_blobs(rgba, threshold=v.threshold_gray, min_area_px=v.min_area_px,
                           max_area_px=v.max_area_px)
