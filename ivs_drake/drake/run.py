@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, Rgba
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
 from ..choices import CONTROLLERS, MODES, POTENTIALS
 from ..core.features import extract_blobs, match_marks
@@ -116,6 +116,9 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
         initial_uv=truth.view(scenario.X_TC_initial()).uv, potentials=potentials,
         meshcat=meshcat)
     simulator = Simulator(system.diagram)
+    # The only continuous state integrates the held joint velocities (piecewise constant):
+    # one explicit Euler step per video period is exact.
+    ResetIntegratorFromFlags(simulator, "explicit_euler", scenario.camera.period_s)
     context = simulator.get_mutable_context()
     system.set_initial_positions(context, q_initial)
     simulator.Initialize()  # the TrajectorySource plans from the first image here
