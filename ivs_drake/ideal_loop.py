@@ -93,14 +93,7 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
             return finish("diverged", f"t = {t:.2f} s: a mark is behind the camera", task)
         s, Z = view.uv, view.depth
         s_ref = task.trajectory.s_star(t) if task else s_star
-        log.t_s.append(t)
-        log.s.append(s)
-        log.s_star.append(s_ref)
-        log.p_TC.append(X_TC[:3, 3].copy())
-        log.hidden.append(view.hidden)
-        log.border_margin_px.append(view.margin_px.min())
-        log.occlusion_distance_px.append(view.occlusion_distance_px)
-        log.view_angle_deg.append(view.view_angle_deg)
+        log.add_frame(t, s, s_ref, X_TC, view.hidden, view)
         status, message = supervisor.check(t, s, view.found, view.margin_px < 0, view.hidden,
                                            np.linalg.norm(X_TC[:3, 3]))
         if status is not None:

@@ -38,6 +38,19 @@ class RunLog:
     qdot: list = field(default_factory=list)
     visible_fraction: list = field(default_factory=list)
 
+    def add_frame(self, t_s: float, s, s_star, X_TC, hidden, view) -> None:
+        """Record one frame: the features s and the reference s*(t) (n, 2), the camera
+        pose X_TC (4, 4), the ground-truth occlusion (n,) and the true camera's View (its
+        border margin, guarded distances and view angle)."""
+        self.t_s.append(t_s)
+        self.s.append(s)
+        self.s_star.append(s_star)
+        self.p_TC.append(X_TC[:3, 3].copy())
+        self.hidden.append(hidden)
+        self.border_margin_px.append(view.margin_px.min())
+        self.occlusion_distance_px.append(view.occlusion_distance_px)
+        self.view_angle_deg.append(view.view_angle_deg)
+
     def arrays(self) -> dict:
         """The log as numpy arrays."""
         return {name: np.asarray(value) for name, value in vars(self).items()}

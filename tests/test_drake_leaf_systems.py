@@ -13,12 +13,6 @@ from ivs_drake.drake.ibvs_controller import IbvsController
 from ivs_drake.drake.ideal_camera import IdealCamera
 from ivs_drake.drake.kinematics import camera_jacobian, solve_ik
 from ivs_drake.drake.trajectory_source import TrajectorySource
-from ivs_drake.scenario import load_scenario
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return load_scenario("paper")
 
 
 @pytest.fixture(scope="module")

@@ -4,14 +4,9 @@ import numpy as np
 import pytest
 
 from ivs_drake.drake.run import run_drake
-from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.scenario import with_overrides
 
 MARK_7 = 6
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return load_scenario("paper")
 
 
 @pytest.fixture(scope="module")

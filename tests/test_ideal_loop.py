@@ -5,15 +5,10 @@ import numpy as np
 import pytest
 
 from ivs_drake.ideal_loop import RUN_STATUSES, run_ideal
-from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.scenario import with_overrides
 
 MARK_7, P1 = 6, 0  # 0-based indices of the paper's mark 7 and plane 1
 FAILURES = set(RUN_STATUSES) - {"converged"}
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return load_scenario("paper")
 
 
 @pytest.fixture(scope="module")

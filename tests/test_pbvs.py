@@ -9,16 +9,11 @@ from ivs_drake.core.control import pbvs_from_images, pbvs_law
 from ivs_drake.core.pose import invert_pose, make_pose, twist_displacement
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 from ivs_drake.ideal_loop import RUN_STATUSES, run_ideal
-from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.scenario import with_overrides
 
 FAILURES = set(RUN_STATUSES) - {"converged"}
 # A moderate displacement from which PBVS converges: R_DC = exp([tu]_x), p_DC (metres, in D).
 MODERATE_TU, MODERATE_P_DC = [0.05, -0.1, 0.3], [0.03, -0.02, -0.2]
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return load_scenario("paper")
 
 
 @pytest.fixture(scope="module")

@@ -8,14 +8,9 @@ import pytest
 from ivs_drake.core.planner import PLAN_STATUSES
 from ivs_drake.ideal_loop import hidden_along_plan, planned_camera_poses
 from ivs_drake.planning import plan_task
-from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.scenario import with_overrides
 
 MARK_7 = 6  # 0-based index of the paper's mark 7
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return load_scenario("paper")
 
 
 @pytest.fixture(scope="module")

@@ -210,18 +210,11 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
             hidden, partly = visible < MOSTLY_HIDDEN, visible < PARTLY_HIDDEN
             hidden &= ~touching  # a mark cut by the border is not hidden by the target
             log.visible_fraction.append(visible)
-        log.t_s.append(t)
-        log.s.append(s)
-        log.s_star.append(system.source.GetOutputPort("s_star").Eval(sub["source"])
-                          .reshape(-1, 2))
+        log.add_frame(t, s, system.source.GetOutputPort("s_star").Eval(sub["source"])
+                      .reshape(-1, 2), X_TC, hidden, view)
         log.T_c.append(system.controller.GetOutputPort("T_c").Eval(sub["controller"]).copy())
         log.qdot.append(system.controller.GetOutputPort("qdot").Eval(sub["controller"]).copy())
         log.q.append(system.q(context).copy())
-        log.p_TC.append(X_TC[:3, 3].copy())
-        log.hidden.append(hidden)
-        log.border_margin_px.append(view.margin_px.min())
-        log.occlusion_distance_px.append(view.occlusion_distance_px)
-        log.view_angle_deg.append(view.view_angle_deg)
         status, message = supervisor.check(t, s, found, outside, hidden,
                                            np.linalg.norm(X_TC[:3, 3]), touching=touching,
                                            partly_hidden=partly)
