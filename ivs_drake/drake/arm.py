@@ -1,5 +1,9 @@
 """Load the project's UR5e arm (``models/ur5e.urdf``) into a MultibodyPlant.
 
+The repository's ``models/`` folder is installed as the package ``ivs_drake.models``
+(pyproject.toml), so the URDF is found with ``importlib.resources`` wherever the package is:
+an editable install, a wheel in site-packages.
+
 The URDF is written from primitives with the published UR5e standard DH kinematics (see the
 comment at its top); it needs no ``package://`` lookup, so loading works offline. Frames:
 ``base_link`` is DH frame 0, ``tool0`` the flange (DH frame 6), ``camera_link`` the camera
@@ -16,14 +20,15 @@ Example::
 
 from __future__ import annotations
 
-from pathlib import Path
+from importlib.resources import as_file, files
 
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 
-#: The arm's URDF, in the repository's models/ directory (two levels above this package).
-UR5E_URDF = Path(__file__).resolve().parents[2] / "models" / "ur5e.urdf"
+#: The arm's URDF: the resource ur5e.urdf of the package ivs_drake.models (the repository's
+#: models/ folder); a pathlib.Path for an installed or editable package.
+UR5E_URDF = files("ivs_drake.models") / "ur5e.urdf"
 
 #: Joint names in the order of the arm's generalized positions q (DH joints 1-6).
 UR5E_JOINTS = (
@@ -56,7 +61,8 @@ def add_arm(plant, X_WBase: RigidTransform | None = None) -> ModelInstanceIndex:
         raise FileNotFoundError(f"arm model not found: {UR5E_URDF}")
     if X_WBase is None:
         X_WBase = RigidTransform()
-    (arm,) = Parser(plant).AddModels(str(UR5E_URDF))
+    with as_file(UR5E_URDF) as path:
+        (arm,) = Parser(plant).AddModels(str(path))
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_FRAME, arm), X_WBase)
     return arm
 
