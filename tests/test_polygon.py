@@ -94,6 +94,41 @@ def test_python_and_numpy_kernels_agree():
             np.testing.assert_allclose(records[:, column], expected, atol=1e-12)
 
 
+@pytest.mark.parametrize("scale", [1e300, 1e160, 1e-160, 1e-300])
+def test_any_finite_scale_gives_the_scaled_answer(scale):
+    """Pixels of 1e300 (truth.focal_scale 1e300) made every squared distance inf or NaN, no
+    edge was ever nearer than inf, and nearest_edges ended in an UnboundLocalError."""
+    rng = np.random.default_rng(3)
+    points = random_polygon(rng, 5)
+    queries = rng.uniform(-100, 400, size=(8, 2))
+    edges = hull_edges(hull_of_list(points.tolist()))
+    expected = np.array(nearest_edges(queries.tolist(), points.tolist(), edges))
+    records = np.array(nearest_edges((queries * scale).tolist(), (points * scale).tolist(), edges))
+    vectorized = _nearest_edges_numpy(queries * scale, points * scale, edges)
+    np.testing.assert_allclose(records[:, 0] / scale, expected[:, 0], rtol=1e-9)
+    np.testing.assert_allclose(vectorized[0] / scale, expected[:, 0], rtol=1e-9)
+    np.testing.assert_allclose(records[:, 1:3], expected[:, 1:3], atol=1e-9)  # g (a vertex
+    # shared by two edges may be reported as the end of either)
+    delta, _, _ = signed_distances_to_hull(queries * scale, points * scale)
+    np.testing.assert_allclose(delta / scale, expected[:, 0], rtol=1e-9)
+    assert convex_hull_indices(points * scale).tolist() == convex_hull_indices(points).tolist()
+
+
+def test_far_query_and_non_finite_coordinates():
+    edges = hull_edges(hull_of_list(SQUARE.tolist()))
+    for far in ([1e200, 5.0], [-1e300, 1e250]):
+        (delta, gx, gy, *_), = nearest_edges([far], SQUARE.tolist(), edges)
+        assert delta == pytest.approx(np.hypot(*far), rel=1e-12)
+        assert (gx, gy) == pytest.approx(np.array(far) / np.hypot(*far), abs=1e-12)
+        vectorized = _nearest_edges_numpy(np.array([far]), SQUARE, edges)
+        assert vectorized[0][0] == pytest.approx(delta, rel=1e-12)
+    for bad in ([np.inf, 0.0], [np.nan, 0.0]):
+        with pytest.raises(ValueError, match="finite"):
+            nearest_edges([bad], SQUARE.tolist(), edges)
+        with pytest.raises(ValueError, match="finite"):
+            _nearest_edges_numpy(np.array([bad]), SQUARE, edges)
+
+
 def central_difference(f, x, h):
     """Central, forward and backward differences of scalar f at x (flattened)."""
     x = np.asarray(x, dtype=float)

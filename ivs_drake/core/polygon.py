@@ -40,7 +40,16 @@ def convex_hull_indices(points) -> np.ndarray:
     [0, 2, 1, 3]
     """
     points = as_points(points, "points", min_count=2)
-    return np.asarray(hull_of_list(points.tolist()), dtype=np.intp)
+    return np.asarray(hull_of_list((points / _safe_scale(points)).tolist()), dtype=np.intp)
+
+
+def _safe_scale(points: np.ndarray) -> float:
+    """1, or the power of two that brings the largest |coordinate| into [1, 2) when it is
+    outside [2**-200, 2**200] (hull_of_list's products could over- or underflow)."""
+    big = float(np.abs(points).max(initial=0.0))
+    if big == 0.0 or 2.0**-200 <= big <= 2.0**200:
+        return 1.0
+    return math.ldexp(1.0, math.frexp(big)[1] - 1)
 
 
 def hull_of_list(pts: list) -> list[int]:
@@ -48,6 +57,8 @@ def hull_of_list(pts: list) -> list[int]:
 
     Unchecked kernel of :func:`convex_hull_indices` (plain Python: for the few points of a
     part it is several times faster than numpy). Raises ValueError if all points coincide.
+    Its orientation test multiplies coordinates: they must be within 2**-200..2**200 in
+    magnitude (or 0); the checked functions scale them.
     """
     order = sorted(range(len(pts)), key=pts.__getitem__)
 
@@ -105,6 +116,11 @@ def signed_distances_to_hull(q, points):
     """
     q = as_points(q, "q")
     points = as_points(points, "points", min_count=2)
+    scale = _safe_scale(points)
+    if scale != 1.0:  # distances scale with the points, gradients do not
+        delta, grad_q, grad_points = signed_distances_to_hull(q / scale, points / scale)
+        with np.errstate(over="ignore"):
+            return delta * scale, grad_q, grad_points
     edges = hull_edges(hull_of_list(points.tolist()))
     if q.shape[0] * len(edges) <= _PYTHON_KERNEL_MAX_PAIRS:
         table = np.array(nearest_edges(q.tolist(), points.tolist(), edges))
@@ -135,12 +151,21 @@ def nearest_edges(q: list, pts: list, edges: list[tuple[int, int]]) -> list[tupl
         per query, (delta, g_x, g_y, a, b, t): the signed distance, g = d delta / d q, and
         the nearest edge [pts[a], pts[b]] with the parameter t of the closest point, so that
         d delta / d pts[a] = -(1 - t) g and d delta / d pts[b] = -t g.
+
+    Squared lengths must stay in the float range: a hull so large (or small) that they
+    would not (pixels of 1e300, from a focal length of 1e303 px) is first scaled by a power
+    of two (exact), and a query so far that its squared distance overflows is measured with
+    ``hypot`` to the nearest vertex (at that distance the hull is a point). ValueError on
+    inf/NaN coordinates (without it, no edge is ever nearer than inf: no answer at all).
     """
     geometry = []
     for ia, ib in edges:
         (ax, ay), (bx, by) = pts[ia], pts[ib]
         ex, ey = bx - ax, by - ay
-        geometry.append((ia, ib, ax, ay, ex, ey, 1.0 / (ex * ex + ey * ey)))
+        e2 = ex * ex + ey * ey
+        if not _TINY < e2 < _HUGE:  # over- or underflow (or NaN)
+            return _nearest_edges_rescaled(q, pts, edges)
+        geometry.append((ia, ib, ax, ay, ex, ey, 1.0 / e2))
     is_polygon = len(edges) >= 3
     out = []
     for qx, qy in q:
@@ -156,6 +181,9 @@ def nearest_edges(q: list, pts: list, edges: list[tuple[int, int]]) -> list[tupl
             d2 = dx * dx + dy * dy
             if d2 < best:
                 best, nearest = d2, (ia, ib, t, dx, dy, ex, ey, inv_e2)
+        if not best < _HUGE:  # the squared distances overflow (or are NaN)
+            out.append(_far_query(qx, qy, geometry))
+            continue
         ia, ib, t, dx, dy, ex, ey, inv_e2 = nearest
         d = math.sqrt(best)
         sign = -1.0 if inside else 1.0
@@ -168,27 +196,76 @@ def nearest_edges(q: list, pts: list, edges: list[tuple[int, int]]) -> list[tupl
     return out
 
 
+# Squared lengths kept inside (_TINY, _HUGE) never over- or underflow in nearest_edges.
+_HUGE, _TINY = 2.0**900, 2.0**-900
+
+
+def _nearest_edges_rescaled(q: list, pts: list, edges: list[tuple[int, int]]) -> list[tuple]:
+    """:func:`nearest_edges` with every coordinate divided by a power of two near the
+    largest of the hull's (a hull of squared edge lengths out of the float range)."""
+    coords = [abs(v) for point in (*q, *pts) for v in point]
+    if not all(map(math.isfinite, coords)):
+        raise ValueError("nearest_edges: coordinates must be finite (got inf or NaN)")
+    big = max(abs(v) for point in pts for v in point)
+    scale = math.ldexp(1.0, math.frexp(big)[1] - 1)  # big / scale in [1, 2)
+    if scale == 1.0 or big == 0.0:  # an edge of length ~0 relative to its coordinates
+        raise ValueError("nearest_edges: a hull edge has (relative) length ~0")
+    out = nearest_edges([[x / scale, y / scale] for x, y in q],
+                        [[x / scale, y / scale] for x, y in pts], edges)
+    return [(d * scale, gx, gy, a, b, t) for d, gx, gy, a, b, t in out]
+
+
+def _far_query(qx: float, qy: float, geometry: list) -> tuple:
+    """nearest_edges' answer for a query whose squared distances overflow: the nearest
+    vertex by ``hypot`` (the hull is a point at that distance; the query is outside)."""
+    best = None
+    for ia, ib, ax, ay, ex, ey, _ in geometry:
+        for t, px, py in ((0.0, ax, ay), (1.0, ax + ex, ay + ey)):
+            d = math.hypot(qx - px, qy - py)
+            if best is None or d < best[0]:
+                best = (d, qx - px, qy - py, ia, ib, t)
+    d, wx, wy, ia, ib, t = best
+    if not math.isfinite(d):
+        raise ValueError("nearest_edges: coordinates must be finite (got inf or NaN, or a "
+                         "distance beyond the float range)")
+    w = max(abs(wx), abs(wy))  # d > 0 here
+    norm = math.hypot(wx / w, wy / w)
+    return (d, wx / w / norm, wy / w / norm, ia, ib, t)
+
+
 def _nearest_edges_numpy(q: np.ndarray, points: np.ndarray, edges: list[tuple[int, int]]):
     """:func:`nearest_edges` vectorized over (query, edge), returning arrays.
 
     Returns delta (k,), grad_q (k, 2), index_a (k,), index_b (k,), t (k,).
     """
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(points))):
+        raise ValueError("nearest_edges: coordinates must be finite (got inf or NaN)")
+    big = np.abs(points).max()
+    if not _TINY ** 0.5 < big < _HUGE ** 0.25:  # a square could over- or underflow: rescale
+        scale = math.ldexp(1.0, math.frexp(big)[1] - 1)  # big / scale in [1, 2)
+        if scale == 1.0 or big == 0.0:
+            raise ValueError("nearest_edges: a hull edge has (relative) length ~0")
+        delta, grad_q, index_a, index_b, t = _nearest_edges_numpy(q / scale, points / scale,
+                                                                  edges)
+        with np.errstate(over="ignore"):  # beyond the float range: inf
+            return delta * scale, grad_q, index_a, index_b, t
     ia, ib = (np.array(column, dtype=np.intp) for column in zip(*edges))
     ax, ay = points[ia, 0], points[ia, 1]
     ex, ey = points[ib, 0] - ax, points[ib, 1] - ay
     inv_e2 = 1.0 / (ex * ex + ey * ey)
-    wx = q[:, 0:1] - ax
-    wy = q[:, 1:2] - ay
-    t = np.minimum(np.maximum((wx * ex + wy * ey) * inv_e2, 0.0), 1.0)
-    dx = wx - t * ex
-    dy = wy - t * ey
-    d2 = dx * dx + dy * dy
-    rows = np.arange(q.shape[0])
-    j = d2.argmin(axis=1)
-    d = np.sqrt(d2[rows, j])
-    sign = np.ones(q.shape[0])
-    if len(edges) >= 3:
-        sign[(ex * wy - ey * wx).min(axis=1) > 0] = -1.0
+    with np.errstate(over="ignore", invalid="ignore"):  # far queries: redone below
+        wx = q[:, 0:1] - ax
+        wy = q[:, 1:2] - ay
+        t = np.minimum(np.maximum((wx * ex + wy * ey) * inv_e2, 0.0), 1.0)
+        dx = wx - t * ex
+        dy = wy - t * ey
+        d2 = dx * dx + dy * dy
+        rows = np.arange(q.shape[0])
+        j = d2.argmin(axis=1)
+        d = np.sqrt(d2[rows, j])
+        sign = np.ones(q.shape[0])
+        if len(edges) >= 3:
+            sign[(ex * wy - ey * wx).min(axis=1) > 0] = -1.0
     grad_q = np.empty(q.shape)
     on_boundary = d == 0
     scale = sign / np.where(on_boundary, 1.0, d)
@@ -199,4 +276,12 @@ def _nearest_edges_numpy(q: np.ndarray, points: np.ndarray, edges: list[tuple[in
         norm = np.sqrt(inv_e2[jb])
         grad_q[on_boundary, 0] = ey[jb] * norm
         grad_q[on_boundary, 1] = -ex[jb] * norm
-    return sign * d, grad_q, ia[j], ib[j], t[rows, j]
+    delta, index_a, index_b, t = sign * d, ia[j], ib[j], t[rows, j]
+    far = ~(d2[rows, j] < _HUGE)  # squared distances overflow: see nearest_edges
+    if far.any():
+        geometry = list(zip(ia, ib, ax, ay, ex, ey, inv_e2, strict=True))
+        for k in np.flatnonzero(far):
+            delta[k], grad_q[k, 0], grad_q[k, 1], index_a[k], index_b[k], t[k] = _far_query(
+                q[k, 0], q[k, 1], geometry)
+    return delta, grad_q, index_a, index_b, t
+
