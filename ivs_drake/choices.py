@@ -13,3 +13,8 @@ CONTROLLERS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs")
 #: How the camera is simulated in the Drake diagram: rendered images and OpenCV feature
 #: extraction, or the ideal camera (exact projections, ray-cast occlusion).
 MODES = ("rendered", "ideal")
+
+#: The planner's stages: "auto", the paper's potential field then, when it fails, the
+#: global stage; "potential-field", the paper's method alone; "global", the global stage
+#: alone (ivs_drake.planning).
+PLANNERS = ("auto", "potential-field", "global")

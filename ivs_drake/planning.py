@@ -2,18 +2,42 @@
 
 This is the method as the robot runs it, with only what it may know: the intrinsics,
 the desired image s*, the initial image s_i, which marks lie on the reference plane,
-which (mark, part) pairs to guard, and the rough estimate of d*. No 3D model is used.
+which (mark, part) pairs to guard (or "auto": found from the reconstruction), and the
+rough estimate of d*. No 3D model is used.
+
+Planning has two stages (docs/method.md, "Two stages"): stage one is the paper's modified
+potential field (:mod:`.core.planner`); the global stage (:mod:`.core.global_planner`)
+searches when stage one stalls, diverges, times out, or returns a path that fails a
+constraint of :mod:`.core.path_constraints` or the caller's ``accept`` test (the arm's
+joint-path check). ``planner.method`` (or ``method=``) chooses: "auto" (both, in that
+order), "potential-field" (stage one alone), "global" (the global stage alone).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
-from .choices import POTENTIALS
-from .core.planner import Plan, PlannerParams, failed_plan, plan_path
+import numpy as np
+
+from .choices import PLANNERS, POTENTIALS
+from .core.global_planner import GlobalParams, rrt_connect
+from .core.path_constraints import (
+    ACTIVE_BY_POTENTIALS,
+    ConstraintParams,
+    PathConstraints,
+    auto_guarded_pairs,
+)
+from .core.planner import Plan, PlannerParams, failed_plan, plan_path, plan_through
+from .core.prediction import Y_of
 from .core.reconstruction import Reconstruction, reconstruct
 from .core.timing import ImageTrajectory, timing_law
 from .scenario import Scenario
+
+#: The plan status of a path that fails a constraint, by the constraint.
+STATUS_OF_CONSTRAINT = {"border": "fov_exit", "occlusion": "occluded", "facing": "occluded",
+                        "depth": "fov_exit"}
 
 
 @dataclass(frozen=True)
@@ -26,45 +50,178 @@ class PlannedTask:
     trajectory: ImageTrajectory | None
 
 
-def planner_params(scenario: Scenario, potentials: str | None = None) -> PlannerParams:
-    """PlannerParams from the scenario; ``potentials`` overrides scenario.planner.potentials:
-    "both" (Fig. 7), "visibility" (Fig. 6) or "none" (Fig. 5, attraction only)."""
-    potentials = scenario.planner.potentials if potentials is None else potentials
-    if potentials not in POTENTIALS:
-        raise ValueError(f"potentials must be one of {POTENTIALS}, got {potentials!r}")
+def planner_params(scenario: Scenario, potentials: str | None = None,
+                   guarded_pairs=None) -> PlannerParams:
+    """Stage one's PlannerParams from the scenario; ``potentials`` overrides
+    scenario.planner.potentials: "both" (Fig. 7), "visibility" (Fig. 6) or "none" (Fig. 5,
+    attraction only). guarded_pairs: 0-based pairs (None: the scenario's explicit ones)."""
+    potentials = _potentials(scenario, potentials)
     cfg, cam = scenario.planner, scenario.camera
+    pairs = scenario.guarded_pair_indices() if guarded_pairs is None else guarded_pairs
     return PlannerParams(
         width_px=cam.width_px, height_px=cam.height_px,
         alpha_px=cfg.alpha_px, xi_px=cfg.xi_px, l_px=cfg.l_px,
         gamma=cfg.gamma, chi=cfg.chi, eps=cfg.eps,
         use_visibility=potentials in ("both", "visibility"),
         use_occlusion=potentials == "both",
-        guarded_pairs=tuple(scenario.guarded_pair_indices()),
-        part_points=tuple(tuple(int(i) for i in part) for part in scenario.part_points()),
+        guarded_pairs=tuple(tuple(int(i) for i in pair) for pair in pairs),
+        part_points=_part_points(scenario),
         max_steps=cfg.max_steps,
         stall_window_steps=cfg.stall.window_steps, stall_fraction=cfg.stall.fraction,
         divergence_factor=cfg.divergence_factor,
         escape_gain=cfg.escape.gain_factor, escape_steps=cfg.escape.steps,
         max_escapes=cfg.escape.max_attempts, max_halvings=cfg.max_halvings,
+        relax_tolerance_px=cfg.constraints.relax_tolerance_px,
     )
 
 
-def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = None) -> PlannedTask:
-    """Reconstruct (sec. 3.1), plan (sec. 3.2-3.5) and time (sec. 4) the image trajectory.
+def constraint_params(scenario: Scenario, potentials: str | None, guarded_pairs,
+                      buffer_px: float = 0.0, buffer_deg: float = 0.0) -> ConstraintParams:
+    """The path constraints of the scenario for the given potentials; buffer_px and
+    buffer_deg tighten the pixel and angle thresholds (the global search's margins)."""
+    c, cam = scenario.planner.constraints, scenario.camera
+    return ConstraintParams(
+        width_px=cam.width_px, height_px=cam.height_px,
+        border_margin_px=c.border_margin_px + buffer_px,
+        xi_px=scenario.planner.xi_px + buffer_px, min_depth_ratio=c.min_depth_ratio,
+        max_view_angle_rad=np.radians(max(c.max_view_angle_deg - buffer_deg, 1.0)),
+        guarded_pairs=tuple(tuple(int(i) for i in pair) for pair in guarded_pairs),
+        part_points=_part_points(scenario),
+        active=ACTIVE_BY_POTENTIALS[_potentials(scenario, potentials)],
+        relax_distance=c.relax_distance, relax_tolerance_px=c.relax_tolerance_px,
+        relax_tolerance_rad=np.radians(c.relax_tolerance_deg),
+        check_step_px=c.check_step_px,
+        mark_names=tuple(scenario.mark_ids()), part_names=tuple(scenario.part_names()))
+
+
+def global_params(scenario: Scenario) -> GlobalParams:
+    """The global stage's GlobalParams from scenario.planner.global_stage."""
+    g = scenario.planner.global_stage
+    return GlobalParams(step=g.step, goal_bias=g.goal_bias, box_margin=g.box_margin,
+                        box_back=g.box_back, max_iterations=g.max_iterations,
+                        max_time_s=g.max_time_s, shortcut_attempts=g.shortcut_attempts,
+                        smoothing_passes=g.smoothing_passes, eps=scenario.planner.eps,
+                        seed=g.seed)
+
+
+def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = None, *,
+              method: str | None = None,
+              accept: Callable[[np.ndarray], tuple[str, str] | None] | None = None
+              ) -> PlannedTask:
+    """Reconstruct (sec. 3.1), plan (sec. 3.2-3.5, two stages) and time (sec. 4).
 
     Args:
         s_star: (n, 2) desired image (pixels), s_initial: (n, 2) initial image.
+        potentials: overrides scenario.planner.potentials; it also selects the enforced
+            constraints (``none``: depth only; ``visibility``: border and depth; ``both``:
+            all), so that the paper's Fig. 5 and 6 keep their outcomes.
+        method: overrides scenario.planner.method ("auto", "potential-field", "global").
+        accept: optional test of a planned path Y (N, 6): None to accept it, else
+            (status, why), e.g. ("joint_limit", ...) from the arm's joint-path check. A
+            refused path makes "auto" try the global stage, and the global stage search
+            again (scenario.planner.global_stage.restarts); the plan keeps the status.
     """
+    method = scenario.planner.method if method is None else method
+    if method not in PLANNERS:
+        raise ValueError(f"method must be one of {PLANNERS}, got {method!r}")
+    potentials = _potentials(scenario, potentials)
     K = scenario.camera.intrinsics().K
     try:
         recon = reconstruct(s_star, s_initial, K, plane_idx=scenario.reference_indices())
     except ValueError as error:  # e.g. a pure rotation: n* and the depths are undetermined
         plan = failed_plan("reconstruction_failed", f"reconstruction: {error}",
-                           len(scenario.mark_ids()), len(scenario.guarded_pair_indices()))
+                           len(scenario.mark_ids()), 0)
         return PlannedTask(None, plan, None)
-    plan = plan_path(recon, K, planner_params(scenario, potentials))
+    pairs = _guarded_pairs(scenario, recon, K)
+    constraints = PathConstraints(recon, K, constraint_params(scenario, potentials, pairs),
+                                  Y_of(recon))
+    accept = accept or (lambda Y: None)
+    plan = None
+    if method != "global":
+        plan = _judged(plan_path(recon, K, planner_params(scenario, potentials, pairs)),
+                       constraints, accept)
+    if method == "global" or (method == "auto" and not plan.ok):
+        plan = _global_stage(scenario, recon, K, potentials, pairs, constraints, accept, plan)
     trajectory = None
     if plan.ok:
         trajectory = timing_law(plan.Y, plan.s, plan.rho, scenario.camera.period_s)
     return PlannedTask(recon, plan, trajectory)
 
+
+def _judged(plan: Plan, constraints: PathConstraints, accept) -> Plan:
+    """A converged stage-one plan checked against the constraints and ``accept``."""
+    if not plan.ok:
+        return plan
+    check = constraints.check_path(plan.Y)
+    if not check.ok:
+        status = STATUS_OF_CONSTRAINT[check.violation.split(":")[0]]
+        return replace(plan, status=status, check=check,
+                       message=f"the path fails a constraint: {check.violation}")
+    refused = accept(plan.Y)
+    if refused:
+        return replace(plan, status=refused[0], check=check, message=refused[1])
+    return replace(plan, check=check)
+
+
+def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
+                  stage_one: Plan | None) -> Plan:
+    """Search with the global stage, restarting with new seeds when a path is refused."""
+    t0 = time.perf_counter()
+    g = scenario.planner.global_stage
+    search = PathConstraints(recon, K, constraint_params(
+        scenario, potentials, pairs, g.buffer_px, g.buffer_deg), Y_of(recon))
+    params = global_params(scenario)
+    iterations, reasons, status = 0, [], "unreachable"
+    for restart in range(g.restarts + 1):
+        result = rrt_connect(search, Y_of(recon), params, seed=g.seed + restart)
+        iterations += result.iterations
+        figures = {"method": g.method, "iterations": iterations, "restarts": restart,
+                   "time_s": time.perf_counter() - t0, "nodes": result.nodes, **result.stats}
+        if result.Y is None:
+            reasons.append(result.message)
+            if "configuration violates" in result.message:
+                break  # the start or the goal: no other seed can help
+            continue
+        check = constraints.check_path(result.Y)
+        refused = ("unreachable", check.violation) if check.violation else accept(result.Y)
+        if refused is None:
+            plan = plan_through(recon, K, planner_params(scenario, potentials, pairs),
+                                result.Y, f"global stage: a path of {len(result.Y) - 1} steps "
+                                f"({restart} restarts)", t0)
+            return replace(plan, stage="global", check=check, global_stage=figures,
+                           stage_one=_summary(stage_one), time_s=plan.time_s +
+                           (stage_one.time_s if stage_one is not None else 0.0))
+        status = refused[0]
+        reasons.append(refused[1])
+    message = "no safe path found by the global stage: " + "; ".join(dict.fromkeys(reasons))
+    if stage_one is not None:
+        message = f"stage one: {stage_one.message}; {message}"
+    n = len(recon.kappa)
+    plan = stage_one if stage_one is not None and len(stage_one.Y) else failed_plan(
+        "unreachable", message, n, len(pairs))
+    return replace(plan, status=status, message=message, stage="global",
+                   global_stage=figures, stage_one=_summary(stage_one),
+                   guarded_pairs=tuple(pairs), time_s=time.perf_counter() - t0 +
+                   (stage_one.time_s if stage_one is not None else 0.0))
+
+
+def _summary(plan: Plan | None) -> dict | None:
+    return None if plan is None else {"status": plan.status, "message": plan.message,
+                                      "time_s": plan.time_s}
+
+
+def _guarded_pairs(scenario: Scenario, recon, K) -> list[tuple[int, int]]:
+    if scenario.planner.guarded_pairs == "auto":
+        return auto_guarded_pairs(recon, K, _part_points(scenario))
+    return scenario.guarded_pair_indices()
+
+
+def _part_points(scenario: Scenario) -> tuple:
+    return tuple(tuple(int(i) for i in part) for part in scenario.part_points())
+
+
+def _potentials(scenario: Scenario, potentials: str | None) -> str:
+    potentials = scenario.planner.potentials if potentials is None else potentials
+    if potentials not in POTENTIALS:
+        raise ValueError(f"potentials must be one of {POTENTIALS}, got {potentials!r}")
+    return potentials

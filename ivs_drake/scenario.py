@@ -31,6 +31,7 @@ import yaml
 
 from ._typed_yaml import FieldError, from_data, read_yaml, to_data
 from .core.camera import Intrinsics, border_margin, project
+from .planner_config import GlobalStageConfig, PathConstraintConfig
 from .scenario_types import (  # noqa: F401 (re-exported: the scenario's data types)
     CameraConfig,
     Mark,
@@ -70,10 +71,15 @@ class LocalMinimumEscape:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Path planning in Y = [t; theta*u] (METHOD sec. 5, 9). eps is the step in Y units.
+    """Path planning in Y = [t; theta*u] (docs/method.md). eps is the step in Y units.
 
-    guarded_pairs: [mark_id, part_name] pairs whose occlusion distance is guarded.
+    method: "auto" (the paper's potential field, then the global stage when it fails),
+    "potential-field" (stage one alone) or "global" (the global stage alone).
+    guarded_pairs: [mark_id, part_name] pairs whose occlusion distance is guarded, or
+    "auto": every (mark, part) pair whose mark lies behind the part's plane, found from
+    the reconstruction (:func:`ivs_drake.core.path_constraints.auto_guarded_pairs`).
     divergence_factor: the plan fails when |Y| > divergence_factor |Y_i|.
+    constraints: the hard constraints of every plan; global_stage: the global search.
     """
 
     alpha_px: float
@@ -84,11 +90,14 @@ class PlannerConfig:
     eps: float
     max_steps: int
     divergence_factor: float
-    guarded_pairs: tuple[tuple[int, str], ...]
+    guarded_pairs: Literal["auto"] | tuple[tuple[int, str], ...] = "auto"
     potentials: Literal["both", "visibility", "none"] = "both"
+    method: Literal["auto", "potential-field", "global"] = "auto"
     stall: StallTest = StallTest()
     escape: LocalMinimumEscape = LocalMinimumEscape()
     max_halvings: int = 10
+    constraints: PathConstraintConfig = PathConstraintConfig()  # noqa: RUF009 (frozen)
+    global_stage: GlobalStageConfig = GlobalStageConfig()  # noqa: RUF009 (frozen)
 
     def __post_init__(self):
         _positive(self, "alpha_px", "xi_px", "l_px", "gamma", "chi", "eps", "max_steps")
@@ -245,7 +254,8 @@ class Scenario:
         if self.planner.alpha_px >= half:
             raise FieldError(("planner", "alpha_px"), f"must be < half the image ({half} px)")
         ids, parts = self.mark_ids(), self.part_names()
-        for k, (mark_id, part) in enumerate(self.planner.guarded_pairs):
+        explicit = () if self.planner.guarded_pairs == "auto" else self.planner.guarded_pairs
+        for k, (mark_id, part) in enumerate(explicit):
             where = ("planner", "guarded_pairs", k)
             if mark_id not in ids:
                 raise FieldError(where, f"unknown mark id {mark_id}")
@@ -298,9 +308,26 @@ class Scenario:
         return self.part_points()[self.reference_part_index()]
 
     def guarded_pair_indices(self) -> list[tuple[int, int]]:
-        """Guarded pairs as 0-based (mark_index, part_index)."""
+        """Guarded pairs as 0-based (mark_index, part_index). For ``guarded_pairs: auto``
+        the TRUE ones, from the target's geometry (for ground truth and records; the
+        planner finds its own from the reconstruction): every mark behind the plane of
+        another part's plate, as the desired camera sees it."""
         ids, parts = self.mark_ids(), self.part_names()
-        return [(ids.index(m), parts.index(p)) for m, p in self.planner.guarded_pairs]
+        if self.planner.guarded_pairs != "auto":
+            return [(ids.index(m), parts.index(p)) for m, p in self.planner.guarded_pairs]
+        owner, p_TM = self.mark_part_index(), self.p_TM()
+        side = np.sign([normal @ (self.X_TD()[:3, 3] - vertices.mean(axis=0))
+                        for vertices, normal in self.plates()])
+        return [(j, k) for j in range(len(ids)) for k, (vertices, normal)
+                in enumerate(self.plates())
+                if owner[j] != k and side[k] * (normal @ (p_TM[j] - vertices.mean(axis=0))) < 0]
+
+    def guarded_pair_names(self, pairs=None) -> list[tuple[int, str]]:
+        """0-based (mark, part) pairs (default: :meth:`guarded_pair_indices`) as (mark id,
+        part name)."""
+        ids, parts = self.mark_ids(), self.part_names()
+        pairs = self.guarded_pair_indices() if pairs is None else pairs
+        return [(ids[j], parts[k]) for j, k in pairs]
 
     def plates(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per part, (plate vertices (m, 3) in T, unit outward normal (3,) in T)."""

@@ -70,17 +70,25 @@ def test_plan_diagnostics_are_consistent(paper, plans):
     assert steps.max() <= paper.planner.eps + 1e-12
 
 
-def _plan(scenario, potentials="both"):
+def _plan(scenario, potentials="both", method="potential-field"):
     return plan_task(scenario, scenario.desired_image(), scenario.initial_image(),
-                     potentials).plan
+                     potentials, method=method).plan
 
 
-def test_unreachable_goal(paper):
-    # A visibility margin larger than the desired image's own margin: the goal is no minimum.
-    margin = _plan(paper).border_margin_px[-1]
-    plan = _plan(with_overrides(paper, **{"planner.alpha_px": float(margin) + 5.0}))
-    assert plan.status == "unreachable" and "desired image" in plan.message
-    assert plan.iterations == 0
+@pytest.mark.parametrize("override", ["alpha", "xi"])
+def test_goal_inside_an_influence_zone_is_accepted_and_reached(paper, override):
+    # Influence zones wider than the desired image's own margin (alpha) or its smallest
+    # guarded distance (xi + l): the goal lies inside them; the paper's goal check refused
+    # it, the relaxed thresholds accept it and stage one reaches it.
+    plan = _plan(paper)
+    value = ({"planner.alpha_px": float(plan.border_margin_px[-1]) + 5.0} if override == "alpha"
+             else {"planner.xi_px": float(plan.occlusion_distance_px[-1].min()) - 10.0})
+    scenario = with_overrides(paper, **value)
+    relaxed = _plan(scenario)
+    assert relaxed.status == "converged", relaxed.message
+    np.testing.assert_allclose(relaxed.s[-1], paper.desired_image(), atol=1e-6)
+    assert relaxed.border_margin_px.min() > 0
+    assert not hidden_along_plan(scenario, relaxed.Y).any()
 
 
 def test_start_with_a_mark_hidden(paper):

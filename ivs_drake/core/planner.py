@@ -6,10 +6,16 @@ forces F_s = -(L M)^+ grad_s V_s^T (eqs. 6, 8) of the visibility potential V_fs
 (eq. 18) and the self-occlusion potential V_os (eqs. 21-22). The image at each Y_k is
 predicted from the scaled Euclidean reconstruction (eqs. 13-16); no 3D model is used.
 
-What the paper leaves out follows METHOD.md sec. 9: the path ends when |Y| <= eps
-(9.3); a step that would cross a barrier or put a point behind the camera is halved
-(9.4); the start and the goal must be safe (9.4); stalls and divergence are detected
-and an escape favouring the repulsive forces is tried before reporting failure (9.7).
+What the paper leaves out (docs/method.md): the path ends when |Y| <= eps; a step that
+would cross a barrier or put a point behind the camera is halved; stalls and divergence
+are detected and an escape favouring the repulsive forces is tried before reporting
+failure. The start is where the camera is and the goal where the user taught it, so the
+thresholds are relaxed to what their images allow (:meth:`_Model.relax`): a guarded pair's
+barrier xi_j = min(xi, delta_j(start) - tol, delta_j(goal) - tol) and its influence
+l_j = min(l, delta_j(goal) - xi_j); a mark's visibility influence per border
+alpha_jb = min(alpha, its distance to that border in the goal image). The goal is then
+never inside an influence zone (a minimum of the potential), and a start or goal in which
+every mark is visible is accepted. With the paper's values and goal nothing is relaxed.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import check_intrinsic_matrix
-from .potentials import GuardedPairs, visibility_potential
+from .potentials import GuardedPairs, border_distances, visibility_kernel
 from .prediction import Y_of, _image_jacobian_Y, _predict, prediction_m_star
 from .reconstruction import Reconstruction
 
@@ -52,6 +58,8 @@ class PlannerParams:
             repulsive gains multiplied by escape_gain for escape_steps steps, tried at
             most max_escapes times.
         max_halvings: step halvings tried before a barrier is declared impassable.
+        relax_tolerance_px: a threshold relaxed to the start or goal image sits this far
+            below that image's own distance (see the module docstring).
     """
 
     width_px: float
@@ -74,6 +82,7 @@ class PlannerParams:
     escape_steps: int
     max_escapes: int
     max_halvings: int
+    relax_tolerance_px: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -87,6 +96,13 @@ class Plan:
         border_margin_px: (N,) smallest distance of any feature to the image border.
         occlusion_distance_px: (N, P) signed distance of each guarded mark to its part.
         escapes: local-minimum escapes tried; time_s: planning time (wall clock).
+        stage: "potential_field" (stage one, this module) or "global"
+            (:mod:`.global_planner`). guarded_pairs: the (mark, part) pairs (0-based) of
+            occlusion_distance_px's columns.
+        check: the dense verdict on the path (:class:`.path_constraints.PathCheck`), None
+            when the path was not checked. global_stage: the global stage's figures
+            (method, iterations, restarts, time_s, ...), None when it did not run.
+        stage_one: {"status", "message"} of stage one when another stage produced the plan.
     """
 
     status: str
@@ -98,6 +114,11 @@ class Plan:
     occlusion_distance_px: np.ndarray
     escapes: int
     time_s: float
+    stage: str = "potential_field"
+    guarded_pairs: tuple = ()
+    check: object = None
+    global_stage: dict | None = None
+    stage_one: dict | None = None
 
     @property
     def iterations(self) -> int:
@@ -119,6 +140,26 @@ class _Model:
         self.n_star, self.kappa, self.rho_star = recon.n_star, recon.kappa, recon.rho_star
         self.pairs = (GuardedPairs(p.guarded_pairs, p.part_points, len(recon.kappa))
                       if p.guarded_pairs else None)
+        self.alpha, self.xi, self.l = p.alpha_px, p.xi_px, p.l_px
+
+    def relax(self, uv_start, uv_goal) -> str:
+        """Relax the thresholds to the start and goal images (module docstring); returns
+        why one of them cannot be accepted at all ('' when both can)."""
+        p, tol = self.p, self.p.relax_tolerance_px
+        for name, uv in (("initial", uv_start), ("desired", uv_goal)):
+            if p.use_visibility and self.margin(uv) <= 0:
+                return f"the {name} image is not safe: a mark is on or outside the border"
+            if p.use_occlusion and self.pairs and self.occlusion(uv).min() <= 0:
+                return f"the {name} image is not safe: a guarded mark is inside a part's hull"
+        if p.use_visibility:
+            self.alpha = np.minimum(p.alpha_px, border_distances(uv_goal, p.width_px,
+                                                                 p.height_px))
+        if p.use_occlusion and self.pairs:
+            d_start, d_goal = self.occlusion(uv_start), self.occlusion(uv_goal)
+            self.xi = np.maximum(np.minimum(p.xi_px, np.minimum(d_start, d_goal) - tol),
+                                 0.5 * np.minimum(d_start, d_goal))
+            self.l = np.minimum(p.l_px, d_goal - self.xi)
+        return ""
 
     def predict(self, Y):
         """(uv (n, 2), rho (n,)); rho <= 0 marks a point predicted behind the camera."""
@@ -138,9 +179,12 @@ class _Model:
         p = self.p
         if p.use_visibility and self.margin(uv) <= margin_px:
             return f"border margin {self.margin(uv):.1f} px <= {margin_px:.1f} px"
-        if p.use_occlusion and self.pairs and self.occlusion(uv).min() <= occlusion_px:
-            return (f"occlusion distance {self.occlusion(uv).min():.1f} px <= "
-                    f"{occlusion_px:.1f} px")
+        if p.use_occlusion and self.pairs:
+            below = self.occlusion(uv) - occlusion_px
+            if below.min() <= 0:
+                k = int(np.argmin(below))
+                return (f"occlusion distance {self.occlusion(uv)[k]:.1f} px <= "
+                        f"{np.broadcast_to(occlusion_px, below.shape)[k]:.1f} px")
         return ""
 
     def force(self, Y, uv, rho, repulsive_gain: float = 1.0) -> np.ndarray:
@@ -149,9 +193,9 @@ class _Model:
         F = -Y
         grad = np.zeros_like(uv)
         if p.use_visibility and self.margin(uv) < p.alpha_px:
-            grad += p.gamma * visibility_potential(uv, p.width_px, p.height_px, p.alpha_px)[1]
+            grad += p.gamma * visibility_kernel(uv, p.width_px, p.height_px, self.alpha)[1]
         if p.use_occlusion and self.pairs:
-            grad += p.chi * self.pairs.potential(uv, p.xi_px, p.l_px)[1]
+            grad += p.chi * self.pairs.potential(uv, self.xi, self.l)[1]
         if np.any(grad):
             LM = _image_jacobian_Y(uv, rho, Y, self.K)
             F = F - repulsive_gain * np.linalg.pinv(LM) @ grad.ravel()
@@ -162,7 +206,7 @@ class _Model:
         for _ in range(self.p.max_halvings + 1):
             Y_next = Y + step
             uv, rho = self.predict(Y_next)
-            if rho.min() > 0 and not self.unsafe(uv, 0.0, self.p.xi_px):
+            if rho.min() > 0 and not self.unsafe(uv, 0.0, self.xi):
                 return Y_next, uv, rho
             step = step / 2
         return None
@@ -182,10 +226,11 @@ class _Path:
         self.margin.append(self.model.margin(uv))
         self.occ.append(self.model.occlusion(uv))
 
-    def result(self, status: str, message: str, escapes: int, t0: float) -> Plan:
+    def result(self, status: str, message: str, escapes: int, t0: float, **fields) -> Plan:
         return Plan(status, message, np.array(self.Y), np.array(self.s), np.array(self.rho),
                     np.array(self.margin), np.array(self.occ).reshape(len(self.Y), -1),
-                    escapes, time.perf_counter() - t0)
+                    escapes, time.perf_counter() - t0,
+                    guarded_pairs=tuple(self.model.p.guarded_pairs), **fields)
 
 
 def failed_plan(status: str, message: str, n_marks: int, n_pairs: int) -> Plan:
@@ -215,13 +260,11 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
     uv, rho = model.predict(Y)
     path.append(Y, uv, rho)
 
-    problem = model.unsafe(model.predict(np.zeros(6))[0], p.alpha_px, p.xi_px + p.l_px)
+    problem = model.relax(uv, model.predict(np.zeros(6))[0])
     if problem:
-        return path.result("unreachable", f"the desired image is not safe: {problem}", 0, t0)
-    problem = model.unsafe(uv, 0.0, p.xi_px)
-    if problem:
-        status = "occluded" if "occlusion" in problem else "fov_exit"
-        return path.result(status, f"the initial image is not safe: {problem}", 0, t0)
+        status = ("unreachable" if "desired" in problem else
+                  "occluded" if "hull" in problem else "fov_exit")
+        return path.result(status, problem, 0, t0)
 
     norm_Y_i = max(float(np.linalg.norm(Y)), p.eps)
     gain, escape_left, escapes, last_stall_check = 1.0, 0, 0, 0
@@ -258,3 +301,14 @@ def _stalled(Ys: list, window: int, p: PlannerParams) -> bool:
     if len(Ys) <= window:
         return False
     return np.linalg.norm(Ys[-1] - Ys[-1 - window]) < p.stall_fraction * window * p.eps
+
+
+def plan_through(recon: Reconstruction, K, params: PlannerParams, Y, message: str,
+                 t0: float) -> Plan:
+    """A converged Plan along the given path Y (N, 6) (e.g. the global stage's): the
+    predicted images, depth ratios, margins and occlusion distances at every Y_k.
+    t0: the perf_counter() time the planning started (for time_s)."""
+    path = _Path(_Model(recon, K, params))
+    for Y_k in np.asarray(Y, dtype=float):
+        path.append(Y_k, *path.model.predict(Y_k))
+    return path.result("converged", message, 0, t0)

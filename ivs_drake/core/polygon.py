@@ -285,3 +285,37 @@ def _nearest_edges_numpy(q: np.ndarray, points: np.ndarray, edges: list[tuple[in
                 q[k, 0], q[k, 1], geometry)
     return delta, grad_q, index_a, index_b, t
 
+
+def signed_distances_batch(q, points) -> np.ndarray:
+    """Signed distances (N, k) of k query points to the hull of m points, in N images.
+
+    The batch form of :func:`signed_distances_to_hull` (distances only), unchecked, for
+    checking many configurations of a path at once. Args: q (N, k, 2), points (N, m, 2).
+
+    No hull is built: outside the hull, the distance to it is the smallest distance to
+    any segment between two of the points (every such segment lies in the hull and the
+    hull's edges are among them); inside, it is minus the distance to the nearest hull
+    edge, the pairs (a, b) with every other point on one side of the line a-b. With
+    m = 2, or collinear points, the hull is a segment and the distance is >= 0.
+    """
+    q, points = np.asarray(q, dtype=float), np.asarray(points, dtype=float)
+    m = points.shape[1]
+    ia, ib = np.triu_indices(m, 1)
+    a, e = points[:, ia], points[:, ib] - points[:, ia]            # (N, E, 2)
+    e2 = np.maximum((e * e).sum(axis=-1), 1e-300)
+    w = q[:, :, None, :] - a[:, None]                               # (N, k, E, 2)
+    t = np.clip((w * e[:, None]).sum(axis=-1) / e2[:, None], 0.0, 1.0)
+    d = np.linalg.norm(w - t[..., None] * e[:, None], axis=-1)      # (N, k, E)
+    # The side of every point c of the part, and of every query, of each line a-b.
+    c = points[:, None, :, :] - a[:, :, None, :]                    # (N, E, m, 2)
+    side = e[:, :, None, 0] * c[..., 1] - e[:, :, None, 1] * c[..., 0]
+    scale = np.sqrt(e2)[:, :, None] * np.abs(points).max(axis=(1, 2))[:, None, None]
+    tol = 1e-12 * np.maximum(scale, 1e-300)
+    left, right = (side >= -tol).all(axis=2), (side <= tol).all(axis=2)  # (N, E)
+    on_hull = (left ^ right) & (m >= 3)
+    q_side = e[:, None, :, 0] * w[..., 1] - e[:, None, :, 1] * w[..., 0]   # (N, k, E)
+    interior = np.where(left[:, None], q_side > 0, q_side < 0)
+    inside = (on_hull.any(axis=1)[:, None]
+              & np.where(on_hull[:, None], interior, True).all(axis=2))
+    boundary = np.where(on_hull[:, None], d, np.inf).min(axis=2)
+    return np.where(inside, -boundary, d.min(axis=2))

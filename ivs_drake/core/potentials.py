@@ -102,7 +102,20 @@ def visibility_potential(uv, width_px: float, height_px: float, alpha_px: float)
     width_px = _check_positive(width_px, "width_px")
     height_px = _check_positive(height_px, "height_px")
     alpha_px = _check_positive(alpha_px, "alpha_px")
-    distances = uv[:, _BORDER_COLUMNS] * _BORDER_SIGNS + (0.0, width_px, 0.0, height_px)
+    return visibility_kernel(uv, width_px, height_px, alpha_px)
+
+
+def border_distances(uv, width_px: float, height_px: float) -> np.ndarray:
+    """Distances (n, 4) of each point of uv (n, 2) to the borders u = 0, u = width,
+    v = 0, v = height (negative outside), unchecked."""
+    return uv[:, _BORDER_COLUMNS] * _BORDER_SIGNS + (0.0, width_px, 0.0, height_px)
+
+
+def visibility_kernel(uv, width_px: float, height_px: float, alpha_px):
+    """:func:`visibility_potential` unchecked, with alpha_px a scalar or an (n, 4) array
+    of per point and per border influence margins (all > 0; the order of
+    :func:`border_distances`)."""
+    distances = border_distances(uv, width_px, height_px)
     if distances.min() <= 0.0:
         return np.inf, np.full_like(uv, np.nan)
     phi, dphi = _barrier(distances, alpha_px)
@@ -206,15 +219,20 @@ class GuardedPairs:
         """Signed distances delta_jP (count,), pixels: see :func:`occlusion_distances`."""
         return np.array([record[0] for _, _, record in self._records(uv)[1]])
 
-    def potential(self, uv, xi_px: float, l_px: float):
-        """(V_os, dV_duv (n, 2), delta (count,)): see :func:`occlusion_potential`."""
-        xi_px = _check_positive(xi_px, "xi_px", allow_zero=True)
-        l_px = _check_positive(l_px, "l_px")
+    def potential(self, uv, xi_px, l_px):
+        """(V_os, dV_duv (n, 2), delta (count,)): see :func:`occlusion_potential`.
+
+        xi_px and l_px may also be arrays (count,): a threshold and an influence per pair
+        (the planner relaxes them to what the start and goal images allow).
+        """
+        if np.ndim(xi_px) == 0:
+            xi_px = _check_positive(xi_px, "xi_px", allow_zero=True)
+            l_px = _check_positive(l_px, "l_px")
         uv, records = self._records(uv)
         delta = np.array([record[0] for _, _, record in records])
-        if self.count == 0 or delta.min() >= xi_px + l_px:
+        if self.count == 0 or np.all(delta >= xi_px + l_px):
             return 0.0, np.zeros_like(uv), delta
-        if delta.min() <= xi_px:
+        if np.any(delta <= xi_px):
             return np.inf, np.full_like(uv, np.nan), delta
         phi, dphi = _barrier(delta - xi_px, l_px)
         grad = [[0.0, 0.0] for _ in range(self.n_marks)]

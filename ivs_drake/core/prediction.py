@@ -162,3 +162,41 @@ def _L_w_inv(thetau) -> np.ndarray:
     a = (1.0 - math.cos(theta)) / theta**2
     b = (theta - math.sin(theta)) / theta**3
     return np.eye(3) - a * W + b * (W @ W)
+
+
+def rodrigues_batch(thetau) -> np.ndarray:
+    """Rotations (N, 3, 3) of theta*u vectors (N, 3) of any norm (Rodrigues), unchecked.
+
+    The batch form of :func:`_rodrigues`; |theta*u| may exceed pi (the "long way round"
+    configurations of a global plan), the formula holds for every angle.
+    """
+    thetau = np.asarray(thetau, dtype=float)
+    theta = np.linalg.norm(thetau, axis=1)
+    small = theta < 1e-8
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)  # sin(t) / t
+    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    x, y, z = thetau[:, 0], thetau[:, 1], thetau[:, 2]
+    W = np.zeros((len(thetau), 3, 3))
+    W[:, 0, 1], W[:, 0, 2], W[:, 1, 2] = -z, y, -x
+    W[:, 1, 0], W[:, 2, 0], W[:, 2, 1] = z, -y, x
+    return np.eye(3) + a[:, None, None] * W + b[:, None, None] * (W @ W)
+
+
+def predict_batch(Y, m_star_h, n_star, kappa, rho_star, K):
+    """Eq. 15 at many configurations Y (N, 6), unchecked: the batch form of :func:`_predict`.
+
+    Returns:
+        uv (N, n, 2) pixels, rho (N, n) = Z / d* (<= 0: behind the camera), R_DC (N, 3, 3)
+        and P (N, n, 3), the vectors (Z_j / Z*_j) m_j of eq. 15 (the marks' directions in C,
+        scaled), which the facing constraint reuses.
+    """
+    Y = np.asarray(Y, dtype=float)
+    R = rodrigues_batch(Y[:, 3:])
+    a = (Y[:, None, :3] @ R)[:, 0]  # (R_DC^T t)^T = t^T R_DC
+    P = m_star_h @ R + (kappa - m_star_h @ n_star)[None, :, None] * a[:, None, :]
+    z = P[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xy = P[..., :2] / z[..., None]
+    uv = xy @ K[:2, :2].T + K[:2, 2]
+    return uv, z * rho_star, R, P

@@ -142,8 +142,8 @@ class ServoDiagram:
 
 
 def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star, Z_star,
-                       initial_uv, potentials: str | None = None,
-                       meshcat: Meshcat | None = None) -> ServoDiagram:
+                       initial_uv, potentials: str | None = None, planner: str | None = None,
+                       accept=None, meshcat: Meshcat | None = None) -> ServoDiagram:
     """Build the servoing diagram.
 
     Args:
@@ -155,6 +155,8 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star
         initial_uv: (n, 2) where the marks are in the first image (the operator's
             correspondence for the tracker; rendered mode).
         potentials: the planner's repulsive potentials (None: the scenario's).
+        planner: the planner's stages (None: the scenario's planner.method); accept: an
+            optional test of a planned path (the run's joint-path check).
         meshcat: if given, a MeshcatVisualizer draws the scene (illustration role).
     """
     if mode not in MODES:
@@ -184,7 +186,7 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star
         features = extractor
 
     source = builder.AddSystem(TrajectorySource(scenario, s_star, controller == "planned",
-                                                potentials))
+                                                potentials, planner, accept))
     ibvs = builder.AddSystem(IbvsController(scenario, plant, station.frame_C, controller,
                                             s_star, Z_star))
     for name in ("features", "found"):

@@ -16,7 +16,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
-from ..choices import CONTROLLERS, MODES, POTENTIALS
+from ..choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS
 from ..core.features import extract_blobs, match_marks
 from ..core.pose import invert_pose
 from ..ideal_loop import planned_camera_poses
@@ -64,8 +64,8 @@ class _Kinematics:
 
 
 def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | None = None,
-              potentials: str | None = None, meshcat: Meshcat | None = None,
-              progress=None) -> RunResult:
+              potentials: str | None = None, planner: str | None = None,
+              meshcat: Meshcat | None = None, progress=None) -> RunResult:
     """Simulate the task in the Drake diagram and return its status and log.
 
     Args:
@@ -73,6 +73,9 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
         controller: "planned", "ibvs-current" | "ibvs-desired" | "ibvs-mean" or "pbvs"
             (None: scenario.control.law). A pbvs frame whose reconstruction fails ends
             the run with the status "reconstruction_failed". potentials: "both" | "visibility" | "none".
+        planner: "auto" | "potential-field" | "global" (None: scenario.planner.method); the
+            joint-path check is the plan's ``accept`` test, so a path the arm cannot follow
+            sends "auto" to the global stage and the global stage to a new search.
         meshcat: if given, the run is recorded there (robot, target, the planned and the
             executed camera paths); see :func:`ivs_drake.drake.visualization.save_recording`.
         progress: optional callable(t_s, horizon_s) called after every frame (the horizon
@@ -80,7 +83,8 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     """
     controller = scenario.control.law if controller is None else controller
     for name, value, allowed in (("mode", mode, MODES), ("controller", controller, CONTROLLERS),
-                                 ("potentials", potentials, (None, *POTENTIALS))):
+                                 ("potentials", potentials, (None, *POTENTIALS)),
+                                 ("planner", planner, (None, *PLANNERS))):
         if value not in allowed:
             raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
     if scenario.robot is None:
@@ -111,10 +115,12 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     else:
         s_star = desired.uv
     recorder.s_goal = s_star
+    X_WC_initial = X_WT @ scenario.X_TC_initial()
     system = make_servo_diagram(
         scenario, mode=mode, controller=controller, s_star=s_star, Z_star=desired.depth,
         initial_uv=truth.view(scenario.X_TC_initial()).uv, potentials=potentials,
-        meshcat=meshcat)
+        planner=planner, meshcat=meshcat,
+        accept=lambda Y: _joint_path_problem(scenario, kin, Y, X_WC_initial, q_initial))
     simulator = Simulator(system.diagram)
     # The only continuous state integrates the held joint velocities (piecewise constant):
     # one explicit Euler step per video period is exact.
@@ -128,12 +134,11 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     if controller == "planned":
         if task is None:
             return finish("feature_lost", "a mark is missing from the first image: no plan")
+        if meshcat is not None and len(task.plan.Y):
+            X_WC = _planned_world_poses(scenario, task.plan.Y, X_WC_initial)
+            meshcat.SetLine("paths/planned", X_WC[:, :3, 3].T.copy(), 3.0, PLANNED_RGBA)
         if not task.plan.ok:
             return finish(task.plan.status, f"plan failed: {task.plan.message}", task)
-        refused = _check_joint_path(scenario, kin, task, X_WT @ scenario.X_TC_initial(),
-                                    q_initial, meshcat)
-        if refused:
-            return finish(*refused, task)
         duration_s = task.trajectory.duration_s
     recorder.loop_starts()
     return _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat,
@@ -152,22 +157,19 @@ def _taught_image(scenario, X_WT, q_desired, expected_uv):
     return match_marks(blobs.uv[~blobs.touches_border], expected_uv, gate_px=v.gate_px)
 
 
-def _check_joint_path(scenario, kin, task, X_WC_initial, q_initial, meshcat):
-    """Phase b: the planned poses (placed with the d* estimate) mapped to joints.
-
-    X_WD is estimated as X_WC_i X_DC_i^-1 with p_DC_i = d*_est t_i (METHOD.md sec. 5).
-    Returns None when the arm can follow, else (status, message).
-    """
-    d_est = scenario.d_star_estimate_m
-    X_DC = planned_camera_poses(np.eye(4), task.plan.Y, d_est)
+def _planned_world_poses(scenario, Y, X_WC_initial) -> np.ndarray:
+    """X_WC_k (N, 4, 4) of the planned configurations Y (N, 6), placed with the d* estimate:
+    X_WD is estimated as X_WC_i X_DC_i^-1 with p_DC_i = d*_est t_i (phase b, docs/method.md)."""
+    X_DC = planned_camera_poses(np.eye(4), Y, scenario.d_star_estimate_m)
     X_WD_est = X_WC_initial @ invert_pose(X_DC[0])
-    X_WC = np.einsum("ij,kjl->kil", X_WD_est, X_DC)
-    if meshcat is not None:
-        meshcat.SetLine("paths/planned", X_WC[:, :3, 3].T.copy(), 3.0, PLANNED_RGBA)
-    _, status, message = kin.path(X_WC, q_initial)
-    if status != "ok":
-        return status, f"the arm cannot follow the plan: {message}"
-    return None
+    return np.einsum("ij,kjl->kil", X_WD_est, X_DC)
+
+
+def _joint_path_problem(scenario, kin, Y, X_WC_initial, q_initial):
+    """Phase b: None when the arm can follow the planned poses of Y (N, 6), else (status,
+    why) with the joint path's status ("unreachable", "joint_limit")."""
+    _, status, message = kin.path(_planned_world_poses(scenario, Y, X_WC_initial), q_initial)
+    return None if status == "ok" else (status, f"the arm cannot follow the plan: {message}")
 
 
 def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat, progress):

@@ -25,12 +25,16 @@ class TrajectorySource(LeafSystem):
         scenario: the task's parameters. s_star: (n, 2) desired image (pixels).
         planned: plan from the first image (True) or hold s* (classic IBVS, False).
         potentials: "both", "visibility" or "none" (None: the scenario's choice).
+        method: the planner's stages, "auto", "potential-field" or "global" (None: the
+            scenario's). accept: optional test of a planned path (see
+            :func:`ivs_drake.planning.plan_task`), e.g. the arm's joint-path check.
     """
 
     def __init__(self, scenario: Scenario, s_star, planned: bool = True,
-                 potentials: str | None = None):
+                 potentials: str | None = None, method: str | None = None, accept=None):
         super().__init__()
         self._scenario, self._potentials, self._planned = scenario, potentials, planned
+        self._method, self._accept = method, accept
         self._s_star = np.asarray(s_star, dtype=float)
         n = self._s_star.shape[0]
         if self._s_star.shape != (n, 2) or n != len(scenario.mark_ids()):
@@ -52,7 +56,8 @@ class TrajectorySource(LeafSystem):
         if not self._found.Eval(context).astype(bool).all():
             return  # no plan: the run reports the marks missing from the first image
         s_initial = self._features.Eval(context).reshape(-1, 2)
-        task = plan_task(self._scenario, self._s_star, s_initial, self._potentials)
+        task = plan_task(self._scenario, self._s_star, s_initial, self._potentials,
+                         method=self._method, accept=self._accept)
         state.get_mutable_abstract_state(int(self._task)).set_value(task)
 
     def task(self, context) -> PlannedTask | None:

@@ -108,8 +108,9 @@ def plot_followed_image_trajectories(run: RunResult, scenario: Scenario, ax):
 def plot_mark_distance_plan(run: RunResult, scenario: Scenario, ax, *,
                             mark_id: int = PAPER_MARK_ID, part: str = PAPER_PART):
     """Distance of a guarded mark to its part's hull along the plan vs step (Fig. 6c/7c)."""
-    k = _pair_index(scenario, mark_id, part)
-    d = _plan(run).occlusion_distance_px[:, k]
+    plan = _plan(run)
+    k = _pair_index(scenario.guarded_pair_names(plan.guarded_pairs), mark_id, part, scenario)
+    d = plan.occlusion_distance_px[:, k]
     ax.plot(np.arange(len(d)), d, "b-", label=f"mark {mark_id} to {part}")
     _distance_axes(ax, scenario, "plan step", f"Mark {mark_id} to plane {part}, along the plan")
 
@@ -117,7 +118,7 @@ def plot_mark_distance_plan(run: RunResult, scenario: Scenario, ax, *,
 def plot_mark_distance_run(run: RunResult, scenario: Scenario, ax, *,
                            mark_id: int = PAPER_MARK_ID, part: str = PAPER_PART):
     """True distance of a guarded mark to its part's hull over the run vs time."""
-    k = _pair_index(scenario, mark_id, part)
+    k = _pair_index(scenario.guarded_pair_names(), mark_id, part, scenario)
     _frames(run)
     d = np.asarray(run.log["occlusion_distance_px"], dtype=float)[:, k]
     ax.plot(run.log["t_s"], d, "b-", label=f"mark {mark_id} to {part}")
@@ -246,7 +247,9 @@ def figure_last_image(run, scenario) -> Figure:
 
 
 def _mark7_guarded(run, scenario) -> bool:
-    return has_plan(run) and (PAPER_MARK_ID, PAPER_PART) in scenario.planner.guarded_pairs
+    pair = (PAPER_MARK_ID, PAPER_PART)
+    return (has_plan(run) and pair in scenario.guarded_pair_names()
+            and pair in scenario.guarded_pair_names(run.task.plan.guarded_pairs))
 
 
 #: file stem -> (figure function, does it apply to (run, scenario)?)
@@ -310,8 +313,7 @@ def _frames(run):
         raise ValueError(f"run has no logged frame (status {run.status}: refused before its loop)")
 
 
-def _pair_index(scenario: Scenario, mark_id: int, part: str) -> int:
-    pairs = list(scenario.planner.guarded_pairs)
+def _pair_index(pairs: list, mark_id: int, part: str, scenario: Scenario) -> int:
     if (mark_id, part) not in pairs:
         raise ValueError(f"(mark {mark_id}, {part!r}) is not a guarded pair of {scenario.name!r}")
     return pairs.index((mark_id, part))

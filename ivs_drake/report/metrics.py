@@ -27,6 +27,17 @@ Top level:
 - ``hidden_marks``: sorted ids of the marks hidden at some planned pose by the ground
   truth (``ideal_loop.hidden_along_plan``: the planned poses placed with the true d*,
   ray casting against the plates) -- how a plan is judged, never seen by the planner.
+- ``stage``: which stage produced the path, ``potential_field`` (the paper's) or ``global``;
+  ``stage_one``: {status, message, time_s} of stage one when the global stage took over;
+  ``global``: the global stage's {method, iterations, restarts, time_s, nodes, lengths}
+  (null when it did not run).
+- ``guarded_pairs``: the guarded pairs the planner used, ["7:P1", ...] (``auto``: found from
+  the reconstruction).
+- ``constraint_margins``: per constraint (border, occlusion, depth, facing), the smallest
+  slack along the densely checked path (px, px, depth ratio, degrees; null: not enforced);
+  ``constraint_extremes``: the smallest border margin (px), occlusion distance (px) and
+  depth ratio, and the largest view angle (deg) along it; ``violation``: the first
+  constraint the path fails and where ('' when none).
 
 ``run`` (with 0 frames when the loop never started, e.g. the plan failed or the arm
 cannot reach it: then every quantity of the log is null, and ``hidden_mark_frames`` {}):
@@ -76,7 +87,8 @@ from ..supervisor import RUN_STATUSES
 
 PLAN_FIELDS = ("status", "message", "iterations", "time_s", "min_border_margin_px",
                "min_occlusion_distance_px", "min_occlusion_distance_per_pair_px",
-               "hidden_marks")
+               "hidden_marks", "stage", "stage_one", "global", "guarded_pairs",
+               "constraint_margins", "constraint_extremes", "violation")
 
 
 def run_metrics(run: RunResult, scenario: Scenario, *, mode: str, potentials: str | None,
@@ -111,10 +123,36 @@ def plan_metrics(run: RunResult, scenario: Scenario) -> dict:
         "time_s": _float(plan.time_s),
         "min_border_margin_px": _min(plan.border_margin_px),
         "min_occlusion_distance_px": _min(plan.occlusion_distance_px),
-        "min_occlusion_distance_per_pair_px": _per_pair_min(plan.occlusion_distance_px,
-                                                            scenario),
+        "min_occlusion_distance_per_pair_px": _per_pair_min(
+            plan.occlusion_distance_px, scenario.guarded_pair_names(plan.guarded_pairs)),
         "hidden_marks": [int(ids[j]) for j in np.flatnonzero(np.any(hidden, axis=0))],
+        "stage": plan.stage,
+        "stage_one": _json_dict(plan.stage_one),
+        "global": _json_dict(plan.global_stage),
+        "guarded_pairs": [f"{m}:{p}" for m, p in scenario.guarded_pair_names(plan.guarded_pairs)],
+        **_check_metrics(plan.check),
     }
+
+
+def _check_metrics(check) -> dict:
+    """The constraint fields of the plan section from a PathCheck (None: not checked)."""
+    if check is None:
+        return {"constraint_margins": None, "constraint_extremes": None, "violation": None}
+    angle = {"facing"}
+    convert = (lambda name, v: None if v is None else
+               float(np.degrees(v)) if name in angle else float(v))
+    return {"constraint_margins": {k: convert(k, v) for k, v in check.margins.items()},
+            "constraint_extremes": {k: convert(k, v) for k, v in check.smallest.items()},
+            "violation": check.violation}
+
+
+def _json_dict(d: dict | None) -> dict | None:
+    """A dict of floats, ints, strings and bools as JSON-ready values (NaN/inf -> null)."""
+    if d is None:
+        return None
+    return {k: (v if isinstance(v, (str, bool)) or v is None else
+                int(v) if isinstance(v, (int, np.integer)) else _float(v)) for k, v in d.items()}
+
 
 
 def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
@@ -181,9 +219,8 @@ def _joint_metrics(log, joint_limits_rad) -> dict:
     return out
 
 
-def _per_pair_min(distances, scenario: Scenario) -> dict:
+def _per_pair_min(distances, pairs) -> dict:
     d = np.asarray(distances, dtype=float)
-    pairs = scenario.planner.guarded_pairs
     if d.ndim != 2 or d.shape[1] != len(pairs):
         return {}
     return {f"{mark}:{part}": _min(d[:, k]) for k, (mark, part) in enumerate(pairs)}

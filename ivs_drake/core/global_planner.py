@@ -1,0 +1,269 @@
+"""The global planning stage: RRT-Connect in Y = [t; theta*u], then shortcuts and smoothing.
+
+Used when the paper's potential field (stage one, :mod:`.planner`) stalls, diverges, times
+out, or returns a path that fails a constraint or the arm's joint-path check. Like stage one
+it knows only the reconstruction: a configuration is valid when the image predicted there
+(eqs. 13-16) meets every :mod:`.path_constraints` constraint, and a straight segment between
+two configurations is valid when it does when checked densely (no mark moving more than
+check_step_px between two samples).
+
+Algorithm (docs/method.md, "The global stage"):
+
+1. RRT-Connect (Kuffner & LaValle, 2000) between a start tree and a goal tree rooted at
+   Y = 0. The start tree has two roots, Y_i and its other form [t_i; (theta - 2 pi) u] (the
+   same pose, the rotation taken the other way round), so that a path may turn either way.
+   Samples: t uniform in a box around the start and the goal, theta*u uniform in the ball
+   of radius pi (any rotation), with probability goal_bias the other tree's root.
+2. Shortcuts: random pairs of path points joined by a straight segment when it is valid.
+3. The path resampled at the step eps of stage one (so the timing law of sec. 4 gives the
+   same camera speed), then smoothed: each interior point moved halfway toward the mean of
+   its neighbours, a move kept only where the configuration stays valid; the result is
+   checked densely and the unsmoothed path kept if the smoothed one fails.
+
+Deterministic for a given seed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .path_constraints import PathConstraints
+
+
+@dataclass(frozen=True)
+class GlobalParams:
+    """Parameters of the global stage (scenario: planner.global_stage).
+
+    Attributes:
+        step: RRT extension step in Y (d*-scaled metres and radians).
+        goal_bias: probability of sampling the other tree's root.
+        box_margin: the sampled t box is the start's and goal's t grown by this (d* units),
+            and by box_back more backwards (-z of D: the camera retreating sees more).
+        box_back: see box_margin.
+        max_iterations, max_time_s: budget of one RRT-Connect search.
+        shortcut_attempts: random shortcuts tried on the found path.
+        smoothing_passes: smoothing passes on the resampled path.
+        eps: spacing of the returned path's configurations (stage one's step).
+        seed: random seed of the first search (restart r uses seed + r).
+    """
+
+    step: float = 0.15
+    goal_bias: float = 0.1
+    box_margin: float = 0.5
+    box_back: float = 1.0
+    max_iterations: int = 4000
+    max_time_s: float = 5.0
+    shortcut_attempts: int = 40
+    smoothing_passes: int = 30
+    eps: float = 0.01
+    seed: int = 0
+
+    def __post_init__(self):
+        for name in ("step", "max_time_s", "eps"):
+            value = float(getattr(self, name))
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if not 0 <= self.goal_bias < 1:
+            raise ValueError(f"goal_bias must be in [0, 1), got {self.goal_bias}")
+        for name in ("box_margin", "box_back"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)}")
+        for name in ("max_iterations", "shortcut_attempts", "smoothing_passes", "seed"):
+            if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class GlobalResult:
+    """Outcome of one search. Y: (N, 6) the path Y_i (either form) to 0, or None.
+
+    iterations: RRT iterations; nodes: tree sizes; time_s: wall time; message: why it
+    failed ('' on success); stats: shortcut and smoothing figures.
+    """
+
+    Y: np.ndarray | None
+    iterations: int
+    nodes: int
+    time_s: float
+    message: str
+    stats: dict = field(default_factory=dict)
+
+
+def other_form(Y) -> np.ndarray:
+    """The same pose with the rotation taken the other way: theta*u -> (theta - 2 pi) u."""
+    Y = np.asarray(Y, dtype=float).copy()
+    theta = np.linalg.norm(Y[3:])
+    if theta > 1e-9:
+        Y[3:] *= (theta - 2 * np.pi) / theta
+    return Y
+
+
+class _Tree:
+    """Nodes (growing array) with parent links, for nearest-neighbour queries."""
+
+    def __init__(self, roots):
+        self.Y = np.zeros((1024, 6))
+        self.parent = np.zeros(1024, dtype=int)
+        self.n, self.roots = 0, len(roots)
+        for root in roots:
+            self.add(root, -1)
+
+    def add(self, Y, parent: int) -> int:
+        if self.n == len(self.Y):
+            self.Y = np.concatenate([self.Y, np.zeros_like(self.Y)])
+            self.parent = np.concatenate([self.parent, np.zeros_like(self.parent)])
+        self.Y[self.n], self.parent[self.n] = Y, parent
+        self.n += 1
+        return self.n - 1
+
+    def nearest(self, Y) -> int:
+        return int(np.argmin(np.sum((self.Y[:self.n] - Y) ** 2, axis=1)))
+
+    def branch(self, index: int) -> list:
+        """Configurations from the root to node ``index``."""
+        out = []
+        while index >= 0:
+            out.append(self.Y[index])
+            index = self.parent[index]
+        return out[::-1]
+
+
+def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams,
+                seed: int | None = None) -> GlobalResult:
+    """Search a valid path from Y_start (either form of its rotation) to Y = 0.
+
+    Returns a GlobalResult whose Y (N, 6), when found, goes from a start root to 0 with
+    consecutive configurations eps apart (a shortcut, resampled and smoothed path).
+    """
+    t0 = time.perf_counter()
+    p = params
+    rng = np.random.default_rng(p.seed if seed is None else seed)
+    Y_start = np.asarray(Y_start, dtype=float)
+    roots = [Y_start] + ([other_form(Y_start)] if np.linalg.norm(Y_start[3:]) > 1e-6 else [])
+    ok = constraints.feasible(np.array(roots + [np.zeros(6)]))
+    if not ok[-1]:
+        return GlobalResult(None, 0, 0, time.perf_counter() - t0,
+                            "the goal configuration violates a constraint")
+    if not ok[0]:
+        return GlobalResult(None, 0, 0, time.perf_counter() - t0,
+                            "the start configuration violates a constraint")
+    lo = np.minimum(Y_start[:3], 0.0) - p.box_margin
+    hi = np.maximum(Y_start[:3], 0.0) + p.box_margin
+    lo[2] -= p.box_back
+    start, goal = _Tree(roots), _Tree([np.zeros(6)])
+    trees = [start, goal]
+    for iteration in range(1, p.max_iterations + 1):
+        if time.perf_counter() - t0 > p.max_time_s:
+            return GlobalResult(None, iteration, start.n + goal.n, time.perf_counter() - t0,
+                                f"no path within {p.max_time_s:g} s ({iteration} iterations)")
+        a, b = trees
+        if rng.random() < p.goal_bias:
+            target = b.Y[rng.integers(b.roots)]
+        else:
+            target = np.concatenate([rng.uniform(lo, hi), _random_thetau(rng)])
+        new = _extend(a, target, constraints, p.step)
+        if new is not None:
+            reached = _connect(b, a.Y[new], constraints, p.step)
+            if reached is not None:
+                path_a, path_b = a.branch(new), b.branch(reached)
+                path = path_a + path_b[::-1] if a is start else path_b + path_a[::-1]
+                Y, stats = _refine(np.array(path), constraints, p, rng)
+                return GlobalResult(Y, iteration, start.n + goal.n,
+                                    time.perf_counter() - t0, "", stats)
+        trees.reverse()
+    return GlobalResult(None, p.max_iterations, start.n + goal.n, time.perf_counter() - t0,
+                        f"no path in {p.max_iterations} iterations")
+
+
+def _random_thetau(rng) -> np.ndarray:
+    """A uniformly random rotation as theta*u, theta in [0, pi] (unit quaternion method)."""
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    if q[0] < 0:
+        q = -q
+    s = np.linalg.norm(q[1:])
+    theta = 2 * np.arctan2(s, q[0])
+    return q[1:] * (theta / s) if s > 1e-12 else np.zeros(3)
+
+
+def _extend(tree: _Tree, target, constraints, step):
+    """One step from the nearest node toward target; the new node's index or None."""
+    near = tree.nearest(target)
+    delta = target - tree.Y[near]
+    dist = np.linalg.norm(delta)
+    if dist < 1e-12:
+        return None
+    new = tree.Y[near] + delta * min(1.0, step / dist)
+    if not constraints.segment_ok(tree.Y[near], new):
+        return None
+    return tree.add(new, near)
+
+
+def _connect(tree: _Tree, target, constraints, step):
+    """Extend tree toward target until it is reached (its index) or blocked (None)."""
+    while True:
+        near = tree.nearest(target)
+        if np.linalg.norm(target - tree.Y[near]) < 1e-9:
+            return near
+        new = _extend(tree, target, constraints, step)
+        if new is None:
+            return None
+        if np.linalg.norm(tree.Y[new] - target) < 1e-9:
+            return new
+
+
+def _refine(path, constraints, p: GlobalParams, rng):
+    """Shortcut, resample at eps, smooth; returns (Y (N, 6), stats)."""
+    length0 = _length(path)
+    path = list(path)
+    for _ in range(p.shortcut_attempts):
+        if len(path) < 3:
+            break
+        i, j = sorted(rng.choice(len(path), size=2, replace=False))
+        if j - i >= 2 and constraints.segment_ok(path[i], path[j]):
+            path = path[:i + 1] + path[j:]
+    path = np.array(path)
+    length1 = _length(path)
+    Y = resample(path, p.eps)
+    smoothed = _smooth(Y, constraints, p.smoothing_passes)
+    check = constraints.check_path(smoothed)
+    if check.ok:
+        Y = resample(smoothed, p.eps)
+        if not constraints.check_path(Y).ok:
+            Y = smoothed
+    stats = {"rrt_length": length0, "shortcut_length": length1, "length": _length(Y),
+             "smoothed": bool(check.ok)}
+    return Y, stats
+
+
+def _smooth(Y, constraints, passes: int) -> np.ndarray:
+    """Move each interior point halfway toward its neighbours' mean, where still valid."""
+    Y = Y.copy()
+    for _ in range(passes):
+        target = Y.copy()
+        target[1:-1] = 0.5 * Y[1:-1] + 0.25 * (Y[:-2] + Y[2:])
+        ok = constraints.feasible(target)
+        ok[[0, -1]] = False
+        Y[ok] = target[ok]
+    return Y
+
+
+def _length(Y) -> float:
+    return float(np.linalg.norm(np.diff(Y, axis=0), axis=1).sum())
+
+
+def resample(Y, eps: float) -> np.ndarray:
+    """The polyline Y (N, 6) resampled at arc-length steps of at most eps (ends kept)."""
+    Y = np.asarray(Y, dtype=float)
+    seg = np.linalg.norm(np.diff(Y, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-12])
+    Y, seg = Y[keep], seg[seg > 1e-12]
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0:
+        return Y[:1]
+    n = max(int(np.ceil(s[-1] / eps)), 1)
+    grid = np.linspace(0.0, s[-1], n + 1)
+    return np.column_stack([np.interp(grid, s, Y[:, k]) for k in range(6)])

@@ -1,0 +1,349 @@
+"""The constraints every planned camera path must meet, judged from the reconstruction alone.
+
+A configuration Y = [t; theta*u] (t = p_DC / d*, theta*u of R_DC; paper sec. 3.2) is
+judged on the image predicted there by eqs. 13-16 (:func:`~.prediction.predict_batch`),
+never on the true poses or depths. The constraints (docs/method.md, "Constraints"):
+
+- ``border``: every mark at least ``border_margin_px`` inside the image (the set C of
+  sec. 3.5.1 with a hard margin);
+- ``occlusion``: every guarded mark j at least xi (the paper's d_min) from the hull of its
+  part P (sec. 3.5.2, eqs. 21-22);
+- ``depth``: every predicted depth ratio rho_j = Z_j / d* at least ``min_depth_ratio``;
+- ``facing``: every mark of a part seen from the part's front, at most
+  ``max_view_angle_rad`` from its plane's normal. The part's plane comes from the
+  reconstruction: X_j / d* = rho*_j m*_j in D (eq. 16), a plane fitted per part, its normal
+  oriented toward the desired camera. A disk seen edge-on is no blob the extractor keeps.
+
+Which constraints are active follows the planner's potentials (``none``: depth only, as
+the paper's Fig. 5; ``visibility``: border and depth, Fig. 6; ``both``: all).
+
+Start and goal. The camera starts where it is and the goal is where the user taught it:
+a constraint the start (goal) image violates is relaxed near the start (goal) only. Its
+threshold there is the start's (goal's) value less ``relax_tolerance_px`` (or
+``relax_tolerance_rad``) and rises linearly back to the nominal one over the distance
+``relax_distance`` (Y units, d*-scaled metres plus radians of the rotation between the
+two configurations, whichever form of theta*u either uses).
+
+Between configurations a path is checked densely: samples are inserted until no mark moves
+more than ``check_step_px`` between two consecutive ones (:meth:`PathConstraints.densify`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import check_intrinsic_matrix
+from .polygon import signed_distances_batch
+from .prediction import predict_batch, prediction_m_star, rodrigues_batch
+
+#: The constraints, in the order of :attr:`PathCheck.margins`.
+CONSTRAINTS = ("border", "occlusion", "depth", "facing")
+#: Active constraints per set of potentials (see the module docstring).
+ACTIVE_BY_POTENTIALS = {"none": ("depth",), "visibility": ("border", "depth"),
+                        "both": CONSTRAINTS}
+
+
+@dataclass(frozen=True)
+class ConstraintParams:
+    """Thresholds of the path constraints (from the scenario's planner section).
+
+    Attributes:
+        width_px, height_px: the image [0, width] x [0, height].
+        border_margin_px: hard margin of every mark to the image border (pixels).
+        xi_px: the paper's d_min: guarded marks stay this far from their part's hull.
+        min_depth_ratio: smallest rho = Z / d* of a mark (> 0: in front of the camera).
+        max_view_angle_rad: largest angle between a part's normal and a mark's line of sight.
+        guarded_pairs: 0-based (mark, part) pairs; part_points: per part, its marks.
+        active: the names (from CONSTRAINTS) that are enforced.
+        relax_distance: Y distance over which a relaxed start or goal threshold returns to
+            the nominal one (> 0).
+        relax_tolerance_px, relax_tolerance_rad: a relaxed threshold sits this far below the
+            start's or goal's own value (pixels for border and occlusion, radians for facing;
+            for depth, half of min_depth_ratio).
+        check_step_px: largest motion of any mark between two checked samples of a path.
+        mark_names, part_names: for messages (e.g. "7", "P1").
+    """
+
+    width_px: float
+    height_px: float
+    border_margin_px: float
+    xi_px: float
+    min_depth_ratio: float
+    max_view_angle_rad: float
+    guarded_pairs: tuple
+    part_points: tuple
+    active: tuple = CONSTRAINTS
+    relax_distance: float = 0.2
+    relax_tolerance_px: float = 1.0
+    relax_tolerance_rad: float = 0.02
+    check_step_px: float = 1.0
+    mark_names: tuple = ()
+    part_names: tuple = ()
+
+    def __post_init__(self):
+        for name in ("width_px", "height_px", "min_depth_ratio", "max_view_angle_rad",
+                     "relax_distance", "check_step_px"):
+            value = float(getattr(self, name))
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        for name in ("border_margin_px", "xi_px", "relax_tolerance_px", "relax_tolerance_rad"):
+            value = float(getattr(self, name))
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+        if not self.max_view_angle_rad <= np.pi / 2:
+            raise ValueError("max_view_angle_rad must be <= pi/2 (a plate seen from its front)")
+        unknown = set(self.active) - set(CONSTRAINTS)
+        if unknown:
+            raise ValueError(f"active: unknown constraints {sorted(unknown)}")
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    """The verdict on a path checked densely.
+
+    Attributes:
+        ok: every active constraint met at every sample.
+        margins: per constraint (CONSTRAINTS), the smallest slack over the path: pixels for
+            border and occlusion (distance minus threshold), the depth ratio minus its
+            threshold, radians for facing (threshold minus view angle); None if inactive or
+            empty (no guarded pair, no plane).
+        smallest: per constraint, the smallest raw value over the path (border margin px,
+            occlusion distance px, rho, largest view angle rad), None as above.
+        violation: '' or what was violated first, where ("occlusion: mark 7 at 31.2 px
+            from P1's hull (threshold 37.0 px) at 41 % of the path").
+        samples: number of configurations checked.
+    """
+
+    ok: bool
+    margins: dict
+    smallest: dict
+    violation: str
+    samples: int
+
+
+def part_planes(recon, K, part_points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each part's plane in D, in d* units, from the reconstruction alone (eq. 16).
+
+    X_j / d* = rho*_j m*_j; a plane is fitted (least squares) to each part with >= 3 marks
+    and its unit normal oriented toward the desired camera (the origin of D).
+
+    Returns:
+        normals (P, 3), centroids (P, 3) and has_plane (P,) bool (False for parts of fewer
+        than 3 marks or collinear marks, whose normal is then zero).
+    """
+    X = recon.rho_star[:, None] * prediction_m_star(recon, K)
+    normals, centroids = np.zeros((len(part_points), 3)), np.zeros((len(part_points), 3))
+    has_plane = np.zeros(len(part_points), dtype=bool)
+    for p, marks in enumerate(part_points):
+        pts = X[list(marks)]
+        centroids[p] = pts.mean(axis=0)
+        if len(pts) < 3:
+            continue
+        _, sv, Vt = np.linalg.svd(pts - centroids[p])
+        if sv[1] <= 1e-9 * max(sv[0], 1e-300):
+            continue
+        n = Vt[2] if centroids[p] @ Vt[2] < 0 else -Vt[2]
+        normals[p], has_plane[p] = n, True
+    return normals, centroids, has_plane
+
+
+def auto_guarded_pairs(recon, K, part_points, min_depth: float = 0.0) -> list[tuple[int, int]]:
+    """The (mark, part) pairs to guard, from the reconstruction (guarded_pairs: auto).
+
+    A mark j not on part P is guarded against P when it lies behind P's plane as seen from
+    the cameras (the side away from the desired camera, which the planned path keeps facing
+    every part): then P can come between the camera and mark j. ``min_depth`` (d* units):
+    how far behind the plane a mark must be (0: any distance). Parts without a plane
+    (fewer than 3 marks) guard nothing.
+    """
+    normals, centroids, has_plane = part_planes(recon, K, part_points)
+    X = recon.rho_star[:, None] * prediction_m_star(recon, K)
+    owner = {j: p for p, marks in enumerate(part_points) for j in marks}
+    pairs = []
+    for j in range(len(X)):
+        for p in np.flatnonzero(has_plane):
+            if owner.get(j) != p and normals[p] @ (X[j] - centroids[p]) < -min_depth:
+                pairs.append((j, int(p)))
+    return pairs
+
+
+def rotation_angle_between(R_a, R_b) -> np.ndarray:
+    """Angles (N,) of R_a^T R_b for rotation stacks (N, 3, 3) (or one R_b (3, 3))."""
+    cos = (np.einsum("nij,...ij->n", R_a, R_b) - 1.0) / 2.0
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+class PathConstraints:
+    """The constraints of one planning problem: reconstruction, intrinsics, start Y_s.
+
+    Args:
+        recon: the scaled reconstruction (its uv_star, n_star, kappa, rho_star).
+        K: (3, 3) intrinsics A. params: ConstraintParams. Y_start: (6,) the start.
+    """
+
+    def __init__(self, recon, K, params: ConstraintParams, Y_start):
+        self.p, self.K = params, check_intrinsic_matrix(K)
+        self.m_star_h = prediction_m_star(recon, self.K)
+        self.n_star, self.kappa, self.rho_star = recon.n_star, recon.kappa, recon.rho_star
+        self.n_marks = len(self.kappa)
+        self.pairs = [(int(j), int(p)) for j, p in params.guarded_pairs]
+        self._pair_groups = []  # per guarded part: (pair rows, guarded marks, part's marks)
+        for p, marks in enumerate(params.part_points):
+            rows = [k for k, (_, part) in enumerate(self.pairs) if part == p]
+            if rows:
+                self._pair_groups.append((rows, [self.pairs[k][0] for k in rows], list(marks)))
+        normals, _, has_plane = part_planes(recon, self.K, params.part_points)
+        owner = np.full(self.n_marks, -1)
+        for p, marks in enumerate(params.part_points):
+            owner[list(marks)] = p
+        self.faced = np.flatnonzero((owner >= 0) & has_plane[np.maximum(owner, 0)])
+        self.mark_normals = normals[owner[self.faced]] if len(self.faced) else np.zeros((0, 3))
+        self.Y_start = np.asarray(Y_start, dtype=float)
+        self.R_start = rodrigues_batch(self.Y_start[None, 3:])[0]
+        self.nominal = {"border": params.border_margin_px, "occlusion": params.xi_px,
+                        "depth": params.min_depth_ratio, "facing": params.max_view_angle_rad}
+        self._start = self.values(self.Y_start[None])
+        self._goal = self.values(np.zeros((1, 6)))
+
+    # --- raw values -----------------------------------------------------------------
+    def values(self, Y) -> dict:
+        """Per constraint, the raw values at the configurations Y (N, 6):
+
+        border (N, n) each mark's distance to the nearest border (px); occlusion (N, p)
+        each guarded pair's signed distance (px); depth (N, n) rho; facing (N, f) the view
+        angle (rad) of each mark of a part with a plane. A mark behind the camera gets
+        border -inf and facing pi.
+        """
+        uv, rho, R, P = predict_batch(np.atleast_2d(Y), self.m_star_h, self.n_star,
+                                      self.kappa, self.rho_star, self.K)
+        behind = rho <= 0
+        uv = np.where(behind[..., None], np.nan, uv)
+        border = np.minimum(np.minimum(uv[..., 0], self.p.width_px - uv[..., 0]),
+                            np.minimum(uv[..., 1], self.p.height_px - uv[..., 1]))
+        border = np.where(behind, -np.inf, border)
+        out = {"border": border, "depth": rho}
+        occ = np.zeros((len(uv), len(self.pairs)))
+        for rows, guarded, marks in self._pair_groups:
+            occ[:, rows] = signed_distances_batch(uv[:, guarded], uv[:, marks])
+        bad = behind.any(axis=1)
+        occ[bad] = -np.inf
+        out["occlusion"] = occ
+        if len(self.faced):
+            n_C = self.mark_normals @ R                                  # (R_DC^T n_P)^T
+            sight = -P[:, self.faced]                                    # mark -> camera, in C
+            sight = sight / np.linalg.norm(sight, axis=-1, keepdims=True)
+            cos = (n_C * sight).sum(axis=-1)
+            out["facing"] = np.where(behind[:, self.faced], np.pi,
+                                     np.arccos(np.clip(cos, -1.0, 1.0)))
+        else:
+            out["facing"] = np.zeros((len(uv), 0))
+        return out
+
+    # --- thresholds and slack -------------------------------------------------------
+    def _ramps(self, Y) -> tuple[np.ndarray, np.ndarray]:
+        """(w_start, w_goal) (N,) in [0, 1]: 0 at the start (goal), 1 from relax_distance on."""
+        R = rodrigues_batch(Y[:, 3:])
+        to_start = np.linalg.norm(Y[:, :3] - self.Y_start[:3], axis=1) + \
+            rotation_angle_between(R, self.R_start)
+        to_goal = np.linalg.norm(Y[:, :3], axis=1) + rotation_angle_between(R, np.eye(3))
+        d = self.p.relax_distance
+        return np.clip(to_start / d, 0.0, 1.0), np.clip(to_goal / d, 0.0, 1.0)
+
+    def slack(self, Y) -> dict:
+        """Per active constraint, the slack (N, elements) at Y (N, 6): > 0 where met."""
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        values, (w_s, w_g) = self.values(Y), self._ramps(Y)
+        out = {}
+        for name in self.p.active:
+            v = values[name]
+            if v.shape[1] == 0:
+                continue
+            sign = -1.0 if name == "facing" else 1.0  # facing: an upper bound on the angle
+            tol = (self.p.relax_tolerance_rad if name == "facing" else
+                   0.5 * self.p.min_depth_ratio if name == "depth"
+                   else self.p.relax_tolerance_px)
+            h = sign * self.nominal[name]
+            threshold = np.full(v.shape, h)
+            for ends, w in ((self._start, w_s), (self._goal, w_g)):
+                end = sign * ends[name][0] - tol
+                relaxed = np.minimum(h, end)
+                threshold = np.minimum(threshold, relaxed + (h - relaxed) * w[:, None])
+            out[name] = sign * v - threshold
+        return out
+
+    def feasible(self, Y) -> np.ndarray:
+        """(N,) bool: every active constraint met at each configuration of Y (N, 6)."""
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        ok = np.ones(len(Y), dtype=bool)
+        for s in self.slack(Y).values():
+            ok &= (s > 0).all(axis=1)
+        return ok
+
+    # --- paths ----------------------------------------------------------------------
+    def densify(self, Y, max_rounds: int = 6) -> np.ndarray:
+        """Y (N, 6) with samples inserted on the straight segments (in Y) between
+        configurations until no mark moves more than check_step_px between two samples."""
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        step = self.p.check_step_px
+        for _ in range(max_rounds):
+            uv = predict_batch(Y, self.m_star_h, self.n_star, self.kappa, self.rho_star,
+                               self.K)[0]
+            jump = np.linalg.norm(np.diff(uv, axis=0), axis=2).max(axis=1)
+            jump = np.where(np.isfinite(jump), jump, 10 * step)
+            splits = np.maximum(np.ceil(jump / step).astype(int), 1)
+            if len(jump) == 0 or splits.max() <= 1:
+                return Y
+            segment = np.repeat(np.arange(len(splits)), splits)
+            start = np.concatenate([[0], np.cumsum(splits)[:-1]])
+            frac = (np.arange(len(segment)) - start[segment]) / splits[segment]
+            Y = np.concatenate([Y[segment] + frac[:, None] * (Y[segment + 1] - Y[segment]),
+                                Y[-1:]])
+        return Y
+
+    def segment_ok(self, Y_a, Y_b) -> bool:
+        """Whether the straight segment Y_a -> Y_b (in Y) meets every active constraint."""
+        return bool(self.feasible(self.densify(np.array([Y_a, Y_b]))).all())
+
+    def check_path(self, Y) -> PathCheck:
+        """Judge the path Y (N, 6) densely (see the module docstring)."""
+        dense = self.densify(Y)
+        slack, values = self.slack(dense), self.values(dense)
+        margins, smallest = dict.fromkeys(CONSTRAINTS), dict.fromkeys(CONSTRAINTS)
+        violation, first = "", len(dense)
+        for name, s in slack.items():
+            margins[name] = float(s.min())
+            v = values[name]
+            smallest[name] = float(v.max() if name == "facing" else v.min())
+            bad = np.argwhere(s <= 0)
+            if len(bad) and bad[0, 0] < first:
+                first = int(bad[0, 0])
+                violation = self._describe(name, int(bad[0, 1]), v[first, bad[0, 1]],
+                                           v[first, bad[0, 1]] - s[first, bad[0, 1]]
+                                           * (-1 if name == "facing" else 1),
+                                           first / max(len(dense) - 1, 1))
+        return PathCheck(not violation, margins, smallest, violation, len(dense))
+
+    def _describe(self, name, element, value, threshold, where) -> str:
+        mark = self._mark_name
+        at = f"at {100 * where:.0f} % of the path"
+        if name == "border":
+            return (f"border: mark {mark(element)} {value:.1f} px from the image border "
+                    f"(threshold {threshold:.1f} px) {at}")
+        if name == "occlusion":
+            j, p = self.pairs[element]
+            return (f"occlusion: mark {mark(j)} {value:.1f} px from {self._part_name(p)}'s "
+                    f"hull (threshold {threshold:.1f} px) {at}")
+        if name == "depth":
+            return f"depth: mark {mark(element)} at rho = {value:.3f} (threshold " \
+                   f"{threshold:.3f}) {at}"
+        j = int(self.faced[element])
+        return (f"facing: mark {mark(j)} seen at {np.degrees(value):.1f} deg from its plane's "
+                f"normal (threshold {np.degrees(threshold):.1f} deg) {at}")
+
+    def _mark_name(self, j: int) -> str:
+        return str(self.p.mark_names[j]) if self.p.mark_names else f"#{j}"
+
+    def _part_name(self, p: int) -> str:
+        return str(self.p.part_names[p]) if self.p.part_names else f"part #{p}"

@@ -1,0 +1,100 @@
+"""The scenario's sections for the path constraints and the global planning stage.
+
+``planner.constraints`` (:class:`PathConstraintConfig`) holds the hard constraints every
+planned path must meet (:mod:`ivs_drake.core.path_constraints`); ``planner.global_stage``
+(:class:`GlobalStageConfig`) the global stage's search (:mod:`ivs_drake.core.global_planner`).
+Units are in the names; Y distances are in d*-scaled metres plus radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from ._typed_yaml import FieldError
+
+
+def _check_range(obj, name: str, low: float, high: float = math.inf, *,
+                 low_open: bool = False) -> None:
+    value = getattr(obj, name)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value < low or (low_open and value == low) or value > high:
+        bound = f"> {low}" if low_open else f">= {low}"
+        bound += f" and <= {high}" if math.isfinite(high) else ""
+        raise FieldError(name, f"must be finite and {bound}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PathConstraintConfig:
+    """The constraints of every planned path (docs/method.md, "Constraints").
+
+    border_margin_px: every mark at least this far inside the image. The guarded marks stay
+    at least planner.xi_px from their parts' hulls. min_depth_ratio: every predicted depth
+    Z / d* at least this. max_view_angle_deg: every mark of a part seen at most this far from
+    the part's normal (from its front; a disk seen edge-on is lost by the extractor).
+    relax_distance: over this Y distance from the start (goal), a threshold that the start
+    (goal) image violates rises from that image's value less relax_tolerance_px (or
+    relax_tolerance_deg) to its nominal value. check_step_px: a path is checked at samples
+    no mark moves more than this between.
+    """
+
+    border_margin_px: float = 10.0
+    min_depth_ratio: float = 0.05
+    max_view_angle_deg: float = 75.0
+    relax_distance: float = 0.2
+    relax_tolerance_px: float = 1.0
+    relax_tolerance_deg: float = 1.0
+    check_step_px: float = 1.0
+
+    def __post_init__(self):
+        _check_range(self, "border_margin_px", 0.0)
+        _check_range(self, "min_depth_ratio", 0.0, low_open=True)
+        _check_range(self, "max_view_angle_deg", 0.0, 90.0, low_open=True)
+        _check_range(self, "relax_distance", 0.0, low_open=True)
+        _check_range(self, "relax_tolerance_px", 0.0)
+        _check_range(self, "relax_tolerance_deg", 0.0, 90.0)
+        _check_range(self, "check_step_px", 0.01, 100.0)
+
+
+@dataclass(frozen=True)
+class GlobalStageConfig:
+    """The global planning stage (docs/method.md, "The global stage").
+
+    method: "rrt-connect" (the one measured best; see the README). step: extension step in
+    Y. goal_bias: probability of sampling the other tree's root. box_margin, box_back: the
+    sampled translations span the start's and goal's grown by box_margin, and by box_back
+    more backwards (d* units). max_iterations, max_time_s: budget of one search.
+    shortcut_attempts, smoothing_passes: path refinement. buffer_px, buffer_deg: the search
+    tightens the pixel and angle thresholds by these, the path is accepted on the nominal
+    ones. restarts: further searches (new seeds) when a path is refused (e.g. by the arm's
+    joint-path check). seed: of the first search.
+    """
+
+    method: Literal["rrt-connect"] = "rrt-connect"
+    step: float = 0.15
+    goal_bias: float = 0.1
+    box_margin: float = 0.5
+    box_back: float = 1.0
+    max_iterations: int = 4000
+    max_time_s: float = 5.0
+    shortcut_attempts: int = 40
+    smoothing_passes: int = 30
+    buffer_px: float = 3.0
+    buffer_deg: float = 2.0
+    restarts: int = 5
+    seed: int = 0
+
+    def __post_init__(self):
+        _check_range(self, "step", 0.0, 10.0, low_open=True)
+        _check_range(self, "goal_bias", 0.0, 0.99)
+        _check_range(self, "box_margin", 0.0, 100.0)
+        _check_range(self, "box_back", 0.0, 100.0)
+        _check_range(self, "max_iterations", 1, 10**7)
+        _check_range(self, "max_time_s", 0.0, 3600.0, low_open=True)
+        _check_range(self, "shortcut_attempts", 0, 10**6)
+        _check_range(self, "smoothing_passes", 0, 10**5)
+        _check_range(self, "buffer_px", 0.0, 100.0)
+        _check_range(self, "buffer_deg", 0.0, 45.0)
+        _check_range(self, "restarts", 0, 100)
+        _check_range(self, "seed", 0, 2**32 - 1)
