@@ -72,6 +72,7 @@ def planner_params(scenario: Scenario, potentials: str | None = None,
         escape_gain=cfg.escape.gain_factor, escape_steps=cfg.escape.steps,
         max_escapes=cfg.escape.max_attempts, max_halvings=cfg.max_halvings,
         relax_tolerance_px=cfg.constraints.relax_tolerance_px,
+        max_step_growth=cfg.max_step_growth,
     )
 
 

@@ -79,6 +79,8 @@ class PlannerConfig:
     "auto": every (mark, part) pair whose mark lies behind the part's plane, found from
     the reconstruction (:func:`ivs_drake.core.path_constraints.auto_guarded_pairs`).
     divergence_factor: the plan fails when |Y| > divergence_factor |Y_i|.
+    max_step_growth: the step eps_k of eq. 1 grows up to this times eps while the force
+    keeps its direction (>= 1; 1: a constant step, as in the paper).
     constraints: the hard constraints of every plan; global_stage: the global search.
     """
 
@@ -96,6 +98,7 @@ class PlannerConfig:
     stall: StallTest = StallTest()
     escape: LocalMinimumEscape = LocalMinimumEscape()
     max_halvings: int = 10
+    max_step_growth: float = 4.0
     constraints: PathConstraintConfig = PathConstraintConfig()  # noqa: RUF009 (frozen)
     global_stage: GlobalStageConfig = GlobalStageConfig()  # noqa: RUF009 (frozen)
 
@@ -103,6 +106,8 @@ class PlannerConfig:
         _positive(self, "alpha_px", "xi_px", "l_px", "gamma", "chi", "eps", "max_steps")
         if self.max_halvings < 0:
             raise FieldError("max_halvings", f"must be >= 0, got {self.max_halvings}")
+        if not 1.0 <= self.max_step_growth <= 100.0:
+            raise FieldError("max_step_growth", f"must be in [1, 100], got {self.max_step_growth}")
         if not self.divergence_factor > 1:
             raise FieldError("divergence_factor", f"must be > 1, got {self.divergence_factor}")
 

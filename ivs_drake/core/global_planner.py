@@ -12,8 +12,12 @@ Algorithm (docs/method.md, "The global stage"):
 1. RRT-Connect (Kuffner & LaValle, 2000) between a start tree and a goal tree rooted at
    Y = 0. The start tree has two roots, Y_i and its other form [t_i; (theta - 2 pi) u] (the
    same pose, the rotation taken the other way round), so that a path may turn either way.
-   Samples: t uniform in a box around the start and the goal, theta*u uniform in the ball
-   of radius pi (any rotation), with probability goal_bias the other tree's root.
+   Samples: t uniform in a box around the start and the goal; the rotation, with
+   probability look_at_fraction, one that points the optical axis at the target (the
+   centroid of the reconstructed marks X_j / d* = rho*_j m*_j) within a cone of
+   look_at_tilt_deg, with a uniform roll (the only rotations from which the marks can be
+   in view), else a uniformly random rotation; theta*u in either of its two forms. With
+   probability goal_bias the sample is the other tree's root.
 2. Shortcuts: random pairs of path points joined by a straight segment when it is valid.
 3. The path resampled at the step eps of stage one (so the timing law of sec. 4 gives the
    same camera speed), then smoothed: each interior point moved halfway toward the mean of
@@ -31,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .path_constraints import PathConstraints
+from .rotation import thetau_from_rotation
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,8 @@ class GlobalParams:
         shortcut_attempts: random shortcuts tried on the found path.
         smoothing_passes: smoothing passes on the resampled path.
         eps: spacing of the returned path's configurations (stage one's step).
+        look_at_fraction, look_at_tilt_deg: the share of samples pointed at the target,
+            and their largest tilt from it (degrees).
         seed: random seed of the first search (restart r uses seed + r).
     """
 
@@ -59,6 +66,8 @@ class GlobalParams:
     shortcut_attempts: int = 40
     smoothing_passes: int = 30
     eps: float = 0.01
+    look_at_fraction: float = 0.8
+    look_at_tilt_deg: float = 12.0
     seed: int = 0
 
     def __post_init__(self):
@@ -68,6 +77,10 @@ class GlobalParams:
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
         if not 0 <= self.goal_bias < 1:
             raise ValueError(f"goal_bias must be in [0, 1), got {self.goal_bias}")
+        if not 0 <= self.look_at_fraction <= 1:
+            raise ValueError(f"look_at_fraction must be in [0, 1], got {self.look_at_fraction}")
+        if not 0 <= self.look_at_tilt_deg <= 90:
+            raise ValueError(f"look_at_tilt_deg must be in [0, 90], got {self.look_at_tilt_deg}")
         for name in ("box_margin", "box_back"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)}")
@@ -153,6 +166,7 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams,
     lo = np.minimum(Y_start[:3], 0.0) - p.box_margin
     hi = np.maximum(Y_start[:3], 0.0) + p.box_margin
     lo[2] -= p.box_back
+    sampler = _Sampler(rng, lo, hi, constraints.target_centroid(), p)
     start, goal = _Tree(roots), _Tree([np.zeros(6)])
     trees = [start, goal]
     for iteration in range(1, p.max_iterations + 1):
@@ -163,7 +177,7 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams,
         if rng.random() < p.goal_bias:
             target = b.Y[rng.integers(b.roots)]
         else:
-            target = np.concatenate([rng.uniform(lo, hi), _random_thetau(rng)])
+            target = sampler()
         new = _extend(a, target, constraints, p.step)
         if new is not None:
             reached = _connect(b, a.Y[new], constraints, p.step)
@@ -176,6 +190,45 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams,
         trees.reverse()
     return GlobalResult(None, p.max_iterations, start.n + goal.n, time.perf_counter() - t0,
                         f"no path in {p.max_iterations} iterations")
+
+
+class _Sampler:
+    """Random configurations Y (see the module docstring, step 1)."""
+
+    def __init__(self, rng, lo, hi, centroid, p: GlobalParams):
+        self.rng, self.lo, self.hi, self.centroid, self.p = rng, lo, hi, centroid, p
+
+    def __call__(self) -> np.ndarray:
+        rng = self.rng
+        t = rng.uniform(self.lo, self.hi)
+        if rng.random() < self.p.look_at_fraction:
+            thetau = thetau_from_rotation(self._looking_at(t))
+        else:
+            thetau = _random_thetau(rng)
+        theta = np.linalg.norm(thetau)
+        if theta > 1e-9 and rng.random() < 0.5:  # the other form of the same rotation
+            thetau = thetau * (theta - 2 * np.pi) / theta
+        return np.concatenate([t, thetau])
+
+    def _looking_at(self, t) -> np.ndarray:
+        """R_DC whose optical axis (+z) points from t at the target within the tilt cone,
+        rolled uniformly about it."""
+        rng = self.rng
+        z = self.centroid - t
+        z = z / np.linalg.norm(z) if np.linalg.norm(z) > 1e-9 else np.array([0.0, 0.0, 1.0])
+        helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x = np.cross(helper, z)
+        x /= np.linalg.norm(x)
+        y = np.cross(z, x)
+        cos_tilt = rng.uniform(np.cos(np.radians(self.p.look_at_tilt_deg)), 1.0)
+        azimuth, roll = rng.uniform(-np.pi, np.pi, size=2)
+        sin_tilt = np.sqrt(1.0 - cos_tilt**2)
+        axis = cos_tilt * z + sin_tilt * (np.cos(azimuth) * x + np.sin(azimuth) * y)
+        x = np.cross(helper if abs(axis @ helper) < 0.9 else z, axis)
+        x /= np.linalg.norm(x)
+        y = np.cross(axis, x)
+        c, s = np.cos(roll), np.sin(roll)
+        return np.column_stack([c * x + s * y, -s * x + c * y, axis])
 
 
 def _random_thetau(rng) -> np.ndarray:
@@ -197,7 +250,7 @@ def _extend(tree: _Tree, target, constraints, step):
     if dist < 1e-12:
         return None
     new = tree.Y[near] + delta * min(1.0, step / dist)
-    if not constraints.segment_ok(tree.Y[near], new):
+    if not constraints.feasible(new[None])[0] or not constraints.segment_ok(tree.Y[near], new):
         return None
     return tree.add(new, near)
 

@@ -207,6 +207,10 @@ class PathConstraints:
         self._start = self.values(self.Y_start[None])
         self._goal = self.values(np.zeros((1, 6)))
 
+    def target_centroid(self) -> np.ndarray:
+        """The centroid (3,) of the reconstructed marks X_j / d* = rho*_j m*_j, in D."""
+        return (self.rho_star[:, None] * self.m_star_h).mean(axis=0)
+
     # --- raw values -----------------------------------------------------------------
     def values(self, Y) -> dict:
         """Per constraint, the raw values at the configurations Y (N, 6):

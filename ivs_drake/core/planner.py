@@ -60,6 +60,8 @@ class PlannerParams:
         max_halvings: step halvings tried before a barrier is declared impassable.
         relax_tolerance_px: a threshold relaxed to the start or goal image sits this far
             below that image's own distance (see the module docstring).
+        max_step_growth: eps_k of eq. 1 may grow up to this times eps where the force
+            keeps its direction (:meth:`_Model.step_length`); 1 keeps eps_k = eps.
     """
 
     width_px: float
@@ -83,6 +85,7 @@ class PlannerParams:
     max_escapes: int
     max_halvings: int
     relax_tolerance_px: float = 1.0
+    max_step_growth: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -198,8 +201,24 @@ class _Model:
             grad += p.chi * self.pairs.potential(uv, self.xi, self.l)[1]
         if np.any(grad):
             LM = _image_jacobian_Y(uv, rho, Y, self.K)
-            F = F - repulsive_gain * np.linalg.pinv(LM) @ grad.ravel()
+            F = F - repulsive_gain * _least_squares(LM, grad.ravel())
         return F
+
+    def step_length(self, Y, F, previous) -> float:
+        """eps_k of eq. 1: eps where the force turns, growing by a factor 1.25 per step up
+        to max_step_growth * eps while its direction holds (cosine to the previous force
+        >= 0.995), reset to eps as soon as it turns. The force, and so the path's shape, is
+        unchanged; straight stretches are crossed in fewer steps. previous: (F_{k-1},
+        eps_{k-1}) or None."""
+        p = self.p
+        if previous is None or p.max_step_growth <= 1:
+            return p.eps
+        F_prev, eps_prev = previous
+        cos = float(F @ F_prev) / (np.linalg.norm(F) * np.linalg.norm(F_prev))
+        if cos < 0.995:
+            return p.eps
+        return max(p.eps, min(1.25 * eps_prev, p.max_step_growth * p.eps,
+                              float(np.linalg.norm(Y)) - p.eps))
 
     def safe_step(self, Y, step):
         """Y + step, halved until no barrier is crossed (sec. 9.4); None if impossible."""
@@ -268,13 +287,16 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
 
     norm_Y_i = max(float(np.linalg.norm(Y)), p.eps)
     gain, escape_left, escapes, last_stall_check = 1.0, 0, 0, 0
+    previous = None  # (F, eps_k) of the last step
     for k in range(p.max_steps):
         if np.linalg.norm(Y) <= p.eps:
             Y = np.zeros(6)
             path.append(Y, *model.predict(Y))
             return path.result("converged", f"reached the goal in {k + 1} steps", escapes, t0)
         F = model.force(Y, uv, rho, gain)
-        next_state = model.safe_step(Y, p.eps * F / np.linalg.norm(F))
+        eps_k = model.step_length(Y, F, previous)
+        previous = (F, eps_k)
+        next_state = model.safe_step(Y, eps_k * F / np.linalg.norm(F))
         if next_state is None:
             return path.result("local_minimum", f"step {k}: every step crosses a barrier",
                                escapes, t0)
@@ -294,6 +316,19 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
             escapes += 1
             gain, escape_left, last_stall_check = p.escape_gain, p.escape_steps, k + 1
     return path.result("timeout", f"no convergence within {p.max_steps} steps", escapes, t0)
+
+
+def _least_squares(A, b) -> np.ndarray:
+    """A^+ b for a full-column-rank A (2n, 6) by the normal equations (a 6 x 6 solve, several
+    times cheaper than an SVD); the pseudo-inverse when A^T A is singular or ill-conditioned."""
+    AtA = A.T @ A
+    try:
+        diag = np.diag(np.linalg.cholesky(AtA))  # its squared ratio bounds the conditioning
+        if diag.min() > 1e-5 * diag.max():
+            return np.linalg.solve(AtA, A.T @ b)
+    except np.linalg.LinAlgError:  # not positive definite: rank-deficient
+        pass
+    return np.linalg.pinv(A) @ b
 
 
 def _stalled(Ys: list, window: int, p: PlannerParams) -> bool:

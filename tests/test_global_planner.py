@@ -1,0 +1,122 @@
+"""The global planning stage on hard cases built from failing campaign trials (the default
+campaign's seed 11: the paper's potential field stalls there), judged by ground truth: the
+planned poses placed with the true d*, the true camera, ray casting and the plates' faces."""
+
+import numpy as np
+import pytest
+
+from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
+from ivs_drake.core.global_planner import other_form, resample
+from ivs_drake.core.pose import make_pose
+from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
+from ivs_drake.ideal_loop import planned_camera_poses, run_ideal
+from ivs_drake.planning import plan_task
+from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.true_camera import TrueCamera
+
+#: Trials of `ivs-drake campaign paper --seed 11` where stage one ends in a local minimum
+#: (rolls of -146 and +109 degrees).
+STALLED_TRIALS = (0, 8)
+
+
+def _trial(paper, trial):
+    scenario, _ = trial_scenario(paper, 11, trial, PoseRanges())
+    camera = TrueCamera(scenario)
+    return scenario, camera.view(scenario.X_TD()).uv, camera.view(scenario.X_TC_initial()).uv
+
+
+def _assert_safe_by_ground_truth(scenario, Y):
+    """Every planned pose, placed with the true d*: nothing hidden, every mark inside the
+    image by the border margin (less 2 px: the reconstruction is exact, the path is checked
+    at 1 px steps), every plate seen from its front within the largest view angle."""
+    camera = TrueCamera(scenario)
+    c = scenario.planner.constraints
+    start = camera.view(scenario.X_TC_initial())
+    for k, X_TC in enumerate(planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())):
+        view = camera.view(X_TC)
+        assert not view.hidden.any(), f"pose {k}: marks {np.flatnonzero(view.hidden) + 1} hidden"
+        assert (view.depth > 0).all()
+        assert view.margin_px.min() >= min(c.border_margin_px, start.margin_px.min()) - 2.0, k
+        assert view.view_cos.min() > 0, f"pose {k}: a plate seen from behind"
+        assert view.view_angle_deg <= max(c.max_view_angle_deg, start.view_angle_deg) + 1.0
+
+
+@pytest.mark.parametrize("trial", STALLED_TRIALS)
+def test_global_stage_finds_a_safe_path_where_the_field_stalls(paper, trial):
+    scenario, s_star, s_initial = _trial(paper, trial)
+    stage_one = plan_task(scenario, s_star, s_initial, method="potential-field").plan
+    assert stage_one.status == "local_minimum", stage_one.message
+    plan = plan_task(scenario, s_star, s_initial).plan  # auto
+    assert plan.ok and plan.stage == "global", plan.message
+    assert plan.stage_one["status"] == "local_minimum"
+    assert plan.global_stage["method"] == "rrt-connect" and plan.global_stage["iterations"] > 0
+    assert plan.check.ok and all(m > 0 for m in plan.check.margins.values() if m is not None)
+    np.testing.assert_array_equal(plan.Y[-1], 0.0)
+    np.testing.assert_allclose(plan.s[-1], s_star, atol=1e-6)
+    steps = np.linalg.norm(np.diff(plan.Y, axis=0), axis=1)
+    assert steps.max() <= scenario.planner.eps + 1e-9
+    _assert_safe_by_ground_truth(scenario, plan.Y)
+
+
+def test_the_global_stage_path_is_followed_in_the_closed_loop(paper):
+    scenario, _, _ = _trial(paper, STALLED_TRIALS[0])
+    run = run_ideal(scenario, "planned")
+    assert run.status == "converged", run.message
+    assert run.task.plan.stage == "global"
+    assert not run.log["hidden"].any() and run.log["border_margin_px"].min() > 0
+    assert run.max_tracking_error_px < 5.0
+
+
+def test_global_alone_on_the_paper_case(paper):
+    plan = plan_task(paper, paper.desired_image(), paper.initial_image(), method="global").plan
+    assert plan.ok and plan.stage == "global" and plan.stage_one is None
+    _assert_safe_by_ground_truth(paper, plan.Y)
+
+
+def test_the_same_seed_gives_the_same_path(paper):
+    scenario, s_star, s_initial = _trial(paper, STALLED_TRIALS[1])
+    a, b = (plan_task(scenario, s_star, s_initial, method="global").plan for _ in range(2))
+    np.testing.assert_array_equal(a.Y, b.Y)
+
+
+def test_a_refused_path_is_searched_again_and_its_reason_kept(paper):
+    calls = []
+
+    def refuse_everything(Y):
+        calls.append(len(Y))
+        return ("joint_limit", "the arm cannot follow the plan: wrist 3 beyond its limit")
+
+    scenario = with_overrides(paper, **{"planner.global_stage.restarts": 2})
+    plan = plan_task(scenario, paper.desired_image(), paper.initial_image(),
+                     accept=refuse_everything).plan
+    # stage one's path, then one path per search (1 + 2 restarts), each refused
+    assert len(calls) == 4 and plan.status == "joint_limit"
+    assert "wrist 3" in plan.message and plan.stage_one["status"] == "joint_limit"
+
+
+@pytest.mark.parametrize("roll_deg", [175.0, -175.0])
+def test_a_175_degree_rotation_about_the_optical_axis_converges(roll_deg):
+    base = load_scenario("rotation170")
+    X_TD = base.X_TD()
+    X_DC = make_pose(rotation_from_thetau([0.0, 0.0, np.radians(roll_deg)]),
+                     [-0.0276, 0.0124, -0.0129])
+    X_TC = X_TD @ X_DC
+    scenario = with_overrides(base, **{
+        "poses.X_TC_initial.translation_m": X_TC[:3, 3].tolist(),
+        "poses.X_TC_initial.thetau_rad": thetau_from_rotation(X_TC[:3, :3]).tolist()})
+    run = run_ideal(scenario, "planned")
+    assert run.status == "converged", run.message
+    assert not run.log["hidden"].any() and run.log["border_margin_px"].min() > 0
+    assert np.linalg.norm(run.log["p_TC"][-1] - X_TD[:3, 3]) < 2e-3
+
+
+def test_other_form_is_the_same_rotation_and_resample_keeps_the_ends():
+    Y = np.array([0.1, -0.2, 0.3, 0.4, -1.0, 2.0])
+    Z = other_form(Y)
+    np.testing.assert_allclose(rotation_from_thetau(Y[3:]), rotation_from_thetau(Z[3:]),
+                               atol=1e-12)
+    assert np.linalg.norm(Z[3:]) == pytest.approx(2 * np.pi - np.linalg.norm(Y[3:]))
+    path = np.array([Y, 0.5 * Y, np.zeros(6)])
+    dense = resample(path, 0.01)
+    np.testing.assert_array_equal(dense[[0, -1]], path[[0, -1]])
+    assert np.linalg.norm(np.diff(dense, axis=0), axis=1).max() <= 0.01 + 1e-12

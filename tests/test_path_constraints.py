@@ -1,0 +1,180 @@
+"""The path constraints (core.path_constraints), judged against the true geometry of the
+`paper` target: the reconstruction's prediction, planes, view angles and guarded pairs must
+match what the true camera sees, computed here from the 3D marks and poses."""
+
+import numpy as np
+import pytest
+
+from ivs_drake.core.path_constraints import (
+    ConstraintParams,
+    PathConstraints,
+    auto_guarded_pairs,
+    part_planes,
+)
+from ivs_drake.core.polygon import signed_distances_batch, signed_distances_to_hull
+from ivs_drake.core.pose import invert_pose, look_at
+from ivs_drake.core.prediction import Y_of, predict_batch, prediction_m_star
+from ivs_drake.core.reconstruction import reconstruct
+from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
+
+
+@pytest.fixture(scope="module")
+def problem(paper):
+    K = paper.camera.intrinsics().K
+    recon = reconstruct(paper.desired_image(), paper.initial_image(), K,
+                        plane_idx=paper.reference_indices())
+    return paper, K, recon
+
+
+def _params(scenario, **changes):
+    values = dict(width_px=640, height_px=480, border_margin_px=10.0, xi_px=37.0,
+                  min_depth_ratio=0.05, max_view_angle_rad=np.radians(75.0),
+                  guarded_pairs=tuple(scenario.guarded_pair_indices()),
+                  part_points=tuple(tuple(int(i) for i in p) for p in scenario.part_points()))
+    values.update(changes)
+    return ConstraintParams(**values)
+
+
+def _random_camera_poses(scenario, rng, count):
+    """True camera poses X_TC (count, 4, 4) looking at the marks from around the desired one."""
+    centre = scenario.p_TM().mean(axis=0)
+    poses = []
+    for _ in range(count):
+        p = scenario.X_TD()[:3, 3] + rng.uniform(-0.25, 0.25, 3)
+        X = look_at(p, centre + rng.uniform(-0.05, 0.05, 3))
+        R = X[:3, :3] @ rotation_from_thetau([0.0, 0.0, rng.uniform(-3.0, 3.0)])
+        X[:3, :3] = R
+        poses.append(X)
+    return np.array(poses)
+
+
+def _Y_true(scenario, X_TC) -> np.ndarray:
+    """Y = [p_DC / d*; theta*u(R_DC)] of a true camera pose, with the true d*."""
+    X_DC = invert_pose(scenario.X_TD()) @ X_TC
+    return np.concatenate([X_DC[:3, 3] / scenario.d_star_m(), thetau_from_rotation(X_DC[:3, :3])])
+
+
+def test_batched_prediction_is_the_true_projection(problem):
+    scenario, K, recon = problem
+    poses = _random_camera_poses(scenario, np.random.default_rng(1), 40)
+    Y = np.array([_Y_true(scenario, X) for X in poses])
+    uv, rho, _, _ = predict_batch(Y, prediction_m_star(recon, K), recon.n_star, recon.kappa,
+                                  recon.rho_star, K)
+    for k, X_TC in enumerate(poses):
+        np.testing.assert_allclose(uv[k], scenario.project_marks(X_TC), atol=1e-3)
+        Z = ((scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3])[:, 2]
+        np.testing.assert_allclose(rho[k] * scenario.d_star_m(), Z, rtol=1e-6)
+
+
+def test_a_long_way_round_configuration_is_the_same_pose(problem):
+    scenario, K, recon = problem
+    Y = Y_of(recon)
+    theta = np.linalg.norm(Y[3:])
+    Y_other = np.concatenate([Y[:3], Y[3:] * (theta - 2 * np.pi) / theta])
+    m = prediction_m_star(recon, K)
+    a = predict_batch(np.array([Y, Y_other]), m, recon.n_star, recon.kappa, recon.rho_star, K)[0]
+    np.testing.assert_allclose(a[0], a[1], atol=1e-9)
+
+
+def test_batched_hull_distances_match_the_single_hull_kernel():
+    rng = np.random.default_rng(2)
+    for m in (2, 3, 4, 6):
+        points = rng.normal(scale=50.0, size=(30, m, 2))
+        q = rng.normal(scale=70.0, size=(30, 5, 2))
+        got = signed_distances_batch(q, points)
+        for k in range(30):
+            np.testing.assert_allclose(got[k], signed_distances_to_hull(q[k], points[k])[0],
+                                       atol=1e-9)
+    square = np.array([[[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]])
+    got = signed_distances_batch(np.array([[[5.0, 2.0], [13.0, 14.0], [5.0, 5.0]]]), square)
+    np.testing.assert_allclose(got[0], [-2.0, 5.0, -5.0])
+
+
+def test_part_planes_are_the_plates_planes(problem):
+    scenario, K, recon = problem
+    normals, centroids, has_plane = part_planes(recon, K, _params(scenario).part_points)
+    assert has_plane.all()
+    R_DT = invert_pose(scenario.X_TD())[:3, :3]
+    for (vertices, normal_T), n_D in zip(scenario.plates(), normals):
+        # Outward plate normals point toward the cameras, as the fitted ones must.
+        assert np.degrees(np.arccos(np.clip(n_D @ (R_DT @ normal_T), -1, 1))) < 1e-4
+
+
+def test_view_angles_and_back_faces_match_the_true_geometry(problem):
+    scenario, K, recon = problem
+    constraints = PathConstraints(recon, K, _params(scenario), Y_of(recon))
+    rng = np.random.default_rng(3)
+    poses = _random_camera_poses(scenario, rng, 60)
+    angles = constraints.values(np.array([_Y_true(scenario, X) for X in poses]))["facing"]
+    owner, normals = scenario.mark_part_index(), [n for _, n in scenario.plates()]
+    seen_from_behind = 0
+    for k, X_TC in enumerate(poses):
+        ray = X_TC[:3, 3] - scenario.p_TM()
+        cos = np.einsum("ij,ij->i", ray, np.array([normals[p] for p in owner]))
+        true = np.degrees(np.arccos(cos / np.linalg.norm(ray, axis=1)))
+        np.testing.assert_allclose(np.degrees(angles[k]), true, atol=1e-3)
+        seen_from_behind += (true > 90).any()
+    assert seen_from_behind > 0  # the sample includes plates seen from their backs
+
+
+def test_automatic_guarded_pairs_on_the_paper_target(problem):
+    scenario, K, recon = problem
+    pairs = set(auto_guarded_pairs(recon, K, _params(scenario).part_points))
+    # Ground truth: mark j behind the plane of another part's plate, from the target.
+    truth = set()
+    for p, (vertices, normal) in enumerate(scenario.plates()):
+        for j, p_TM in enumerate(scenario.p_TM()):
+            if scenario.mark_part_index()[j] != p and normal @ (p_TM - vertices.mean(0)) < 0:
+                truth.add((j, p))
+    assert pairs == truth
+    # The paper guards marks 5-11 against P1 (the reference plane, nearest the camera).
+    assert {(j, 0) for j in range(4, 11)} <= pairs
+
+
+def test_the_straight_line_of_fig5_leaves_the_image(problem):
+    scenario, K, recon = problem
+    constraints = PathConstraints(recon, K, _params(scenario), Y_of(recon))
+    check = constraints.check_path(np.linspace(Y_of(recon), 0.0, 50))
+    assert not check.ok and check.violation.startswith("border: mark ")
+    assert check.smallest["border"] < 0 and check.margins["border"] < 0
+    # ...which the paper's Fig. 5 (attraction only) does not enforce: depth only.
+    depth_only = PathConstraints(recon, K, _params(scenario, active=("depth",)), Y_of(recon))
+    assert depth_only.check_path(np.linspace(Y_of(recon), 0.0, 50)).ok
+
+
+def test_dense_check_moves_no_mark_more_than_the_step(problem):
+    scenario, K, recon = problem
+    constraints = PathConstraints(recon, K, _params(scenario, check_step_px=0.5), Y_of(recon))
+    dense = constraints.densify(np.array([Y_of(recon), np.zeros(6)]))
+    uv = predict_batch(dense, prediction_m_star(recon, K), recon.n_star, recon.kappa,
+                       recon.rho_star, K)[0]
+    assert np.linalg.norm(np.diff(uv, axis=0), axis=2).max() <= 0.5 + 1e-9
+    np.testing.assert_array_equal(dense[[0, -1]], [Y_of(recon), np.zeros(6)])
+
+
+def test_a_start_inside_a_threshold_is_accepted_and_relaxed_only_near_it(problem):
+    scenario, K, recon = problem
+    start_margin = float(np.min([scenario.initial_image(), [640, 480] -
+                                 scenario.initial_image()]))
+    params = _params(scenario, border_margin_px=start_margin + 20.0, relax_distance=0.2)
+    constraints = PathConstraints(recon, K, params, Y_of(recon))
+    Y = Y_of(recon)
+    assert constraints.feasible(Y[None])[0]  # the start itself
+    slack = constraints.slack(Y[None])["border"].min()
+    assert slack == pytest.approx(params.relax_tolerance_px, abs=1e-9)
+    # Beyond relax_distance the nominal margin holds: the start image would fail it.
+    far = constraints.slack(Y[None])["border"]
+    assert far.shape == (1, 11)
+    moved = Y + np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.25])  # 0.25 rad about the optical axis
+    raw = constraints.values(moved[None])["border"].min()
+    assert constraints.slack(moved[None])["border"].min() == pytest.approx(
+        raw - params.border_margin_px, abs=1e-9)
+
+
+def test_bad_parameters_are_refused(paper):
+    with pytest.raises(ValueError, match="max_view_angle_rad"):
+        _params(paper, max_view_angle_rad=2.0)
+    with pytest.raises(ValueError, match="unknown constraints"):
+        _params(paper, active=("border", "beauty"))
+    with pytest.raises(ValueError, match="check_step_px"):
+        _params(paper, check_step_px=0.0)
