@@ -15,28 +15,56 @@ the loader prefixes the path of the field being built. ``to_data`` is the invers
 dataclasses to dicts, tuples to lists, so ``yaml.safe_dump`` can write it back.
 
 The YAML reader also takes ``1e4`` as a float (YAML 1.2 style; PyYAML's YAML 1.1 resolver
-would read it as a string).
+would read it as a string). It refuses, with the file named, what a scenario never needs and
+a hostile file could use: a file larger than :data:`MAX_FILE_BYTES`, a binary (NUL bytes) or
+non-UTF-8 file, YAML anchors, aliases and merge keys (no "billion laughs" expansion), nesting
+deeper than :data:`MAX_DEPTH` levels, duplicate keys in a mapping (no silent "last one
+wins"), and integers of 64 bits or more. Values quoted in messages are cut to about
+:data:`SHOW_CHARS` characters (:func:`short`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
+import reprlib
 import types
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
-__all__ = ["FieldError", "format_path", "from_data", "read_yaml", "to_data"]
+__all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "FieldError", "format_path", "from_data", "read_yaml",
+           "short", "to_data"]
+
+MAX_FILE_BYTES = 256 * 1024  # a scenario is ~8 KB; PyYAML parses 256 KB in about a second
+MAX_DEPTH = 32  # a scenario nests 6 levels (target.parts[i].marks[j].p_TM_m[k])
+SHOW_CHARS = 80  # values quoted in error messages are cut to about this many characters
+MAX_INT = 2**63  # integers must fit in 64 bits (signed)
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 2, 6, 6, 4
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = SHOW_CHARS - 10
+
+
+def short(value, limit: int = SHOW_CHARS) -> str:
+    """``repr(value)`` cut to ``limit`` characters, without ever formatting a huge value whole."""
+    try:
+        text = _REPR.repr(value)
+    except ValueError:  # an int too long to convert to decimal
+        text = f"<an int of {value.bit_length()} bits>"
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def format_path(path: tuple) -> str:
     """Dotted path of a field: ("a", "b", 2, "c") -> "a.b[2].c"."""
     text = ""
     for part in path:
-        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+        if not isinstance(part, int):
+            part = str(part) if len(str(part)) <= SHOW_CHARS else short(str(part))
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else part)
     return text
 
 
@@ -53,7 +81,44 @@ class FieldError(ValueError):
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader that also resolves 1e4, -2.5E-3 ... as floats."""
+    """SafeLoader that also resolves 1e4, -2.5E-3 ... as floats, and refuses anchors,
+    aliases, merge keys, nesting deeper than MAX_DEPTH and duplicate keys."""
+
+    _depth = 0
+
+    def compose_node(self, parent, index):
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
+            kind = "aliases (*name)" if isinstance(event, yaml.AliasEvent) else "anchors (&name)"
+            raise yaml.composer.ComposerError(
+                None, None, f"YAML {kind} are not supported in a scenario file", event.start_mark)
+        if self._depth >= MAX_DEPTH:
+            raise yaml.composer.ComposerError(
+                None, None, f"nested deeper than {MAX_DEPTH} levels", event.start_mark)
+        self._depth += 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    raise yaml.constructor.ConstructorError(
+                        None, None, "YAML merge keys (<<) are not supported in a scenario file",
+                        key_node.start_mark)
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    duplicate = key in seen
+                except TypeError:  # unhashable: PyYAML names it below
+                    continue
+                if duplicate:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"duplicate key {short(key)}", key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _Loader.add_implicit_resolver(
@@ -64,22 +129,52 @@ _Loader.add_implicit_resolver(
 
 
 def read_yaml(path: str | Path, source: str | None = None) -> Any:
-    """Parse a YAML file; ValueError naming the file when missing or unparsable."""
+    """Parse a YAML file; ValueError naming the file when it is missing, larger than
+    MAX_FILE_BYTES, not UTF-8 text, or not YAML this loader accepts (see the module doc)."""
     source = source or str(path)
+    limit = f"the {MAX_FILE_BYTES // 1024} KB limit of a scenario file"
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        with open(Path(path), "rb") as file:
+            size = os.fstat(file.fileno()).st_size
+            if size > MAX_FILE_BYTES:
+                raise ValueError(f"{source}: the file is {_size(size)}, larger than {limit}")
+            data = file.read(MAX_FILE_BYTES + 1)  # a device or a pipe has no size
     except OSError as error:
         raise ValueError(f"{source}: cannot read the file ({error.strerror or error})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ValueError(f"{source}: the file is larger than {limit}")
+    if b"\0" in data:
+        raise ValueError(f"{source}: a binary file, not YAML text (a NUL byte at offset "
+                         f"{data.index(0)})")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ValueError(f"{source}: not UTF-8 text (byte 0x{data[error.start]:02x} at offset "
+                         f"{error.start})") from None
     try:
         return yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as error:
         raise ValueError(f"{source}: invalid YAML: {_one_line(error)}") from None
+    except (ValueError, RecursionError) as error:  # e.g. an int of more than 4300 digits
+        raise ValueError(f"{source}: invalid YAML: {_cut(str(error), 200)}") from None
+
+
+def _cut(text: str, limit: int) -> str:
+    """The first line of ``text``, cut to ``limit`` characters."""
+    lines = text.strip().splitlines()
+    text = lines[0] if lines else ""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _size(size: int) -> str:
+    return f"{size / 2**20:.1f} MB ({size} bytes)" if size >= 2**20 else f"{size} bytes"
 
 
 def _one_line(error: yaml.YAMLError) -> str:
     """'line L, column C: problem' of a parser error (its text spans several lines)."""
     mark = getattr(error, "problem_mark", None)
     problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+    problem = _cut(problem, 200)
     return f"line {mark.line + 1}, column {mark.column + 1}: {problem}" if mark else problem
 
 
@@ -105,11 +200,17 @@ def _convert(tp, value, path: tuple):
                 return _convert(arg, value, path)
             except FieldError as error:
                 errors.append(error)
-        raise errors[0] if len(errors) == 1 else FieldError(path, f"no type of {tp} accepts it")
+        # A list or mapping was meant for the member of that shape (e.g. an explicit list
+        # beside a "auto" Literal): its error is the helpful one.
+        shaped = [error for arg, error in zip((a for a in args if a is not type(None)), errors)
+                  if get_origin(arg) in (list, tuple) and isinstance(value, list)]
+        if len(errors) == 1 or shaped:
+            raise (shaped or errors)[0]
+        raise FieldError(path, f"no type of {tp} accepts it")
     if origin is Literal:
         if value not in get_args(tp) or isinstance(value, bool):
             choices = ", ".join(repr(a) for a in get_args(tp))
-            raise FieldError(path, f"must be one of {choices}, got {value!r}")
+            raise FieldError(path, f"must be one of {choices}, got {short(value)}")
         return value
     if origin in (list, tuple):
         if not isinstance(value, (list, tuple)):
@@ -129,14 +230,20 @@ def _convert(tp, value, path: tuple):
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise FieldError(path, f"must be an integer, got {_type_name(value)} {value!r}")
+            raise FieldError(path, f"must be an integer, got {_type_name(value)} {short(value)}")
+        if not -MAX_INT <= value < MAX_INT:
+            raise FieldError(path, f"must fit in 64 bits, got {short(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise FieldError(path, f"must be a number, got {_type_name(value)} {value!r}")
+            raise FieldError(path, f"must be a number, got {_type_name(value)} {short(value)}")
+        try:
+            value = float(value)
+        except OverflowError:  # an int beyond the float range
+            raise FieldError(path, f"must be finite, got {short(value)}") from None
         if not math.isfinite(value):
             raise FieldError(path, f"must be finite, got {value}")
-        return float(value)
+        return value
     if tp is str:
         if not isinstance(value, str):
             raise FieldError(path, f"must be a string, got {_type_name(value)}")

@@ -9,11 +9,13 @@ outcomes. 2 for bad usage or bad input (one line on stderr, no traceback).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
 import time
 from pathlib import Path
 
-from .choices import CONTROLLERS, MODES, POTENTIALS
+from .choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS
 
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
 
@@ -43,6 +45,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--potentials", choices=POTENTIALS, default=None,
                      help="repulsive potentials of the planner: both (Fig. 7), visibility "
                           "(Fig. 6), none (Fig. 5); default: the scenario's")
+    run.add_argument("--planner", choices=PLANNERS, default=None,
+                     help="auto: the paper's potential field, then the global stage when it "
+                          "fails; potential-field: the paper's method alone; global: the "
+                          "global stage alone; default: the scenario's (planner.method)")
     run.add_argument("--controller", choices=CONTROLLERS, default=None,
                      help="planned (the paper's method) or a classic IBVS baseline; "
                           "default: the scenario's")
@@ -65,8 +71,12 @@ def _add_campaign(commands) -> None:
         "campaign", help="every controller from many random initial poses; write trials.csv, "
         "summary.md, summary.png, campaign.json to --out",
         description="Run every controller from TRIALS random initial poses drawn around the\n"
-        "scenario's initial pose. Exit code 0 when the campaign ran (whatever the trials'\n"
-        "outcomes), 2 for bad input.\n\n" + distribution,
+        "scenario's initial pose. Rows are appended to trials.csv as trials finish;\n"
+        "--resume continues an interrupted campaign. Exit code 0 when the campaign ran\n"
+        "(whatever the trials' outcomes), 2 for bad input (an unwritable --out, --resume\n"
+        "with other parameters), 3 when it could not finish (e.g. no Dask worker left),\n"
+        "130 / 143 when interrupted by SIGINT / SIGTERM (every finished row kept).\n\n"
+        + distribution,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     campaign.add_argument("scenario", nargs="?", default="paper",
                           help="a built-in scenario name or a YAML file (default: paper)")
@@ -97,13 +107,17 @@ def _add_campaign(commands) -> None:
                           help="run on a Dask distributed scheduler (e.g. tcp://host:8786) "
                                "instead of local processes (pip install 'ivs_drake[cluster]')")
     campaign.add_argument("--scheduler-timeout-s", type=float, default=5.0,
-                          help="seconds to wait for the scheduler to answer (default: 5)")
+                          help="seconds to wait for the scheduler to answer, and to go on "
+                               "without any Dask worker before failing (default: 5)")
     campaign.add_argument("--sweep", action="append", default=None, metavar="KIND",
                           help="robustness sweep, repeatable or a comma list: intrinsics, "
                           "dstar, noise, mount (levels: ivs_drake.campaign.sweeps); every "
                           "trial and controller runs at every level")
     campaign.add_argument("--out", type=Path, default=None,
                           help="results folder (default: out/campaign-SCENARIO-MODE-seedSEED)")
+    campaign.add_argument("--resume", action="store_true",
+                          help="continue the campaign in --out (the same parameters): the "
+                               "rows in its trials.csv are not run again")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -139,8 +153,9 @@ def _run(args) -> int:
     except ValueError as error:  # names the file and the field
         raise _UsageError(str(error)) from None
     controller = args.controller or scenario.control.law
-    if controller != "planned" and args.potentials:
-        raise _UsageError(f"--potentials applies to the planned controller, not {controller}")
+    for flag, value in (("--potentials", args.potentials), ("--planner", args.planner)):
+        if controller != "planned" and value:
+            raise _UsageError(f"{flag} applies to the planned controller, not {controller}")
     potentials = (args.potentials or scenario.planner.potentials) if controller == "planned" \
         else None
     if scenario.robot is None:
@@ -164,7 +179,7 @@ def _run(args) -> int:
     print(f"{scenario.name}: {args.mode} mode, controller {controller}"
           + (f", potentials {potentials}" if potentials else ""), file=sys.stderr)
     run = run_drake(scenario, mode=args.mode, controller=controller, potentials=potentials,
-                    meshcat=meshcat, progress=_Progress())
+                    planner=args.planner, meshcat=meshcat, progress=_Progress())
     metrics = run_metrics(run, scenario, mode=args.mode, potentials=potentials,
                           controller=controller)
     write_metrics(metrics, out / "metrics.json")
@@ -212,15 +227,16 @@ def _summary(metrics: dict, out: Path) -> str:
 
 def _campaign(args) -> int:
     from .campaign import (
+        CampaignError,
         PoseRanges,
         campaign_params,
         connect_scheduler,
         run_campaign,
         summarize,
         summarize_sweeps,
-        write_outputs,
     )
     from .campaign.runner import check_controllers
+    from .campaign.store import CampaignFolder, check_writable, read_rows
     from .campaign.sweeps import sweep_levels
     from .scenario import load_scenario
 
@@ -243,35 +259,72 @@ def _campaign(args) -> int:
         raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
                           "placement)")
     out = args.out or Path("out") / f"campaign-{scenario.name}-{args.mode}-seed{args.seed}"
+    runs = args.trials * len(controllers) * (len(levels) if levels else 1)
+    params = campaign_params(scenario, source=args.scenario, trials=args.trials, seed=args.seed,
+                             mode=args.mode, controllers=controllers, ranges=ranges,
+                             workers=None if args.scheduler else args.workers,
+                             scheduler=args.scheduler, levels=levels)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise _UsageError(f"--out {out}: cannot create the folder ({error.strerror})") from None
+        check_writable(out, runs)  # before anything runs (the scheduler too)
+    except ValueError as error:
+        raise _UsageError(f"--out {error}") from None
     client = None
     if args.scheduler:
         try:
             client = connect_scheduler(args.scheduler, args.scheduler_timeout_s)
         except ValueError as error:
             raise _UsageError(str(error)) from None
-    print(f"{scenario.name}: campaign of {args.trials} trials x {len(controllers)} controllers"
-          + (f" x {len(levels)} sweep levels" if levels else "") + ", "
-          f"{args.mode} mode, seed {args.seed}, "
-          + (f"scheduler {args.scheduler}" if client else f"{args.workers or 'all'} workers"),
-          file=sys.stderr)
     try:
-        rows = run_campaign(scenario, trials=args.trials, seed=args.seed, mode=args.mode,
-                            controllers=controllers, ranges=ranges, workers=args.workers,
-                            client=client, progress=_Bar(), levels=levels)
-    except ValueError as error:
-        raise _UsageError(str(error)) from None
+        try:
+            folder = CampaignFolder.open(out, params, resume=args.resume, runs=runs)
+        except ValueError as error:
+            raise _UsageError(f"--out {error}") from None
+        print(f"{scenario.name}: campaign of {args.trials} trials x {len(controllers)} "
+              "controllers" + (f" x {len(levels)} sweep levels" if levels else "") + ", "
+              f"{args.mode} mode, seed {args.seed}, "
+              + (f"scheduler {args.scheduler}" if client else f"{args.workers or 'all'} workers")
+              + (f"; resumed: {folder.resumed} of {runs} runs already done" if args.resume
+                 else ""), file=sys.stderr)
+        bar = _Bar()
+
+        def stopped(why: str) -> str:
+            folder.close()
+            bar.end()
+            kept = len(read_rows(folder.csv_path))
+            return (f"{why}; {kept} of {runs} runs kept in {folder.csv_path} (--resume "
+                    "continues the campaign)")
+
+        try:
+            with _signals_interrupt():
+                run_campaign(scenario, trials=args.trials, seed=args.seed, mode=args.mode,
+                             controllers=controllers, ranges=ranges, workers=args.workers,
+                             client=client, progress=bar, levels=levels,
+                             skip=folder.finished_keys(), on_row=folder.append,
+                             no_worker_timeout_s=args.scheduler_timeout_s)
+        except _Interrupted as interrupt:
+            print(f"ivs-drake: {stopped(f'interrupted by {interrupt.name}')}", file=sys.stderr)
+            return 128 + interrupt.signum
+        except KeyboardInterrupt:
+            print(f"ivs-drake: {stopped('interrupted')}", file=sys.stderr)
+            return 128 + signal.SIGINT
+        except CampaignError as error:
+            print(f"ivs-drake: error: {stopped(str(error))}", file=sys.stderr)
+            return EXIT_FAILED
+        except OSError as error:  # e.g. the disk filled up while appending a row
+            why = f"cannot write {error.filename or folder.csv_path} ({error.strerror})"
+            try:
+                message = stopped(why)
+            except OSError:
+                message = why
+            print(f"ivs-drake: error: {message}", file=sys.stderr)
+            return EXIT_FAILED
+        except ValueError as error:
+            raise _UsageError(str(error)) from None
     finally:
         if client is not None:
             client.close()
-    params = campaign_params(scenario, source=args.scenario, trials=args.trials, seed=args.seed,
-                             mode=args.mode, controllers=controllers, ranges=ranges,
-                             workers=None if client else args.workers, scheduler=args.scheduler,
-                             levels=levels)
-    write_outputs(rows, params, out)
+    folder.finish()
+    rows = folder.rows
     for controller, stats in summarize(rows).items():
         print(f"{controller}: {stats['successes']}/{stats['trials']} succeeded")
     for sweep, by_level in summarize_sweeps(rows).items():
@@ -282,13 +335,52 @@ def _campaign(args) -> int:
     return EXIT_OK
 
 
+class _Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM, raised in the main thread by :func:`_signals_interrupt`."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum, self.name = int(signum), signal.Signals(signum).name
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGINT and SIGTERM raise _Interrupted, once: both are then ignored while the campaign
+    stops its workers and closes its files. A signal this process was started ignoring
+    (e.g. SIGINT in a background job) stays ignored."""
+    previous = {}
+
+    def handler(signum, _frame):
+        for number in previous:
+            signal.signal(number, signal.SIG_IGN)
+        raise _Interrupted(signum)
+
+    for number in (signal.SIGINT, signal.SIGTERM):
+        current = signal.getsignal(number)
+        if current is not signal.SIG_IGN:
+            previous[number] = current
+            signal.signal(number, handler)
+    try:
+        yield
+    finally:
+        for number, current in previous.items():
+            signal.signal(number, current)
+
+
 class _Bar:
     """A plain-text progress bar on stderr: "\\r[#####.....] 12/40 runs"."""
 
     def __init__(self, width: int = 30):
-        self.width = width
+        self.width, self.mid_line = width, False
 
     def __call__(self, done: int, total: int) -> None:
         filled = self.width * done // max(total, 1)
+        self.mid_line = done != total
         print(f"\r[{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} runs",
-              end="\n" if done == total else "", file=sys.stderr, flush=True)
+              end="" if self.mid_line else "\n", file=sys.stderr, flush=True)
+
+    def end(self) -> None:
+        """End the bar's line (before a message) when it is not ended."""
+        if self.mid_line:
+            print(file=sys.stderr, flush=True)
+            self.mid_line = False

@@ -27,7 +27,7 @@ from .true_camera import TrueCamera
 
 def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
     """X_TC_k (N, 4, 4) of the planned configurations Y (N, 6) with the distance d*
-    (METHOD.md sec. 5, joint space): X_TC_k = X_TD X_DC_k, p_DC_k = d* t_k."""
+    (docs/method.md sec. 5, joint space): X_TC_k = X_TD X_DC_k, p_DC_k = d* t_k."""
     X = np.empty((len(Y), 4, 4))
     for k, Y_k in enumerate(np.asarray(Y)):
         X[k] = X_TD @ make_pose(rotation_from_thetau(Y_k[3:]), d_star_m * Y_k[:3])

@@ -2,7 +2,7 @@
 
 A :class:`Scenario` is a tree of frozen dataclasses: the target (parts = planes with
 their marks and the plate carrying them), the camera, the desired and initial camera
-poses, the planner's and the controller's parameters (METHOD.md sec. 5-9). Units are in
+poses, the planner's and the controller's parameters (docs/method.md sec. 5-9). Units are in
 the field names (``_m``, ``_rad``, ``_px``, ``_s``, ``_per_s``). Frames: T is the target
 frame, D the desired camera frame, C the current camera frame (+z optical axis).
 
@@ -29,7 +29,7 @@ from typing import Literal
 import numpy as np
 import yaml
 
-from ._typed_yaml import FieldError, from_data, read_yaml, to_data
+from ._typed_yaml import FieldError, from_data, read_yaml, short, to_data
 from .core.camera import Intrinsics, border_margin, project
 from .planner_config import GlobalStageConfig, PathConstraintConfig
 from .scenario_types import (  # noqa: F401 (re-exported: the scenario's data types)
@@ -43,10 +43,17 @@ from .scenario_types import (  # noqa: F401 (re-exported: the scenario's data ty
     _positive,
 )
 
+MAX_TIMEOUT_S = 3600.0  # control.timeout_s
+MAX_CONVERGED_FRACTION = 0.05  # control.converged_error_px, of the smaller image side
+MAX_NOISE_PX = 10.0  # noise_px
+FOCAL_SCALE_RANGE = (0.5, 2.0)  # truth.focal_scale
+D_STAR_FACTOR = 10.0  # d_star_estimate_m within this factor of the true d*
+
 
 @dataclass(frozen=True)
 class StallTest:
-    """A stall: net displacement of Y below fraction * window_steps * eps over the window."""
+    """A stall: net displacement of Y below fraction times the path length over the last
+    window_steps steps (fraction * window_steps * eps with a constant step)."""
 
     window_steps: int = 20
     fraction: float = 0.2
@@ -114,7 +121,11 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class ControlConfig:
-    """IBVS control (METHOD sec. 7): gain, convergence test (RMS error held), timeout.
+    """IBVS control (docs/method.md sec. 7): gain, convergence test (RMS error held), timeout.
+
+    converged_error_px: at most MAX_CONVERGED_FRACTION (5 %) of the smaller image side
+    (checked by :class:`Scenario`); converged_hold_s < timeout_s (the run could never
+    converge); timeout_s <= MAX_TIMEOUT_S (an hour: a stalled run ends).
 
     law: "planned" tracks the planned trajectory (sec. 5); "ibvs-current", "ibvs-desired",
     "ibvs-mean" are classic IBVS to s* with L at the current features, the desired ones or
@@ -136,6 +147,11 @@ class ControlConfig:
             raise FieldError("divergence_factor", f"must be > 1, got {self.divergence_factor}")
         if self.converged_hold_s < 0:
             raise FieldError("converged_hold_s", f"must be >= 0, got {self.converged_hold_s}")
+        if self.timeout_s > MAX_TIMEOUT_S:
+            raise FieldError("timeout_s", f"must be <= {MAX_TIMEOUT_S:g} s, got {self.timeout_s}")
+        if self.converged_hold_s >= self.timeout_s:
+            raise FieldError("converged_hold_s", f"must be < timeout_s ({self.timeout_s} s), "
+                             f"got {self.converged_hold_s}")
 
 
 @dataclass(frozen=True)
@@ -153,6 +169,7 @@ class RobotConfig:
     controlled robot: joint velocities integrated exactly) or "dynamic" (a discrete
     MultibodyPlant of plant_time_step_s, gravity off, each joint's actuator a PD
     controller of the given gains tracking the integrated command [q_d; qdot_d]).
+    Bounds: damping, sigma_threshold <= 1; ik_max_iters <= 10000; plant_time_step_s <= 0.1 s.
     """
 
     X_WBase: Pose
@@ -177,6 +194,10 @@ class RobotConfig:
         if self.joint_limit_margin_rad < 0:
             raise FieldError("joint_limit_margin_rad",
                              f"must be >= 0, got {self.joint_limit_margin_rad}")
+        for name, high in (("damping", 1.0), ("sigma_threshold", 1.0), ("ik_max_iters", 10000),
+                           ("plant_time_step_s", 0.1)):
+            if getattr(self, name) > high:
+                raise FieldError(name, f"must be <= {high:g}, got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -208,7 +229,9 @@ class TruthConfig:
     point cx, cy plus principal_point_offset_px (px); pose X_CC' of the true camera frame
     C' in the nominal frame C: translation mount_offset_m (metres, in C) and rotation
     theta*u mount_thetau_rad (radians, |theta| <= pi). A mount error is the paper's
-    hand-eye calibration error. The default is no error.
+    hand-eye calibration error. The default is no error. Bounds: focal_scale within
+    FOCAL_SCALE_RANGE (0.5 to 2), |mount_offset_m| <= 1 m, the principal point offset
+    within half the image (checked by :class:`Scenario`).
     """
 
     focal_scale: float = 1.0
@@ -217,15 +240,20 @@ class TruthConfig:
     mount_thetau_rad: Vec3 = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
+        low, high = FOCAL_SCALE_RANGE
         if not (isinstance(self.focal_scale, (int, float)) and math.isfinite(self.focal_scale)
-                and self.focal_scale > 0):
-            raise FieldError("focal_scale", f"must be finite and > 0, got {self.focal_scale}")
+                and low <= self.focal_scale <= high):
+            raise FieldError("focal_scale", f"must be in [{low:g}, {high:g}], got "
+                             f"{short(self.focal_scale)}")
         for name, size in (("principal_point_offset_px", 2), ("mount_offset_m", 3),
                            ("mount_thetau_rad", 3)):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (size,) or not np.all(np.isfinite(value)):
                 raise FieldError(name, f"must be {size} finite numbers, got "
-                                 f"{getattr(self, name)!r}")
+                                 f"{short(getattr(self, name))}")
+        if math.hypot(*self.mount_offset_m) > 1.0:
+            raise FieldError("mount_offset_m", "|mount_offset_m| must be <= 1 m, got "
+                             f"{math.hypot(*self.mount_offset_m):.4g} m")
         if np.linalg.norm(self.mount_thetau_rad) > np.pi + 1e-9:
             raise FieldError("mount_thetau_rad", "theta = |mount_thetau_rad| must be <= pi")
 
@@ -235,7 +263,10 @@ class Scenario:
     """Everything a run needs. d_star_estimate_m is the rough d* given to the method.
     ``robot`` (the arm's placement) is needed by the Drake diagram only. ``truth``: how
     the real camera differs from ``camera`` and the nominal frame (default: not at all);
-    the desired and initial poses are validated with the model camera."""
+    the desired and initial poses are validated with the model camera.
+
+    Bounds: 0 <= noise_seed < 2**63; noise_px <= MAX_NOISE_PX (10 px); d_star_estimate_m
+    within a factor D_STAR_FACTOR (10) of the true d* (from the geometry)."""
 
     name: str
     target: Target
@@ -253,8 +284,22 @@ class Scenario:
 
     def __post_init__(self):
         _positive(self, "d_star_estimate_m")
-        if self.noise_px < 0:
-            raise FieldError("noise_px", f"must be >= 0, got {self.noise_px}")
+        if not 0 <= self.noise_px <= MAX_NOISE_PX:
+            raise FieldError("noise_px", f"must be in [0, {MAX_NOISE_PX:g}] px, got "
+                             f"{self.noise_px}")
+        if self.noise_seed < 0:
+            raise FieldError("noise_seed", f"must be >= 0, got {self.noise_seed}")
+        side = min(self.camera.width_px, self.camera.height_px)
+        if self.control.converged_error_px > MAX_CONVERGED_FRACTION * side:
+            raise FieldError(("control", "converged_error_px"), "must be <= "
+                             f"{MAX_CONVERGED_FRACTION * side:g} px ({MAX_CONVERGED_FRACTION:.0%} "
+                             f"of the image's {side} px), got {self.control.converged_error_px}")
+        for k, (offset, size) in enumerate(zip(self.truth.principal_point_offset_px,
+                                               (self.camera.width_px, self.camera.height_px),
+                                               strict=True)):
+            if abs(offset) > size / 2:
+                raise FieldError(("truth", "principal_point_offset_px", k),
+                                 f"must be within half the image ({size / 2:g} px), got {offset}")
         cam, half = self.camera, min(self.camera.width_px, self.camera.height_px) / 2
         if self.planner.alpha_px >= half:
             raise FieldError(("planner", "alpha_px"), f"must be < half the image ({half} px)")
@@ -265,7 +310,7 @@ class Scenario:
             if mark_id not in ids:
                 raise FieldError(where, f"unknown mark id {mark_id}")
             if part not in parts:
-                raise FieldError(where, f"unknown part {part!r}")
+                raise FieldError(where, f"unknown part {short(part)}")
             if self.mark_part_index()[ids.index(mark_id)] == parts.index(part):
                 raise FieldError(where, f"mark {mark_id} belongs to part {part!r}")
         for field, X_TC in (("X_TD", self.X_TD()), ("X_TC_initial", self.X_TC_initial())):
@@ -280,6 +325,10 @@ class Scenario:
             for part in self.target.parts:
                 if part.normal() @ (X_TC[:3, 3] - part.plate_vertices().mean(axis=0)) <= 0:
                     raise FieldError(("poses", field), f"the camera sees the back of {part.name}")
+        d_star = self.d_star_m()
+        if not d_star / D_STAR_FACTOR <= self.d_star_estimate_m <= d_star * D_STAR_FACTOR:
+            raise FieldError("d_star_estimate_m", f"must be within a factor {D_STAR_FACTOR:g} of "
+                             f"the true d* ({d_star:.4g} m), got {self.d_star_estimate_m}")
 
     # --- marks and parts (marks are indexed 0.. in increasing id order) ---
     def _marks(self) -> list[tuple[int, int, Vec3]]:
@@ -346,7 +395,7 @@ class Scenario:
         return self.poses.X_TC_initial.X()
 
     def X_DC_initial(self) -> np.ndarray:
-        """Initial camera pose in D (4, 4): R_DC, p_DC of METHOD sec. 4."""
+        """Initial camera pose in D (4, 4): R_DC, p_DC of docs/method.md sec. 4."""
         return np.linalg.inv(self.X_TD()) @ self.X_TC_initial()
 
     def project_marks(self, X_TC) -> np.ndarray:

@@ -10,11 +10,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._typed_yaml import FieldError
+from ._typed_yaml import FieldError, short
 from .core.camera import Intrinsics
 from .core.rotation import rotation_from_thetau, thetau_from_rotation
 
 Vec3 = tuple[float, float, float]
+
+MAX_IMAGE_PX = 4096  # largest image width and height (a 4K sensor; a rendered frame's buffers)
+PERIOD_RANGE_S = (1e-3, 1.0)  # video period: 1 kHz to 1 Hz
+COLLINEAR_TOL = 5e-3  # reference marks within this fraction of their extent of a line: collinear
 
 
 def _positive(obj, *names: str) -> None:
@@ -72,7 +76,7 @@ class Part:
 
 @dataclass(frozen=True)
 class Target:
-    """The object: its parts, the reference plane (METHOD sec. 4) and the mark radius.
+    """The object: its parts, the reference plane (docs/method.md sec. 4) and the mark radius.
 
     Every mark and plate vertex lies within ``coplanarity_tol_m`` of its part's plane
     (through the plate's centroid, normal ``normal_T``); every mark's disk lies inside
@@ -89,11 +93,11 @@ class Target:
         names = [part.name for part in self.parts]
         for i, name in enumerate(names):
             if name in names[:i]:
-                raise FieldError(("parts", i, "name"), f"duplicate part name {name!r}")
+                raise FieldError(("parts", i, "name"), f"duplicate part name {short(name)}")
         if self.reference_part not in names:
             raise FieldError(
-                "reference_part", f"unknown part {self.reference_part!r}; parts: {names}"
-            )
+                "reference_part", f"unknown part {short(self.reference_part)}; parts: "
+                f"{short(names)}")
         seen = set()
         for i, part in enumerate(self.parts):
             for j, mark in enumerate(part.marks):
@@ -107,6 +111,30 @@ class Target:
         n_ref = len(self.parts[names.index(self.reference_part)].marks)
         if n_ref < 3 or (n_ref == 3 and len(seen) < 8):
             raise FieldError("reference_part", "needs >= 4 marks, or 3 and >= 5 others (sec. 3.1)")
+        self._check_reference_marks(names.index(self.reference_part))
+
+    def _check_reference_marks(self, i: int) -> None:
+        """The homography needs 4 reference marks with no 3 on a line (3 not on a line, with
+        the linearized algorithm): refuse a line through all but at most one of them, within
+        COLLINEAR_TOL of their extent (the triangle's longest side for 3 marks)."""
+        part = self.parts[i]
+        n, marks = part.normal(), np.array([m.p_TM_m for m in part.marks], dtype=float)
+        q = (marks - marks.mean(axis=0)) @ _plane_basis(n).T
+        extent = np.linalg.norm(np.ptp(q, axis=0))
+        if len(q) == 3:
+            extent = max(np.linalg.norm(q[a] - q[b]) for a, b in ((0, 1), (0, 2), (1, 2)))
+        for a, b in ((0, 1), (0, 2), (1, 2)):
+            e = q[b] - q[a]
+            length = np.linalg.norm(e)
+            if length == 0:
+                continue
+            off = np.abs(e[0] * (q[:, 1] - q[a, 1]) - e[1] * (q[:, 0] - q[a, 0])) / length
+            on_line = np.flatnonzero(off <= COLLINEAR_TOL * extent)
+            if len(on_line) >= max(len(q) - 1, 3):
+                ids = [part.marks[j].id for j in on_line]
+                raise FieldError(("parts", i, "marks"), f"marks {short(ids)} of the reference "
+                                 f"plane {part.name} lie on a line: the homography needs 4 "
+                                 "of its marks with no 3 on a line (sec. 3.1)")
 
     def _check_part(self, i: int, part: Part) -> None:
         n, V = part.normal(), part.plate_vertices()
@@ -146,7 +174,11 @@ class Target:
 
 @dataclass(frozen=True)
 class CameraConfig:
-    """Pinhole intrinsics of the vision model (core.camera convention) and video period."""
+    """Pinhole intrinsics of the vision model (core.camera convention) and video period.
+
+    width_px, height_px: at most MAX_IMAGE_PX (4096) each; period_s: within PERIOD_RANGE_S
+    (1 ms to 1 s).
+    """
 
     fx_px: float
     fy_px: float
@@ -159,6 +191,12 @@ class CameraConfig:
 
     def __post_init__(self):
         _positive(self, "fx_px", "fy_px", "width_px", "height_px", "period_s")
+        for name in ("width_px", "height_px"):
+            if getattr(self, name) > MAX_IMAGE_PX:
+                raise FieldError(name, f"must be <= {MAX_IMAGE_PX} px, got {getattr(self, name)}")
+        low, high = PERIOD_RANGE_S
+        if not low <= self.period_s <= high:
+            raise FieldError("period_s", f"must be in [{low:g}, {high:g}] s, got {self.period_s}")
 
     def intrinsics(self) -> Intrinsics:
         return Intrinsics(self.fx_px, self.fy_px, self.cx_px, self.cy_px,

@@ -2,7 +2,7 @@
 
 Everything is built from 3D points and poses, never from the code under test: the desired
 camera frame D is the reference, the current camera C has pose X_DC = (R_DC, p_DC), the
-reference plane is n*^T X_D = d*, and the marks plane_idx lie on it (METHOD.md sec. 4).
+reference plane is n*^T X_D = d*, and the marks plane_idx lie on it (docs/method.md sec. 4).
 """
 
 from __future__ import annotations
@@ -138,7 +138,7 @@ def random_scene(rng, K=K_SQUARE, n_plane=4, n_off=7, margin_px=30.0) -> Scene:
 
 
 def paper_scene() -> Scene:
-    """The 11-mark case of PAPER_CASE.md (metres), marks 1-4 (indices 0-3) on P1.
+    """The 11-mark case of the prototype case (docs/method.md sec. 8) (metres), marks 1-4 (indices 0-3) on P1.
 
     The table rounds the marks to 0.1 mm; marks 1-4 are snapped onto the stated plane
     (they move by < 0.04 mm) so that they are exactly coplanar.

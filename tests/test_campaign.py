@@ -31,7 +31,7 @@ SEED, TRIALS, CONTROLLERS = 0, 3, ["planned", "ibvs-desired"]
 
 @pytest.fixture(scope="module")
 def scenario():
-    # eps 0.04: the same plan outcomes 3-4x faster (METHOD.md sec. 9.8)
+    # eps 0.04: the same plan outcomes 3-4x faster (docs/method.md sec. 9.8)
     return with_overrides(load_scenario("paper"), **{"planner.eps": 0.04})
 
 

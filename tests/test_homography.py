@@ -49,7 +49,7 @@ def test_paper_case():
 
 
 def test_sign_gives_positive_depth_ratios_on_the_plane():
-    """(H m*_j)_3 = Z_j / Z*_j > 0 on the plane marks (METHOD.md sec. 9.1)."""
+    """(H m*_j)_3 = Z_j / Z*_j > 0 on the plane marks (docs/method.md sec. 9.1)."""
     scene = paper_scene()
     plane = scene.plane_idx
     G = estimate_homography(scene.uv_star, scene.uv, scene.K, plane)

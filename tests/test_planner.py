@@ -67,7 +67,7 @@ def test_plan_diagnostics_are_consistent(paper, plans):
     np.testing.assert_allclose(plan.s[0], paper.initial_image(), atol=1e-6)
     np.testing.assert_allclose(plan.s[-1], paper.desired_image(), atol=1e-6)
     steps = np.linalg.norm(np.diff(plan.Y, axis=0), axis=1)
-    assert steps.max() <= paper.planner.eps + 1e-12
+    assert steps.max() <= paper.planner.max_step_growth * paper.planner.eps + 1e-12
 
 
 def _plan(scenario, potentials="both", method="potential-field"):
@@ -107,8 +107,9 @@ def test_start_with_a_mark_hidden(paper):
 
 
 def test_stall_is_reported_as_local_minimum(paper):
-    # A stall test that every window fails (net displacement < 1.0 * window * eps unless the
-    # path is exactly straight): the escapes are tried, then the plan ends local_minimum.
+    # A stall test that every window fails (net displacement < 1.0 * the path length over
+    # the window unless the path is exactly straight): the escapes are tried, then the plan
+    # ends local_minimum.
     plan = _plan(with_overrides(paper, **{"planner.stall.fraction": 1.0}))
     assert plan.status == "local_minimum" and "stalled" in plan.message
     assert plan.escapes == paper.planner.escape.max_attempts

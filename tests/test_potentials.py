@@ -14,7 +14,7 @@ from ivs_drake.core.potentials import (
 )
 
 W, H = 640.0, 480.0
-# PAPER_CASE.md: the 11 marks in the desired camera frame D (mm), P1 = marks 1-4.
+# the prototype case (docs/method.md sec. 8): the 11 marks in the desired camera frame D (mm), P1 = marks 1-4.
 P_DM = np.array([
     (-78.9, -48.2, 484.1), (18.9, -51.1, 504.7), (18.9, 28.2, 515.9), (-78.9, 31.1, 495.3),
     (-199.4, -134.3, 689.5), (184.8, 124.3, 594.1), (72.8, 5.0, 626.6), (-189.5, 129.3, 659.6),
@@ -126,7 +126,7 @@ def test_occlusion_distances_match_hull_distance():
 
 
 def test_paper_case_desired_image_is_safe():
-    """METHOD.md sec. 9.4: the desired image must lie in both safe sets (V = 0 there)."""
+    """docs/method.md sec. 9.4: the desired image must lie in both safe sets (V = 0 there)."""
     uv_star = project(P_DM, K)
     V_fs, grad_fs = visibility_potential(uv_star, W, H, 40.0)
     V_os, grad_os, delta = occlusion_potential(uv_star, PAIRS, PARTS, 37.0, 20.0)

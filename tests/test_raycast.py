@@ -7,7 +7,7 @@ from ivs_drake.core.camera import project
 from ivs_drake.core.polygon import signed_distance_to_hull
 from ivs_drake.core.raycast import Plate, hidden_marks, plate_around_points
 
-# PAPER_CASE.md, in the desired camera frame D, metres.
+# the prototype case (docs/method.md sec. 8), in the desired camera frame D, metres.
 P_DM = 1e-3 * np.array([
     (-78.9, -48.2, 484.1), (18.9, -51.1, 504.7), (18.9, 28.2, 515.9), (-78.9, 31.1, 495.3),
     (-199.4, -134.3, 689.5), (184.8, 124.3, 594.1), (72.8, 5.0, 626.6), (-189.5, 129.3, 659.6),

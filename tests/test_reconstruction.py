@@ -1,4 +1,4 @@
-"""reconstruct against the true pose, plane and depths of synthetic scenes (METHOD.md sec. 4)."""
+"""reconstruct against the true pose, plane and depths of synthetic scenes (docs/method.md sec. 4)."""
 
 import dataclasses
 
@@ -84,7 +84,7 @@ def test_pure_rotation():
 
 
 def test_noisy_marks_with_and_without_refinement():
-    """0.5 px noise on 11 marks (4 on the plane): the figures of METHOD.md sec. 9.2."""
+    """0.5 px noise on 11 marks (4 on the plane): the figures of docs/method.md sec. 9.2."""
     rng = np.random.default_rng(12)
     figures = {False: ([], []), True: ([], [])}
     failures = {False: 0, True: 0}

@@ -43,8 +43,10 @@ def classic(scenario):
 
 @pytest.fixture(scope="module")
 def refused(scenario):
-    # the desired image's margin (52 px) is inside the visibility margin: the plan refuses
-    harsh = with_overrides(scenario, **{"planner.alpha_px": 150.0})
+    # the global stage alone, with a budget of one iteration: no path, the plan is refused
+    harsh = with_overrides(scenario, **{"planner.method": "global",
+                                        "planner.global_stage.max_iterations": 1,
+                                        "planner.global_stage.restarts": 0})
     return harsh, run_ideal(harsh, "planned", "both")
 
 
@@ -108,7 +110,9 @@ def test_refused_run_gives_a_complete_dict(refused, fig7, scenario, tmp_path):
         assert m["run"][key] is None
     path = write_metrics(m, tmp_path / "metrics.json")
     assert json.loads(path.read_text()) == json.loads(_json_round_trip(m))
-    assert save_figures(run, harsh, tmp_path / "figs") == []  # one configuration, no frame
+    assert m["plan"]["stage"] == "global" and m["plan"]["global"]["iterations"] == 1
+    assert "no safe path" in m["plan"]["message"]
+    assert save_figures(run, harsh, tmp_path / "figs") == []  # no configuration, no frame
 
 
 def _check_png(path):

@@ -1,6 +1,6 @@
 """Tests of ivs_drake.scenario: loading, round trip, validation, and the paper geometry.
 
-Ground truth for the paper scenario is PAPER_CASE.md's table (millimetres, desired frame D)
+Ground truth for the paper scenario is the prototype case's table (docs/method.md sec. 8) (millimetres, desired frame D)
 with the design values of paper.yaml (P3 turned, new initial pose), projected here with an
 independent pinhole model and scipy's rotation.
 """
@@ -9,6 +9,8 @@ import copy
 import dataclasses
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +26,7 @@ from ivs_drake.scenario import (
     with_overrides,
 )
 
-# PAPER_CASE.md, desired camera frame D, millimetres (rounded to 0.1 mm); marks 9-11 of P3 as
+# the prototype case (docs/method.md sec. 8), desired camera frame D, millimetres (rounded to 0.1 mm); marks 9-11 of P3 as
 # turned in paper.yaml (about their centroid).
 MARKS_D_MM = np.array([
     (-78.9, -48.2, 484.1), (18.9, -51.1, 504.7), (18.9, 28.2, 515.9), (-78.9, 31.1, 495.3),
@@ -158,7 +160,32 @@ BAD = [
     ("camera.fx_px", 0, r"camera\.fx_px: must be > 0"),
     ("camera.fy_px", float("nan"), r"camera\.fy_px: must be finite"),
     ("d_star_estimate_m", 0, r"d_star_estimate_m: must be > 0"),
-    ("noise_px", -1, r"noise_px: must be >= 0"),
+    ("noise_px", -1, r"noise_px: must be in \[0, 10\] px, got -1"),
+    # values that passed validation and then crashed or hung a run (issue 10, item 15)
+    ("noise_seed", -1, r"noise_seed: must be >= 0, got -1"),
+    ("noise_seed", 2**64, r"noise_seed: must fit in 64 bits"),
+    ("noise_px", 1e300, r"noise_px: must be in \[0, 10\] px"),
+    ("camera.width_px", 10**6, r"camera\.width_px: must be <= 4096 px, got 1000000"),
+    ("camera.height_px", 10**6, r"camera\.height_px: must be <= 4096 px"),
+    ("camera.period_s", 1e6, r"camera\.period_s: must be in \[0\.001, 1\] s"),
+    ("camera.period_s", 1e-12, r"camera\.period_s: must be in \[0\.001, 1\] s"),
+    ("truth.focal_scale", 1e300, r"truth\.focal_scale: must be in \[0\.5, 2\], got 1e\+300"),
+    ("truth.focal_scale", 1e-300, r"truth\.focal_scale: must be in \[0\.5, 2\]"),
+    ("truth.principal_point_offset_px", [1e300, 0.0],
+     r"truth\.principal_point_offset_px\[0\]: must be within half the image \(320 px\)"),
+    ("truth.mount_offset_m", [1e300, 0.0, 0.0], r"truth\.mount_offset_m: .* must be <= 1 m"),
+    ("control.converged_error_px", 1e9,
+     r"control\.converged_error_px: must be <= 24 px \(5% of the image's 480 px\)"),
+    ("control.timeout_s", 1e300, r"control\.timeout_s: must be <= 3600 s"),
+    ("control.converged_hold_s", 1e300, r"control\.converged_hold_s: must be < timeout_s"),
+    ("d_star_estimate_m", 1e300,
+     r"d_star_estimate_m: must be within a factor 10 of the true d\* \(0\.4919 m\)"),
+    ("d_star_estimate_m", 1e-300, r"d_star_estimate_m: must be within a factor 10"),
+    ("robot.damping", 1e300, r"robot\.damping: must be <= 1"),
+    ("robot.ik_max_iters", 10**12, r"robot\.ik_max_iters: must be <= 10000"),
+    ("planner.gamma", 10**400, r"planner\.gamma: must be finite"),
+    ("planner.gamma", "x" * 100000, r"planner\.gamma: must be a number, got str 'x+\.\.\.x+'$"),
+    ("target.reference_part", "P" * 100000, r"target\.reference_part: unknown part 'P+\.\.\.P+'"),
     ("target.mark_radius_m", 0, r"target\.mark_radius_m: must be > 0"),
     ("target.reference_part", "P9", r"target\.reference_part: unknown part"),
     ("target.parts.0.marks.2.p_TM_m", [0.0489, 0.0382, 0.0208649],
@@ -222,6 +249,131 @@ def test_exponent_floats_without_dot(paper, tmp_path):
     path = tmp_path / "exp.yaml"
     path.write_text(text)
     assert load_scenario(path).planner.gamma == 3000.0
+
+
+def _on_plate_plane(part, x, y):
+    """A point (x, y, z) of the plane of `part` (its plate's centroid, its normal)."""
+    n, c = part.normal(), part.plate_vertices().mean(axis=0)
+    return [x, y, float(c[2] - (n[0] * (x - c[0]) + n[1] * (y - c[1])) / n[2])]
+
+
+@pytest.mark.parametrize("xy, on_line", [
+    ([(-0.045, 0.0), (-0.015, 0.0), (0.015, 0.0), (0.045, 0.0)], "1, 2, 3, 4"),  # all four
+    ([(-0.045, -0.04), (0.0, 0.0), (0.045, 0.04), (-0.045, 0.04)], "1, 2, 3"),  # three of four
+])
+def test_collinear_reference_marks_are_refused(paper, tmp_path, xy, on_line):
+    """Accepted before, then every plan ended reconstruction_failed (a degenerate DLT)."""
+    data = paper.to_dict()
+    for mark, (x, y) in zip(data["target"]["parts"][0]["marks"], xy, strict=True):
+        mark["p_TM_m"] = _on_plate_plane(paper.target.parts[0], x, y)
+    path = tmp_path / "line.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match=rf"line\.yaml: target\.parts\[0\]\.marks: marks "
+                       rf"\[{on_line}\] of the reference plane P1 lie on a line"):
+        load_scenario(path)
+    xy[1] = (xy[1][0], xy[1][1] + 0.01)  # 1 cm off the line: accepted
+    data["target"]["parts"][0]["marks"][1]["p_TM_m"] = _on_plate_plane(
+        paper.target.parts[0], *xy[1])
+    path.write_text(yaml.safe_dump(data))
+    if on_line == "1, 2, 3":
+        load_scenario(path)
+
+
+def _refused(path, pattern, seconds=2.0):
+    """load_scenario(path) raises a ValueError matching pattern, quickly, in one short line."""
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=pattern) as caught:
+        load_scenario(path)
+    assert time.perf_counter() - start < seconds
+    message = str(caught.value)
+    assert "\n" not in message and len(message.replace(str(path), "")) < 300, message
+    assert path.name in message
+    return message
+
+
+def test_file_too_large_is_refused_fast(tmp_path):
+    path = tmp_path / "big.yaml"
+    with open(path, "wb") as file:
+        file.truncate(50 * 2**20)  # 50 MB (of NUL bytes: never read)
+    _refused(path, r"big\.yaml: the file is 50\.0 MB \(52428800 bytes\), larger than the 256 "
+             r"KB limit", seconds=0.5)
+    path.write_text("description: |\n" + "  x\n" * 100_000)  # 400 KB of valid YAML
+    _refused(path, r"larger than the 256 KB limit", seconds=0.5)
+
+
+def test_billion_laughs_is_refused_at_its_first_anchor(tmp_path):
+    lines = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    lines += [f"{b}: &{b} [{', '.join([f'*{a}'] * 9)}]" for a, b in zip("abcdefgh", "bcdefghi")]
+    path = tmp_path / "laughs.yaml"
+    path.write_text("\n".join(lines) + "\nname: *i\n")
+    _refused(path, r"laughs\.yaml: invalid YAML: line 1, column 4: YAML anchors \(&name\) are "
+             "not supported")
+    path.write_text("name: *x\n")
+    _refused(path, r"line 1, column 7: YAML aliases \(\*name\) are not supported")
+    path.write_text("camera: {<<: {fx_px: 1}}\n")
+    _refused(path, r"YAML merge keys \(<<\) are not supported")
+
+
+@pytest.mark.parametrize("text", [
+    "name: " + "[" * 20000 + "]" * 20000,
+    "name: " + "{a: " * 20000 + "1" + "}" * 20000,
+    "".join(" " * i + "a:\n" for i in range(200)),
+])
+def test_deep_nesting_is_a_value_error_not_a_recursion_error(tmp_path, text):
+    path = tmp_path / "deep.yaml"
+    path.write_text(text + "\n")
+    _refused(path, r"deep\.yaml: invalid YAML: line \d+, column \d+: nested deeper than 32 "
+             "levels")
+
+
+def test_duplicate_keys_are_refused_with_the_key_and_the_file(paper, tmp_path):
+    path = tmp_path / "dup.yaml"
+    path.write_text(paper.to_yaml().replace("  gamma: 10000.0\n",
+                                            "  gamma: 10000.0\n  gamma: 5.0\n"))
+    _refused(path, r"dup\.yaml: invalid YAML: line \d+, column 3: duplicate key 'gamma'")
+    path.write_text("name: a\nname: b\n")
+    _refused(path, r"line 2, column 1: duplicate key 'name'")
+
+
+@pytest.mark.parametrize("content, pattern", [
+    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", r"a binary file, not YAML text \(a NUL byte at offset 8\)"),
+    (b"name: caf\xe9\n", r"not UTF-8 text \(byte 0xe9 at offset 9\)"),
+    (b"name: a\x07\n", r"invalid YAML: .*special characters are not allowed"),
+    (b"noise_seed: " + b"9" * 5000 + b"\n", r"invalid YAML: Exceeds the limit \(4300 digits\)"),
+    (b"name: !!python/object:os.system ls\n", r"could not determine a constructor for the tag"),
+    (b"? [1, 2]\n: 3\n", r"found unhashable key"),
+    (b"a: 1\n---\nb: 2\n", r"but found another document"),
+    (b"", r"empty\.yaml: must be a mapping of Scenario fields, got null"),
+])
+def test_binary_and_odd_files_are_named(tmp_path, content, pattern):
+    path = tmp_path / "empty.yaml"
+    path.write_bytes(content)
+    _refused(path, pattern)
+
+
+def test_messages_quote_values_cut_short(paper, tmp_path):
+    data = paper.to_dict()
+    data["camera"]["fx_px"] = list(range(10000))
+    path = tmp_path / "long.yaml"
+    path.write_text(yaml.safe_dump(data))
+    _refused(path, r"camera\.fx_px: must be a number, got list \[0, 1, 2, 3, 4, 5, \.\.\.\]$")
+    data["camera"]["fx_px"] = 800.0
+    data["planner"]["potentials"] = "some" * 10000
+    path.write_text(yaml.safe_dump(data))
+    _refused(path, r"planner\.potentials: must be one of .*, got 'somesome.*\.\.\.")
+    path.write_text("x" * 2000 + ": 1\n")
+    _refused(path, r"invalid YAML")  # PyYAML: a simple key is at most 1024 characters
+    path.write_text(f"? {'k' * 5000}\n: 1\n")
+    _refused(path, r"long\.yaml: 'k+\.\.\.k+': unknown key")
+    path.write_text(paper.to_yaml().replace("noise_seed: 0\n", f"noise_seed: 0b{'1' * 20000}\n"))
+    _refused(path, r"noise_seed: must fit in 64 bits, got <an int of 20000 bits>$")
+
+
+def test_a_directory_and_a_device_are_named(tmp_path):
+    _refused(tmp_path, r"cannot read the file \(Is a directory\)")
+    if Path("/dev/zero").exists():
+        with pytest.raises(ValueError, match=r"/dev/zero: the file is larger than the 256 KB"):
+            load_scenario("/dev/zero")
 
 
 # ---------------------------------------------------------------- paper geometry

@@ -23,7 +23,7 @@ from ivs_drake.true_camera import TrueCamera
 
 @pytest.fixture(scope="module")
 def paper():
-    # eps 0.04: the same plan outcomes 3-4x faster (METHOD.md sec. 9.8)
+    # eps 0.04: the same plan outcomes 3-4x faster (docs/method.md sec. 9.8)
     return with_overrides(load_scenario("paper"), **{"planner.eps": 0.04})
 
 

@@ -10,11 +10,11 @@
 robustness sweeps (``run_campaign(..., levels=sweep_levels(scenario, ["dstar"]))``).
 """
 
-from .runner import COLUMNS, connect_scheduler, run_campaign, run_trial
+from .runner import COLUMNS, CampaignError, connect_scheduler, row_key, run_campaign, run_trial
 from .sampling import PoseRanges, draw_initial_pose, trial_scenario
 from .summary import campaign_params, summarize, summarize_sweeps, write_outputs
 from .sweeps import SWEEPS, Level, sweep_levels
 
-__all__ = ["COLUMNS", "SWEEPS", "Level", "PoseRanges", "campaign_params", "connect_scheduler",
-           "draw_initial_pose", "run_campaign", "run_trial", "summarize", "summarize_sweeps",
-           "sweep_levels", "trial_scenario", "write_outputs"]
+__all__ = ["COLUMNS", "SWEEPS", "CampaignError", "Level", "PoseRanges", "campaign_params",
+           "connect_scheduler", "draw_initial_pose", "row_key", "run_campaign", "run_trial",
+           "summarize", "summarize_sweeps", "sweep_levels", "trial_scenario", "write_outputs"]

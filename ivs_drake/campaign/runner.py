@@ -14,16 +14,32 @@ hidden, and (with an arm) every joint kept off its limits (min_joint_limit_margi
 Sweeps (:mod:`.sweeps`): with ``levels``, every (trial, controller) runs once per level, on
 the scenario at that level; the rows' ``sweep`` and ``level`` columns name it (empty
 without sweeps).
+
+Nothing finished is lost: every row goes to ``on_row`` (in this process) as soon as it
+finishes, and ``skip`` leaves out rows already finished (:func:`row_key`), which is how
+``ivs-drake campaign --resume`` continues a campaign (:mod:`.store`). Local processes
+(``spawn``) ignore SIGINT (this process handles it) and exit when this process is gone;
+an interrupt (KeyboardInterrupt, or any exception) terminates them before it propagates.
+A local worker process that dies (killed, ``os._exit``, a segfault) breaks its pool: the
+trials that had started in it and not finished are rerun each alone in a process of its
+own, where one that dies again becomes an "error" row naming the exit; every other trial
+is resubmitted to a new pool. On Dask, the campaign fails (:class:`CampaignError`) when the
+scheduler has had no worker for ``no_worker_timeout_s``.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import tempfile
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from pathlib import Path
 
 from .. import choices
 from ..scenario import Scenario
@@ -40,6 +56,15 @@ COLUMNS = ("trial", "controller", "sweep", "level", "seed", "noise_seed", "mode"
            "status", "success", "plan_status", "final_error_px", "max_tracking_error_px",
            "path_ratio", "frames", "frames_all_marks_visible", "hidden_frames",
            "fov_margin_px", "min_joint_limit_margin_rad", "wall_time_s", "message", "error")
+
+
+#: Pools rebuilt in a row after a worker died before starting any trial, before giving up.
+MAX_FRUITLESS_REBUILDS = 3
+
+
+class CampaignError(RuntimeError):
+    """The campaign cannot go on (no Dask worker left, local workers dying before any
+    trial); the rows finished so far were passed to ``on_row``."""
 
 
 @dataclass(frozen=True)
@@ -113,9 +138,11 @@ def row_figures(metrics: dict) -> dict:
 def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ideal",
                  controllers=None, ranges: PoseRanges | None = None, workers: int | None = None,
                  client=None, progress: Callable | None = None,
-                 simulate: Callable | None = None, levels=None) -> list[dict]:
-    """Run every controller from every drawn pose; the rows sorted by (level, trial,
-    controller).
+                 simulate: Callable | None = None, levels=None, skip=(),
+                 on_row: Callable | None = None,
+                 no_worker_timeout_s: float = 5.0) -> list[dict]:
+    """Run every controller from every drawn pose; the rows it ran, sorted by (level,
+    trial, controller).
 
     Args:
         scenario: the task (its initial pose is the centre of the distribution; it needs
@@ -125,10 +152,16 @@ def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ide
             (None: PoseRanges()).
         workers: local processes (None: os.cpu_count(); 1: this process, no pool).
         client: a dask.distributed Client; when given, the trials run there instead.
-        progress: optional callable(done, total) after each finished row.
+        progress: optional callable(done, total) after each finished row (skipped rows
+            count as done).
         simulate: optional picklable hook replacing run_drake (see TrialTask).
         levels: optional sweep levels (:func:`.sweeps.sweep_levels`): every trial and
             controller at each level (None: the scenario as it is, no sweep).
+        skip: keys (:func:`row_key`) of rows already finished: not run again.
+        on_row: optional callable(row), in this process, as each row finishes (in the
+            order they finish), before progress.
+        no_worker_timeout_s: with ``client``: CampaignError when the scheduler has had no
+            worker (or did not answer) for that many seconds.
     """
     controllers = check_controllers(controllers)
     ranges = PoseRanges() if ranges is None else ranges
@@ -139,22 +172,43 @@ def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ide
              for level, _ in at_levels]
     if not names or len(set(names)) != len(names):
         raise ValueError("levels: empty or repeated (sweep, label)")
+    skip = set(skip)
     tasks = [TrialTask(at, seed, trial, controller, mode, ranges, simulate, *name)
              for name, (_, at) in zip(names, at_levels)
              for trial in range(trials) for controller in controllers]
+    total = len(tasks)
+    tasks = [task for task in tasks if task_key(task) not in skip]
     report = progress or (lambda done, total: None)
-    report(0, len(tasks))
-    if client is not None:
-        rows = _run_dask(client, tasks, report)
+    rows = []
+
+    def emit(row: dict) -> None:
+        rows.append(row)
+        if on_row is not None:
+            on_row(row)
+        report(total - len(tasks) + len(rows), total)
+
+    report(total - len(tasks), total)
+    if not tasks:
+        pass
+    elif client is not None:
+        _run_dask(client, tasks, emit, no_worker_timeout_s)
     elif (workers or os.cpu_count() or 1) == 1 or len(tasks) == 1:
-        rows = []
         for task in tasks:
-            rows.append(run_trial(task))
-            report(len(rows), len(tasks))
+            emit(run_trial(task))
     else:
-        rows = _run_processes(tasks, min(workers or os.cpu_count(), len(tasks)), report)
+        _run_processes(tasks, min(workers or os.cpu_count(), len(tasks)), emit)
     return sorted(rows, key=lambda row: (names.index((row["sweep"], row["level"])),
                                          row["trial"], controllers.index(row["controller"])))
+
+
+def task_key(task: TrialTask) -> tuple:
+    """(trial, controller, sweep, level) of a task: what identifies its row."""
+    return (task.trial, task.controller, task.sweep, task.level)
+
+
+def row_key(row: dict) -> tuple:
+    """(trial, controller, sweep, level) of a row (sweep and level None without sweeps)."""
+    return (int(row["trial"]), row["controller"], row["sweep"], row["level"])
 
 
 def check_controllers(controllers) -> list[str]:
@@ -194,26 +248,187 @@ def one_line(error) -> str:
     return lines[0] if lines else ""
 
 
-def _run_processes(tasks, workers, report) -> list[dict]:
-    rows = []
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = {pool.submit(run_trial, task): task for task in tasks}
+def _run_processes(tasks, workers, emit) -> None:
+    """Run tasks on ``workers`` spawned processes; a dead worker costs only its own trial
+    (module docstring). A marker file per task, written by the worker as the trial starts,
+    tells which unfinished trials a broken pool was running."""
+    remaining = dict(enumerate(tasks))
+    fruitless = 0
+    with tempfile.TemporaryDirectory(prefix="ivs-drake-campaign-") as marks:
+        while remaining:
+            if not _run_pool(remaining, min(workers, len(remaining)), Path(marks), emit):
+                return
+            suspects = {i: remaining.pop(i) for i in list(remaining)
+                        if (Path(marks) / str(i)).exists()}
+            if suspects:
+                fruitless = 0
+                _run_each_alone(list(suspects.values()), workers, emit)
+                continue
+            fruitless += 1
+            if fruitless >= MAX_FRUITLESS_REBUILDS:
+                raise CampaignError(f"local worker processes died {fruitless} times in a row "
+                                    "before starting a trial")
+
+
+def _run_pool(remaining: dict, workers: int, marks: Path, emit) -> bool:
+    """Submit every remaining task to a new pool; emit (and drop from ``remaining``) each
+    finished row. True when a worker died (the pool broke): the tasks left in
+    ``remaining`` did not finish."""
+    pool = _new_pool(workers)
+    broken = False
+    try:
+        futures = {pool.submit(_run_marked, task, str(marks / str(i))): i
+                   for i, task in remaining.items()}
         for future in as_completed(futures):
-            rows.append(_result_or_error_row(future, futures[future]))
-            report(len(rows), len(tasks))
-    return rows
+            i = futures[future]
+            try:
+                row = future.result()
+            except BrokenProcessPool:
+                broken = True
+                continue
+            except Exception as error:  # noqa: BLE001 (e.g. a row that cannot be pickled)
+                row = _error_row(remaining[i], error)
+            del remaining[i]
+            emit(row)
+    except BaseException:
+        _stop_pool(pool, kill=True)
+        raise
+    _stop_pool(pool, kill=False)
+    return broken
 
 
-def _run_dask(client, tasks, report) -> list[dict]:
+def _run_each_alone(tasks, workers, emit) -> None:
+    """Run each task in a pool of one process of its own (``workers`` at a time): a task
+    whose process dies is an "error" row naming how it died."""
+    for first in range(0, len(tasks), workers):
+        batch = tasks[first:first + workers]
+        pools = [_new_pool(1) for _ in batch]
+        try:
+            futures = {}
+            for pool, task in zip(pools, batch):
+                future = pool.submit(run_trial, task)
+                futures[future] = task, list((getattr(pool, "_processes", None) or {}).values())
+            for future in as_completed(futures):
+                task, processes = futures[future]
+                try:
+                    row = future.result()
+                except BrokenProcessPool:
+                    row = _error_row(task, "worker process died while running this trial "
+                                           f"({_how_it_ended(processes)})")
+                except Exception as error:  # noqa: BLE001
+                    row = _error_row(task, error)
+                emit(row)
+        except BaseException:
+            for pool in pools:
+                _stop_pool(pool, kill=True)
+            raise
+        for pool in pools:
+            _stop_pool(pool, kill=False)
+
+
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(
+        "spawn"), initializer=_init_worker, initargs=(os.getpid(),))
+
+
+def _stop_pool(pool: ProcessPoolExecutor, *, kill: bool) -> None:
+    """Shut the pool down; with ``kill``, cancel what is queued and terminate its
+    processes (SIGTERM, then SIGKILL after 5 s) instead of waiting for them."""
+    if not kill:
+        pool.shutdown(wait=True)
+        return
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + 5.0
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join(1.0)
+
+
+def _how_it_ended(processes) -> str:
+    """'killed by SIGKILL', 'exit code 1', ... of a dead pool's process."""
+    for process in processes:
+        process.join(5.0)
+        code = process.exitcode
+        if code is None:
+            continue
+        if code < 0:
+            try:
+                return f"killed by {signal.Signals(-code).name}"
+            except ValueError:
+                return f"killed by signal {-code}"
+        return f"exit code {code}"
+    return "exit unknown"
+
+
+def _init_worker(parent_pid: int) -> None:
+    """In each local worker: leave SIGINT to the campaign's process (which stops the pool),
+    and exit when that process is gone (e.g. killed), so that no worker is orphaned."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="ivs-drake-parent-watch", daemon=True).start()
+
+
+def _run_marked(task: TrialTask, marker: str) -> dict:
+    """run_trial, after creating the file ``marker`` (the trial has started)."""
+    Path(marker).touch()
+    return run_trial(task)
+
+
+def _run_dask(client, tasks, emit, no_worker_timeout_s: float) -> None:
+    """Run the tasks on the client's cluster; CampaignError when the scheduler has had no
+    worker (or has not answered) for no_worker_timeout_s seconds."""
     from distributed import as_completed as dask_completed
 
     futures = {client.submit(run_trial, task, pure=False): task for task in tasks}
-    rows = []
-    for future in dask_completed(list(futures)):
-        rows.append(_result_or_error_row(future, futures[future]))
-        report(len(rows), len(tasks))
-    return rows
+    pending = dask_completed(list(futures))
+    poll_s = min(1.0, max(0.05, no_worker_timeout_s / 5))
+    alone_since, checked = None, 0.0
+    finished = 0
+
+    def fail(what: str):
+        return CampaignError(f"{what}; {finished} of {len(tasks)} trials finished")
+
+    while not pending.is_empty():
+        ready = pending.next_batch(block=False)
+        for future in ready:
+            if future.cancelled():  # the client cancels every future when it loses the link
+                raise fail("the Dask client lost the connection to the scheduler")
+            emit(_result_or_error_row(future, futures[future]))
+            finished += 1
+        if ready:
+            continue
+        now = time.monotonic()
+        if now - checked >= poll_s:
+            checked = now
+            workers = _dask_workers(client, poll_s)
+            if workers:
+                alone_since = None
+            else:
+                alone_since = now if alone_since is None else alone_since
+                if now - alone_since >= no_worker_timeout_s:
+                    raise fail(("the Dask scheduler has had no worker" if workers == 0 else
+                                "the Dask scheduler has not answered")
+                               + f" for {no_worker_timeout_s:g} s (--scheduler-timeout-s)")
+        time.sleep(min(0.05, poll_s))
+
+
+def _dask_workers(client, timeout_s: float) -> int | None:
+    """The number of workers the scheduler has, None when it does not answer in time."""
+    try:
+        return len(client.nthreads(callback_timeout=timeout_s))
+    except Exception:  # noqa: BLE001 (a lost scheduler: OSError, TimeoutError, CommClosed)
+        return None
 
 
 def _result_or_error_row(future, task) -> dict:
@@ -221,9 +436,14 @@ def _result_or_error_row(future, task) -> dict:
     try:
         return future.result()
     except Exception as error:  # noqa: BLE001
-        row = _base_row(task)
-        row.update(status="error", success=False, error=one_line(error))
-        return row
+        return _error_row(task, error)
+
+
+def _error_row(task: TrialTask, error) -> dict:
+    """The "error" row of a task that produced no row (error: an exception or a message)."""
+    row = _base_row(task)
+    row.update(status="error", success=False, error=one_line(error))
+    return row
 
 
 def _base_row(task: TrialTask) -> dict:

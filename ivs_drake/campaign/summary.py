@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from collections import Counter
 from pathlib import Path
 
@@ -148,13 +149,16 @@ def save_sweeps_figure(sweeps: dict, path) -> Path:
 
 def write_csv(rows: list[dict], path) -> Path:
     """One line per row, the columns of runner.COLUMNS; None is an empty cell, floats
-    are written with repr (round-trip exact)."""
+    are written with repr (round-trip exact). The file is replaced atomically (written
+    next to it, then renamed), so an interrupted write never leaves it cut short."""
     path = Path(path)
-    with path.open("w", newline="") as stream:
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as stream:
         writer = csv.DictWriter(stream, fieldnames=COLUMNS, extrasaction="raise")
         writer.writeheader()
         for row in rows:
             writer.writerow({key: "" if row.get(key) is None else row[key] for key in COLUMNS})
+    os.replace(tmp, path)
     return path
 
 
@@ -204,19 +208,26 @@ def save_summary_figure(stats: dict, rows: list[dict], path) -> Path:
     ax_bar.set_ylabel("trials")
     ax_bar.set_title("outcome per controller")
     ax_bar.legend(fontsize=8)
+    plotted = 0
     for k, controller in enumerate(names):
         mine = [row for row in rows if row["controller"] == controller]
         for ok, marker in ((True, "o"), (False, "x")):
             errors = _values([row for row in mine if bool(row["success"]) == ok],
                              "final_error_px")
+            plotted += len(errors)
             ax_err.scatter(np.full(len(errors), k), np.maximum(errors, 1e-4), marker=marker,
                            color="tab:green" if ok else "tab:red",
                            label=("success" if ok else "failure") if k == 0 else None)
     ax_err.set_xticks(range(len(names)), names)
-    ax_err.set_yscale("log")
+    if plotted:
+        ax_err.set_yscale("log")
+        ax_err.legend(fontsize=8)
+    else:  # e.g. every trial crashed: no final error to show (a log axis cannot be empty)
+        ax_err.set_yticks([])
+        ax_err.text(0.5, 0.5, "no trial has a final error", ha="center",
+                    va="center", transform=ax_err.transAxes)
     ax_err.set_ylabel("final error (px RMS)")
     ax_err.set_title("final error per trial")
-    ax_err.legend(fontsize=8)
     for ax in (ax_bar, ax_err):
         ax.tick_params(axis="x", labelrotation=20)
     fig.tight_layout()

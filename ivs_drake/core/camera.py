@@ -1,6 +1,6 @@
 """Pinhole camera intrinsics, projection and pixel <-> normalized conversion.
 
-Conventions (METHOD.md sec. 2): a point X_C = (X, Y, Z) in the camera frame C
+Conventions (docs/method.md sec. 2): a point X_C = (X, Y, Z) in the camera frame C
 (+z optical axis, +x image right, +y image down) has normalized coordinates
 ``m = [x, y, 1] = X_C / Z`` and pixel coordinates ``p = A m`` with
 
@@ -118,7 +118,7 @@ def homogeneous(points) -> np.ndarray:
 def border_margin(uv, width: float, height: float) -> np.ndarray:
     """Smallest distance (n,) of each pixel point to the image border, negative outside.
 
-    The image is the rectangle [0, width] x [0, height] (pixel edges, METHOD.md sec. 2).
+    The image is the rectangle [0, width] x [0, height] (pixel edges, docs/method.md sec. 2).
     """
     uv = as_points(uv, "uv")
     return np.min(

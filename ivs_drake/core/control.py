@@ -61,7 +61,7 @@ def pbvs_law(R_DC, t, d_star_est_m, lambda_per_s) -> np.ndarray:
 
         v = -lambda R_DC^T p_DC = -lambda d*_est R_DC^T t,     w = -lambda theta*u
 
-    Derivation (METHOD.md sec. 2: T_c = [v; w] in C, dR_DC/dt = R_DC [w]_x,
+    Derivation (docs/method.md sec. 2: T_c = [v; w] in C, dR_DC/dt = R_DC [w]_x,
     dp_DC/dt = R_DC v): imposing dp_DC/dt = -lambda p_DC gives R_DC v = -lambda p_DC,
     the first line. Imposing d(theta*u)/dt = L_w w = -lambda theta*u gives
     w = -lambda L_w^-1 theta*u = -lambda theta*u, since [u]_x u = 0 makes

@@ -1,7 +1,7 @@
 """Image features: centres of gravity of the white marks, matched to the marks they image.
 
 The paper's features are the pixel coordinates of the marks' centres of gravity,
-s = [p_1 ... p_n] (METHOD.md sec. 1). Marks are white disks on dark plates, the background is
+s = [p_1 ... p_n] (docs/method.md sec. 1). Marks are white disks on dark plates, the background is
 dark, so a global threshold separates them.
 
 Pixel convention. The image is the continuous rectangle [0, W] x [0, H]; the pixel of index

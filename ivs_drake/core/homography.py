@@ -7,7 +7,7 @@ The homography G maps the desired image to the current one, in pixels (paper eqs
 with beta_j = 0 for the points of the reference plane Pi. It is returned scaled so that
 H = A^-1 G A (eq. 11) is the Euclidean homography of eq. 12, H = R_DC^T - R_DC^T t n*^T:
 its middle singular value is 1 and (H m*_j)_3 = Z_j / Z*_j > 0 on the plane's points
-(METHOD.md sec. 4 and 9.1).
+(docs/method.md sec. 4 and 9.1).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The interaction matrix of image points (paper eq. 20, METHOD.md sec. 3).
+"""The interaction matrix of image points (paper eq. 20, docs/method.md sec. 3).
 
 For a point with normalized coordinates (x, y) and depth Z in the camera frame C,
 d[x, y]/dt = L_m T_c, where T_c = [v; w] is the camera twist (linear then angular

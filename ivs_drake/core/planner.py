@@ -51,8 +51,8 @@ class PlannerParams:
         guarded_pairs: (mark index, part index) pairs watched for occlusion (0-based).
         part_points: per part, the 0-based indices of the marks whose hull is its image.
         max_steps: step budget before the status "timeout".
-        stall_window_steps, stall_fraction: a net displacement below
-            stall_fraction * window * eps over window steps is a stall (sec. 9.7).
+        stall_window_steps, stall_fraction: a net displacement below stall_fraction
+            times the path length over window steps is a stall (docs/method.md sec. 9.7).
         divergence_factor: |Y| > factor * |Y_i| is a divergence.
         escape_gain, escape_steps, max_escapes: the paper's local-minimum escape, the
             repulsive gains multiplied by escape_gain for escape_steps steps, tried at
@@ -289,7 +289,7 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
     gain, escape_left, escapes, last_stall_check = 1.0, 0, 0, 0
     previous = None  # (F, eps_k) of the last step
     for k in range(p.max_steps):
-        if np.linalg.norm(Y) <= p.eps:
+        if np.linalg.norm(Y) <= p.eps * (1.0 + 1e-9):  # (a grown step may land on eps)
             Y = np.zeros(6)
             path.append(Y, *model.predict(Y))
             return path.result("converged", f"reached the goal in {k + 1} steps", escapes, t0)
@@ -332,10 +332,13 @@ def _least_squares(A, b) -> np.ndarray:
 
 
 def _stalled(Ys: list, window: int, p: PlannerParams) -> bool:
-    """Net displacement over the last `window` steps below stall_fraction * window * eps."""
+    """Net displacement over the last `window` steps below stall_fraction times the path
+    length over them (stall_fraction * window * eps with a constant step)."""
     if len(Ys) <= window:
         return False
-    return np.linalg.norm(Ys[-1] - Ys[-1 - window]) < p.stall_fraction * window * p.eps
+    recent = np.array(Ys[-1 - window:])
+    length = np.linalg.norm(np.diff(recent, axis=0), axis=1).sum()
+    return np.linalg.norm(recent[-1] - recent[0]) < p.stall_fraction * length
 
 
 def plan_through(recon: Reconstruction, K, params: PlannerParams, Y, message: str,

@@ -1,7 +1,7 @@
 """Signed distance from image points to the convex hull of other image points.
 
 The image of a part P of the object is the convex hull of the images of its marks
-(paper sec. 3.5.2, METHOD.md sec. 5 and 9.5). The occlusion potential needs the signed
+(paper sec. 3.5.2, docs/method.md sec. 5 and 9.5). The occlusion potential needs the signed
 distance delta_jP (pixels) of mark j's image to that polygon, positive outside and
 negative inside, and its gradient with respect to every image point involved. The hull
 is recomputed at each call, so the gradient reflects the current set of hull vertices.

@@ -1,6 +1,6 @@
 """Repulsive image potentials: visibility (eq. 18) and self-occlusion (eqs. 21-22).
 
-METHOD.md sec. 5 and 9.4-9.6. All distances are in pixels; the gradients are with respect
+docs/method.md sec. 5 and 9.4-9.6. All distances are in pixels; the gradients are with respect
 to the pixel coordinates uv (n, 2) of the marks. Both potentials are built on one barrier
 
     phi(delta; margin) = 0                                          delta >= margin
@@ -9,7 +9,7 @@ to the pixel coordinates uv (n, 2) of the marks. Both potentials are built on on
 
 which is continuous and differentiable (C1, in fact C2) at delta = margin, and unbounded as
 delta -> 0+. Outside its domain (some distance <= 0) a potential is +inf and its gradient
-is NaN everywhere: the planner must refuse such configurations (halve its step, METHOD.md
+is NaN everywhere: the planner must refuse such configurations (halve its step, docs/method.md
 sec. 9.4) rather than use the value.
 
 Cost: these run at every planning step, so the small cases run in plain Python where numpy's
@@ -83,7 +83,7 @@ def barrier(delta, margin):
 
 
 def visibility_potential(uv, width_px: float, height_px: float, alpha_px: float):
-    """Visibility potential V_fs(s) (eq. 18 as restated in METHOD.md sec. 5) and its gradient.
+    """Visibility potential V_fs(s) (eq. 18 as restated in docs/method.md sec. 5) and its gradient.
 
     V_fs = sum over the n points and the 4 borders of the image [0, width] x [0, height] of
     phi(distance to the border; alpha). V_fs = 0 when every point is at least alpha pixels
@@ -142,7 +142,7 @@ class GuardedPairs:
     skips the validation of the indices (about 15 us a call).
 
     Args:
-        guarded_pairs: sequence of (mark_index j, part_index P) pairs (METHOD.md sec. 9.6).
+        guarded_pairs: sequence of (mark_index j, part_index P) pairs (docs/method.md sec. 9.6).
         part_points: sequence, per part, of the indices (>= 2) of the marks forming that part;
             the part's image is the convex hull of those marks' images.
         n_marks: number of marks n (rows of uv).
@@ -248,7 +248,7 @@ class GuardedPairs:
 
 
 def occlusion_distances(uv, guarded_pairs, part_points) -> np.ndarray:
-    """Signed image distances delta_jP (pixels) of each guarded pair (METHOD.md sec. 9.5).
+    """Signed image distances delta_jP (pixels) of each guarded pair (docs/method.md sec. 9.5).
 
     Args:
         uv: (n, 2) pixel coordinates of all the marks.
@@ -265,7 +265,7 @@ def occlusion_distances(uv, guarded_pairs, part_points) -> np.ndarray:
 
 
 def occlusion_potential(uv, guarded_pairs, part_points, xi_px: float, l_px: float):
-    """Self-occlusion potential V_os (eqs. 21-22, METHOD.md sec. 5) and its gradient.
+    """Self-occlusion potential V_os (eqs. 21-22, docs/method.md sec. 5) and its gradient.
 
     V_os = sum over the guarded pairs (j, P) of phi(delta_jP - xi; l): zero on the safe set
     delta_jP >= xi + l, unbounded as delta_jP -> xi (the paper's d_min). The gradient

@@ -2,7 +2,7 @@
 
 Given a scaled Euclidean reconstruction (:mod:`ivs_drake.core.reconstruction`): the
 desired image m*_j, the plane normal n* (in D), k_j = d_j / Z*_j and rho*_j = Z*_j / d*,
-the camera at Y (t = p_DC / d*, theta*u of R_DC) sees (METHOD.md sec. 5)::
+the camera at Y (t = p_DC / d*, theta*u of R_DC) sees (docs/method.md sec. 5)::
 
     H_k = R_k^T - R_k^T t_k n*^T,   (Z_jk / Z*_j) m_jk = H_k m*_j + k_j R_k^T t_k,
     rho_jk = Z_jk / d* = (Z_jk / Z*_j) rho*_j.
@@ -98,7 +98,7 @@ def _rodrigues(thetau) -> np.ndarray:
 
 
 def M_matrix(Y, d_star) -> np.ndarray:
-    """M (6, 6) mapping dY/dt to the camera twist T_c = [v; w] in C (eq. 6, METHOD sec. 5).
+    """M (6, 6) mapping dY/dt to the camera twist T_c = [v; w] in C (eq. 6, docs/method.md sec. 5).
 
     ``M = [[d* R_DC^T, 0], [0, L_w^-1(theta*u)]]``: v = d* R_DC^T dt/dt (t = p_DC / d*)
     and w = L_w^-1 d(theta*u)/dt, for dR_DC/dt = R_DC [w]_x.

@@ -1,7 +1,7 @@
 """Ground-truth visibility of point marks on planar plates, by ray casting in 3D.
 
 Used by the simulator and the tests to say whether a mark is really hidden (paper sec.
-3.5.2, PAPER_CASE.md "steps with a mark hidden"); the planner never sees it, it works on
+3.5.2, the prototype case of docs/method.md sec. 8); the planner never sees it, it works on
 the image only (:mod:`ivs_drake.core.potentials`). All positions are in one frame F, in
 metres.
 

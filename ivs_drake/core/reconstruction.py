@@ -4,7 +4,7 @@ From the homography G of the reference plane Pi (eqs. 9, 11), H = A^-1 G A is de
 as H = R_DC^T - R_DC^T t n*^T (eq. 12, t = p_DC / d*). The marks off Pi pick the right one
 of the two decompositions with positive depths (their epipolar lines meet at the epipole
 e ~ A R_DC^T t), and give k_j = d_j / Z*_j (eq. 16) and rho*_j = Z*_j / d* =
-1 / (n*^T m*_j - k_j) (METHOD.md sec. 4). A bundle adjustment in the scaled space then
+1 / (n*^T m*_j - k_j) (docs/method.md sec. 4). A bundle adjustment in the scaled space then
 refines everything on the pixel reprojection error of eq. 15 in both images (sec. 9.2).
 """
 
@@ -66,7 +66,7 @@ def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, 
         refine: run a bundle adjustment in the scaled space (scipy least_squares, analytic
             Jacobian) over R_DC, t, n*, the k_j of the off-plane marks and the desired
             marks m*_j, on the pixel residuals of both images (eq. 15). Strongly advised
-            with noisy images (METHOD.md sec. 9.2).
+            with noisy images (docs/method.md sec. 9.2).
         min_translation: below this |t| (units of d*) the motion is a pure rotation.
         max_nfev: bound on the function evaluations of each refinement.
 
@@ -148,7 +148,7 @@ def _decompositions(H, m_star, plane, min_translation):
 
     A pure rotation returns the single solution [(R_DC, 0, nan)].
     """
-    # H = R + t_cv n^T with R = R_DC^T, t_cv = -R_DC^T t, n = n* (sec. 4 of METHOD.md).
+    # H = R + t_cv n^T with R = R_DC^T, t_cv = -R_DC^T t, n = n* (sec. 4 of docs/method.md).
     candidates = []
     for R_cv, t_cv, n_star in decompose_homography(H):
         if np.linalg.norm(t_cv) < min_translation:

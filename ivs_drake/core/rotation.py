@@ -1,4 +1,4 @@
-"""Rotations as theta*u vectors, and the Jacobian L_w of theta*u (METHOD.md sec. 5).
+"""Rotations as theta*u vectors, and the Jacobian L_w of theta*u (docs/method.md sec. 5).
 
 theta*u is the axis-angle vector of a rotation R, with theta in [0, pi] and u a unit
 axis. ``R = exp([theta*u]_x)`` (Rodrigues). The planner's parameter Y = [t; theta*u]
@@ -65,7 +65,7 @@ def thetau_from_rotation(R) -> np.ndarray:
 
 
 def L_w(thetau) -> np.ndarray:
-    """The (3, 3) Jacobian of theta*u: d(theta*u)/dt = L_w w (METHOD.md sec. 5).
+    """The (3, 3) Jacobian of theta*u: d(theta*u)/dt = L_w w (docs/method.md sec. 5).
 
     For dR_DC/dt = R_DC [w]_x (w the angular velocity of C expressed in C):
     ``L_w = I + (theta/2) [u]_x + (1 - sinc(theta) / sinc^2(theta/2)) [u]_x^2``.
@@ -80,7 +80,7 @@ def L_w(thetau) -> np.ndarray:
 
 
 def L_w_inv(thetau) -> np.ndarray:
-    """The (3, 3) inverse of :func:`L_w` (METHOD.md sec. 5):
+    """The (3, 3) inverse of :func:`L_w` (docs/method.md sec. 5):
 
     ``L_w^-1 = I - (theta/2) sinc^2(theta/2) [u]_x + (1 - sinc(theta)) [u]_x^2``.
     """

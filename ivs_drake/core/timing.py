@@ -2,7 +2,7 @@
 
 The planner returns discrete features s_k and depth ratios rho_k at the configurations
 Y_k. The timing law places them at times t_k spaced proportionally to the camera
-displacement (METHOD.md sec. 6)::
+displacement (docs/method.md sec. 6)::
 
     Delta t_{k+1} = Delta t_k |Y_{k+2} - Y_{k+1}| / |Y_{k+1} - Y_k|,   Delta t_0 = T
 

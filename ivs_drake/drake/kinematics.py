@@ -1,9 +1,9 @@
 """Arm kinematics for the servo loop: camera Jacobian, joint velocities, IK, joint paths.
 
-METHOD.md sec. 7: the camera twist T_c = [v; w] (linear then angular velocity of the camera
+docs/method.md sec. 7: the camera twist T_c = [v; w] (linear then angular velocity of the camera
 frame C relative to the world, both expressed in C) is mapped to joint velocities with a
 damped pseudo-inverse of the camera Jacobian J_C(q), scaled to the velocity limits, with
-the joint limits kept. METHOD.md sec. 5 ("Joint space"): a planned camera path X_WC_k is
+the joint limits kept. docs/method.md sec. 5 ("Joint space"): a planned camera path X_WC_k is
 mapped to a joint path by inverse kinematics and checked against the joint limits.
 
 Drake orders spatial vectors [w; v]; the paper (and ViSP) [v; w]. The conversion is done in

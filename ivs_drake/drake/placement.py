@@ -1,6 +1,6 @@
 """Where to put the UR5e so that a scenario's camera path is comfortably reachable.
 
-The camera path of a scenario (METHOD.md sec. 5, joint space) is X_TC_k = X_TD X_DC_k, in
+The camera path of a scenario (docs/method.md sec. 5, joint space) is X_TC_k = X_TD X_DC_k, in
 the target frame T. With the target at X_WT and the arm's base at X_WBase, the arm must
 reach X_BC_k = X_WBase^-1 X_WT X_TC_k. :func:`check_reachability` grades one placement
 (joint path found, joint-limit margin, smallest singular value of J_C, elbow up, the camera

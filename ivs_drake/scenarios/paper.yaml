@@ -1,19 +1,19 @@
 # The paper's experiment (Mezouar & Chaumette 2002, sec. 6, Fig. 5-7): the geometry of
-# PAPER_CASE.md (the project's design notes) converted to the target frame T, with plane P3
+# the prototype case of the project's design notes (docs/method.md sec. 8) converted to the target frame T, with plane P3
 # turned and a new initial camera pose, so that in the closed loop the Fig. 7 path also keeps
-# every plate facing the camera (PAPER_CASE's Fig. 7 path saw P3 from behind) and the initial
+# every plate facing the camera (the prototype's Fig. 7 path saw P3 from behind) and the initial
 # image keeps every mark at least 25 px inside (a rendered disk is not cut by the border).
 #
 # Frame T: origin at the centroid of P1's marks, axes parallel to the desired camera frame D
 # (so X_TD is a pure translation). Units: metres, radians, pixels, seconds.
-# P1's marks are PAPER_CASE's (0.1 mm values) with z moved by < 0.04 mm onto the stated plane
-# n* = (-0.207912, -0.136132, 0.968628), d* = 0.491913 m. P2's marks are PAPER_CASE's.
-# P3's marks: PAPER_CASE's turned rigidly about their centroid; plate = hull of the marks grown
+# P1's marks are the prototype's (0.1 mm values) with z moved by < 0.04 mm onto the stated plane
+# n* = (-0.207912, -0.136132, 0.968628), d* = 0.491913 m. P2's marks are the prototype's.
+# P3's marks: the prototype's turned rigidly about their centroid; plate = hull of the marks grown
 # by 20 mm in their plane (core.raycast.plate_around_points), normal from the marks.
 # Normals: outward (toward the cameras). Plates grown by 12 mm (P1) and 20 mm (P2, P3),
 # vertices counter-clockwise about normal_T.
 #
-# Initial pose: core.pose.look_at in D from p_DC = (-0.30304, 0.52378, 0.08752) m (PAPER_CASE's
+# Initial pose: core.pose.look_at in D from p_DC = (-0.30304, 0.52378, 0.08752) m (the prototype's
 # + (-0.3, -0.6, 1.8) cm) to the marks' centroid + (0.0254, 0.0580, 0.0234) m, then a roll of
 # 74.77 deg about the optical axis (77.7 deg in all). Chosen by a seeded random search (ideal
 # camera, ray casting, no noise) for the three behaviours below with margins. Measured:
@@ -102,7 +102,7 @@ planner:
   divergence_factor: 3.0  # fail when |Y| > 3 |Y_i|
   potentials: both        # both | visibility | none (Fig. 7 | Fig. 6 | Fig. 5)
   guarded_pairs: [[5, P1], [6, P1], [7, P1], [8, P1], [9, P1], [10, P1], [11, P1]]
-  stall:                  # METHOD sec. 9.7
+  stall:                  # docs/method.md sec. 9.7
     window_steps: 20
     fraction: 0.2
   escape:                 # paper sec. 2: raise gamma and chi for a few steps

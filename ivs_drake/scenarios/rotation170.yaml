@@ -98,7 +98,7 @@ planner:
   divergence_factor: 3.0  # fail when |Y| > 3 |Y_i|
   potentials: both        # both | visibility | none (Fig. 7 | Fig. 6 | Fig. 5)
   guarded_pairs: [[5, P1], [6, P1], [7, P1], [8, P1], [9, P1], [10, P1], [11, P1]]
-  stall:                  # METHOD sec. 9.7
+  stall:                  # docs/method.md sec. 9.7
     window_steps: 20
     fraction: 0.2
   escape:                 # paper sec. 2: raise gamma and chi for a few steps
