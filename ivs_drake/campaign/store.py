@@ -1,0 +1,235 @@
+"""A campaign's folder, written while the campaign runs so that nothing finished is lost.
+
+- Before any trial runs, the folder is created and checked: a file is written, flushed and
+  removed, and the disk must have room for the campaign (:func:`check_writable`).
+- ``campaign.json`` is written first, with the parameters and ``"complete": false``; at the
+  end it is rewritten with the summary and ``"complete": true``.
+- ``trials.csv`` gets its header first, then each row, appended and flushed as its trial
+  finishes (in the order they finish). Ctrl-C, SIGTERM, a crash of the campaign's process or
+  a full disk leave every finished row in it; a row cut short by a kill is dropped when the
+  campaign is resumed. At the end trials.csv is rewritten sorted (atomically) and
+  summary.md, summary.png (and sweeps.png) are written (:func:`.summary.write_outputs`).
+- Resuming (``ivs-drake campaign ... --resume``): the folder's campaign.json must hold the
+  same parameters (all but how the campaign runs: workers, scheduler, the scenario's source
+  path), else it is refused naming what differs; the rows of trials.csv count as finished
+  (rows with an error too: the same task gives the same error) and are not run again.
+
+    folder = CampaignFolder.open("out/c", params, resume=False, runs=100)
+    rows = run_campaign(..., skip=folder.finished_keys(), on_row=folder.append)
+    folder.finish()
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .runner import COLUMNS, row_key
+from .summary import _plain, write_csv, write_outputs
+
+#: Parameters that may differ when a campaign is resumed: how it runs, not what it runs.
+RESUMABLE_DIFFERENCES = ("workers", "scheduler", "scenario_source")
+#: Keys campaign.json gets from the outputs, not from the parameters.
+OUTPUT_KEYS = ("complete", "redraws", "summary", "sweep_summary")
+#: Columns read back as text (the others: empty -> None, True/False, int, float).
+TEXT_COLUMNS = frozenset({"controller", "sweep", "level", "mode", "potentials", "status",
+                          "plan_status", "message", "error"})
+#: Room the disk must have for a campaign: a base (the figures) plus some per run.
+BASE_BYTES, BYTES_PER_RUN = 2_000_000, 2_000
+
+
+def check_writable(out, runs: int) -> Path:
+    """Create ``out`` and make sure files can be written there and the disk has room for
+    ``runs`` rows (:data:`BASE_BYTES` + runs x :data:`BYTES_PER_RUN`); ValueError naming the
+    folder and the reason otherwise."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise ValueError(f"{out}: exists and is not a folder") from None
+    except OSError as error:
+        raise ValueError(f"{out}: cannot create the folder ({error.strerror})") from None
+    try:
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".ivs-drake-probe-") as probe:
+            probe.write(b"\0" * 4096)
+            probe.flush()
+            os.fsync(probe.fileno())
+    except OSError as error:
+        raise ValueError(f"{out}: cannot write there ({error.strerror})") from None
+    free, need = shutil.disk_usage(out).free, BASE_BYTES + BYTES_PER_RUN * runs
+    if free < need:
+        raise ValueError(f"{out}: {free / 1e6:.2f} MB free on its disk; a campaign of {runs} "
+                         f"runs needs about {need / 1e6:.1f} MB")
+    return out
+
+
+class CampaignFolder:
+    """The open folder of a running campaign: ``rows`` (the finished rows, those read back
+    on resume first), :meth:`append` as rows finish, :meth:`finish` at the end."""
+
+    def __init__(self, out: Path, params: dict, rows: list[dict]):
+        self.out, self.params, self.rows = out, params, rows
+        self.csv_path = out / "trials.csv"
+        self.resumed = len(rows)
+        write_csv(rows, self.csv_path)  # on resume: without a row cut short
+        self._stream = self.csv_path.open("a", newline="")
+        self._writer = csv.DictWriter(self._stream, fieldnames=COLUMNS, extrasaction="raise")
+
+    @classmethod
+    def open(cls, out, params: dict, *, resume: bool, runs: int) -> CampaignFolder:
+        """Check the folder (:func:`check_writable`), then start a new campaign there (it
+        must hold none) or, with ``resume``, continue the one it holds (same parameters).
+        ValueError with a one-line reason when it cannot."""
+        out = check_writable(out, runs)
+        json_path, csv_path = out / "campaign.json", out / "trials.csv"
+        if resume:
+            if not json_path.is_file():
+                raise ValueError(f"{out}: no campaign.json, no campaign to resume")
+            try:
+                recorded = json.loads(json_path.read_text())
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+                raise ValueError(f"{json_path}: unreadable ({error})") from None
+            differences = param_differences(recorded, params)
+            if differences:
+                raise ValueError(f"{json_path}: the campaign there differs in "
+                                 f"{'; '.join(differences)}: resume it with its own "
+                                 "parameters, or choose another --out")
+            rows = read_rows(csv_path) if csv_path.exists() else []
+        else:
+            if _holds_a_campaign(json_path, csv_path):
+                raise ValueError(f"{out}: holds a campaign already (trials.csv, "
+                                 "campaign.json): --resume to continue it, or choose "
+                                 "another --out")
+            rows = []
+            _write_text(json_path, _json({**params, "complete": False}))
+        return cls(out, params, rows)
+
+    def finished_keys(self) -> set[tuple]:
+        """The keys (:func:`.runner.row_key`) of the finished rows."""
+        return {row_key(row) for row in self.rows}
+
+    def append(self, row: dict) -> None:
+        """Append one finished row to trials.csv and flush it to the file."""
+        self._writer.writerow({key: "" if row.get(key) is None else row[key]
+                               for key in COLUMNS})
+        self._stream.flush()
+        self.rows.append(row)
+
+    def close(self) -> None:
+        if not self._stream.closed:
+            self._stream.close()
+
+    def finish(self) -> dict[str, Path]:
+        """Close trials.csv, sort ``rows`` and write every output (trials.csv sorted, the
+        summaries, campaign.json complete); their paths by name."""
+        self.close()
+        self.rows = sort_rows(self.rows, self.params)
+        return write_outputs(self.rows, {**self.params, "complete": True}, self.out)
+
+
+def param_differences(recorded: dict, params: dict) -> list[str]:
+    """What differs between a folder's campaign.json and ``params`` (ignoring
+    :data:`RESUMABLE_DIFFERENCES` and :data:`OUTPUT_KEYS`), e.g. ["trials: 20 here, 30 in
+    the folder"]."""
+    ignored = set(RESUMABLE_DIFFERENCES) | set(OUTPUT_KEYS)
+    mine = json.loads(_json(params))
+    out = []
+    for key in sorted((set(mine) | set(recorded)) - ignored):
+        here, there = mine.get(key), recorded.get(key)
+        if here != there:
+            scalar = not isinstance(here, (dict, list)) and not isinstance(there, (dict, list))
+            out.append(f"{key}: {here!r} here, {there!r} in the folder" if scalar else key)
+    return out
+
+
+def read_rows(path) -> list[dict]:
+    """The rows of a trials.csv (typed back: None, bool, int, float, text), without a last
+    line cut short; one row per key (the last one). ValueError when its header is not
+    :data:`.runner.COLUMNS`."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as stream:
+            text = stream.read()
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path}: unreadable ({error})") from None
+    if text and not text.endswith("\n"):
+        text = text[:text.rfind("\n") + 1]  # the last line was cut short (a kill)
+    lines = csv.reader(text.splitlines(keepends=True))
+    header = next(lines, None)
+    if header is None:
+        return []
+    if header != list(COLUMNS):
+        raise ValueError(f"{path}: its columns are not this version's ({len(header)} columns, "
+                         f"{len(COLUMNS)} expected)")
+    rows = {}
+    for fields in lines:
+        if len(fields) != len(COLUMNS):
+            continue
+        try:
+            row = {key: _parse(key, value) for key, value in zip(COLUMNS, fields)}
+            rows[row_key(row)] = row
+        except (TypeError, ValueError):
+            continue
+    return list(rows.values())
+
+
+def sort_rows(rows: list[dict], params: dict) -> list[dict]:
+    """Rows in the campaign's order: sweep level (as in params["sweeps"]), trial,
+    controller (as in params["controllers"])."""
+    levels = [(level["sweep"], level["label"]) for level in params.get("sweeps") or []] \
+        or [(None, None)]
+    controllers = list(params["controllers"])
+
+    def key(row):
+        level = (row["sweep"], row["level"])
+        return (levels.index(level) if level in levels else len(levels), int(row["trial"]),
+                controllers.index(row["controller"]) if row["controller"] in controllers
+                else len(controllers))
+
+    return sorted(rows, key=key)
+
+
+def _holds_a_campaign(json_path: Path, csv_path: Path) -> bool:
+    """True when the folder holds a finished row or a complete campaign (a campaign
+    stopped before its first row may be started again: nothing would be lost)."""
+    try:
+        with csv_path.open(newline="") as stream:
+            if sum(1 for _ in zip(range(2), stream)) > 1:
+                return True
+    except FileNotFoundError:
+        pass
+    except OSError:
+        return True
+    if not json_path.exists():
+        return False
+    try:
+        return json.loads(json_path.read_text()).get("complete") is not False
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
+        return True
+
+
+def _parse(key: str, value: str):
+    if value == "":
+        return None
+    if key in TEXT_COLUMNS:
+        return value
+    if value in ("True", "False"):
+        return value == "True"
+    try:
+        return int(value)
+    except ValueError:
+        return float(value)
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _json(record: dict) -> str:
+    return json.dumps(_plain(record), indent=2, sort_keys=True) + "\n"
