@@ -3,13 +3,16 @@ and ``ivs-drake scenarios``.
 
 Exit codes of ``run``: 0 when the task converged, 3 when it ran and failed (any failure
 status: the run's or the plan's); of ``campaign``: 0 when it ran, whatever the trials'
-outcomes. 2 for bad usage or bad input (one line on stderr, no traceback).
+outcomes. 2 for bad usage or bad input (one line on stderr, no traceback; ``ivs-drake``
+alone prints the usage), 130 when interrupted (Ctrl-C; ``run --meshcat`` keeps the run's
+code when its viewer is closed with Ctrl-C after the run).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import signal
 import sys
 import time
@@ -18,6 +21,8 @@ from pathlib import Path
 from .choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS
 
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
+EXIT_INTERRUPTED = 128 + signal.SIGINT  # 130, as a shell reports a process killed by Ctrl-C
+MAX_TRIALS = 100_000  # campaign --trials (each trial is kept in memory until the summary)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,7 +40,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="ivs-drake", description=(
         "Image-based visual servoing with path planning in the image (Mezouar & Chaumette "
         "2002), simulated in Drake."))
-    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    commands = parser.add_subparsers(dest="command", parser_class=_Parser)
     run = commands.add_parser("run", help="plan and servo one task; write results to --out")
     run.add_argument("scenario", nargs="?", default="paper",
                      help="a built-in scenario name (see `ivs-drake scenarios`) or a YAML file "
@@ -123,7 +128,13 @@ def _add_campaign(commands) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ivs-drake`` and ``python -m ivs_drake``; returns the exit code."""
     try:
-        args = _parser().parse_args(argv)
+        parser = _parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_usage(sys.stderr)
+            print("ivs-drake: error: a command is required: run, campaign or scenarios "
+                  "(ivs-drake -h for help)", file=sys.stderr)
+            return EXIT_USAGE
         if args.command == "scenarios":
             return _list_scenarios()
         if args.command == "campaign":
@@ -134,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("ivs-drake: interrupted", file=sys.stderr)
-        return EXIT_FAILED
+        return EXIT_INTERRUPTED
 
 
 def _list_scenarios() -> int:
@@ -162,7 +173,7 @@ def _run(args) -> int:
         raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
                           "placement)")
     out = args.out or Path("out") / "-".join(
-        part for part in (scenario.name, args.mode, potentials, controller) if part)
+        part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -178,19 +189,37 @@ def _run(args) -> int:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     print(f"{scenario.name}: {args.mode} mode, controller {controller}"
           + (f", potentials {potentials}" if potentials else ""), file=sys.stderr)
+    # metrics.json is written last (and atomically), so that an interrupted run leaves none,
+    # not one that says "converged" without its figures and replay; an older one goes first.
+    (out / "metrics.json").unlink(missing_ok=True)
     run = run_drake(scenario, mode=args.mode, controller=controller, potentials=potentials,
                     planner=args.planner, meshcat=meshcat, progress=_Progress())
     metrics = run_metrics(run, scenario, mode=args.mode, potentials=potentials,
                           controller=controller)
-    write_metrics(metrics, out / "metrics.json")
     save_figures(run, scenario, out)
     save_recording(meshcat, out / "replay.html")
+    partial = write_metrics(metrics, out / "metrics.json.partial")
+    partial.replace(out / "metrics.json")
     print(_summary(metrics, out))
+    code = EXIT_OK if run.status == "converged" else EXIT_FAILED
     if args.meshcat:
         print("Meshcat stays open; Ctrl-C to quit.", file=sys.stderr)
-        while True:
-            time.sleep(1.0)
-    return EXIT_OK if run.status == "converged" else EXIT_FAILED
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:  # closing the viewer: the run's own exit code
+            print("Meshcat closed.", file=sys.stderr)
+    return code
+
+
+def folder_name(name: str, limit: int = 64) -> str:
+    """A scenario name made a safe folder name: letters, digits, ".", "_" and "-" only (any
+    other character, "/" included, becomes "_"), no leading "." or "-", at most `limit`
+    characters; "scenario" when nothing is left. An absolute name or one with "../.."
+    cannot write outside out/."""
+    safe = "".join(c if c.isascii() and (c.isalnum() or c in "._-") else "_" for c in name)
+    safe = safe.lstrip(".-")[:limit]
+    return safe or "scenario"
 
 
 class _Progress:
@@ -249,8 +278,11 @@ def _campaign(args) -> int:
         levels = None if args.sweep is None else sweep_levels(scenario, args.sweep)
     except ValueError as error:
         raise _UsageError(str(error)) from None
-    if args.trials < 1:
-        raise _UsageError(f"--trials must be >= 1, got {args.trials}")
+    if not 1 <= args.trials <= MAX_TRIALS:
+        raise _UsageError(f"--trials must be in [1, {MAX_TRIALS}], got {args.trials}")
+    if not (math.isfinite(args.scheduler_timeout_s) and args.scheduler_timeout_s > 0):
+        raise _UsageError("--scheduler-timeout-s must be finite and > 0, got "
+                          f"{args.scheduler_timeout_s}")
     if args.seed < 0:
         raise _UsageError(f"--seed must be >= 0, got {args.seed}")
     if args.workers is not None and args.workers < 1:
@@ -258,7 +290,8 @@ def _campaign(args) -> int:
     if scenario.robot is None:
         raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
                           "placement)")
-    out = args.out or Path("out") / f"campaign-{scenario.name}-{args.mode}-seed{args.seed}"
+    out = args.out or Path("out") / (f"campaign-{folder_name(scenario.name)}-{args.mode}-"
+                                     f"seed{args.seed}")
     runs = args.trials * len(controllers) * (len(levels) if levels else 1)
     params = campaign_params(scenario, source=args.scenario, trials=args.trials, seed=args.seed,
                              mode=args.mode, controllers=controllers, ranges=ranges,
