@@ -1,8 +1,11 @@
 """The command line, run as a user runs it (a subprocess), on good and bad input."""
 
 import json
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 import yaml
@@ -68,6 +71,14 @@ def _set(path, value):
     (_set("planner.gamma", "large"), "planner.gamma"),
     (_set("planner.colour", "blue"), "colour"),
     (lambda data: data["control"].pop("lambda_per_s"), "lambda_per_s"),
+    # accepted before, then a traceback (issue 10, item 15)
+    (_set("noise_seed", -1), "noise_seed"),
+    (_set("truth.focal_scale", 1e300), "truth.focal_scale"),
+    (_set("camera.width_px", 10**6), "camera.width_px"),
+    (_set("control.converged_error_px", 1e9), "control.converged_error_px"),
+    (_set("camera.period_s", 1e6), "camera.period_s"),
+    (_set("truth.mount_offset_m", [1e300, 0.0, 0.0]), "truth.mount_offset_m"),
+    (_set("robot.damping", 1e300), "robot.damping"),
 ])
 def test_bad_scenario_exits_2_with_one_line_naming_file_and_field(tmp_path, edit, field):
     path = _scenario_file(tmp_path, edit)
@@ -91,3 +102,141 @@ def test_bad_usage_exits_2():
     for args in (("run", "--mode", "dreamt"), ("fly",), ("run", "--controller", "magic")):
         out = ivs_drake(*args)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("write, words", [
+    (lambda p: p.write_bytes(b"\0" * (50 * 2**20)), "the file is 50.0 MB"),
+    (lambda p: p.write_text('a: &a ["lol", "lol"]\nb: &b [*a, *a]\nname: *b\n'),
+     "YAML anchors (&name) are not supported"),
+    (lambda p: p.write_text("name: " + "[" * 20000 + "]" * 20000 + "\n"), "nested deeper than 32"),
+    (lambda p: p.write_text("name: a\nname: b\n"), "duplicate key 'name'"),
+    (lambda p: p.write_bytes(b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR"), "a binary file"),
+])
+def test_hostile_scenario_files_exit_2_with_one_line(tmp_path, write, words):
+    path = tmp_path / "hostile.yaml"
+    write(path)
+    out = ivs_drake("run", path, "--mode", "ideal", "--out", tmp_path / "out")
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr
+    assert "hostile.yaml" in lines[0] and words in lines[0]
+
+
+def test_no_command_prints_the_usage_and_exits_2():
+    out = ivs_drake()
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert out.stderr.startswith("usage: ivs-drake") and "a command is required" in out.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--trials", "1000000000"), "--trials must be in [1, 100000], got 1000000000"),
+    (("--trials", "0"), "--trials must be in [1, 100000], got 0"),
+    (("--scheduler-timeout-s", "nan"), "--scheduler-timeout-s must be finite and > 0, got nan"),
+    (("--scheduler-timeout-s", "-1"), "--scheduler-timeout-s must be finite and > 0, got -1.0"),
+    (("--scheduler-timeout-s", "inf"), "--scheduler-timeout-s must be finite and > 0, got inf"),
+    (("--scheduler-timeout-s", "0"), "--scheduler-timeout-s must be finite and > 0"),
+    (("--seed", "-1"), "--seed must be >= 0"),
+    (("--workers", "0"), "--workers must be >= 1"),
+    (("--radius-m", "nan"), "radius_m must be finite"),
+    (("--tilt-deg", "90"), "tilt_deg must be finite, >= 0.0 and < 90"),
+    (("--roll-deg", "-1"), "roll_deg must be finite, >= 0.0"),
+    (("--max-attempts", "0"), "max_attempts must be an int >= 1"),
+    (("--trials", "many"), "argument --trials: invalid int value: 'many'"),
+    (("--controllers", "magic"), "magic"),
+    (("--sweep", "gravity"), "gravity"),
+])
+def test_bad_campaign_arguments_exit_2_with_one_line(tmp_path, args, words):
+    out = ivs_drake("campaign", *args, "--out", tmp_path / "campaign")
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr and words in lines[0], lines
+    assert not (tmp_path / "campaign").exists() or not any((tmp_path / "campaign").iterdir())
+
+
+def test_folder_name_keeps_the_results_under_out():
+    from ivs_drake.cli import folder_name
+
+    assert folder_name("paper") == "paper"
+    assert folder_name("/etc/cron.d/x") == "_etc_cron.d_x"
+    assert folder_name("../../escape") == "_.._escape"
+    assert folder_name("..") == folder_name("") == folder_name("-") == "scenario"
+    assert folder_name("caf\u00e9 n\u00b01\n") == "caf__n_1_"
+    assert len(folder_name("x" * 10000)) == 64
+
+
+@pytest.mark.parametrize("name", ["/tmp/ivs-drake-escape", "../../ivs-drake-escape"])
+def test_a_scenario_name_cannot_write_outside_out(tmp_path, name):
+    data = load_scenario("paper").to_dict()
+    data["name"] = name
+    work = tmp_path / "a" / "b"
+    work.mkdir(parents=True)
+    (work / "evil.yaml").write_text(yaml.safe_dump(data))
+    out = ivs_drake("run", "evil.yaml", "--mode", "ideal", "--potentials", "none", cwd=work)
+    assert out.returncode == 3, out.stderr  # the Fig. 5 run: fov_exit
+    written = [p.relative_to(tmp_path) for p in tmp_path.rglob("metrics.json")]
+    folder = "_tmp_ivs-drake-escape" if name.startswith("/") else "_.._ivs-drake-escape"
+    assert written == [Path(f"a/b/out/{folder}-ideal-none-planned/metrics.json")]
+    assert not Path("/tmp/ivs-drake-escape-ideal-none-planned").exists()
+
+
+def _run_and_interrupt(args, when, timeout_s=300):
+    """Start `ivs-drake *args`, send a real SIGINT once when(stderr_line) is true; return
+    (exit code, stderr)."""
+    process = subprocess.Popen([sys.executable, "-m", "ivs_drake", *map(str, args)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = []
+    try:
+        for line in process.stderr:
+            seen.append(line)
+            if when(line):
+                process.send_signal(signal.SIGINT)
+                break
+        seen.append(process.stderr.read())
+        process.wait(timeout=timeout_s)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    return process.returncode, "".join(seen)
+
+
+def test_ctrl_c_during_a_run_exits_130_and_leaves_no_metrics(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "metrics.json").write_text('{"run": {"status": "converged"}}')  # an older run's
+    code, stderr = _run_and_interrupt(("run", "paper", "--mode", "ideal", "--out", out),
+                                      lambda line: line.startswith("  t ="))
+    assert code == 130, stderr
+    assert stderr.strip().splitlines()[-1] == "ivs-drake: interrupted"
+    assert "Traceback" not in stderr
+    assert not (out / "metrics.json").exists()
+
+
+def test_ctrl_c_while_the_figures_are_written_leaves_no_metrics(tmp_path):
+    """metrics.json was written first: Ctrl-C then left one saying converged, no replay."""
+    out = tmp_path / "run"
+    process = subprocess.Popen([sys.executable, "-m", "ivs_drake", "run", "paper", "--mode",
+                                "ideal", "--out", str(out)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while not list(out.glob("*.png")) and process.poll() is None:
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        process.send_signal(signal.SIGINT)
+        stderr = process.communicate(timeout=300)[1]
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert not (out / "metrics.json").exists() and not (out / "replay.html").exists()
+
+
+def test_meshcat_closed_with_ctrl_c_after_a_converged_run_exits_0(tmp_path):
+    code, stderr = _run_and_interrupt(
+        ("run", "paper", "--mode", "ideal", "--meshcat", "--out", tmp_path / "run"),
+        lambda line: line.startswith("Meshcat stays open"))
+    assert code == 0, stderr
+    assert "Traceback" not in stderr and stderr.strip().endswith("Meshcat closed.")
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["run"]["status"] == "converged" and (tmp_path / "run" / "replay.html").exists()
