@@ -135,12 +135,13 @@ def read_yaml(path: str | Path, source: str | None = None) -> Any:
     limit = f"the {MAX_FILE_BYTES // 1024} KB limit of a scenario file"
     try:
         with open(Path(path), "rb") as file:
-            size = os.fstat(file.fileno()).st_size
-            if size > MAX_FILE_BYTES:
-                raise ValueError(f"{source}: the file is {_size(size)}, larger than {limit}")
-            data = file.read(MAX_FILE_BYTES + 1)  # a device or a pipe has no size
-    except OSError as error:
-        raise ValueError(f"{source}: cannot read the file ({error.strerror or error})") from None
+            size = os.fstat(file.fileno()).st_size  # a device or a pipe has none: read
+            data = b"" if size > MAX_FILE_BYTES else file.read(MAX_FILE_BYTES + 1)
+    except (OSError, ValueError) as error:  # ValueError: a NUL byte in the path
+        reason = getattr(error, "strerror", None) or _cut(str(error), 100)
+        raise ValueError(f"{source}: cannot read the file ({reason})") from None
+    if size > MAX_FILE_BYTES:
+        raise ValueError(f"{source}: the file is {_size(size)}, larger than {limit}")
     if len(data) > MAX_FILE_BYTES:
         raise ValueError(f"{source}: the file is larger than {limit}")
     if b"\0" in data:

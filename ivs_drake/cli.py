@@ -23,6 +23,9 @@ from .choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
 EXIT_INTERRUPTED = 128 + signal.SIGINT  # 130, as a shell reports a process killed by Ctrl-C
 MAX_TRIALS = 100_000  # campaign --trials (each trial is kept in memory until the summary)
+MAX_WORKERS = 256  # campaign --workers (local processes)
+MAX_ATTEMPTS = 100_000  # campaign --max-attempts (candidate poses per trial)
+MAX_RADIUS_M = 10.0  # campaign --radius-m (the arm reaches less than a metre)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -285,8 +288,12 @@ def _campaign(args) -> int:
                           f"{args.scheduler_timeout_s}")
     if args.seed < 0:
         raise _UsageError(f"--seed must be >= 0, got {args.seed}")
-    if args.workers is not None and args.workers < 1:
-        raise _UsageError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise _UsageError(f"--workers must be in [1, {MAX_WORKERS}], got {args.workers}")
+    if args.max_attempts > MAX_ATTEMPTS:
+        raise _UsageError(f"--max-attempts must be <= {MAX_ATTEMPTS}, got {args.max_attempts}")
+    if args.radius_m > MAX_RADIUS_M:
+        raise _UsageError(f"--radius-m must be <= {MAX_RADIUS_M:g} m, got {args.radius_m}")
     if scenario.robot is None:
         raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
                           "placement)")

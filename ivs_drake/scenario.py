@@ -464,7 +464,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     else:
         source = str(name_or_path)
         path = Path(name_or_path)
-        if not path.exists() and path.suffix not in (".yaml", ".yml"):
+        try:
+            exists = path.exists()
+        except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+            exists = False
+        if not exists and path.suffix not in (".yaml", ".yml"):
             raise ValueError(f"{source}: neither a built-in scenario "
                              f"({', '.join(builtin_scenarios())}) nor a file")
     return scenario_from_dict(read_yaml(path, source), source)
@@ -481,6 +485,7 @@ def with_overrides(scenario: Scenario, **dotted) -> Scenario:
         node = data
         try:
             for part in head:
+        source = source if len(source) <= 200 else f"{source[:97]}...{source[-100:]}"
                 node = node[int(part)] if isinstance(node, list) else node[part]
             if isinstance(node, list):
                 node[int(last)] = value

@@ -371,6 +371,12 @@ def test_messages_quote_values_cut_short(paper, tmp_path):
 
 def test_a_directory_and_a_device_are_named(tmp_path):
     _refused(tmp_path, r"cannot read the file \(Is a directory\)")
+    for name, words in (("x" * 5000 + ".yaml", "cannot read the file (File name too long)"),
+                        ("x" * 5000, "neither a built-in scenario"),
+                        ("a\0b.yaml", "cannot read the file (embedded null byte)")):
+        with pytest.raises(ValueError) as caught:
+            load_scenario(tmp_path / name)
+        assert words in str(caught.value) and len(str(caught.value)) < 300
     if Path("/dev/zero").exists():
         with pytest.raises(ValueError, match=r"/dev/zero: the file is larger than the 256 KB"):
             load_scenario("/dev/zero")
