@@ -166,3 +166,45 @@ def test_rendered_run_images(scenario, tmp_path):
     assert [p.name for p in written] == ["first_image.png", "last_image.png"]
     for path in written:
         _check_png(path)
+
+
+def test_smooth_start_and_hand_over(scenario, fig7, monkeypatch):
+    """The time scaling starts and ends at rest (docs/method.md sec. 6): no velocity jump at
+    the start nor where the path hands over to the final regulation; the paper's law as is
+    (ramp 0) jumps at both."""
+    from functools import partial
+
+    import ivs_drake.planning
+    from ivs_drake.core.timing import timing_law
+
+    T = scenario.camera.period_s
+    m = run_metrics(fig7, scenario, mode="ideal-loop", potentials="both", controller="planned")
+    run = m["run"]
+    T_c = np.vstack([np.zeros(6), fig7.log["T_c"]])
+    jumps = np.linalg.norm(np.diff(T_c, axis=0)[:, :3], axis=1)
+    assert run["max_velocity_jump_m_s"] == pytest.approx(jumps.max())
+    assert run["max_camera_acceleration_m_s2"] == pytest.approx(jumps.max() / T)
+    w_jumps = np.degrees(np.linalg.norm(np.diff(T_c, axis=0)[:, 3:], axis=1))
+    assert run["max_camera_acceleration_deg_s2"] == pytest.approx(w_jumps.max() / T)
+
+    def end_jumps(result):
+        t, end = result.log["t_s"], result.task.trajectory.duration_s
+        T_c = np.vstack([np.zeros(6), result.log["T_c"]])
+        v = np.linalg.norm(np.diff(T_c, axis=0)[:, :3], axis=1)
+        near_end = (t > end - 1.0) & (t < end + 1.0)
+        return v[0], v[near_end].max()
+
+    start, end = end_jumps(fig7)
+    assert start < 1e-3 and end < 0.01  # m/s in one period: measured 0 and 0.0058
+    assert run["max_camera_acceleration_m_s2"] < 1.0  # measured 0.46 (a turn of the path)
+    assert fig7.max_tracking_error_px < 5.0
+
+    monkeypatch.setattr(ivs_drake.planning, "timing_law", partial(timing_law, ramp_s=0.0))
+    abrupt = run_ideal(scenario, "planned", "both")
+    assert abrupt.status == "converged"
+    start0, end0 = end_jumps(abrupt)
+    assert start0 > 0.05 and end0 > 0.05  # measured 0.079 and 0.11 m/s in one period
+    before = run_metrics(abrupt, scenario, mode="ideal-loop", potentials="both",
+                         controller="planned")["run"]
+    assert before["max_camera_acceleration_m_s2"] > 2 * run["max_camera_acceleration_m_s2"]
+    _json_round_trip(m)

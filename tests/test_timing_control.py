@@ -39,7 +39,8 @@ def _random_plan(rng, N=30, n=11):
 def test_spline_interpolates_and_is_c2_natural():
     rng = np.random.default_rng(1)
     Y, s, rho = _random_plan(rng)
-    traj = timing_law(Y, s, rho, 0.04)
+    traj = timing_law(Y, s, rho, 0.04, ramp_s=0.0)  # the paper's law as is: u = t
+    np.testing.assert_allclose(traj.times_s, traj.path_times_s, atol=1e-15)
     for k, t in enumerate(traj.times_s):
         np.testing.assert_allclose(traj.s_star(t), s[k], atol=1e-9)
         np.testing.assert_allclose(traj.rho_star(t), rho[k], atol=1e-12)
@@ -54,6 +55,45 @@ def test_spline_interpolates_and_is_c2_natural():
     np.testing.assert_allclose(traj.s_star_dot(t), fd, rtol=1e-5, atol=1e-4)
     np.testing.assert_array_equal(traj.s_star_dot(traj.duration_s + 1.0), 0.0)
     np.testing.assert_allclose(traj.s_star(traj.duration_s + 1.0), s[-1], atol=1e-9)
+    assert np.abs(traj.s_star_dot(0.0)).max() > 1.0  # without the ramps: a start at speed
+
+
+@pytest.mark.parametrize("n_steps", [60, 4])  # a path longer than the ramps, a shorter one
+def test_time_scaling_starts_and_ends_at_rest_and_is_c2(n_steps):
+    rng = np.random.default_rng(2)
+    Y, s, rho = _random_plan(rng, N=n_steps + 1)
+    ramp = 1.0
+    traj = timing_law(Y, s, rho, 0.04, ramp_s=ramp)
+    U = traj.path_times_s[-1]
+    assert traj.duration_s == pytest.approx(max(U + ramp, 2 * ramp))
+    for k, t in enumerate(traj.times_s):  # the knots are still interpolated, in order
+        np.testing.assert_allclose(traj.s_star(t), s[k], atol=1e-7)
+        np.testing.assert_allclose(traj.rho_star(t), rho[k], atol=1e-9)
+    assert np.all(np.diff(traj.times_s) > 0)
+    for t in (0.0, traj.duration_s):  # at rest, zero acceleration: a continuous hand-over
+        np.testing.assert_array_equal(traj.s_star_dot(t), 0.0)
+        np.testing.assert_allclose(traj.s_star_ddot(t), 0.0, atol=1e-9)
+    if U > ramp:  # between the ramps the paper's spacing: Delta t_k = Delta u_k
+        cruise = (traj.times_s > ramp) & (traj.times_s < traj.duration_s - ramp)
+        inner = np.flatnonzero(cruise[:-1] & cruise[1:])
+        assert inner.size > 10
+        np.testing.assert_allclose(np.diff(traj.times_s)[inner],
+                                   np.diff(traj.path_times_s)[inner], rtol=1e-9, atol=1e-12)
+    # C2: d2s*/dt2 continuous across the knots and the ramps' ends (left and right limits),
+    # and the finite difference of ds*/dt; ds*/dt the finite difference of s*.
+    h = 1e-8
+    joints = [*traj.times_s[1:-1], ramp, traj.duration_s - ramp]
+    for x in joints:
+        left, right = traj.s_star_ddot(x - h), traj.s_star_ddot(x + h)
+        np.testing.assert_allclose(left, right, atol=1e-4 * (1 + np.abs(left).max()))
+    for x in (0.3 * ramp, 0.999 * ramp, 1.001 * ramp, traj.duration_s - 0.5 * ramp, 0.5 * U):
+        e = 1e-6
+        np.testing.assert_allclose(traj.s_star_dot(x),
+                                   (traj.s_star(x + e) - traj.s_star(x - e)) / (2 * e),
+                                   rtol=1e-5, atol=1e-3)
+        np.testing.assert_allclose(traj.s_star_ddot(x),
+                                   (traj.s_star_dot(x + e) - traj.s_star_dot(x - e)) / (2 * e),
+                                   rtol=1e-4, atol=1e-1)
 
 
 def test_timing_bad_input():

@@ -70,6 +70,14 @@ cannot reach it: then every quantity of the log is null, and ``hidden_mark_frame
   ``min_joint_limit_margin_rad``: smallest distance of any joint to its nearer limit
   (``RunResult.joint_limits_rad``) at any frame. Both null for runs without an arm.
 """
+- ``max_camera_acceleration_m_s2``, ``max_camera_acceleration_deg_s2``: the largest change
+  of the commanded twist T_c = [v; w] between two consecutive frames over the video period
+  T, |v(k+1) - v(k)| / T (m/s^2) and |w(k+1) - w(k)| / T (deg/s^2), the camera at rest
+  before the first frame (so the start counts); ``max_velocity_jump_m_s``,
+  ``max_velocity_jump_deg_s``: those largest changes themselves, |v(k+1) - v(k)| (m/s)
+  and |w(k+1) - w(k)| (deg/s); ``max_velocity_jump_t_s``: the time of the frame whose
+  command makes the largest linear change (0: the start). A smooth motion has no jump at
+  the start or at the end of the planned trajectory (docs/method.md sec. 6).
 
 from __future__ import annotations
 
@@ -171,7 +179,7 @@ def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
              "max_tracking_error_px", "min_border_margin_px", "min_occlusion_distance_px",
              "frames_all_marks_visible", "camera_path_length_m", "sim_time_s",
              "real_time_factor", "loop_real_time_factor", "max_joint_speed_rad_s",
-             "min_joint_limit_margin_rad")
+             "min_joint_limit_margin_rad", *ACCELERATION_FIELDS)
     out.update(dict.fromkeys(empty))
     if frames == 0:
         return out
@@ -199,7 +207,31 @@ def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
     out["real_time_factor"] = _ratio(sim, run.wall_time_s)
     out["loop_real_time_factor"] = _ratio(sim, run.loop_time_s)
     out.update(_joint_metrics(log, run.joint_limits_rad))
+    out.update(camera_acceleration_metrics(log["T_c"], t_s, scenario.camera.period_s))
     return out
+
+
+ACCELERATION_FIELDS = ("max_camera_acceleration_m_s2", "max_camera_acceleration_deg_s2",
+                       "max_velocity_jump_m_s", "max_velocity_jump_deg_s",
+                       "max_velocity_jump_t_s")
+
+
+def camera_acceleration_metrics(T_c, t_s, period_s: float) -> dict:
+    """The acceleration fields of the ``run`` section from the commanded twists T_c (F, 6)
+    at the frame times t_s (F,), held over period_s each, from rest (all null without a
+    frame or when a twist is not finite)."""
+    T_c = np.asarray(T_c, dtype=float).reshape(-1, 6)
+    if not len(T_c) or not np.all(np.isfinite(T_c)) or not period_s > 0:
+        return dict.fromkeys(ACCELERATION_FIELDS)
+    change = np.diff(np.vstack([np.zeros(6), T_c]), axis=0)
+    jump_v = np.linalg.norm(change[:, :3], axis=1)
+    jump_w = np.degrees(np.linalg.norm(change[:, 3:], axis=1))
+    k = int(np.argmax(jump_v))
+    return {"max_camera_acceleration_m_s2": float(jump_v.max() / period_s),
+            "max_camera_acceleration_deg_s2": float(jump_w.max() / period_s),
+            "max_velocity_jump_m_s": float(jump_v.max()),
+            "max_velocity_jump_deg_s": float(jump_w.max()),
+            "max_velocity_jump_t_s": float(np.asarray(t_s, dtype=float)[k])}
 
 
 def write_metrics(metrics: dict, path) -> Path:
