@@ -69,7 +69,6 @@ cannot reach it: then every quantity of the log is null, and ``hidden_mark_frame
 - ``max_joint_speed_rad_s``: largest |qdot_i| of any joint at any frame;
   ``min_joint_limit_margin_rad``: smallest distance of any joint to its nearer limit
   (``RunResult.joint_limits_rad``) at any frame. Both null for runs without an arm.
-"""
 - ``max_camera_acceleration_m_s2``, ``max_camera_acceleration_deg_s2``: the largest change
   of the commanded twist T_c = [v; w] between two consecutive frames over the video period
   T, |v(k+1) - v(k)| / T (m/s^2) and |w(k+1) - w(k)| / T (deg/s^2), the camera at rest
@@ -78,6 +77,7 @@ cannot reach it: then every quantity of the log is null, and ``hidden_mark_frame
   and |w(k+1) - w(k)| (deg/s); ``max_velocity_jump_t_s``: the time of the frame whose
   command makes the largest linear change (0: the start). A smooth motion has no jump at
   the start or at the end of the planned trajectory (docs/method.md sec. 6).
+"""
 
 from __future__ import annotations
 
