@@ -394,18 +394,12 @@ def _run_dask(client, tasks, emit, no_worker_timeout_s: float) -> None:
     pending = dask_completed(list(futures))
     poll_s = min(1.0, max(0.05, no_worker_timeout_s / 5))
     alone_since, checked = None, 0.0
-    finished = 0
-
-    def fail(what: str):
-        return CampaignError(f"{what}; {finished} of {len(tasks)} trials finished")
-
     while not pending.is_empty():
         ready = pending.next_batch(block=False)
         for future in ready:
             if future.cancelled():  # the client cancels every future when it loses the link
-                raise fail("the Dask client lost the connection to the scheduler")
+                raise CampaignError("the Dask client lost the connection to the scheduler")
             emit(_result_or_error_row(future, futures[future]))
-            finished += 1
         if ready:
             continue
         now = time.monotonic()
@@ -417,9 +411,9 @@ def _run_dask(client, tasks, emit, no_worker_timeout_s: float) -> None:
             else:
                 alone_since = now if alone_since is None else alone_since
                 if now - alone_since >= no_worker_timeout_s:
-                    raise fail(("the Dask scheduler has had no worker" if workers == 0 else
-                                "the Dask scheduler has not answered")
-                               + f" for {no_worker_timeout_s:g} s (--scheduler-timeout-s)")
+                    raise CampaignError(("the Dask scheduler has had no worker" if workers == 0
+                                         else "the Dask scheduler has not answered")
+                                        + f" for {no_worker_timeout_s:g} s")
         time.sleep(min(0.05, poll_s))
 
 
