@@ -1,11 +1,12 @@
-"""The command line: ``ivs-drake run [SCENARIO] ...``, ``ivs-drake campaign [SCENARIO] ...``
-and ``ivs-drake scenarios``.
+"""The command line: ``ivs-drake run [SCENARIO] ...``, ``ivs-drake preview [SCENARIO] ...``,
+``ivs-drake campaign [SCENARIO] ...`` and ``ivs-drake scenarios``.
 
 Exit codes of ``run``: 0 when the task converged, 3 when it ran and failed (any failure
 status: the run's or the plan's); of ``campaign``: 0 when it ran, whatever the trials'
-outcomes. 2 for bad usage or bad input (one line on stderr, no traceback; ``ivs-drake``
-alone prints the usage), 130 when interrupted (Ctrl-C; ``run --meshcat`` keeps the run's
-code when its viewer is closed with Ctrl-C after the run).
+outcomes; of ``preview``: 0 when a run could start, 3 when it could not. 2 for bad usage
+or bad input (one line on stderr, no traceback; ``ivs-drake`` alone prints the usage),
+130 when interrupted (Ctrl-C; ``run --meshcat`` keeps the run's code when its viewer is
+closed with Ctrl-C after the run).
 """
 
 from __future__ import annotations
@@ -66,8 +67,32 @@ def _parser() -> argparse.ArgumentParser:
                      help="also serve the live Meshcat viewer on localhost and keep it open "
                           "after the run until Ctrl-C")
     _add_campaign(commands)
+    _add_preview(commands)
     commands.add_parser("scenarios", help="list the built-in scenarios")
     return parser
+
+
+def _add_preview(commands) -> None:
+    preview = commands.add_parser(
+        "preview", help="render the initial and desired images and run every check a run "
+        "makes before moving; write them to --out",
+        description="Without moving the arm: render the initial and the desired images (the\n"
+        "true camera, rendered mode) and run every check a run makes before it moves\n"
+        "(inverse kinematics of both poses, the marks found in both images and their\n"
+        "safety, the reconstruction, the plan and its constraint margins, the joint-path\n"
+        "check). One verdict per line: PASS, WARN (the run can start), FAIL, SKIP.\n"
+        "Writes initial_image.png, desired_image.png and preview.json to --out. Exit code 0\n"
+        "when a run could start, 3 when it could not (the reason on the last line), 2 for\n"
+        "bad input.", formatter_class=argparse.RawDescriptionHelpFormatter)
+    preview.add_argument("scenario", nargs="?", default="paper",
+                         help="a built-in scenario name or a YAML file (default: paper)")
+    preview.add_argument("--potentials", choices=POTENTIALS, default=None,
+                         help="the planner's repulsive potentials (default: the scenario's)")
+    preview.add_argument("--planner", choices=PLANNERS, default=None,
+                         help="the planner's stages (default: the scenario's)")
+    preview.add_argument("--out", type=Path, default=None,
+                         help="folder of the images and preview.json (default: "
+                              "out/SCENARIO-preview)")
 
 
 def _add_campaign(commands) -> None:
@@ -135,13 +160,15 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_usage(sys.stderr)
-            print("ivs-drake: error: a command is required: run, campaign or scenarios "
+            print("ivs-drake: error: a command is required: run, preview, campaign or scenarios "
                   "(ivs-drake -h for help)", file=sys.stderr)
             return EXIT_USAGE
         if args.command == "scenarios":
             return _list_scenarios()
         if args.command == "campaign":
             return _campaign(args)
+        if args.command == "preview":
+            return _preview(args)
         return _run(args)
     except _UsageError as error:
         print(f"ivs-drake: error: {error}", file=sys.stderr)
@@ -213,6 +240,35 @@ def _run(args) -> int:
         except KeyboardInterrupt:  # closing the viewer: the run's own exit code
             print("Meshcat closed.", file=sys.stderr)
     return code
+
+
+def _preview(args) -> int:
+    from .scenario import load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except ValueError as error:  # names the file and the field
+        raise _UsageError(str(error)) from None
+    if scenario.robot is None:
+        raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
+                          "placement)")
+    out = args.out or Path("out") / f"{folder_name(scenario.name)}-preview"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise _UsageError(f"--out {out}: cannot create the folder ({error.strerror})") from None
+
+    from .drake.preview import preview_task, write_preview
+
+    preview = preview_task(scenario, potentials=args.potentials, planner=args.planner)
+    write_preview(scenario, preview, out)
+    for line in preview.lines():
+        print(line)
+    if preview.ready:
+        print(f"ready: a run can start ({preview.time_s:.1f} s) -> {out}")
+        return EXIT_OK
+    print(f"not ready: {preview.reason} -> {out}")
+    return EXIT_FAILED
 
 
 def folder_name(name: str, limit: int = 64) -> str:

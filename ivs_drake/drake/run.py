@@ -148,9 +148,22 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
 def _taught_image(scenario, X_WT, q_desired, expected_uv):
     """s* (n, 2) and found (n,) from the colour image the TRUE camera (scenario.truth:
     intrinsics, mount X_CC') renders with the arm at the desired joints."""
-    rgba, _ = render_scene(scenario, X_WT, q=q_desired,
-                           X_WBase=RigidTransform(scenario.robot.X_WBase.X()),
-                           intrinsics=scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
+    return true_camera_image(scenario, X_WT, expected_uv, q=q_desired)[1:]
+
+
+def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None):
+    """(rgba (H, W, 4), uv (n, 2), found (n,)): the colour image the TRUE camera
+    (scenario.truth: intrinsics, mount X_CC') renders with the arm at the joints q, or, with
+    no arm, with the nominal camera frame at X_WC (4, 4); and the marks found in it, matched
+    to expected_uv (n, 2) as the run's feature extractor matches its first frame (blobs
+    touching the border dropped). Raises ValueError for a mark behind the camera."""
+    if q is not None:
+        rgba, _ = render_scene(scenario, X_WT, q=q,
+                               X_WBase=RigidTransform(scenario.robot.X_WBase.X()),
+                               intrinsics=scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
+    else:
+        rgba, _ = render_scene(scenario, X_WT, X_WC=np.asarray(X_WC) @ scenario.X_CC_true(),
+                               intrinsics=scenario.true_intrinsics())
     v = scenario.vision
     blobs = extract_blobs(rgba, threshold=v.threshold_gray, min_area_px=v.min_area_px,
                           max_area_px=v.max_area_px)

@@ -1,0 +1,382 @@
+"""Preview a task before the arm moves: the two camera images and every check a run makes.
+
+``ivs-drake preview`` (and :func:`preview_task`) renders the initial and the desired images
+with the TRUE camera (rendered mode, :func:`ivs_drake.drake.run.true_camera_image`: what
+the run's camera sees and its feature extractor finds) and runs, without simulating
+anything, the checks :func:`ivs_drake.drake.run.run_drake` makes before its loop starts:
+
+==================  ===================================================================
+initial pose        inverse kinematics of the initial camera pose (run: ``unreachable``)
+desired pose        inverse kinematics of the desired camera pose (run: ``unreachable``)
+desired image       every mark found in the taught image (run: ``feature_lost``); the
+                    goal's safety: every mark inside the image, every guarded mark
+                    outside its part's hull (the planner refuses a goal that is not)
+initial image       the same for the first image (the start's safety)
+reconstruction      the scaled Euclidean reconstruction and its reprojection error
+                    (run: ``reconstruction_failed``); WARN above REPROJECTION_WARN_PX
+plan                the two-stage plan with the run's joint-path ``accept`` test
+                    (:func:`ivs_drake.planning.plan_task`) and the run's expected length
+constraints         the plan's smallest margin per constraint (border, occlusion, depth,
+                    facing); a constraint the potentials do not enforce is reported from
+                    the predicted path (WARN when the path breaks it: the run will fail)
+joint path          the arm's joint-path check of the planned camera path (phase b,
+                    ``_joint_path_problem``: the run's own test)
+==================  ===================================================================
+
+A verdict is PASS, WARN (the run can start, but look), FAIL (the run would stop before
+moving, or the check itself fails) or SKIP (an earlier failure leaves nothing to check).
+The task is ready when no check FAILs. When the arm cannot reach a pose, the images are
+rendered with a free camera (no arm) so that the other checks still run.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from ..core.camera import border_margin, project
+from ..core.path_constraints import CONSTRAINTS
+from ..core.pose import invert_pose, transform_points
+from ..core.potentials import occlusion_distances
+from ..planning import PlannedTask, plan_task
+from ..scenario import Scenario
+from ..true_camera import TrueCamera
+from .run import _joint_path_problem, _Kinematics, true_camera_image
+
+PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
+#: A reprojection error of the reconstruction above this (pixels RMS) is a warning: the
+#: images do not fit one rigid motion of the model's points well (wrong intrinsics or
+#: reference plane, a mismatched mark); rendered images give about 0.1 px.
+REPROJECTION_WARN_PX = 1.0
+#: The files written to the preview's folder.
+FILES = {"initial": "initial_image.png", "desired": "desired_image.png",
+         "report": "preview.json"}
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check's verdict (PASS, WARN, FAIL or SKIP), its one-line figure and its data."""
+
+    name: str
+    verdict: str
+    figure: str
+    data: dict = field(default_factory=dict)
+
+    def line(self) -> str:
+        return f"{self.verdict}  {self.name:<15} {self.figure}"
+
+
+@dataclass
+class Preview:
+    """The outcome of :func:`preview_task`.
+
+    Attributes:
+        checks: in the order a run makes them. ready: no check failed. reason: the first
+            failure's name and figure ('' when ready).
+        images: {"initial", "desired"} (H, W, 4) RGBA rendered by the true camera.
+        features: {"initial", "desired"} (n, 2) marks found (NaN where not).
+        found: {"initial", "desired"} (n,) bool. task: the PlannedTask (None when it
+            could not be planned). time_s: wall-clock time of the preview.
+    """
+
+    scenario: str
+    potentials: str
+    planner: str
+    checks: list
+    images: dict
+    features: dict
+    found: dict
+    task: PlannedTask | None
+    time_s: float
+
+    @property
+    def ready(self) -> bool:
+        return not any(c.verdict == FAIL for c in self.checks)
+
+    @property
+    def reason(self) -> str:
+        failed = [c for c in self.checks if c.verdict == FAIL]
+        return f"{failed[0].name}: {failed[0].figure}" if failed else ""
+
+    def check(self, name: str) -> Check:
+        return next(c for c in self.checks if c.name == name)
+
+    def lines(self) -> list[str]:
+        return [c.line() for c in self.checks]
+
+    def to_dict(self) -> dict:
+        return {"scenario": self.scenario, "potentials": self.potentials,
+                "planner": self.planner, "ready": self.ready, "reason": self.reason,
+                "time_s": self.time_s,
+                "checks": [{"name": c.name, "verdict": c.verdict, "figure": c.figure,
+                            **({"data": c.data} if c.data else {})} for c in self.checks],
+                "features_px": {k: _nan_to_none(v) for k, v in self.features.items()},
+                "files": {k: v for k, v in FILES.items()}}
+
+
+def preview_task(scenario: Scenario, *, potentials: str | None = None,
+                 planner: str | None = None) -> Preview:
+    """Render both images and run a run's checks before moving (module docstring).
+
+    Args:
+        potentials, planner: as for :func:`ivs_drake.drake.run.run_drake` (None: the
+            scenario's planner.potentials and planner.method).
+    Raises ValueError when the scenario has no robot section or an option is unknown.
+    """
+    t0 = time.perf_counter()
+    if scenario.robot is None:
+        raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
+    potentials = scenario.planner.potentials if potentials is None else potentials
+    planner = scenario.planner.method if planner is None else planner
+    checks = []
+    kin = _Kinematics(scenario)
+    X_WT = scenario.robot.X_WT.X()
+    X_WC = {"initial": X_WT @ scenario.X_TC_initial(), "desired": X_WT @ scenario.X_TD()}
+    q = {}
+    seed = scenario.robot.q_seed_rad
+    for which in ("initial", "desired"):
+        q_which, ok, error = kin.ik(X_WC[which], seed)
+        figure = (f"IK error {1e3 * error.position_m:.2f} mm, "
+                  f"{np.degrees(error.rotation_rad):.2f} deg, {error.iterations} iterations")
+        data = {"position_error_m": error.position_m, "rotation_error_rad": error.rotation_rad}
+        if ok:
+            q[which], seed = q_which, q_which  # the run seeds the desired IK with q_initial
+            checks.append(Check(f"{which} pose", PASS, f"the arm reaches it: {figure}", data))
+        else:
+            checks.append(Check(f"{which} pose", FAIL, f"the arm cannot reach it: {figure}",
+                                data))
+
+    truth = TrueCamera(scenario)
+    X_TC = {"initial": scenario.X_TC_initial(), "desired": scenario.X_TD()}
+    images, features, found, behind = {}, {}, {}, {}
+    n = len(scenario.mark_ids())
+    for which in ("desired", "initial"):  # the run teaches s* first
+        expected = truth.view(X_TC[which]).uv
+        behind[which] = ~np.isfinite(expected).all(axis=1)
+        W, H = scenario.camera.width_px, scenario.camera.height_px
+        try:
+            images[which], features[which], found[which] = true_camera_image(
+                scenario, X_WT, np.nan_to_num(expected, nan=-1e6), q=q.get(which),
+                X_WC=None if which in q else X_WC[which])
+        except ValueError:
+            images[which] = np.zeros((H, W, 4), np.uint8)
+            features[which], found[which] = np.full((n, 2), np.nan), np.zeros(n, bool)
+        found[which] &= ~behind[which]
+
+    task = None
+    if found["desired"].all() and found["initial"].all():
+        accepted = []
+
+        def accept(Y):
+            if "initial" not in q:
+                return None
+            verdict = _joint_path_problem(scenario, kin, Y, X_WC["initial"], q["initial"])
+            accepted.append((len(Y), verdict))
+            return verdict
+
+        task = plan_task(scenario, features["desired"], features["initial"], potentials,
+                         method=planner, accept=accept)
+    pairs = (list(task.plan.guarded_pairs) if task is not None and task.recon is not None
+             else scenario.guarded_pair_indices())
+    for which in ("desired", "initial"):
+        checks.append(_image_check(scenario, which, features[which], found[which],
+                                   behind[which], pairs, potentials))
+    if task is None:
+        why = "needs every mark in both images"
+        checks += [Check(name, SKIP, why) for name in ("reconstruction", "plan", "constraints",
+                                                       "joint path")]
+    else:
+        checks += _plan_checks(scenario, task, potentials, "initial" in q, accepted)
+    return Preview(scenario.name, potentials, planner, checks, images, features, found, task,
+                   time.perf_counter() - t0)
+
+
+def _image_check(scenario, which, uv, found, behind, pairs, potentials) -> Check:
+    """Every mark found; inside the image; guarded marks outside their parts' hulls."""
+    ids = np.asarray(scenario.mark_ids())
+    name = f"{which} image"
+    data = {"found": int(found.sum()), "marks": len(found)}
+    if behind.any():
+        return Check(name, FAIL, f"marks {ids[behind].tolist()} are behind the camera", data)
+    if not found.all():
+        return Check(name, FAIL, f"{found.sum()}/{len(found)} marks found: marks "
+                     f"{ids[~found].tolist()} not found", data)
+    W, H = scenario.camera.width_px, scenario.camera.height_px
+    margin = border_margin(uv, W, H)
+    data["border_margin_px"] = float(margin.min())
+    text = (f"{len(found)}/{len(found)} marks found; border margin {margin.min():.1f} px "
+            f"(mark {ids[int(np.argmin(margin))]})")
+    if pairs:
+        distance = occlusion_distances(uv, pairs, scenario.part_points())
+        k = int(np.argmin(distance))
+        mark, part = scenario.guarded_pair_names(pairs)[k]
+        data["guarded_distance_px"] = float(distance[k])
+        text += f"; guarded marks >= {distance[k]:.1f} px from a part's hull (mark {mark}, {part})"
+        if distance[k] <= 0 and potentials == "both":
+            return Check(name, FAIL, f"not safe: {text}", data)
+    return Check(name, PASS, text, data)
+
+
+def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> list[Check]:
+    plan, recon = task.plan, task.recon
+    if recon is None:
+        return [Check("reconstruction", FAIL, plan.message.removeprefix("reconstruction: ")),
+                Check("plan", SKIP, "no reconstruction"), Check("constraints", SKIP, "no plan"),
+                Check("joint path", SKIP, "no plan")]
+    rms = recon.rms_reprojection_px
+    checks = [Check("reconstruction", PASS if rms <= REPROJECTION_WARN_PX else WARN,
+                    f"reprojection error {rms:.3f} px RMS"
+                    + ("" if rms <= REPROJECTION_WARN_PX else
+                       f" (> {REPROJECTION_WARN_PX} px: check the intrinsics and the marks)"),
+                    {"rms_reprojection_px": rms})]
+    stage = "the global stage" if plan.stage == "global" else "the potential field"
+    data = {"status": plan.status, "stage": plan.stage, "steps": max(len(plan.Y) - 1, 0),
+            "time_s": plan.time_s, "global_stage": plan.global_stage}
+    if plan.ok:
+        hold = scenario.control.converged_hold_s
+        duration = task.trajectory.duration_s
+        data.update(path_duration_s=duration, expected_run_s=duration + hold)
+        extra = ""
+        if plan.global_stage:
+            g = plan.global_stage
+            extra = f", {g.get('iterations')} iterations, {g.get('restarts')} restarts"
+        checks.append(Check("plan", PASS, f"{plan.status} by {stage} in {len(plan.Y) - 1} "
+                            f"steps ({plan.time_s:.2f} s{extra}); the run should converge at "
+                            f"about {duration + hold:.1f} s (path {duration:.1f} s + hold "
+                            f"{hold:g} s)", data))
+    else:
+        checks.append(Check("plan", FAIL, f"{plan.status}: {plan.message}", data))
+    checks.append(_constraints_check(plan, potentials))
+    if not arm_ok:
+        checks.append(Check("joint path", SKIP, "the arm cannot reach the initial pose"))
+    elif not accepted:
+        checks.append(Check("joint path", SKIP, "no path to check" if not plan.ok else
+                            "not checked"))
+    else:
+        poses, verdict = accepted[-1]
+        if verdict is None:
+            checks.append(Check("joint path", PASS, f"the arm can follow the {poses} planned "
+                                "poses", {"poses": poses}))
+        elif verdict[0] == "ok":
+            checks.append(Check("joint path", WARN, verdict[1], {"poses": poses}))
+        elif plan.ok:  # an earlier path was refused, the last one accepted
+            checks.append(Check("joint path", PASS, f"the arm can follow the {poses} planned "
+                                f"poses ({len(accepted) - 1} paths refused before)",
+                                {"poses": poses}))
+        else:
+            checks.append(Check("joint path", FAIL, f"{verdict[0]}: {verdict[1]}",
+                                {"poses": poses, "status": verdict[0]}))
+    return checks
+
+
+def _constraints_check(plan, potentials) -> Check:
+    """The smallest margin of each constraint along the plan (module docstring)."""
+    check = plan.check
+    if check is None:  # stage one stopped before the goal: no path to check
+        return Check("constraints", SKIP, "the plan did not reach the goal")
+    units = {"border": ("px", 1.0), "occlusion": ("px", 1.0), "depth": ("", 1.0),
+             "facing": ("deg", np.degrees(1.0))}
+    parts, data, warnings = [], {"margins": {}}, []
+    for name in CONSTRAINTS:
+        margin = check.margins.get(name)
+        unit, scale = units[name]
+        if margin is not None:
+            data["margins"][name] = margin
+            parts.append(f"{name} {scale * margin:+.2f}{' ' + unit if unit else ''}")
+    # Constraints the potentials do not enforce: what the predicted path does.
+    if check.margins.get("border") is None and len(plan.border_margin_px):
+        low = float(np.min(plan.border_margin_px))
+        data["predicted_border_margin_px"] = low
+        parts.append(f"border not enforced (predicted margin {low:.1f} px)")
+        if low <= 0:
+            warnings.append("the predicted image leaves the image border: the run will end "
+                            "fov_exit")
+    occ = np.asarray(plan.occlusion_distance_px)
+    if check.margins.get("occlusion") is None and occ.size:
+        low = float(np.nanmin(occ))
+        data["predicted_occlusion_distance_px"] = low
+        parts.append(f"occlusion not enforced (predicted distance {low:.1f} px)")
+        if low <= 0:
+            warnings.append("a guarded mark enters a part's hull along the path: the run may "
+                            "end occluded")
+    text = "margins: " + ", ".join(parts)
+    if not check.ok:
+        return Check("constraints", FAIL, f"{check.violation} ({text})", data)
+    if warnings:
+        return Check("constraints", WARN, f"{'; '.join(warnings)} ({text})", data)
+    return Check("constraints", PASS, text, data)
+
+
+# --- images -------------------------------------------------------------------------------
+def figure_camera_view(scenario: Scenario, preview: Preview, which: str) -> Figure:
+    """The rendered image ``which`` ("initial" or "desired") with the marks found (crosses,
+    numbered; a red ring where a mark was not found) and the plates outlined and named."""
+    image, uv, found = preview.images[which], preview.features[which], preview.found[which]
+    W, H = scenario.camera.width_px, scenario.camera.height_px
+    fig = Figure(figsize=(7.0, 5.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.imshow(image, extent=(0, W, H, 0), interpolation="nearest")
+    X_TC = (scenario.X_TC_initial() if which == "initial" else scenario.X_TD()) \
+        @ scenario.X_CC_true()
+    X_CT, K = invert_pose(X_TC), scenario.true_intrinsics().K
+    for name, (vertices, _) in zip(scenario.part_names(), scenario.plates()):
+        p_C = transform_points(X_CT, vertices)
+        if (p_C[:, 2] <= 0).any():
+            continue
+        outline = project(p_C, K)
+        closed = np.vstack([outline, outline[:1]])
+        ax.plot(closed[:, 0], closed[:, 1], "-", color="deepskyblue", linewidth=1.0)
+        centre = outline.mean(axis=0)
+        ax.annotate(name, centre, color="deepskyblue", fontsize=10, fontweight="bold",
+                    ha="center", va="center")
+    expected = TrueCamera(scenario).view(scenario.X_TC_initial() if which == "initial"
+                                         else scenario.X_TD()).uv
+    for j, mark_id in enumerate(scenario.mark_ids()):
+        if found[j]:
+            ax.plot(*uv[j], "+", color="red", markersize=10, markeredgewidth=1.3)
+            ax.annotate(str(mark_id), uv[j], xytext=(5, -9), textcoords="offset points",
+                        fontsize=8, color="yellow")
+        elif np.isfinite(expected[j]).all():
+            ax.plot(*expected[j], "o", color="red", markersize=12, markerfacecolor="none")
+            ax.annotate(f"{mark_id} not found", expected[j], xytext=(7, 7),
+                        textcoords="offset points", fontsize=8, color="red")
+    ax.set_xlim(0, W)
+    ax.set_ylim(H, 0)
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    count = f"{int(found.sum())}/{len(found)} marks found"
+    ax.set_title(f"{scenario.name}: the {which} image (true camera, rendered), {count}")
+    return fig
+
+
+def write_preview(scenario: Scenario, preview: Preview, out_dir) -> dict:
+    """Write the two images (PNG) and preview.json to out_dir; returns {kind: path}."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {kind: out / name for kind, name in FILES.items()}
+    for which in ("initial", "desired"):
+        figure_camera_view(scenario, preview, which).savefig(paths[which], dpi=110)
+    partial = out / (FILES["report"] + ".partial")
+    partial.write_text(json.dumps(preview.to_dict(), indent=2, default=_json_default) + "\n")
+    partial.replace(paths["report"])
+    return paths
+
+
+def _nan_to_none(array) -> list:
+    return [[None if not np.isfinite(x) else float(x) for x in row]
+            for row in np.asarray(array, dtype=float)]
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
