@@ -117,10 +117,11 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
             constraints (``none``: depth only; ``visibility``: border and depth; ``both``:
             all), so that the paper's Fig. 5 and 6 keep their outcomes.
         method: overrides scenario.planner.method ("auto", "potential-field", "global").
-        accept: optional test of a planned path Y (N, 6): None to accept it, else
-            (status, why), e.g. ("joint_limit", ...) from the arm's joint-path check. A
-            refused path makes "auto" try the global stage, and the global stage search
-            again (scenario.planner.global_stage.restarts); the plan keeps the status.
+        accept: optional test of a planned path Y (N, 6): None to accept it, ("ok",
+            warning) to accept it with a warning (kept in plan.warnings), else (status, why),
+            e.g. ("joint_limit", ...) from the arm's joint-path check. A refused path makes
+            "auto" try the global stage, and the global stage search again
+            (scenario.planner.global_stage.restarts); the plan keeps the status.
     """
     method = scenario.planner.method if method is None else method
     if method not in PLANNERS:
@@ -159,9 +160,14 @@ def _judged(plan: Plan, constraints: PathConstraints, accept) -> Plan:
         return replace(plan, status=status, check=check,
                        message=f"the path fails a constraint: {check.violation}")
     refused = accept(plan.Y)
-    if refused:
-        return replace(plan, status=refused[0], check=check, message=refused[1])
-    return replace(plan, check=check)
+    if refused is None or refused[0] == "ok":
+        return replace(plan, check=check, warnings=_warnings(refused))
+    return replace(plan, status=refused[0], check=check, message=refused[1])
+
+
+def _warnings(verdict) -> tuple:
+    """The warnings of an accepting verdict of ``accept`` (None or ("ok", warning))."""
+    return () if verdict is None else (verdict[1],)
 
 
 def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
@@ -185,12 +191,13 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
             continue
         check = constraints.check_path(result.Y)
         refused = ("unreachable", check.violation) if check.violation else accept(result.Y)
-        if refused is None:
+        if refused is None or refused[0] == "ok":
             plan = plan_through(recon, K, planner_params(scenario, potentials, pairs),
                                 result.Y, f"global stage: a path of {len(result.Y) - 1} steps "
                                 f"({restart} restarts)", t0)
             return replace(plan, stage="global", check=check, global_stage=figures,
-                           stage_one=_summary(stage_one), time_s=plan.time_s +
+                           stage_one=_summary(stage_one), warnings=_warnings(refused),
+                           time_s=plan.time_s +
                            (stage_one.time_s if stage_one is not None else 0.0))
         status = refused[0]
         reasons.append(refused[1])

@@ -165,11 +165,17 @@ class RobotConfig:
     sigma_threshold). joint_limit_margin_rad: a joint this close to a limit stops moving
     toward it. ik_tol_m, ik_tol_rad, ik_max_iters: inverse kinematics tolerance;
     max_joint_step_rad: largest joint change between two planned poses (larger: a branch
-    switch, the plan is refused). arm_model: "kinematic" (the paper's ideal velocity-
+    switch, the plan is refused); follow_tol_m, follow_tol_rad: a planned pose whose inverse
+    kinematics stalls (near a singularity) within this of it counts as followed (the
+    servo's image feedback absorbs the residual). arm_model: "kinematic" (the paper's ideal velocity-
     controlled robot: joint velocities integrated exactly) or "dynamic" (a discrete
     MultibodyPlant of plant_time_step_s, gravity off, each joint's actuator a PD
     controller of the given gains tracking the integrated command [q_d; qdot_d]).
     Bounds: damping, sigma_threshold <= 1; ik_max_iters <= 10000; plant_time_step_s <= 0.1 s.
+    d_star_uncertainty: (low, high) factors by which the true d* may differ from
+    d_star_estimate_m: the joint-path check places the planned path at d* estimates over
+    this range and refuses only a path that no scale in it lets the arm follow (warning
+    when some scale does not); (1, 1) checks the estimate alone.
     """
 
     X_WBase: Pose
@@ -186,6 +192,9 @@ class RobotConfig:
     ik_tol_rad: float = 1e-6
     ik_max_iters: int = 100
     max_joint_step_rad: float = 0.5
+    d_star_uncertainty: tuple[float, float] = (0.5, 2.0)
+    follow_tol_m: float = 0.005
+    follow_tol_rad: float = 0.01
 
     def __post_init__(self):
         _positive(self, "damping", "sigma_threshold", "ik_tol_m", "ik_tol_rad", "ik_max_iters",
@@ -194,6 +203,15 @@ class RobotConfig:
         if self.joint_limit_margin_rad < 0:
             raise FieldError("joint_limit_margin_rad",
                              f"must be >= 0, got {self.joint_limit_margin_rad}")
+        for name, high in (("follow_tol_m", 0.05), ("follow_tol_rad", 0.1)):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 <= value <= high):
+                raise FieldError(name, f"must be in [0, {high:g}], got {value}")
+        low, high = self.d_star_uncertainty
+        if not (math.isfinite(low) and math.isfinite(high) and 0.1 <= low <= 1.0 <= high <= 10.0):
+            raise FieldError("d_star_uncertainty",
+                             f"must be (low, high) with 0.1 <= low <= 1 <= high <= 10, got "
+                             f"{self.d_star_uncertainty!r}")
         for name, high in (("damping", 1.0), ("sigma_threshold", 1.0), ("ik_max_iters", 10000),
                            ("plant_time_step_s", 0.1)):
             if getattr(self, name) > high:
@@ -463,6 +481,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = resources.files("ivs_drake") / "scenarios" / source
     else:
         source = str(name_or_path)
+        source = source if len(source) <= 200 else f"{source[:97]}...{source[-100:]}"
         path = Path(name_or_path)
         try:
             exists = path.exists()
@@ -485,7 +504,6 @@ def with_overrides(scenario: Scenario, **dotted) -> Scenario:
         node = data
         try:
             for part in head:
-        source = source if len(source) <= 200 else f"{source[:97]}...{source[-100:]}"
                 node = node[int(part)] if isinstance(node, list) else node[part]
             if isinstance(node, list):
                 node[int(last)] = value

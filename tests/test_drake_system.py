@@ -76,6 +76,7 @@ def test_plan_outside_joint_margins_is_refused(paper):
     tight = with_overrides(paper, **{"robot.joint_limit_margin_rad": 5.5})
     run = run_drake(tight, mode="ideal")
     assert run.status == "joint_limit", run.message
+    assert "at any d* from x0.5 to x2" in run.message  # no scale of the range helps
     assert len(run.log["t_s"]) == 0
 
 
@@ -100,3 +101,17 @@ def test_dynamic_arm_tracks_the_command_and_converges(paper):
     frames = min(len(run.log["q"]), len(kinematic.log["q"]))
     lag = np.abs(run.log["q"][:frames] - kinematic.log["q"][:frames]).max()
     assert 1e-4 < lag < 0.1
+
+
+def test_joint_path_check_under_an_uncertain_d_star(paper):
+    # d* estimated twice too large (1.0 m for 0.49 m): placed with the estimate, the planned
+    # path leaves the arm's reach; at the true scale, which the tracking follows, it does not.
+    far = with_overrides(paper, **{"d_star_estimate_m": 1.0})
+    alone = run_drake(with_overrides(far, **{"robot.d_star_uncertainty": [1.0, 1.0]}),
+                      mode="ideal")
+    assert alone.status == "unreachable" and "at the d* estimate" in alone.message
+    assert len(alone.log["t_s"]) == 0  # refused before moving
+    run = run_drake(far, mode="ideal")  # the default range, x0.5 to x2
+    assert run.status == "converged", run.message
+    assert any("were d* x1," in warning for warning in run.task.plan.warnings)
+    assert np.linalg.norm(run.log["p_TC"][-1] - paper.X_TD()[:3, 3]) < 3e-3

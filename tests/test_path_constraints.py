@@ -178,3 +178,20 @@ def test_bad_parameters_are_refused(paper):
         _params(paper, active=("border", "beauty"))
     with pytest.raises(ValueError, match="check_step_px"):
         _params(paper, check_step_px=0.0)
+
+
+def test_a_path_past_a_plate_seen_from_behind_fails_the_facing_constraint(problem):
+    scenario, K, recon = problem
+    constraints = PathConstraints(recon, K, _params(scenario, active=("facing",)), Y_of(recon))
+    rng = np.random.default_rng(4)
+    for X_TC in _random_camera_poses(scenario, rng, 200):
+        ray = X_TC[:3, 3] - scenario.p_TM()
+        normals = np.array([scenario.plates()[p][1] for p in scenario.mark_part_index()])
+        if (np.einsum("ij,ij->i", ray, normals) < 0).any():  # truth: a plate from behind
+            break
+    else:
+        pytest.fail("no pose sees a plate from behind")
+    Y_back = _Y_true(scenario, X_TC)
+    check = constraints.check_path(np.array([Y_of(recon), Y_back, np.zeros(6)]))
+    assert not check.ok and check.violation.startswith("facing: mark ")
+    assert np.degrees(check.smallest["facing"]) > 90.0

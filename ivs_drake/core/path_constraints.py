@@ -220,6 +220,10 @@ class PathConstraints:
         angle (rad) of each mark of a part with a plane. A mark behind the camera gets
         border -inf and facing pi.
         """
+        return self._evaluate(Y)[0]
+
+    def _evaluate(self, Y) -> tuple[dict, np.ndarray]:
+        """(:meth:`values`, R_DC (N, 3, 3)) at Y (N, 6)."""
         uv, rho, R, P = predict_batch(np.atleast_2d(Y), self.m_star_h, self.n_star,
                                       self.kappa, self.rho_star, self.K)
         behind = rho <= 0
@@ -243,12 +247,12 @@ class PathConstraints:
                                      np.arccos(np.clip(cos, -1.0, 1.0)))
         else:
             out["facing"] = np.zeros((len(uv), 0))
-        return out
+        return out, R
 
     # --- thresholds and slack -------------------------------------------------------
-    def _ramps(self, Y) -> tuple[np.ndarray, np.ndarray]:
-        """(w_start, w_goal) (N,) in [0, 1]: 0 at the start (goal), 1 from relax_distance on."""
-        R = rodrigues_batch(Y[:, 3:])
+    def _ramps(self, Y, R) -> tuple[np.ndarray, np.ndarray]:
+        """(w_start, w_goal) (N,) in [0, 1]: 0 at the start (goal), 1 from relax_distance on;
+        R: the rotations R_DC (N, 3, 3) of Y."""
         to_start = np.linalg.norm(Y[:, :3] - self.Y_start[:3], axis=1) + \
             rotation_angle_between(R, self.R_start)
         to_goal = np.linalg.norm(Y[:, :3], axis=1) + rotation_angle_between(R, np.eye(3))
@@ -258,7 +262,8 @@ class PathConstraints:
     def slack(self, Y) -> dict:
         """Per active constraint, the slack (N, elements) at Y (N, 6): > 0 where met."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
-        values, (w_s, w_g) = self.values(Y), self._ramps(Y)
+        values, R = self._evaluate(Y)
+        w_s, w_g = self._ramps(Y, R)
         out = {}
         for name in self.p.active:
             v = values[name]

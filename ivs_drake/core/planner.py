@@ -106,6 +106,8 @@ class Plan:
             when the path was not checked. global_stage: the global stage's figures
             (method, iterations, restarts, time_s, ...), None when it did not run.
         stage_one: {"status", "message"} of stage one when another stage produced the plan.
+        warnings: what the plan was accepted despite (e.g. the arm could not follow it at
+            some d* scales of the uncertainty range).
     """
 
     status: str
@@ -122,6 +124,7 @@ class Plan:
     check: object = None
     global_stage: dict | None = None
     stage_one: dict | None = None
+    warnings: tuple = ()
 
     @property
     def iterations(self) -> int:

@@ -231,12 +231,16 @@ def solve_ik(plant, plant_context, frame_C, X_WC_desired, q_seed, *, tol_m, tol_
 
 
 def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_rad, max_iters,
-               limit_margin_rad, max_joint_step_rad, q_min=None, q_max=None):
+               limit_margin_rad, max_joint_step_rad, q_min=None, q_max=None,
+               follow_tol_m=0.0, follow_tol_rad=0.0):
     """Joint path q_path (N, n_q) following the camera poses X_WC_path (N, 4, 4) (sec. 5).
 
     Each pose is solved by solve_ik (limits [q_min, q_max], default the plant's), seeded
-    with the previous solution (q_start for the first pose). Status, at the first failure:
-      "unreachable": a pose not reached within (tol_m, tol_rad) even without joint limits,
+    with the previous solution (q_start for the first pose). A pose whose iterations end
+    within (follow_tol_m, follow_tol_rad) of it without reaching (tol_m, tol_rad), as near a
+    singularity where the damped steps crawl, counts as followed: the servo's image feedback
+    absorbs such residuals. Status, at the first failure:
+      "unreachable": a pose not reached within the follow tolerance even without limits,
           or a jump max_i |q_k,i - q_k-1,i| > max_joint_step_rad (a branch switch);
       "joint_limit": a pose reached only by crossing a limit, or a joint within
           limit_margin_rad of a limit;
@@ -249,10 +253,11 @@ def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_
     lo, hi = _limits(plant, q_min, q_max)
     q_prev = as_finite_array(q_start, "q_start", (n,))
     opts = {"tol_m": tol_m, "tol_rad": tol_rad, "max_iters": max_iters}
+    follow = (max(follow_tol_m, tol_m), max(follow_tol_rad, tol_rad))
     q_path = []
     for k, X_WC in enumerate(X_path):
         status, message = _path_step(plant, plant_context, frame_C, X_WC, q_prev, lo, hi, opts,
-                                     limit_margin_rad, max_joint_step_rad)
+                                     limit_margin_rad, max_joint_step_rad, follow)
         if status != "ok":
             return np.array(q_path).reshape(-1, n), status, f"pose {k}: {message}"
         q_path.append(message)
@@ -261,10 +266,11 @@ def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_
 
 
 def _path_step(plant, ctx, frame_C, X_WC, q_prev, lo, hi, opts, limit_margin_rad,
-               max_joint_step_rad):
+               max_joint_step_rad, follow):
     """One pose of joint_path: ("ok", q) or (status, reason)."""
     n = len(q_prev)
     q, ok, err = solve_ik(plant, ctx, frame_C, X_WC, q_prev, q_min=lo, q_max=hi, **opts)
+    ok = ok or (err.position_m <= follow[0] and err.rotation_rad <= follow[1])
     if not ok:
         free = np.full(n, np.inf)
         if solve_ik(plant, ctx, frame_C, X_WC, q_prev, q_min=-free, q_max=free, **opts)[1]:

@@ -60,7 +60,8 @@ class _Kinematics:
         return joint_path(self.plant, self.context, self.frame_C, X_WC_path, q_start,
                           tol_m=r.ik_tol_m, tol_rad=r.ik_tol_rad, max_iters=r.ik_max_iters,
                           limit_margin_rad=r.joint_limit_margin_rad,
-                          max_joint_step_rad=r.max_joint_step_rad)
+                          max_joint_step_rad=r.max_joint_step_rad,
+                          follow_tol_m=r.follow_tol_m, follow_tol_rad=r.follow_tol_rad)
 
 
 def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | None = None,
@@ -135,7 +136,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
         if task is None:
             return finish("feature_lost", "a mark is missing from the first image: no plan")
         if meshcat is not None and len(task.plan.Y):
-            X_WC = _planned_world_poses(scenario, task.plan.Y, X_WC_initial)
+            X_WC = _planned_world_poses(task.plan.Y, X_WC_initial, scenario.d_star_estimate_m)
             meshcat.SetLine("paths/planned", X_WC[:, :3, 3].T.copy(), 3.0, PLANNED_RGBA)
         if not task.plan.ok:
             return finish(task.plan.status, f"plan failed: {task.plan.message}", task)
@@ -167,22 +168,51 @@ def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None):
     v = scenario.vision
     blobs = extract_blobs(rgba, threshold=v.threshold_gray, min_area_px=v.min_area_px,
                           max_area_px=v.max_area_px)
-    return match_marks(blobs.uv[~blobs.touches_border], expected_uv, gate_px=v.gate_px)
+    uv, found = match_marks(blobs.uv[~blobs.touches_border], expected_uv, gate_px=v.gate_px)
+    return rgba, uv, found
 
 
-def _planned_world_poses(scenario, Y, X_WC_initial) -> np.ndarray:
-    """X_WC_k (N, 4, 4) of the planned configurations Y (N, 6), placed with the d* estimate:
-    X_WD is estimated as X_WC_i X_DC_i^-1 with p_DC_i = d*_est t_i (phase b, docs/method.md)."""
-    X_DC = planned_camera_poses(np.eye(4), Y, scenario.d_star_estimate_m)
-    X_WD_est = X_WC_initial @ invert_pose(X_DC[0])
-    return np.einsum("ij,kjl->kil", X_WD_est, X_DC)
+def _planned_world_poses(Y, X_WC_initial, d_star_m: float) -> np.ndarray:
+    """X_WC_k (N, 4, 4) of the planned configurations Y (N, 6) placed with the distance
+    d_star_m: X_WD = X_WC_i X_DC_i^-1 with p_DC_i = d* t_i (phase b, docs/method.md sec. 9)."""
+    X_DC = planned_camera_poses(np.eye(4), Y, d_star_m)
+    X_WD = X_WC_initial @ invert_pose(X_DC[0])
+    return np.einsum("ij,kjl->kil", X_WD, X_DC)
+
+
+def d_star_scales(low: float, high: float) -> list[float]:
+    """The d* factors the joint-path check tries: 1 first, then low, high and their
+    geometric means with 1 (a geometric grid over [low, high])."""
+    return list(dict.fromkeys([1.0, low, high, float(np.sqrt(low)), float(np.sqrt(high))]))
 
 
 def _joint_path_problem(scenario, kin, Y, X_WC_initial, q_initial):
-    """Phase b: None when the arm can follow the planned poses of Y (N, 6), else (status,
-    why) with the joint path's status ("unreachable", "joint_limit")."""
-    _, status, message = kin.path(_planned_world_poses(scenario, Y, X_WC_initial), q_initial)
-    return None if status == "ok" else (status, f"the arm cannot follow the plan: {message}")
+    """Phase b under an uncertain d*: the planned path Y (N, 6) placed at every d* scale of
+    robot.d_star_uncertainty (:func:`d_star_scales`) and mapped to joints. The image-based
+    tracking follows the path at the TRUE scale, which the method does not know.
+
+    Returns None when the arm can follow it at every scale; ("ok", warning) when it can at
+    some; (status, why) of the estimate's own check when it can at none.
+    """
+    d_est = scenario.d_star_estimate_m
+    results = {}
+    for factor in d_star_scales(*scenario.robot.d_star_uncertainty):
+        _, status, message = kin.path(_planned_world_poses(Y, X_WC_initial, factor * d_est),
+                                      q_initial)
+        results[factor] = (status, message)
+    failing = [f for f, (status, _) in results.items() if status != "ok"]
+    if not failing:
+        return None
+    status, message = results[1.0]
+    if len(failing) == len(results):
+        low, high = scenario.robot.d_star_uncertainty
+        scales = f"any d* from x{low:g} to x{high:g} the estimate" if len(results) > 1 \
+            else "the d* estimate"
+        return (status, f"the arm cannot follow the plan at {scales} (at the estimate: "
+                f"{message})")
+    scales = ", ".join(f"x{f:.3g}" for f in sorted(failing))
+    return ("ok", f"the arm could not follow the plan were d* {scales} the estimate "
+            f"({results[failing[0]][1]})")
 
 
 def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat, progress):

@@ -37,7 +37,8 @@ Top level:
   slack along the densely checked path (px, px, depth ratio, degrees; null: not enforced);
   ``constraint_extremes``: the smallest border margin (px), occlusion distance (px) and
   depth ratio, and the largest view angle (deg) along it; ``violation``: the first
-  constraint the path fails and where ('' when none).
+  constraint the path fails and where ('' when none); ``warnings``: what the plan was
+  accepted despite (e.g. d* scales of robot.d_star_uncertainty the arm could not follow).
 
 ``run`` (with 0 frames when the loop never started, e.g. the plan failed or the arm
 cannot reach it: then every quantity of the log is null, and ``hidden_mark_frames`` {}):
@@ -96,7 +97,7 @@ from ..supervisor import RUN_STATUSES
 PLAN_FIELDS = ("status", "message", "iterations", "time_s", "min_border_margin_px",
                "min_occlusion_distance_px", "min_occlusion_distance_per_pair_px",
                "hidden_marks", "stage", "stage_one", "global", "guarded_pairs",
-               "constraint_margins", "constraint_extremes", "violation")
+               "constraint_margins", "constraint_extremes", "violation", "warnings")
 
 
 def run_metrics(run: RunResult, scenario: Scenario, *, mode: str, potentials: str | None,
@@ -139,6 +140,7 @@ def plan_metrics(run: RunResult, scenario: Scenario) -> dict:
         "global": _json_dict(plan.global_stage),
         "guarded_pairs": [f"{m}:{p}" for m, p in scenario.guarded_pair_names(plan.guarded_pairs)],
         **_check_metrics(plan.check),
+        "warnings": list(plan.warnings),
     }
 
 
