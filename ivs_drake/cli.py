@@ -419,7 +419,12 @@ def _campaign(args) -> int:
     finally:
         if client is not None:
             client.close()
-    folder.finish()
+    try:
+        folder.finish()
+    except OSError as error:  # e.g. the disk filled up; the rows are all in trials.csv
+        print(f"ivs-drake: error: cannot write the outputs in {out} ({error.strerror}); every "
+              f"run is in {folder.csv_path} (--resume writes them)", file=sys.stderr)
+        return EXIT_FAILED
     rows = folder.rows
     for controller, stats in summarize(rows).items():
         print(f"{controller}: {stats['successes']}/{stats['trials']} succeeded")

@@ -263,6 +263,28 @@ def test_an_unwritable_or_full_out_is_refused_before_any_work(options, fill, rea
     assert time.perf_counter() - start < 15  # no trial ran
 
 
+def test_a_disk_that_fills_up_mid_campaign_keeps_every_row_written(tmp_path):
+    if shutil.which("unshare") is None or subprocess.run(
+            ["unshare", "-rm", "true"], capture_output=True, check=False).returncode != 0:
+        pytest.skip("unshare -rm (user namespaces) is not available here")
+    script = ('d=$(mktemp -d) && mount -t tmpfs -o size=3m tmpfs "$d" || exit 99; '
+              'copy="$0"; "$@" --out "$d/c" & pid=$!; '
+              'until [ "$(cat "$d/c/trials.csv" 2>/dev/null | wc -l)" -ge 2 ]; do sleep 0.02; '
+              'done; cat /dev/zero > "$d/fill" 2>/dev/null; wait $pid; rc=$?; '
+              'cp "$d/c/trials.csv" "$copy"; exit $rc')
+    copy = tmp_path / "trials.csv"  # trials.csv as the campaign left it, out of the tmpfs
+    command = [sys.executable, "-m", "ivs_drake", "campaign", "--trials", "24", "--mode",
+               "ideal", "--controllers", "ibvs-desired", "--workers", "2"]
+    out = subprocess.run(["unshare", "-rm", "sh", "-c", script, str(copy), *command],
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert out.returncode == 3, out.stderr
+    kept = read_rows(copy)
+    last = _last_line(out.stderr)
+    assert "(No space left on device)" in last and f"{len(kept)} of 24 runs kept" in last, last
+    assert 1 <= len(kept) < 24
+    assert sorted(map(row_key, kept)) == sorted({row_key(row) for row in kept})
+
+
 def test_dask_fails_within_the_timeout_when_the_last_worker_is_gone(tmp_path):
     pytest.importorskip("distributed")
     dask = Path(sys.executable).parent / "dask"

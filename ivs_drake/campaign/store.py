@@ -105,23 +105,32 @@ class CampaignFolder:
                                  "campaign.json): --resume to continue it, or choose "
                                  "another --out")
             rows = []
-            _write_text(json_path, _json({**params, "complete": False}))
-        return cls(out, params, rows)
+        try:
+            if not resume:
+                _write_text(json_path, _json({**params, "complete": False}))
+            return cls(out, params, rows)
+        except OSError as error:
+            raise ValueError(f"{out}: cannot write there ({error.strerror})") from None
 
     def finished_keys(self) -> set[tuple]:
         """The keys (:func:`.runner.row_key`) of the finished rows."""
         return {row_key(row) for row in self.rows}
 
     def append(self, row: dict) -> None:
-        """Append one finished row to trials.csv and flush it to the file."""
+        """Append one finished row to trials.csv and flush it to the file (OSError when it
+        cannot be written, e.g. a full disk: the rows before it stay in the file)."""
         self._writer.writerow({key: "" if row.get(key) is None else row[key]
                                for key in COLUMNS})
         self._stream.flush()
         self.rows.append(row)
 
     def close(self) -> None:
-        if not self._stream.closed:
+        """Close trials.csv. A row that could not be flushed (a full disk) is dropped: it
+        is not in the file (or cut short there), and a resumed campaign runs it again."""
+        try:
             self._stream.close()
+        except OSError:
+            pass
 
     def finish(self) -> dict[str, Path]:
         """Close trials.csv, sort ``rows`` and write every output (trials.csv sorted, the

@@ -153,12 +153,17 @@ def write_csv(rows: list[dict], path) -> Path:
     next to it, then renamed), so an interrupted write never leaves it cut short."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as stream:
-        writer = csv.DictWriter(stream, fieldnames=COLUMNS, extrasaction="raise")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({key: "" if row.get(key) is None else row[key] for key in COLUMNS})
-    os.replace(tmp, path)
+    try:
+        with tmp.open("w", newline="") as stream:
+            writer = csv.DictWriter(stream, fieldnames=COLUMNS, extrasaction="raise")
+            writer.writeheader()
+            for row in rows:
+                writer.writerow({key: "" if row.get(key) is None else row[key]
+                                 for key in COLUMNS})
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 
