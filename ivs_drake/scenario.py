@@ -171,7 +171,8 @@ class RobotConfig:
     controlled robot: joint velocities integrated exactly) or "dynamic" (a discrete
     MultibodyPlant of plant_time_step_s, gravity off, each joint's actuator a PD
     controller of the given gains tracking the integrated command [q_d; qdot_d]).
-    Bounds: damping, sigma_threshold <= 1; ik_max_iters <= 10000; plant_time_step_s <= 0.1 s.
+    Bounds: damping, sigma_threshold <= 1; ik_max_iters <= 10000; plant_time_step_s in
+    [1e-4, 0.1] s.
     d_star_uncertainty: (low, high) factors by which the true d* may differ from
     d_star_estimate_m: the joint-path check places the planned path at d* estimates over
     this range and refuses only a path that no scale in it lets the arm follow (warning
@@ -216,6 +217,9 @@ class RobotConfig:
                            ("plant_time_step_s", 0.1)):
             if getattr(self, name) > high:
                 raise FieldError(name, f"must be <= {high:g}, got {getattr(self, name)}")
+        if self.plant_time_step_s < 1e-4:  # 400 plant steps per video frame already
+            raise FieldError("plant_time_step_s", f"must be >= 0.0001 s, got "
+                             f"{self.plant_time_step_s}")
 
 
 @dataclass(frozen=True)

@@ -183,6 +183,7 @@ BAD = [
     ("d_star_estimate_m", 1e-300, r"d_star_estimate_m: must be within a factor 10"),
     ("robot.damping", 1e300, r"robot\.damping: must be <= 1"),
     ("robot.ik_max_iters", 10**12, r"robot\.ik_max_iters: must be <= 10000"),
+    ("robot.plant_time_step_s", 1e-7, r"robot\.plant_time_step_s: must be >= 0\.0001 s"),
     ("planner.gamma", 10**400, r"planner\.gamma: must be finite"),
     ("planner.gamma", "x" * 100000, r"planner\.gamma: must be a number, got str 'x+\.\.\.x+'$"),
     ("target.reference_part", "P" * 100000, r"target\.reference_part: unknown part 'P+\.\.\.P+'"),
