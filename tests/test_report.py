@@ -124,14 +124,103 @@ def _check_png(path):
 
 def test_save_figures_fig7(scenario, fig7, tmp_path):
     written = save_figures(fig7, scenario, tmp_path, dpi=60)
-    assert [p.name for p in written] == [f"{stem}.png" for stem in FIGURES]
+    # one figure per guarded pair of the plan (the paper's: marks 5-11 behind P1)
+    pairs = scenario.guarded_pair_names(fig7.task.plan.guarded_pairs)
+    assert len(pairs) == 7 and (7, "P1") in pairs
+    pair_files = [f"distance_mark{m}_{p}.png" for m, p in pairs]
+    fixed = [f"{stem}.png" for stem in FIGURES]
+    k = fixed.index("followed_image_trajectories.png") + 1
+    assert [p.name for p in written] == fixed[:k] + pair_files + fixed[k:]
     for path in written:
         _check_png(path)
 
 
+def _check_pdf(path, *, vector: bool):
+    """A parseable PDF: header, %%EOF, startxref at the xref table, every in-use object
+    where the table says, at least one page; vector: no raster image inside."""
+    import re
+
+    data = path.read_bytes()
+    assert data.startswith(b"%PDF-1.") and data.rstrip().endswith(b"%%EOF")
+    xref_at = int(re.findall(rb"startxref\s+(\d+)\s+%%EOF", data)[-1])
+    assert data[xref_at:xref_at + 4] == b"xref"
+    lines = data[xref_at:].split(b"\n")
+    first, count = (int(x) for x in lines[1].split())
+    offsets = [int(line[:10]) for line in lines[2:2 + count] if line[17:18] == b"n"]
+    assert len(offsets) > 10
+    for number, offset in enumerate(offsets, start=first + 1):
+        assert re.match(rb"\d+ 0 obj", data[offset:offset + 20]), (path, offset)
+    assert len(re.findall(rb"/Type /Page\b", data)) >= 1
+    assert (b"/Subtype /Image" not in data) == vector
+    assert path.stat().st_size > 5000
+
+
+def _check_svg(path):
+    """A parseable SVG document with vector paths and a size."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    assert root.tag == "{http://www.w3.org/2000/svg}svg"
+    assert root.get("width", "").endswith("pt") and root.get("height", "").endswith("pt")
+    assert len(root.findall(".//{http://www.w3.org/2000/svg}path")) > 50
+
+
+def test_vector_figures_pdf_and_svg(scenario, fig7, tmp_path):
+    only = ("combined_panels", "planned_image_trajectories", "desired_image")
+    pdfs = save_figures(fig7, scenario, tmp_path, fmt="pdf", only=only)
+    svgs = save_figures(fig7, scenario, tmp_path, fmt="svg", dpi=72, only=only)
+    assert [p.name for p in pdfs] == [f"{stem}.pdf" for stem in only]
+    assert [p.name for p in svgs] == [f"{stem}.svg" for stem in only]
+    for path in pdfs:
+        _check_pdf(path, vector=path.stem != "desired_image")  # the image is a raster
+    for path in svgs:
+        _check_svg(path)
+    with pytest.raises(ValueError, match="fmt must be one of"):
+        save_figures(fig7, scenario, tmp_path, fmt="jpg")
+    with pytest.raises(ValueError, match="dpi must be"):
+        save_figures(fig7, scenario, tmp_path, dpi=0)
+
+
+def test_combined_figure_has_six_lettered_panels_and_captions(scenario, fig7):
+    from ivs_drake.report.figures import figure_combined_panels
+
+    fig = figure_combined_panels(fig7, scenario)
+    letters = [ax.get_title(loc="left") for ax in fig.axes if ax.get_title(loc="left")]
+    assert [t.split("$")[1] for t in letters] == [
+        f"\\mathbf{{({c})}}" for c in "abcdef"]
+    assert "converged at t =" in fig.get_suptitle() and "'paper'" in fig.get_suptitle()
+    followed = fig.axes[1]  # (b): the plan faint beneath the followed trajectories
+    faint = [line for line in followed.get_lines() if line.get_alpha() == 0.25]
+    assert len(faint) == len(scenario.mark_ids())
+
+
+def test_mark_numbers_do_not_overlap(scenario):
+    """Marks whose starts nearly coincide get their numbers apart, inside the axes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.text import Text
+
+    from ivs_drake.report.figures import plot_image_trajectories
+
+    n = len(scenario.mark_ids())
+    start = np.array([[300.0 + 3 * j, 200.0 + 2 * (j % 3)] for j in range(n)])  # a cluster
+    uv = np.stack([start, start + [[100.0, 50.0]]])
+    fig = Figure(figsize=(7.0, 5.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    plot_image_trajectories(uv, scenario, ax, title="cluster")
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    boxes = [Text.get_window_extent(t, renderer) for t in ax.texts]  # the text, no leader
+    assert len(boxes) == n
+    overlaps = sum(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    assert overlaps == 0, f"{overlaps} pairs of mark numbers overlap"
+
+
 def test_classic_ibvs_skips_plan_figures(scenario, classic, tmp_path):
     names = {p.name for p in save_figures(classic, scenario, tmp_path, dpi=50)}
-    assert "planned_image_trajectories.png" not in names and "mark7_distance.png" not in names
+    assert "planned_image_trajectories.png" not in names and "combined_panels.png" not in names
+    assert not any(name.startswith("distance_mark") for name in names)
     assert {"followed_image_trajectories.png", "camera_velocities.png"} <= names
     fig = figure_first_image(classic, scenario)
     assert "synthetic" in fig.axes[0].get_title()
