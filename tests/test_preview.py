@@ -69,7 +69,7 @@ def test_paper_is_ready_and_every_check_passes(paper, paper_preview, tmp_path):
     assert f"about {expected:.1f} s" in p.check("plan").figure
     assert p.check("plan").data["expected_run_s"] == pytest.approx(expected)
     assert "border +" in p.check("constraints").figure
-    assert "planned poses" in p.check("joint path").figure or \
+    assert "planned path" in p.check("joint path").figure or \
         p.check("joint path").verdict == WARN
 
     paths = write_preview(paper, p, tmp_path)

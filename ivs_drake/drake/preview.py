@@ -258,17 +258,22 @@ def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> l
     elif not accepted:
         checks.append(Check("joint path", SKIP, "no path to check" if not plan.ok else
                             "not checked"))
+    elif plan.ok:  # accepted by the check, perhaps with warnings (plan.warnings)
+        refused = sum(1 for _, verdict in accepted if verdict is not None
+                      and verdict[0] not in ("ok", "weak"))
+        before = f" ({refused} paths refused before)" if refused else ""
+        warnings = tuple(getattr(plan, "warnings", ()))
+        data = {"checked_paths": len(accepted), "refused_paths": refused}
+        if warnings:
+            checks.append(Check("joint path", WARN, "; ".join(warnings) + before, data))
+        else:
+            checks.append(Check("joint path", PASS, "the arm can follow the planned path "
+                                f"({len(plan.Y)} poses){before}", data))
     else:
         poses, verdict = accepted[-1]
-        if verdict is None:
-            checks.append(Check("joint path", PASS, f"the arm can follow the {poses} planned "
-                                "poses", {"poses": poses}))
-        elif verdict[0] == "ok":
-            checks.append(Check("joint path", WARN, verdict[1], {"poses": poses}))
-        elif plan.ok:  # an earlier path was refused, the last one accepted
-            checks.append(Check("joint path", PASS, f"the arm can follow the {poses} planned "
-                                f"poses ({len(accepted) - 1} paths refused before)",
-                                {"poses": poses}))
+        if verdict is None or verdict[0] in ("ok", "weak"):
+            checks.append(Check("joint path", SKIP, "the last path checked was accepted, but "
+                                "the plan failed"))
         else:
             checks.append(Check("joint path", FAIL, f"{verdict[0]}: {verdict[1]}",
                                 {"poses": poses, "status": verdict[0]}))

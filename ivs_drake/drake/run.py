@@ -79,8 +79,10 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             sends "auto" to the global stage and the global stage to a new search.
         meshcat: if given, the run is recorded there (robot, target, the planned and the
             executed camera paths); see :func:`ivs_drake.drake.visualization.save_recording`.
-        progress: optional callable(t_s, horizon_s) called after every frame (the horizon
-            is the end of the path plus the timeout, an upper bound of the run's length).
+        progress: optional callable(t_s, expected_end_s, horizon_s) called after every
+            frame: the end expected when the run converges on time (the end of the path
+            plus the convergence hold; None without a planned path) and the horizon, the
+            end of the path plus the timeout (an upper bound of the run's length).
     """
     controller = scenario.control.law if controller is None else controller
     for name, value, allowed in (("mode", mode, MODES), ("controller", controller, CONTROLLERS),
@@ -268,7 +270,8 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
             if failure:
                 status, message = "reconstruction_failed", f"t = {t:.2f} s: {failure}"
         if progress is not None:
-            progress(t, duration_s + ctrl.timeout_s)
+            progress(t, duration_s + ctrl.converged_hold_s if duration_s > 0 else None,
+                     duration_s + ctrl.timeout_s)
         if status is not None:
             break
     if meshcat is not None:
