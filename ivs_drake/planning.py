@@ -118,10 +118,12 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
             all), so that the paper's Fig. 5 and 6 keep their outcomes.
         method: overrides scenario.planner.method ("auto", "potential-field", "global").
         accept: optional test of a planned path Y (N, 6): None to accept it, ("ok",
-            warning) to accept it with a warning (kept in plan.warnings), else (status, why),
-            e.g. ("joint_limit", ...) from the arm's joint-path check. A refused path makes
-            "auto" try the global stage, and the global stage search again
-            (scenario.planner.global_stage.restarts); the plan keeps the status.
+            warning) to accept it with a warning (kept in plan.warnings), ("weak", warning)
+            to accept it only when no other path is found, else (status, why), e.g.
+            ("joint_limit", ...) from the arm's joint-path check. A refused (or weak) path
+            makes "auto" try the global stage, and the global stage search again
+            (scenario.planner.global_stage.restarts); the first weak path is the fallback;
+            a plan that fails keeps the last refusal's status.
     """
     method = scenario.planner.method if method is None else method
     if method not in PLANNERS:
@@ -138,31 +140,58 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
     constraints = PathConstraints(recon, K, constraint_params(scenario, potentials, pairs),
                                   Y_of(recon))
     accept = accept or (lambda Y: None)
-    plan = None
+    plan = weak = None
     if method != "global":
-        plan = _judged(plan_path(recon, K, planner_params(scenario, potentials, pairs)),
-                       constraints, accept)
+        plan, weak = _judged(plan_path(recon, K, planner_params(scenario, potentials, pairs)),
+                             constraints, accept, potentials)
     if method == "global" or (method == "auto" and not plan.ok):
-        plan = _global_stage(scenario, recon, K, potentials, pairs, constraints, accept, plan)
+        plan = _global_stage(scenario, recon, K, potentials, pairs, constraints, accept, plan,
+                             weak)
+    elif weak is not None:  # stage one alone: its path, followable at some d* scales only
+        plan = weak
     trajectory = None
     if plan.ok:
         trajectory = timing_law(plan.Y, plan.s, plan.rho, scenario.camera.period_s)
     return PlannedTask(recon, plan, trajectory)
 
 
-def _judged(plan: Plan, constraints: PathConstraints, accept) -> Plan:
-    """A converged stage-one plan checked against the constraints and ``accept``."""
+def _judged(plan: Plan, constraints: PathConstraints, accept, potentials: str):
+    """A stage-one plan that reached the goal, checked against the constraints and
+    ``accept`` (docs/method.md sec. 10.1). Returns (plan, weak): weak is the executable form
+    of a path ``accept`` calls weak (the fallback when nothing better is found), else None."""
     if not plan.ok:
-        return plan
+        return plan, None
     check = constraints.check_path(plan.Y)
     if not check.ok:
-        status = STATUS_OF_CONSTRAINT[check.violation.split(":")[0]]
-        return replace(plan, status=status, check=check,
-                       message=f"the path fails a constraint: {check.violation}")
-    refused = accept(plan.Y)
-    if refused is None or refused[0] == "ok":
-        return replace(plan, check=check, warnings=_warnings(refused))
-    return replace(plan, status=refused[0], check=check, message=refused[1])
+        return replace(plan, status=_status_of(check.violation), check=check, executable=False,
+                       message=f"the path fails a constraint: {check.violation}"), None
+    verdict = accept(plan.Y)
+    if verdict is not None and verdict[0] == "weak":
+        return (replace(plan, status="unreachable", check=check, message=verdict[1],
+                        executable=False), _accepted(plan, check, verdict, potentials))
+    if verdict is not None and verdict[0] != "ok":
+        return replace(plan, status=verdict[0], check=check, message=verdict[1],
+                       executable=False), None
+    return _accepted(plan, check, verdict, potentials), None
+
+
+def _accepted(plan: Plan, check, verdict, potentials: str) -> Plan:
+    """An executable plan. Its status is the verdict on EVERY constraint: a path that fails
+    one its potentials do not enforce (the paper's Fig. 5 and 6) says so, with a warning,
+    and is still run as asked."""
+    warnings = _warnings(verdict)
+    unenforced = check.first_violation()
+    if not unenforced:
+        return replace(plan, check=check, warnings=warnings, executable=True)
+    note = (f"the path fails a constraint that potentials '{potentials}' do not enforce: "
+            f"{unenforced}; it is run as asked")
+    return replace(plan, status=_status_of(unenforced), message=note, check=check,
+                   warnings=(*warnings, note), executable=True)
+
+
+def _status_of(violation: str) -> str:
+    """The plan status of a constraint violation ("border: mark 6 ..." -> "fov_exit")."""
+    return STATUS_OF_CONSTRAINT[violation.split(":")[0]]
 
 
 def _warnings(verdict) -> tuple:
@@ -171,8 +200,9 @@ def _warnings(verdict) -> tuple:
 
 
 def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
-                  stage_one: Plan | None) -> Plan:
-    """Search with the global stage, restarting with new seeds when a path is refused."""
+                  stage_one: Plan | None, weak: Plan | None = None) -> Plan:
+    """Search with the global stage, restarting with new seeds when a path is refused or
+    weak; ``weak``: stage one's weak path, the fallback (else the first weak global one)."""
     t0 = time.perf_counter()
     g = scenario.planner.global_stage
     search = PathConstraints(recon, K, constraint_params(
@@ -190,24 +220,29 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
                 break  # the start or the goal: no other seed can help
             continue
         check = constraints.check_path(result.Y)
-        refused = ("unreachable", check.violation) if check.violation else accept(result.Y)
-        if refused is None or refused[0] == "ok":
+        verdict = ("unreachable", check.violation) if check.violation else accept(result.Y)
+        if verdict is None or verdict[0] in ("ok", "weak"):
             plan = plan_through(recon, K, planner_params(scenario, potentials, pairs),
                                 result.Y, f"global stage: a path of {len(result.Y) - 1} steps "
                                 f"({restart} restarts)", t0)
-            return replace(plan, stage="global", check=check, global_stage=figures,
-                           stage_one=_summary(stage_one), warnings=_warnings(refused),
-                           time_s=plan.time_s +
+            plan = replace(plan, stage="global", global_stage=figures,
+                           stage_one=_summary(stage_one), time_s=plan.time_s +
                            (stage_one.time_s if stage_one is not None else 0.0))
-        status = refused[0]
-        reasons.append(refused[1])
+            if verdict is None or verdict[0] == "ok":
+                return _accepted(plan, check, verdict, potentials)
+            weak = weak or _accepted(plan, check, verdict, potentials)
+        status = "unreachable" if verdict[0] == "weak" else verdict[0]
+        reasons.append(verdict[1])
+    if weak is not None:  # no path the arm follows at the d* estimate: the best there is
+        return replace(weak, global_stage=figures, time_s=time.perf_counter() - t0 +
+                       (stage_one.time_s if stage_one is not None else 0.0))
     message = "no safe path found by the global stage: " + "; ".join(dict.fromkeys(reasons))
     if stage_one is not None:
         message = f"stage one: {stage_one.message}; {message}"
     n = len(recon.kappa)
     plan = stage_one if stage_one is not None and len(stage_one.Y) else failed_plan(
         "unreachable", message, n, len(pairs))
-    return replace(plan, status=status, message=message, stage="global",
+    return replace(plan, status=status, message=message, stage="global", executable=False,
                    global_stage=figures, stage_one=_summary(stage_one),
                    guarded_pairs=tuple(pairs), time_s=time.perf_counter() - t0 +
                    (stage_one.time_s if stage_one is not None else 0.0))

@@ -21,11 +21,20 @@ def plans(paper):
     }
 
 
-def test_every_plan_reaches_the_goal(plans):
-    for task in plans.values():
-        assert task.plan.status == "converged", task.plan.message
+def test_every_plan_reaches_the_goal_and_is_judged_on_every_constraint(plans):
+    # Each plan reaches Y = 0 and is run; its status is the verdict on every constraint,
+    # whatever its potentials enforce: Fig. 5 leaves the image, Fig. 6 lets P1 hide mark 7.
+    expected = {"none": ("fov_exit", "border: mark"), "visibility": ("occluded", "occlusion: mark 7"),
+                "both": ("converged", None)}
+    for potentials, task in plans.items():
+        status, violation = expected[potentials]
+        assert task.plan.status == status and task.plan.ok, task.plan.message
         np.testing.assert_array_equal(task.plan.Y[-1], 0.0)
         assert task.trajectory is not None
+        if violation:
+            assert violation in task.plan.message and "run as asked" in task.plan.warnings[-1]
+        else:
+            assert task.plan.warnings == ()
 
 
 def test_attraction_only_leaves_the_image_fig5(paper, plans):

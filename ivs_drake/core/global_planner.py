@@ -60,7 +60,7 @@ class GlobalParams:
     step: float = 0.15
     goal_bias: float = 0.1
     box_margin: float = 0.5
-    box_back: float = 1.0
+    box_back: float = 0.5
     max_iterations: int = 4000
     max_time_s: float = 5.0
     shortcut_attempts: int = 40

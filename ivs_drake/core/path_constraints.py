@@ -107,13 +107,16 @@ class PathCheck:
         ok: every active constraint met at every sample.
         margins: per constraint (CONSTRAINTS), the smallest slack over the path: pixels for
             border and occlusion (distance minus threshold), the depth ratio minus its
-            threshold, radians for facing (threshold minus view angle); None if inactive or
-            empty (no guarded pair, no plane).
+            threshold, radians for facing (threshold minus view angle); None if not enforced
+            or empty (no guarded pair, no plane).
         smallest: per constraint, the smallest raw value over the path (border margin px,
-            occlusion distance px, rho, largest view angle rad), None as above.
-        violation: '' or what was violated first, where ("occlusion: mark 7 at 31.2 px
-            from P1's hull (threshold 37.0 px) at 41 % of the path").
+            occlusion distance px, rho, largest view angle rad), enforced or not; None if
+            empty.
+        violation: '' or what active constraint was violated first, where ("occlusion: mark
+            7 at 31.2 px from P1's hull (threshold 37.0 px) at 41 % of the path").
         samples: number of configurations checked.
+        violations: per constraint (CONSTRAINTS), enforced or not, its first violation
+            ('' for none): how the path is judged whatever the potentials.
     """
 
     ok: bool
@@ -121,6 +124,11 @@ class PathCheck:
     smallest: dict
     violation: str
     samples: int
+    violations: dict = None
+
+    def first_violation(self) -> str:
+        """The first violation of any constraint ('' for none), the active ones first."""
+        return self.violation or next((v for v in (self.violations or {}).values() if v), "")
 
 
 def part_planes(recon, K, part_points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -259,13 +267,15 @@ class PathConstraints:
         d = self.p.relax_distance
         return np.clip(to_start / d, 0.0, 1.0), np.clip(to_goal / d, 0.0, 1.0)
 
-    def slack(self, Y) -> dict:
-        """Per active constraint, the slack (N, elements) at Y (N, 6): > 0 where met."""
+    def slack(self, Y, names=None) -> dict:
+        """Per constraint of ``names`` (default: the active ones), the slack (N, elements) at
+        Y (N, 6): > 0 where met. A constraint with no element (no guarded pair, no plane)
+        is left out."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         values, R = self._evaluate(Y)
         w_s, w_g = self._ramps(Y, R)
         out = {}
-        for name in self.p.active:
+        for name in self.p.active if names is None else names:
             v = values[name]
             if v.shape[1] == 0:
                 continue
@@ -316,23 +326,28 @@ class PathConstraints:
         return bool(self.feasible(self.densify(np.array([Y_a, Y_b]))).all())
 
     def check_path(self, Y) -> PathCheck:
-        """Judge the path Y (N, 6) densely (see the module docstring)."""
+        """Judge the path Y (N, 6) densely on every constraint (see the module docstring):
+        PathCheck.ok and .violation speak of the active ones, .violations of all."""
         dense = self.densify(Y)
-        slack, values = self.slack(dense), self.values(dense)
+        slack, values = self.slack(dense, CONSTRAINTS), self.values(dense)
         margins, smallest = dict.fromkeys(CONSTRAINTS), dict.fromkeys(CONSTRAINTS)
-        violation, first = "", len(dense)
+        violations, first = dict.fromkeys(CONSTRAINTS, ""), {}
         for name, s in slack.items():
             margins[name] = float(s.min())
             v = values[name]
             smallest[name] = float(v.max() if name == "facing" else v.min())
             bad = np.argwhere(s <= 0)
-            if len(bad) and bad[0, 0] < first:
-                first = int(bad[0, 0])
-                violation = self._describe(name, int(bad[0, 1]), v[first, bad[0, 1]],
-                                           v[first, bad[0, 1]] - s[first, bad[0, 1]]
-                                           * (-1 if name == "facing" else 1),
-                                           first / max(len(dense) - 1, 1))
-        return PathCheck(not violation, margins, smallest, violation, len(dense))
+            if len(bad):
+                k, e = int(bad[0, 0]), int(bad[0, 1])
+                first[name] = k
+                violations[name] = self._describe(
+                    name, e, v[k, e], v[k, e] - s[k, e] * (-1 if name == "facing" else 1),
+                    k / max(len(dense) - 1, 1))
+        active = [name for name in self.p.active if violations[name]]
+        violation = violations[min(active, key=first.get)] if active else ""
+        for name in set(CONSTRAINTS) - set(self.p.active):
+            margins[name] = None  # reported as not enforced
+        return PathCheck(not violation, margins, smallest, violation, len(dense), violations)
 
     def _describe(self, name, element, value, threshold, where) -> str:
         mark = self._mark_name

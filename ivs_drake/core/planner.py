@@ -108,6 +108,9 @@ class Plan:
         stage_one: {"status", "message"} of stage one when another stage produced the plan.
         warnings: what the plan was accepted despite (e.g. the arm could not follow it at
             some d* scales of the uncertainty range).
+        executable: whether a run may follow it (None: when status is "converged"). A plan
+            that reached the goal but fails a constraint its potentials do not enforce (the
+            paper's Fig. 5 and 6) has that constraint's status and is still executable.
     """
 
     status: str
@@ -125,6 +128,7 @@ class Plan:
     global_stage: dict | None = None
     stage_one: dict | None = None
     warnings: tuple = ()
+    executable: bool | None = None
 
     @property
     def iterations(self) -> int:
@@ -133,7 +137,8 @@ class Plan:
 
     @property
     def ok(self) -> bool:
-        return self.status == "converged"
+        """Whether a run may follow the plan (see ``executable``)."""
+        return self.status == "converged" if self.executable is None else self.executable
 
 
 class _Model:

@@ -66,11 +66,16 @@ class _Kinematics:
 
 def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | None = None,
               potentials: str | None = None, planner: str | None = None,
-              meshcat: Meshcat | None = None, progress=None) -> RunResult:
+              meshcat: Meshcat | None = None, progress=None, on_frame=None) -> RunResult:
     """Simulate the task in the Drake diagram and return its status and log.
 
     Args:
-        mode: "rendered" (RgbdSensor + OpenCV) or "ideal" (IdealCamera).
+        mode: "rendered" (RgbdSensor + OpenCV) or "ideal" (IdealCamera). A rendered run
+            keeps its desired (taught), first and last colour images in ``images``, and
+            calls on_frame(t_s, rgba, s, s_ref, s_goal) (if given) with every logged frame:
+            the colour image, the features found, the reference s*(t) and the taught s*
+            (each (n, 2)), e.g. :meth:`ivs_drake.report.video.CameraVideo.add`. Nothing
+            else is kept.
         controller: "planned", "ibvs-current" | "ibvs-desired" | "ibvs-mean" or "pbvs"
             (None: scenario.control.law). A pbvs frame whose reconstruction fails ends
             the run with the status "reconstruction_failed". potentials: "both" | "visibility" | "none".
@@ -109,9 +114,10 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     desired = truth.view(scenario.X_TD())
     if mode == "rendered":  # teaching by showing: the image rendered at the desired pose
         try:
-            s_star, found = _taught_image(scenario, X_WT, q_desired, desired.uv)
+            taught, s_star, found = true_camera_image(scenario, X_WT, desired.uv, q=q_desired)
         except ValueError as error:  # a mark behind the true camera at the desired pose
             return finish("feature_lost", f"the true camera at the desired pose: {error}")
+        recorder.images = {"desired": taught}
         if not found.all():
             return finish("feature_lost", "marks "
                           f"{(np.flatnonzero(~found) + 1).tolist()} not found in the desired image")
@@ -145,7 +151,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
         duration_s = task.trajectory.duration_s
     recorder.loop_starts()
     return _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat,
-                 progress)
+                 progress, on_frame)
 
 
 def _taught_image(scenario, X_WT, q_desired, expected_uv):
@@ -194,7 +200,9 @@ def _joint_path_problem(scenario, kin, Y, X_WC_initial, q_initial):
     tracking follows the path at the TRUE scale, which the method does not know.
 
     Returns None when the arm can follow it at every scale; ("ok", warning) when it can at
-    some; (status, why) of the estimate's own check when it can at none.
+    the estimate but not at every scale; ("weak", warning) when it can at some scales but
+    not at the estimate (the planner then looks for a better path first); (status, why) of
+    the estimate's own check when it can at none.
     """
     d_est = scenario.d_star_estimate_m
     results = {}
@@ -213,11 +221,12 @@ def _joint_path_problem(scenario, kin, Y, X_WC_initial, q_initial):
         return (status, f"the arm cannot follow the plan at {scales} (at the estimate: "
                 f"{message})")
     scales = ", ".join(f"x{f:.3g}" for f in sorted(failing))
-    return ("ok", f"the arm could not follow the plan were d* {scales} the estimate "
-            f"({results[failing[0]][1]})")
+    return ("ok" if status == "ok" else "weak", f"the arm could not follow the plan were d* "
+            f"{scales} the estimate ({results[failing[0]][1]})")
 
 
-def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat, progress):
+def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat, progress,
+          on_frame=None):
     """The video-rate loop: advance one period, record, ask the supervisor."""
     log = recorder.log
     ctrl, T = scenario.control, scenario.camera.period_s
@@ -251,7 +260,8 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
         touching = view.margin_px < view.radius_px + BORDER_TOUCH_PX
         if system.sensor is not None:  # rendered: the label image is the ground truth
             rgba, label = render_images(system.sensor, context)
-            recorder.images = {"first": rgba} if frame == 0 else recorder.images
+            if frame == 0:
+                recorder.images = {**(recorder.images or {}), "first": rgba}
             recorder.images["last"] = rgba
             visible = _visible_fractions(label, view)
             hidden, partly = visible < MOSTLY_HIDDEN, visible < PARTLY_HIDDEN
@@ -259,6 +269,8 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
             log.visible_fraction.append(visible)
         log.add_frame(t, s, system.source.GetOutputPort("s_star").Eval(sub["source"])
                       .reshape(-1, 2), X_TC, hidden, view)
+        if on_frame is not None and system.sensor is not None:
+            on_frame(t, rgba, log.s[-1], log.s_star[-1], s_star)
         log.T_c.append(system.controller.GetOutputPort("T_c").Eval(sub["controller"]).copy())
         log.qdot.append(system.controller.GetOutputPort("qdot").Eval(sub["controller"]).copy())
         log.q.append(system.q(context).copy())

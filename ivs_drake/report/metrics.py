@@ -37,7 +37,10 @@ Top level:
   slack along the densely checked path (px, px, depth ratio, degrees; null: not enforced);
   ``constraint_extremes``: the smallest border margin (px), occlusion distance (px) and
   depth ratio, and the largest view angle (deg) along it; ``violation``: the first
-  constraint the path fails and where ('' when none); ``warnings``: what the plan was
+  enforced constraint the path fails and where ('' when none); ``violations``: per
+  constraint, enforced or not, its first violation ('' when none): every plan is judged on
+  every constraint, and ``status`` says the first one failed (e.g. ``fov_exit`` for Fig. 5,
+  whose attraction-only plan is still run, with a warning); ``warnings``: what the plan was
   accepted despite (e.g. d* scales of robot.d_star_uncertainty the arm could not follow).
 
 ``run`` (with 0 frames when the loop never started, e.g. the plan failed or the arm
@@ -97,7 +100,8 @@ from ..supervisor import RUN_STATUSES
 PLAN_FIELDS = ("status", "message", "iterations", "time_s", "min_border_margin_px",
                "min_occlusion_distance_px", "min_occlusion_distance_per_pair_px",
                "hidden_marks", "stage", "stage_one", "global", "guarded_pairs",
-               "constraint_margins", "constraint_extremes", "violation", "warnings")
+               "constraint_margins", "constraint_extremes", "violation", "violations",
+               "warnings")
 
 
 def run_metrics(run: RunResult, scenario: Scenario, *, mode: str, potentials: str | None,
@@ -147,13 +151,14 @@ def plan_metrics(run: RunResult, scenario: Scenario) -> dict:
 def _check_metrics(check) -> dict:
     """The constraint fields of the plan section from a PathCheck (None: not checked)."""
     if check is None:
-        return {"constraint_margins": None, "constraint_extremes": None, "violation": None}
+        return {"constraint_margins": None, "constraint_extremes": None, "violation": None,
+                "violations": None}
     angle = {"facing"}
     convert = (lambda name, v: None if v is None else
                float(np.degrees(v)) if name in angle else float(v))
     return {"constraint_margins": {k: convert(k, v) for k, v in check.margins.items()},
             "constraint_extremes": {k: convert(k, v) for k, v in check.smallest.items()},
-            "violation": check.violation}
+            "violation": check.violation, "violations": dict(check.violations or {})}
 
 
 def _json_dict(d: dict | None) -> dict | None:
