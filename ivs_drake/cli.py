@@ -23,6 +23,8 @@ from pathlib import Path
 from .choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS
 
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
+FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.figures.FORMATS (not imported here)
+MAX_DPI = 1200  # run --dpi
 EXIT_INTERRUPTED = 128 + signal.SIGINT  # 130, as a shell reports a process killed by Ctrl-C
 MAX_TRIALS = 100_000  # campaign --trials (each trial is kept in memory until the summary)
 MAX_WORKERS = 256  # campaign --workers (local processes)
@@ -67,6 +69,14 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--meshcat", action="store_true",
                      help="also serve the live Meshcat viewer on localhost and keep it open "
                           "after the run until Ctrl-C")
+    run.add_argument("--figure-format", choices=FIGURE_FORMATS, default="png",
+                     help="file format of the figures (pdf and svg: vector; default png)")
+    run.add_argument("--dpi", type=int, default=110,
+                     help=f"resolution of the figures, 1 to {MAX_DPI} (PNG, and the images "
+                          "inside PDF/SVG; default 110)")
+    run.add_argument("--video", action="store_true",
+                     help="write camera.mp4 (camera.gif where no encoder works): the rendered "
+                          "frames with the tracked features, s*(t) and s* (--mode rendered)")
     _add_campaign(commands)
     _add_preview(commands)
     commands.add_parser("scenarios", help="list the built-in scenarios")
@@ -208,6 +218,10 @@ def _run(args) -> int:
     if scenario.robot is None:
         raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
                           "placement)")
+    if not 1 <= args.dpi <= MAX_DPI:
+        raise _UsageError(f"--dpi must be in [1, {MAX_DPI}], got {args.dpi}")
+    if args.video and args.mode != "rendered":
+        raise _UsageError("--video needs --mode rendered (an ideal run renders no image)")
     out = args.out or Path("out") / "-".join(
         part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part)
     try:
@@ -229,14 +243,29 @@ def _run(args) -> int:
     # not one that says "converged" without its figures and replay; an older one goes first.
     (out / "metrics.json").unlink(missing_ok=True)
     progress = _Progress()
+    video = None
+    if args.video:
+        from .report.video import CameraVideo
+
+        (out / "camera.mp4").unlink(missing_ok=True)
+        (out / "camera.gif").unlink(missing_ok=True)
+        video = CameraVideo(out / "camera.mp4", 1.0 / scenario.camera.period_s,
+                            ids=scenario.mark_ids())
     try:
         run = run_drake(scenario, mode=args.mode, controller=controller, potentials=potentials,
-                        planner=args.planner, meshcat=meshcat, progress=progress)
+                        planner=args.planner, meshcat=meshcat, progress=progress,
+                        on_frame=None if video is None else video.add)
     finally:
         progress.end()
+        if video is not None:
+            video.close()
     metrics = run_metrics(run, scenario, mode=args.mode, potentials=potentials,
                           controller=controller)
-    save_figures(run, scenario, out)
+    save_figures(run, scenario, out, dpi=args.dpi, fmt=args.figure_format)
+    if video is not None:
+        print(f"video: {video.written or 'no frame rendered'}"
+              + (f" ({video.frames} frames, {video.codec or 'GIF: no video encoder'})"
+                 if video.written else ""), file=sys.stderr)
     save_recording(meshcat, out / "replay.html")
     partial = write_metrics(metrics, out / "metrics.json.partial")
     partial.replace(out / "metrics.json")

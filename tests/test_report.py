@@ -11,6 +11,7 @@ from matplotlib.image import imread
 from ivs_drake.ideal_loop import run_ideal
 from ivs_drake.report import FIGURES, run_metrics, save_figures, write_metrics
 from ivs_drake.report.figures import (
+    figure_desired_image,
     figure_first_image,
     plot_planned_image_trajectories,
     synthetic_image,
@@ -251,6 +252,11 @@ def test_rendered_run_images(scenario, tmp_path):
     fig = figure_first_image(run, scenario)
     np.testing.assert_array_equal(fig.axes[0].images[0].get_array(), run.images["first"])
     assert "rendered" in fig.axes[0].get_title()
+    # without --video nothing but these three frames is kept (the taught one: Fig. 5b)
+    assert set(run.images) == {"desired", "first", "last"}
+    desired = figure_desired_image(run, scenario).axes[0]
+    np.testing.assert_array_equal(desired.images[0].get_array(), run.images["desired"])
+    assert desired.get_title().startswith("Desired image s* (rendered)")
     written = save_figures(run, scenario, tmp_path, dpi=50, only=("first_image", "last_image"))
     assert [p.name for p in written] == ["first_image.png", "last_image.png"]
     for path in written:
