@@ -86,6 +86,10 @@ def test_unenforced_border_is_a_warning_that_predicts_the_fov_exit(paper):
     image leaves the border: the run ends fov_exit (README)."""
     p = preview_task(paper, potentials="none")
     assert p.ready
+    plan = p.check("plan")
+    assert plan.verdict in (PASS, WARN) and p.task.plan.ok
+    if p.task.plan.status != "converged":  # the plan names the constraint it breaks
+        assert plan.verdict == WARN and plan.figure.startswith(p.task.plan.status)
     constraints = p.check("constraints")
     assert constraints.verdict == WARN and "fov_exit" in constraints.figure
     assert constraints.data["predicted_border_margin_px"] < 0

@@ -54,6 +54,10 @@ PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
 #: images do not fit one rigid motion of the model's points well (wrong intrinsics or
 #: reference plane, a mismatched mark); rendered images give about 0.1 px.
 REPROJECTION_WARN_PX = 1.0
+#: Verdicts of the joint-path check (run._joint_path_problem) that accept a path with a
+#: warning: "ok" (followed at the d* estimate, not at every d* scale), "weak" (followed
+#: only at other scales; the planner keeps it when it finds nothing better).
+_ACCEPTING = ("ok", "weak")
 #: The files written to the preview's folder.
 FILES = {"initial": "initial_image.png", "desired": "desired_image.png",
          "report": "preview.json"}
@@ -246,10 +250,17 @@ def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> l
         if plan.global_stage:
             g = plan.global_stage
             extra = f", {g.get('iterations')} iterations, {g.get('restarts')} restarts"
-        checks.append(Check("plan", PASS, f"{plan.status} by {stage} in {len(plan.Y) - 1} "
-                            f"steps ({plan.time_s:.2f} s{extra}); the run should converge at "
-                            f"about {duration + hold:.1f} s (path {duration:.1f} s + hold "
-                            f"{hold:g} s)", data))
+        reached = (f"reaches the goal by {stage} in {len(plan.Y) - 1} steps "
+                   f"({plan.time_s:.2f} s{extra})")
+        if plan.status == "converged":
+            checks.append(Check("plan", PASS, f"{reached}; the run should converge at about "
+                                f"{duration + hold:.1f} s (path {duration:.1f} s + hold "
+                                f"{hold:g} s)", data))
+        else:  # executable, but it fails a constraint its potentials do not enforce
+            checks.append(Check("plan", WARN, f"{plan.status}: {reached}, but the path fails "
+                                f"a constraint potentials {potentials!r} do not enforce (see "
+                                f"constraints); it runs as asked (path {duration:.1f} s)",
+                                data))
     else:
         checks.append(Check("plan", FAIL, f"{plan.status}: {plan.message}", data))
     checks.append(_constraints_check(plan, potentials))
@@ -258,20 +269,20 @@ def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> l
     elif not accepted:
         checks.append(Check("joint path", SKIP, "no path to check" if not plan.ok else
                             "not checked"))
-    elif plan.ok:  # accepted by the check, perhaps with warnings (plan.warnings)
-        refused = sum(1 for _, verdict in accepted if verdict is not None
-                      and verdict[0] not in ("ok", "weak"))
+    elif plan.ok:  # the plan's path is the last one the check accepted
+        kept = [verdict for _, verdict in accepted if verdict is None or verdict[0] in
+                _ACCEPTING]
+        refused = len(accepted) - len(kept)
         before = f" ({refused} paths refused before)" if refused else ""
-        warnings = tuple(getattr(plan, "warnings", ()))
         data = {"checked_paths": len(accepted), "refused_paths": refused}
-        if warnings:
-            checks.append(Check("joint path", WARN, "; ".join(warnings) + before, data))
+        if kept and kept[-1] is not None:  # accepted with a warning (another d*, ...)
+            checks.append(Check("joint path", WARN, kept[-1][1] + before, data))
         else:
             checks.append(Check("joint path", PASS, "the arm can follow the planned path "
                                 f"({len(plan.Y)} poses){before}", data))
     else:
         poses, verdict = accepted[-1]
-        if verdict is None or verdict[0] in ("ok", "weak"):
+        if verdict is None or verdict[0] in _ACCEPTING:
             checks.append(Check("joint path", SKIP, "the last path checked was accepted, but "
                                 "the plan failed"))
         else:
@@ -311,6 +322,8 @@ def _constraints_check(plan, potentials) -> Check:
             warnings.append("a guarded mark enters a part's hull along the path: the run may "
                             "end occluded")
     text = "margins: " + ", ".join(parts)
+    if not check.ok and plan.ok:  # (a plan made before every constraint was judged)
+        return Check("constraints", WARN, f"{check.violation} ({text})", data)
     if not check.ok:
         return Check("constraints", FAIL, f"{check.violation} ({text})", data)
     if warnings:
