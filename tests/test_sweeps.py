@@ -129,7 +129,28 @@ def test_tiny_sweep_campaign_rows_and_tables(paper, tmp_path):
     assert "## Sweep: dstar" in text
     for row in rows:
         ok = int(bool(row["success"]))
-        assert f"| {row['level']} | {ok}/1 ({100 * ok} %) |" in text
+        suffix = " |" if ok else f", {row['status']} x1 |"
+        assert f"| {row['level']} | {ok}/1 ({100 * ok} %){suffix}" in text
+
+
+def test_sweep_tables_name_the_dominant_failure():
+    from ivs_drake.campaign.summary import summarize_sweeps, sweeps_markdown
+
+    def row(level, status):
+        return {"sweep": "mount", "level": level, "controller": "planned",
+                "success": status == "converged", "status": status}
+
+    rows = [row("none", "converged"), row("none", "converged"),
+            row("1 deg about x", "unreachable"), row("1 deg about x", "fov_exit"),
+            row("1 deg about x", "unreachable")]
+    cells = summarize_sweeps(rows)["mount"]
+    assert cells["none"]["planned"]["dominant_failure"] is None
+    bad = cells["1 deg about x"]["planned"]
+    assert bad["failures"] == {"unreachable": 2, "fov_exit": 1}
+    assert bad["dominant_failure"] == "unreachable" and bad["successes"] == 0
+    text = sweeps_markdown(summarize_sweeps(rows))
+    assert "| none | 2/2 (100 %) |" in text
+    assert "| 1 deg about x | 0/3 (0 %), unreachable x2 |" in text
 
 
 def test_paper_without_error_still_converges(paper):

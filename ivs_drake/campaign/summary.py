@@ -88,25 +88,32 @@ def campaign_params(scenario, *, source: str, trials: int, seed: int, mode: str,
 
 
 def summarize_sweeps(rows: list[dict]) -> dict[str, dict]:
-    """{sweep: {level: {controller: {trials, successes, success_rate}}}}, in the rows'
-    order; empty without sweeps."""
+    """{sweep: {level: {controller: {trials, successes, success_rate, failures,
+    dominant_failure}}}}, in the rows' order; empty without sweeps. failures: {status:
+    count} of the failed rows; dominant_failure: the most frequent one (None: no failure)."""
     out: dict[str, dict] = {}
     for row in rows:
         if row.get("sweep") is None:
             continue
         cell = out.setdefault(row["sweep"], {}).setdefault(row["level"], {}).setdefault(
-            row["controller"], {"trials": 0, "successes": 0})
+            row["controller"], {"trials": 0, "successes": 0, "failures": {}})
         cell["trials"] += 1
         cell["successes"] += bool(row["success"])
+        if not row["success"]:
+            status = row.get("status") or "error"
+            cell["failures"][status] = cell["failures"].get(status, 0) + 1
     for levels in out.values():
         for cells in levels.values():
             for cell in cells.values():
                 cell["success_rate"] = cell["successes"] / cell["trials"]
+                failures = cell["failures"]
+                cell["dominant_failure"] = max(failures, key=failures.get) if failures else None
     return out
 
 
 def sweeps_markdown(sweeps: dict) -> str:
-    """Per sweep, a table: one line per level, successes (rate) per controller."""
+    """Per sweep, a table: one line per level, successes (rate) per controller and the
+    dominant failure status with its count (e.g. "18/20 (90 %), unreachable x2")."""
     lines = []
     for sweep, levels in sweeps.items():
         controllers = list(dict.fromkeys(c for cells in levels.values() for c in cells))
@@ -115,10 +122,14 @@ def sweeps_markdown(sweeps: dict) -> str:
                   "|---|" + "---:|" * len(controllers)]
         for level, cells in levels.items():
             lines.append(f"| {level} | " + " | ".join(
-                f"{cells[c]['successes']}/{cells[c]['trials']} "
-                f"({100 * cells[c]['success_rate']:.0f} %)" if c in cells else "-"
-                for c in controllers) + " |")
+                _sweep_cell(cells[c]) if c in cells else "-" for c in controllers) + " |")
     return "\n".join(lines) + ("\n" if lines else "")
+
+
+def _sweep_cell(cell: dict) -> str:
+    text = f"{cell['successes']}/{cell['trials']} ({100 * cell['success_rate']:.0f} %)"
+    dominant = cell.get("dominant_failure")
+    return text + (f", {dominant} x{cell['failures'][dominant]}" if dominant else "")
 
 
 def save_sweeps_figure(sweeps: dict, path) -> Path:

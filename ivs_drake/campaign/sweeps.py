@@ -17,6 +17,12 @@ replays the same seeded trials with every controller. The kinds (CLI ``--sweep K
 - ``mount``: the true camera frame C' relative to the nominal one (truth.mount_offset_m,
   truth.mount_thetau_rad, in C): none; 1 cm along x; 1 cm along z (the optical axis);
   1 degree about x; 1 degree about y; 1 cm along x with 1 degree about y.
+
+Judging rule: every level is judged as the nominal run is (success: converged within the
+scenario's control.converged_error_px, every mark visible in every frame, nothing hidden,
+the joints off their limits), with one exception, the noise levels, whose threshold is
+raised as above because the noise itself floors the error. summary.md gives per level the
+successes and the dominant failure status (:func:`.summary.summarize_sweeps`).
 """
 
 from __future__ import annotations
