@@ -1,10 +1,13 @@
 """The saved Meshcat replay renders the scene in a real browser (headless Chromium).
 
-The replay of a run and, as the control, Drake's viewer with an empty scene are both
-screenshotted. The control must show the viewer (a WebGL background, not a blank page);
-the replay must differ from it by a compact object carrying the arm's blue: robot and
-target drawn, not a blank or an empty viewer. Flags: /work/shared/DRAKE_NOTES.md (never
---virtual-time-budget: Meshcat's page never goes idle).
+The replay of a run and, as the control, Drake's viewer with an empty scene looked at from
+the same framed camera pose are both screenshotted: what differs is what the replay drew.
+The control must show the viewer (a WebGL background, not a blank page); the replay must
+show the target where the framing puts it (its plates projected through Meshcat's camera
+are dark where the screenshot has them) and large (a useful part of the view), the arm's
+blue, the camera's magenta frustum, objects filling the central region, and the legend.
+Flags: /work/shared/DRAKE_NOTES.md (never --virtual-time-budget: Meshcat's page never goes
+idle).
 """
 
 import os
@@ -18,17 +21,31 @@ import numpy as np
 import pytest
 
 from ivs_drake.drake.run import run_drake
-from ivs_drake.drake.visualization import save_recording, start_meshcat
+from ivs_drake.drake.visualization import (
+    MESHCAT_FOV_DEG,
+    PATHS,
+    frame_scene,
+    save_recording,
+    scene_points,
+    start_meshcat,
+)
 from ivs_drake.scenario import load_scenario
 
 WINDOW_PX = (1280, 900)
 TIMEOUT_S = 60.0
 CHANGED_LEVEL = 20  # a pixel channel differing by more than this (0-255) has changed
-MIN_CHANGED_FRACTION, MAX_CHANGED_FRACTION = 0.002, 0.3  # measured: 0.0044
-MIN_OBJECT_SIZE_PX = 50  # the changed region spans at least this much in x and in y
 MIN_BLUE_PX = 300  # the arm's links (rgba 0.30 0.55 0.80), measured: about 1600
 BLUE_OVER_RED, MIN_BLUE = 60, 150  # a pixel of the arm's blue: B - R and B (0-255)
 MIN_BACKGROUND_STD = 5.0  # the viewer's gradient and grid, measured: about 35
+# Measured on the Fig. 7 replay: the target's plates cover 3.8 % of the view (the view
+# Drake opened with before the framing: about 0.4 %), 97.5 % of their projection is dark;
+# 12 % of the central region differs from the control (before: 1.8 %); 1260 magenta
+# frustum pixels.
+MIN_TARGET_FRACTION = 0.02
+MIN_DARK_IN_TARGET = 0.8
+DARK_LEVEL = 40  # the plates are black: every channel below this
+MIN_CENTRE_CHANGED = 0.06
+MIN_FRUSTUM_PX = 300
 
 
 def _chromium() -> str:
@@ -72,13 +89,37 @@ def _screenshots(chromium, pages: dict, tmp_path) -> dict:
     return images
 
 
-def test_replay_shows_robot_and_target_in_chromium(tmp_path):
+def _project(points_W, eye, target, size_px, fov_deg=MESHCAT_FOV_DEG):
+    """Pixels (N, 2) of world points in a screenshot of size_px (W, H) by Meshcat's
+    perspective camera at eye looking at target, +z up (Meshcat.SetCameraPose)."""
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    W, H = size_px
+    focal = (H / 2) / np.tan(np.radians(fov_deg) / 2)
+    d = np.asarray(points_W, dtype=float) - eye
+    z = d @ forward
+    return np.column_stack([W / 2 + focal * (d @ right) / z, H / 2 - focal * (d @ up) / z])
+
+
+def test_replay_frames_the_target_in_chromium(tmp_path):
     chromium = _chromium()
+    scenario = load_scenario("paper")
     meshcat = start_meshcat()
-    run = run_drake(load_scenario("paper"), mode="ideal", meshcat=meshcat)
+    run = run_drake(scenario, mode="ideal", meshcat=meshcat)
     assert run.status == "converged", run.message
-    pages = {"replay": save_recording(meshcat, tmp_path / "replay.html"),
-             "empty": save_recording(start_meshcat(), tmp_path / "empty.html")}
+    for key in ("planned", "followed", "camera", "initial", "desired"):
+        assert meshcat.HasPath(PATHS[key]), key
+    # The control: an empty viewer framed as the replay was (the same camera pose).
+    X_WT = scenario.robot.X_WT.X()
+    p_WC = run.log["p_TC"] @ X_WT[:3, :3].T + X_WT[:3, 3]
+    control = start_meshcat()
+    eye, target = frame_scene(control, scene_points(scenario, X_WT, p_WC))
+    replay_html = save_recording(meshcat, tmp_path / "replay.html")
+    assert 'id="ivs-legend"' in replay_html.read_text()[-20000:]
+    pages = {"replay": replay_html,
+             "empty": save_recording(control, tmp_path / "empty.html", legend=False)}
     start = time.perf_counter()
     shots = _screenshots(chromium, pages, tmp_path)
     print(f"two screenshots in {time.perf_counter() - start:.1f} s")
@@ -88,12 +129,27 @@ def test_replay_shows_robot_and_target_in_chromium(tmp_path):
     # The control: Drake's viewer ran (WebGL drew its background), not a blank page.
     assert empty.std() > MIN_BACKGROUND_STD, "the empty viewer is a uniform page"
 
+    # The target: its plates projected through the framed camera cover a useful part of
+    # the view, and the screenshot is dark there (drawn where the framing says).
+    mask = np.zeros(replay.shape[:2], np.uint8)
+    for vertices, _ in scenario.plates():
+        uv = _project(vertices @ X_WT[:3, :3].T + X_WT[:3, 3], eye, target, WINDOW_PX)
+        cv2.fillPoly(mask, [np.round(uv).astype(np.int32)], 1)
+    on_target = mask.astype(bool)
+    dark = replay.max(axis=2) < DARK_LEVEL
+    print(f"target {on_target.mean():.4f} of the view, {dark[on_target].mean():.3f} dark")
+    assert on_target.mean() > MIN_TARGET_FRACTION
+    assert dark[on_target].mean() > MIN_DARK_IN_TARGET
+
     changed = np.abs(replay - empty).max(axis=2) > CHANGED_LEVEL
-    fraction = changed.mean()
-    assert MIN_CHANGED_FRACTION < fraction < MAX_CHANGED_FRACTION, (
-        f"{fraction:.4f} of the pixels differ from the empty viewer")
-    rows, cols = np.nonzero(changed)
-    assert np.ptp(cols) >= MIN_OBJECT_SIZE_PX and np.ptp(rows) >= MIN_OBJECT_SIZE_PX
-    r, b = replay[..., 0], replay[..., 2]
+    H, W = changed.shape
+    centre = changed[H // 4:3 * H // 4, W // 4:3 * W // 4].mean()
+    print(f"{centre:.4f} of the central region differs from the control")
+    assert centre > MIN_CENTRE_CHANGED
+    r, g, b = replay[..., 0], replay[..., 1], replay[..., 2]
     blue = changed & (b - r > BLUE_OVER_RED) & (b > MIN_BLUE)
     assert blue.sum() > MIN_BLUE_PX, f"only {blue.sum()} blue pixels of the arm"
+    magenta = changed & (r > 150) & (b > 150) & (g < 100)
+    assert magenta.sum() > MIN_FRUSTUM_PX, f"only {magenta.sum()} pixels of the frustum"
+    legend = changed[H - 120:H - 10, 10:290]  # the legend box, bottom left
+    assert legend.mean() > 0.5

@@ -11,7 +11,7 @@ log: the IdealCamera (projection, ray casting) and, in rendered mode, the label 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Meshcat, Rgba
+from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
@@ -29,14 +29,20 @@ from .camera import render_images, render_scene
 from .diagram import make_servo_diagram
 from .kinematics import joint_path, solve_ik
 from .target import MARK_LABEL_BASE
+from .visualization import (
+    FOLLOWED_RGBA,
+    PLANNED_RGBA,
+    animate_camera,
+    draw_camera_poses,
+    frustum_camera,
+    scene_points,
+)
 
 #: A mark whose label covers less than this fraction of its expected area is hidden (the
 #: run stops), less than PARTLY_HIDDEN explains a lost mark as occluded.
 MOSTLY_HIDDEN, PARTLY_HIDDEN = 0.5, 0.9
 #: A disk closer than this to the border (pixels, beyond its radius) touches it.
 BORDER_TOUCH_PX = 1.5
-PLANNED_RGBA = Rgba(0.1, 0.4, 1.0, 1.0)
-EXECUTED_RGBA = Rgba(1.0, 0.5, 0.0, 1.0)
 
 
 class _Kinematics:
@@ -137,6 +143,10 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     context = simulator.get_mutable_context()
     system.set_initial_positions(context, q_initial)
     simulator.Initialize()  # the TrajectorySource plans from the first image here
+    if meshcat is not None:  # the replay: both camera poses drawn, the view framed on them
+        draw_camera_poses(meshcat, **frustum_camera(scenario), X_WC_initial=X_WC_initial,
+                          X_WC_desired=X_WT @ scenario.X_TD(),
+                          points_W=scene_points(scenario, X_WT, X_WC_initial[:3, 3]))
     source_context = system.source.GetMyContextFromRoot(context)
     task = system.source.task(source_context)
     duration_s = 0.0
@@ -243,7 +253,7 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
                             ctrl.timeout_s, ctrl.divergence_factor * distance0, T)
     if meshcat is not None and system.visualizer is not None:
         system.visualizer.StartRecording()
-    status = None
+    status, camera_poses = None, []
     for frame in range(int(np.ceil((duration_s + ctrl.timeout_s) / T)) + 2):
         t = frame * T
         try:
@@ -252,7 +262,10 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
             status = "diverged"
             message = f"t = {t:.2f} s: the simulation failed: {str(error).splitlines()[0]}"
             break
-        X_TC = X_TW @ _X_WC(ideal, sub)
+        X_WC = _X_WC(ideal, sub)
+        X_TC = X_TW @ X_WC
+        if meshcat is not None:
+            camera_poses.append(X_WC)
         view = view_port.Eval(sub["ideal_camera"])
         s = features.GetOutputPort("features").Eval(features_context).reshape(-1, 2)
         found = features.GetOutputPort("found").Eval(features_context).astype(bool)
@@ -288,9 +301,12 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
             break
     if meshcat is not None:
         p_WC = system.station.X_WT[:3, :3] @ np.array(log.p_TC).T + system.station.X_WT[:3, 3:]
-        meshcat.SetLine("paths/executed", p_WC.copy(), 3.0, EXECUTED_RGBA)
+        meshcat.SetLine("paths/executed", p_WC.copy(), 3.0, FOLLOWED_RGBA)
         if system.visualizer is not None:
             system.visualizer.StopRecording()
+            animate_camera(meshcat, **frustum_camera(scenario), X_WC_frames=camera_poses,
+                           times_s=log.t_s,
+                           points_W=scene_points(scenario, system.station.X_WT, p_WC.T))
             system.visualizer.PublishRecording()
     if status is None:
         raise AssertionError("the supervisor ends every run before the frame budget")
