@@ -23,6 +23,17 @@ from .core.potentials import occlusion_distances
 from .core.raycast import Plate, hidden_marks
 from .scenario import Scenario
 
+#: A mark's disk closer than this to the border (pixels, beyond its image radius) touches
+#: it: a real extractor drops a blob cut by the border.
+BORDER_TOUCH_PX = 1.5
+
+
+def seen_whole(view) -> np.ndarray:
+    """(n,) bool: each mark of a View in front of the camera, not hidden, and its whole disk
+    inside the image (its centre at least its image radius plus BORDER_TOUCH_PX from the
+    border): what a real camera's first image must show for a run to start."""
+    return (view.depth > 0) & ~view.hidden & (view.margin_px >= view.radius_px + BORDER_TOUCH_PX)
+
 
 class View(NamedTuple):
     """One frame of the true camera (n marks, P guarded pairs).

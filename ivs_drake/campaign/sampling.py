@@ -15,9 +15,12 @@ optical axis), every range a field of PoseRanges (CLI: --radius-m, --tilt-deg, -
    camera's), then rotated about its optical axis by roll uniform in [-roll_deg, roll_deg].
 
 A candidate the scenario loader refuses (a mark behind the camera or outside the image, a
-plate seen from its back) is redrawn, up to max_attempts candidates per trial: accepted
-poses follow the distribution above conditioned on validity. The number of redraws is
-reported per trial.
+plate seen from its back), or whose first image the true camera does not show whole (a
+mark hidden by the target, or its disk cut by the image border:
+:func:`ivs_drake.true_camera.seen_whole`; no method can start from such an image, and a
+rendered camera does not find the cut mark), is redrawn, up to max_attempts candidates per
+trial: accepted poses follow the distribution above conditioned on validity. The number of
+redraws is reported per trial.
 
 Seeding (the same pose and noise whatever process runs trial i, in any order): the
 candidates of trial i of a campaign of seed S come from ``numpy.random.default_rng([S, i,
@@ -37,6 +40,7 @@ import numpy as np
 from ..core.pose import look_at
 from ..core.rotation import rotation_from_thetau, thetau_from_rotation
 from ..scenario import Scenario, with_overrides
+from ..true_camera import TrueCamera, seen_whole
 
 
 @dataclass(frozen=True)
@@ -125,6 +129,10 @@ def draw_initial_pose(scenario: Scenario, rng: np.random.Generator,
             drawn = with_pose(scenario, X_TC)
         except ValueError as error:
             reason = str(error).splitlines()[0]
+            continue
+        cut = ~seen_whole(TrueCamera(drawn).view(drawn.X_TC_initial()))
+        if cut.any():
+            reason = f"marks {(np.flatnonzero(cut) + 1).tolist()} not seen whole"
             continue
         return drawn, DrawnPose(drawn.X_TC_initial(), offset_m, tilt_deg, roll_deg, attempt)
     raise ValueError(f"no valid initial pose in {ranges.max_attempts} attempts "

@@ -23,7 +23,7 @@ from ..ideal_loop import planned_camera_poses
 from ..results import RunRecorder, RunResult
 from ..scenario import Scenario
 from ..supervisor import Supervisor
-from ..true_camera import TrueCamera
+from ..true_camera import BORDER_TOUCH_PX, TrueCamera
 from .arm import add_arm, camera_frame
 from .camera import render_images, render_scene
 from .diagram import make_servo_diagram
@@ -41,8 +41,6 @@ from .visualization import (
 #: A mark whose label covers less than this fraction of its expected area is hidden (the
 #: run stops), less than PARTLY_HIDDEN explains a lost mark as occluded.
 MOSTLY_HIDDEN, PARTLY_HIDDEN = 0.5, 0.9
-#: A disk closer than this to the border (pixels, beyond its radius) touches it.
-BORDER_TOUCH_PX = 1.5
 
 
 class _Kinematics:
