@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from ._typed_yaml import FieldError
+from .core.global_planner import GlobalParams
 
 
 def _check_range(obj, name: str, low: float, high: float = math.inf, *,
@@ -58,42 +59,28 @@ class PathConstraintConfig:
 
 
 @dataclass(frozen=True)
-class GlobalStageConfig:
-    """The global planning stage (docs/method.md, "The global stage").
+class GlobalStageConfig(GlobalParams):
+    """The global planning stage (docs/method.md sec. 10.3): the search's parameters
+    (:class:`ivs_drake.core.global_planner.GlobalParams`: step, goal_bias, box_margin,
+    box_back, max_iterations, max_time_s, shortcut_attempts, smoothing_passes,
+    look_at_fraction, look_at_tilt_deg) and how the planner uses it.
 
-    method: "rrt-connect" (the one measured best; see the README). step: extension step in
-    Y. goal_bias: probability of sampling the other tree's root. box_margin, box_back: the
-    sampled translations span the start's and goal's grown by box_margin, and by box_back
-    more backwards (d* units). max_iterations, max_time_s: budget of one search.
-    shortcut_attempts, smoothing_passes: path refinement. buffer_px, buffer_deg: the search
-    tightens the pixel and angle thresholds by these, the path is accepted on the nominal
-    ones. restarts: further searches (new seeds) when a path is refused (e.g. by the arm's
-    joint-path check). seed: of the first search.
+    method: "rrt-connect" (the one measured best; see the README). buffer_px, buffer_deg:
+    the search tightens the pixel and angle thresholds by these, the path is accepted on
+    the nominal ones. restarts: further searches (seeds seed + 1, ...) when a path is
+    refused (e.g. by the arm's joint-path check). seed: of the first search.
     """
 
     method: Literal["rrt-connect"] = "rrt-connect"
-    step: float = 0.15
-    goal_bias: float = 0.1
-    box_margin: float = 0.5
-    box_back: float = 0.5
-    max_iterations: int = 4000
-    max_time_s: float = 5.0
-    shortcut_attempts: int = 40
-    smoothing_passes: int = 30
     buffer_px: float = 3.0
     buffer_deg: float = 2.0
     restarts: int = 5
     seed: int = 0
 
     def __post_init__(self):
-        _check_range(self, "step", 0.0, 10.0, low_open=True)
-        _check_range(self, "goal_bias", 0.0, 0.99)
-        _check_range(self, "box_margin", 0.0, 100.0)
-        _check_range(self, "box_back", 0.0, 100.0)
+        super().__post_init__()
         _check_range(self, "max_iterations", 1, 10**7)
         _check_range(self, "max_time_s", 0.0, 3600.0, low_open=True)
-        _check_range(self, "shortcut_attempts", 0, 10**6)
-        _check_range(self, "smoothing_passes", 0, 10**5)
         _check_range(self, "buffer_px", 0.0, 100.0)
         _check_range(self, "buffer_deg", 0.0, 45.0)
         _check_range(self, "restarts", 0, 100)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .choices import PLANNERS, POTENTIALS
-from .core.global_planner import GlobalParams, rrt_connect
+from .core.global_planner import rrt_connect
 from .core.path_constraints import (
     ACTIVE_BY_POTENTIALS,
     ConstraintParams,
@@ -93,16 +93,6 @@ def constraint_params(scenario: Scenario, potentials: str | None, guarded_pairs,
         relax_tolerance_rad=np.radians(c.relax_tolerance_deg),
         check_step_px=c.check_step_px,
         mark_names=tuple(scenario.mark_ids()), part_names=tuple(scenario.part_names()))
-
-
-def global_params(scenario: Scenario) -> GlobalParams:
-    """The global stage's GlobalParams from scenario.planner.global_stage."""
-    g = scenario.planner.global_stage
-    return GlobalParams(step=g.step, goal_bias=g.goal_bias, box_margin=g.box_margin,
-                        box_back=g.box_back, max_iterations=g.max_iterations,
-                        max_time_s=g.max_time_s, shortcut_attempts=g.shortcut_attempts,
-                        smoothing_passes=g.smoothing_passes, eps=scenario.planner.eps,
-                        seed=g.seed)
 
 
 def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = None, *,
@@ -207,10 +197,10 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
     g = scenario.planner.global_stage
     search = PathConstraints(recon, K, constraint_params(
         scenario, potentials, pairs, g.buffer_px, g.buffer_deg), Y_of(recon))
-    params = global_params(scenario)
     iterations, reasons, status = 0, [], "unreachable"
     for restart in range(g.restarts + 1):
-        result = rrt_connect(search, Y_of(recon), params, seed=g.seed + restart)
+        result = rrt_connect(search, Y_of(recon), g, eps=scenario.planner.eps,
+                             seed=g.seed + restart)
         iterations += result.iterations
         figures = {"method": g.method, "iterations": iterations, "restarts": restart,
                    "time_s": time.perf_counter() - t0, "nodes": result.nodes, **result.stats}

@@ -40,7 +40,7 @@ from .rotation import thetau_from_rotation
 
 @dataclass(frozen=True)
 class GlobalParams:
-    """Parameters of the global stage (scenario: planner.global_stage).
+    """Parameters of the global search (the scenario's planner.global_stage extends them).
 
     Attributes:
         step: RRT extension step in Y (d*-scaled metres and radians).
@@ -51,10 +51,8 @@ class GlobalParams:
         max_iterations, max_time_s: budget of one RRT-Connect search.
         shortcut_attempts: random shortcuts tried on the found path.
         smoothing_passes: smoothing passes on the resampled path.
-        eps: spacing of the returned path's configurations (stage one's step).
         look_at_fraction, look_at_tilt_deg: the share of samples pointed at the target,
             and their largest tilt from it (degrees).
-        seed: random seed of the first search (restart r uses seed + r).
     """
 
     step: float = 0.15
@@ -65,13 +63,11 @@ class GlobalParams:
     max_time_s: float = 5.0
     shortcut_attempts: int = 40
     smoothing_passes: int = 30
-    eps: float = 0.01
     look_at_fraction: float = 0.8
     look_at_tilt_deg: float = 12.0
-    seed: int = 0
 
     def __post_init__(self):
-        for name in ("step", "max_time_s", "eps"):
+        for name in ("step", "max_time_s"):
             value = float(getattr(self, name))
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
@@ -84,7 +80,7 @@ class GlobalParams:
         for name in ("box_margin", "box_back"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)}")
-        for name in ("max_iterations", "shortcut_attempts", "smoothing_passes", "seed"):
+        for name in ("max_iterations", "shortcut_attempts", "smoothing_passes"):
             if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 0:
                 raise ValueError(f"{name} must be an integer >= 0, got {getattr(self, name)}")
 
@@ -144,16 +140,19 @@ class _Tree:
         return out[::-1]
 
 
-def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams,
-                seed: int | None = None) -> GlobalResult:
+def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, eps: float,
+                seed: int) -> GlobalResult:
     """Search a valid path from Y_start (either form of its rotation) to Y = 0.
 
     Returns a GlobalResult whose Y (N, 6), when found, goes from a start root to 0 with
-    consecutive configurations eps apart (a shortcut, resampled and smoothed path).
+    consecutive configurations at most eps apart (a shortcut, resampled and smoothed path);
+    seed: of the random generator (the same seed, the same path).
     """
     t0 = time.perf_counter()
     p = params
-    rng = np.random.default_rng(p.seed if seed is None else seed)
+    if not (np.isfinite(eps) and eps > 0):
+        raise ValueError(f"eps must be finite and > 0, got {eps}")
+    rng = np.random.default_rng(seed)
     Y_start = np.asarray(Y_start, dtype=float)
     roots = [Y_start] + ([other_form(Y_start)] if np.linalg.norm(Y_start[3:]) > 1e-6 else [])
     ok = constraints.feasible(np.array(roots + [np.zeros(6)]))
@@ -184,7 +183,7 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams,
             if reached is not None:
                 path_a, path_b = a.branch(new), b.branch(reached)
                 path = path_a + path_b[::-1] if a is start else path_b + path_a[::-1]
-                Y, stats = _refine(np.array(path), constraints, p, rng)
+                Y, stats = _refine(np.array(path), constraints, p, rng, eps)
                 return GlobalResult(Y, iteration, start.n + goal.n,
                                     time.perf_counter() - t0, "", stats)
         trees.reverse()
@@ -268,7 +267,7 @@ def _connect(tree: _Tree, target, constraints, step):
             return new
 
 
-def _refine(path, constraints, p: GlobalParams, rng):
+def _refine(path, constraints, p: GlobalParams, rng, eps: float):
     """Shortcut, resample at eps, smooth; returns (Y (N, 6), stats)."""
     length0 = _length(path)
     path = list(path)
@@ -280,11 +279,11 @@ def _refine(path, constraints, p: GlobalParams, rng):
             path = path[:i + 1] + path[j:]
     path = np.array(path)
     length1 = _length(path)
-    Y = resample(path, p.eps)
+    Y = resample(path, eps)
     smoothed = _smooth(Y, constraints, p.smoothing_passes)
     check = constraints.check_path(smoothed)
     if check.ok:
-        Y = resample(smoothed, p.eps)
+        Y = resample(smoothed, eps)
         if not constraints.check_path(Y).ok:
             Y = smoothed
     stats = {"rrt_length": length0, "shortcut_length": length1, "length": _length(Y),
