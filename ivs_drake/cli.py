@@ -190,9 +190,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _list_scenarios() -> int:
-    from .scenario import builtin_scenarios, load_scenario
-
     import textwrap
+
+    from .scenario import builtin_scenarios, load_scenario
 
     for name in builtin_scenarios():
         description = " ".join(load_scenario(name).description.split())
@@ -369,7 +369,7 @@ class _StatusLine:
 
 def _duration(seconds: float) -> str:
     """A wall-clock duration as m:ss (h:mm:ss from an hour on)."""
-    seconds = max(int(round(seconds)), 0)
+    seconds = max(round(seconds), 0)
     hours, rest = divmod(seconds, 3600)
     return f"{hours}:{rest // 60:02d}:{rest % 60:02d}" if hours else \
         f"{rest // 60}:{rest % 60:02d}"
