@@ -269,11 +269,13 @@ def _run(args) -> int:
     save_recording(meshcat, out / "replay.html")
     partial = write_metrics(metrics, out / "metrics.json.partial")
     partial.replace(out / "metrics.json")
+    for warning in (metrics["plan"].get("warnings") or []):
+        print(f"warning: {warning}", file=sys.stderr)
     print(_summary(metrics, out))
     code = EXIT_OK if run.status == "converged" else EXIT_FAILED
     if args.meshcat:
-        print("Meshcat stays open; Ctrl-C to quit.", file=sys.stderr)
-        try:
+        try:  # (the message inside: a Ctrl-C right after it must not become exit 130)
+            print("Meshcat stays open; Ctrl-C to quit.", file=sys.stderr)
             while True:
                 time.sleep(1.0)
         except KeyboardInterrupt:  # closing the viewer: the run's own exit code

@@ -43,6 +43,9 @@ def test_failed_run_exits_3_with_its_status(tmp_path):
     out = ivs_drake("run", "--mode", "ideal", "--potentials", "none", "--out", tmp_path)
     assert out.returncode == 3, out.stderr
     assert out.stdout.strip().splitlines()[-1].startswith("fov_exit")
+    # The attraction-only plan leaves the image: it is run as asked, with a warning.
+    assert "warning: the path fails a constraint that potentials 'none' do not enforce: " \
+           "border: mark" in out.stderr
     assert json.loads((tmp_path / "metrics.json").read_text())["run"]["status"] == "fov_exit"
 
 
