@@ -123,10 +123,13 @@ def test_ideal_loop_converges_exponentially_on_a_straight_line(moderate):
 
 def test_ideal_loop_on_paper_leaves_the_image(paper):
     """PBVS turns and translates on a straight line, blind to the image: from the paper's
-    pose mark 6 leaves the image within a few frames (measured: t = 0.08 s)."""
+    pose mark 6 leaves the image within a few frames (measured: t = 0.04 s at 10 1/s)."""
     run = run_ideal(paper, "pbvs")
     assert run.status == "fov_exit", run.message
-    assert "[6]" in run.message
+    import re
+
+    marks = re.search(r"marks \[([0-9, ]+)\] left the image", run.message).group(1)
+    assert "6" in marks.split(", ") and run.log["t_s"][-1] < 0.2
     np.testing.assert_array_equal(run.log["T_c"][-1], 0.0)
 
 

@@ -111,7 +111,9 @@ planner:
     max_attempts: 3
 control:
   law: planned            # planned (sec. 5) | ibvs-current | ibvs-desired | ibvs-mean | pbvs
-  lambda_per_s: 5.0
+  lambda_per_s: 10.0      # 1/s. The d* estimate scales the feed-forward by d*_est / d*: with d*_est = d* / 2
+                          # the tracking error reaches 20-35 px at 5 1/s (7 of 20 sweep trials leave the
+                          # image), 16 px at 10 1/s (none do); docs/method.md sec. 9.9
   converged_error_px: 0.5 # RMS over the marks
   converged_hold_s: 1.0
   timeout_s: 60.0
