@@ -21,7 +21,7 @@ from .core.rotation import rotation_from_thetau
 from .planning import plan_task
 from .results import RunRecorder, RunResult
 from .scenario import Scenario
-from .supervisor import RUN_STATUSES, Supervisor  # noqa: F401 (re-exported)
+from .supervisor import RUN_STATUSES, Supervisor, lost_status  # noqa: F401 (re-exported)
 from .true_camera import TrueCamera
 
 
@@ -64,11 +64,15 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
     camera = TrueCamera(scenario)
     X_TC = scenario.X_TC_initial()
     desired, initial = camera.view(scenario.X_TD()), camera.view(X_TC)  # teaching by showing
-    s_star, Z_star, s_initial, hidden0 = desired.uv, desired.depth, initial.uv, initial.hidden
+    s_star, Z_star, s_initial = desired.uv, desired.depth, initial.uv
     recorder.s_goal = s_star
 
-    if hidden0.any():
-        return finish("occluded", f"marks {_mark_ids(hidden0)} hidden in the initial image")
+    for name, view in (("desired", desired), ("initial", initial)):
+        if not view.found.all():  # the definitions of the loop (supervisor.lost_status)
+            status, message = lost_status(view.found, view.margin_px < 0, view.hidden,
+                                          view=view, image_size_px=camera.size,
+                                          part_names=tuple(scenario.part_names()))
+            return finish(status, f"the {name} image: {message}")
     task = None
     if controller == "planned":
         task = plan_task(scenario, s_star, s_initial, potentials)
@@ -85,17 +89,16 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
     duration = task.trajectory.duration_s if task else 0.0
     supervisor = Supervisor(s_star, duration, ctrl.converged_error_px, ctrl.converged_hold_s,
                             ctrl.timeout_s, ctrl.divergence_factor * np.linalg.norm(X_TC[:3, 3]),
-                            T)
+                            T, camera.size, tuple(scenario.part_names()))
     for frame in range(int(np.ceil((duration + ctrl.timeout_s) / T)) + 2):
         t = frame * T
         view = camera.view(X_TC)
-        if np.any(view.depth <= 0):
-            return finish("diverged", f"t = {t:.2f} s: a mark is behind the camera", task)
-        s, Z = view.uv, view.depth
+        s, Z = np.where(view.found[:, None], view.uv, np.nan), view.depth  # as Drake's
         s_ref = task.trajectory.s_star(t) if task else s_star
         log.add_frame(t, s, s_ref, X_TC, view.hidden, view)
+        # A mark behind the camera is outside the image (margin -inf): fov_exit, as in Drake.
         status, message = supervisor.check(t, s, view.found, view.margin_px < 0, view.hidden,
-                                           np.linalg.norm(X_TC[:3, 3]))
+                                           np.linalg.norm(X_TC[:3, 3]), view=view)
         if status is not None:
             log.T_c.append(np.zeros(6))  # safe stop
             return finish(status, message, task)
@@ -108,7 +111,8 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
                                           d_star_est, ctrl.lambda_per_s)
             except ValueError as error:
                 log.T_c.append(np.zeros(6))  # safe stop
-                return finish("reconstruction_failed", f"t = {t:.2f} s: {error}", task)
+                return finish("reconstruction_failed", f"t = {t:.2f} s (frame {frame}): {error}",
+                              task)
         else:
             T_c = ibvs_law(s, s_star, Z, Z_star, K, ctrl.lambda_per_s,
                            controller.removeprefix("ibvs-"))
@@ -116,7 +120,3 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
         X_TC = X_TC @ twist_displacement(T_c, T)
     raise AssertionError("the supervisor ends every run before the frame budget")
 
-
-def _mark_ids(mask) -> list[int]:
-    """1-based mark numbers (the paper's) of a boolean mask."""
-    return [int(i) + 1 for i in np.flatnonzero(mask)]

@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .planning import PlannedTask
-from .supervisor import rms_error_px
 
 
 @dataclass
@@ -17,7 +16,8 @@ class RunLog:
 
     t_s (F,); s (F, n, 2) measured features; s_star (F, n, 2) the reference s*(t);
     T_c (F, 6) commanded twist [v; w] in C; p_TC (F, 3) camera position in the target
-    frame; hidden (F, n) ground-truth occlusion; border_margin_px (F,);
+    frame and R_TC (F, 3, 3) its rotation (the nominal camera frame C, the one the robot
+    moves: at the desired pose X_TC = X_TD); hidden (F, n) ground-truth occlusion; border_margin_px (F,);
     occlusion_distance_px (F, P) true image distance of each guarded mark to its part;
     q (F, 6), qdot (F, 6) the arm's joints in a Drake run (empty otherwise);
     visible_fraction (F, n) label pixels of each mark over its expected area (rendered);
@@ -30,6 +30,7 @@ class RunLog:
     s_star: list = field(default_factory=list)
     T_c: list = field(default_factory=list)
     p_TC: list = field(default_factory=list)
+    R_TC: list = field(default_factory=list)
     hidden: list = field(default_factory=list)
     border_margin_px: list = field(default_factory=list)
     occlusion_distance_px: list = field(default_factory=list)
@@ -46,6 +47,7 @@ class RunLog:
         self.s.append(s)
         self.s_star.append(s_star)
         self.p_TC.append(X_TC[:3, 3].copy())
+        self.R_TC.append(X_TC[:3, :3].copy())
         self.hidden.append(hidden)
         self.border_margin_px.append(view.margin_px.min())
         self.occlusion_distance_px.append(view.occlusion_distance_px)
@@ -76,18 +78,43 @@ class RunResult:
         return self.status == "converged"
 
     @property
+    def final_marks_found(self) -> int:
+        """How many marks were found in the last frame (0 without a frame)."""
+        if not len(self.log["s"]):
+            return 0
+        return int(np.all(np.isfinite(self.log["s"][-1]), axis=1).sum())
+
+    @property
     def final_error_px(self) -> float:
-        """RMS over the marks of |s - s*| in the last frame (s* the desired image)."""
+        """RMS over the marks found in the last frame of |s_j - s*_j| (s* the desired
+        image); marks not found (NaN features) are left out. NaN without a frame, a goal
+        image or any mark found. metrics.json's ``run.final_error_px`` is this value."""
         if not len(self.log["s"]) or self.s_goal is None:
             return np.nan
-        return rms_error_px(self.log["s"][-1], self.s_goal)
+        error = np.linalg.norm(np.asarray(self.log["s"][-1], dtype=float) - self.s_goal, axis=1)
+        error = error[np.isfinite(error)]
+        return float(np.sqrt(np.mean(error**2))) if error.size else np.nan
+
+    @property
+    def tracked_trajectory(self) -> bool:
+        """True when the controller tracked a planned trajectory s*(t) (the planned law
+        with a timed plan); classic IBVS and PBVS regulate to s* and track nothing."""
+        return (self.controller == "planned" and self.task is not None
+                and self.task.trajectory is not None)
 
     @property
     def max_tracking_error_px(self) -> float:
-        """Largest |s(t) - s*(t)| of any mark at any frame (the paper's Fig. 7e)."""
-        if not len(self.log["s"]):
+        """Largest |s_j(t) - s*_j(t)| of any found mark at any frame (the paper's Fig. 7e),
+        s*(t) the planned trajectory. NaN when no trajectory was tracked
+        (:attr:`tracked_trajectory`: a classic law's s - s* is its regulation error, not
+        a tracking error), without a frame or without any mark found. metrics.json's
+        ``run.max_tracking_error_px`` is this value."""
+        if not len(self.log["s"]) or not self.tracked_trajectory:
             return np.nan
-        return float(np.linalg.norm(self.log["s"] - self.log["s_star"], axis=2).max())
+        error = np.linalg.norm(np.asarray(self.log["s"], dtype=float)
+                               - np.asarray(self.log["s_star"], dtype=float), axis=2)
+        error = error[np.isfinite(error)]
+        return float(error.max()) if error.size else np.nan
 
 
 class RunRecorder:

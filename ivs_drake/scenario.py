@@ -226,15 +226,31 @@ class RobotConfig:
 class VisionConfig:
     """Feature extraction (OpenCV): marks are the regions brighter than threshold_gray
     (0-255) with an area in [min_area_px, max_area_px]; a mark is matched to the blob
-    nearest its predicted position within gate_px, or reported missing."""
+    nearest its predicted position within gate_px, or reported missing. (The ideal camera
+    loses a mark whose disk's image area pi r^2 cos(angle) is outside the same range.)
+
+    What the method assumes of its measurements, to judge the reconstruction
+    (:func:`ivs_drake.core.reconstruction.check_reconstruction`, :meth:`Scenario.reconstruction_check`):
+    centroid_sigma_px, the error of a centroid per coordinate (px, > 0; model errors such
+    as a 10 % focal error included: they cost about 0.3 px of reprojection error) without
+    pixel noise, hypot(centroid_sigma_px, noise_px) with it; a reconstruction is refused
+    when its RMS reprojection error is more than that noise explains, or when the relative
+    standard deviation of some rho*_j at that noise exceeds max_depth_error (a fraction,
+    in (0, 10]; e.g. a near-pure rotation)."""
 
     threshold_gray: float = 128.0
     min_area_px: float = 4.0
     max_area_px: float = 20000.0
     gate_px: float = 20.0
+    centroid_sigma_px: float = 0.3
+    max_depth_error: float = 0.25
 
     def __post_init__(self):
-        _positive(self, "min_area_px", "gate_px")
+        _positive(self, "min_area_px", "gate_px", "centroid_sigma_px", "max_depth_error")
+        for name, high in (("centroid_sigma_px", 10.0), ("max_depth_error", 10.0)):
+            if not math.isfinite(getattr(self, name)) or getattr(self, name) > high:
+                raise FieldError(name, f"must be finite and <= {high:g}, got "
+                                 f"{getattr(self, name)}")
         if not 0 <= self.threshold_gray < 255:
             raise FieldError("threshold_gray", f"must be in [0, 255), got {self.threshold_gray}")
         if self.max_area_px < self.min_area_px:
@@ -454,6 +470,13 @@ class Scenario:
     def true_intrinsics(self) -> Intrinsics:
         """The intrinsics of the true camera (the model's ones when truth is default)."""
         return self.true_camera_config().intrinsics()
+
+    def reconstruction_check(self) -> dict:
+        """The keyword arguments of :func:`ivs_drake.core.reconstruction.check_reconstruction`
+        for this scenario: sigma_px = hypot(vision.centroid_sigma_px, noise_px) and
+        max_rho_star_error = vision.max_depth_error."""
+        return {"sigma_px": math.hypot(self.vision.centroid_sigma_px, self.noise_px),
+                "max_rho_star_error": self.vision.max_depth_error}
 
     def X_CC_true(self) -> np.ndarray:
         """X_CC' (4, 4): the true camera frame C' in the nominal camera frame C."""

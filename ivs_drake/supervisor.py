@@ -29,6 +29,8 @@ class Supervisor:
         timeout_s: time allowed after the end of the path.
         divergence_distance_m: the camera farther than this from the target has run away.
         period_s: the video period.
+        image_size_px: (width, height), to name the border a mark left by (optional);
+        part_names: the parts' names, to name the part hiding a mark (optional).
     """
 
     s_star: np.ndarray
@@ -38,39 +40,37 @@ class Supervisor:
     timeout_s: float
     divergence_distance_m: float
     period_s: float
+    image_size_px: tuple[float, float] | None = None
+    part_names: tuple[str, ...] = ()
     _held_s: float = 0.0
 
     def check(self, t_s, s, found, outside, hidden, distance_m, *, touching=None,
-              partly_hidden=None):
+              partly_hidden=None, view=None):
         """(status, message) after the frame at t_s, or (None, "") to go on.
 
         The run stops when a mark is not found, or the ground truth says it is outside
-        the image or hidden. The status says why: "fov_exit" when a mark outside, or a
-        lost mark touching the border, explains it; else "occluded" when a mark hidden,
-        or a lost mark partly hidden, does; else "feature_lost".
+        the image or hidden (:func:`lost_status`: one definition for both loops).
 
         Args:
             s: (n, 2) extracted features (NaN where not found); found: (n,) bool.
-            outside: (n,) ground truth: the mark's centre is outside the image.
+            outside: (n,) ground truth: the mark's centre is outside the image (a mark
+                behind the camera is outside).
             hidden: (n,) ground truth: the mark is hidden.
             distance_m: camera to target origin.
             touching, partly_hidden: (n,) the mark's disk touches the border / is partly
                 hidden (default: outside / hidden), to explain a lost mark.
+            view: the true camera's View of the frame (optional), to say in the message
+                which border, which part, how small.
         """
-        lost = ~np.asarray(found, dtype=bool)
-        outside, hidden = np.asarray(outside, dtype=bool), np.asarray(hidden, dtype=bool)
-        touching = outside if touching is None else np.asarray(touching, dtype=bool) | outside
-        partly = hidden if partly_hidden is None else np.asarray(partly_hidden, dtype=bool) | hidden
-        if lost.any() or outside.any() or hidden.any():
-            at_border = outside | (touching & lost)
-            if at_border.any():
-                return "fov_exit", f"t = {t_s:.2f} s: marks {_ids(at_border)} left the image"
-            occluded = hidden | (partly & lost)
-            if occluded.any():
-                return "occluded", f"t = {t_s:.2f} s: marks {_ids(occluded)} hidden"
-            return "feature_lost", f"t = {t_s:.2f} s: marks {_ids(lost)} not found"
+        status, message = lost_status(
+            found, outside, hidden, touching=touching, partly_hidden=partly_hidden, view=view,
+            image_size_px=self.image_size_px, part_names=self.part_names)
+        where = self._when(t_s)
+        if status is not None:
+            return status, f"{where}: {message}"
         if distance_m > self.divergence_distance_m:
-            return "diverged", f"t = {t_s:.2f} s: the camera ran away ({distance_m:.2f} m)"
+            return "diverged", (f"{where}: the camera ran away ({distance_m:.2f} m from the "
+                                f"target, the limit {self.divergence_distance_m:.2f} m)")
         error = rms_error_px(s, self.s_star)
         if t_s >= self.path_duration_s and error < self.converged_error_px:
             self._held_s += self.period_s
@@ -79,9 +79,88 @@ class Supervisor:
         else:
             self._held_s = 0.0
         if t_s > self.path_duration_s + self.timeout_s:
-            return "timeout", (f"t = {t_s:.2f} s: error {error:.2f} px RMS, not converged "
+            return "timeout", (f"{where}: error {error:.2f} px RMS, not converged "
                                f"{self.timeout_s} s after the end of the path")
         return None, ""
+
+    def _when(self, t_s: float) -> str:
+        return f"t = {t_s:.2f} s (frame {round(t_s / self.period_s)})"
+
+
+def lost_status(found, outside, hidden, *, touching=None, partly_hidden=None, view=None,
+                image_size_px=None, part_names=()) -> tuple[str | None, str]:
+    """(status, message) of a frame where a mark is lost, outside or hidden, else
+    (None, ""): the definitions of both loops and of the first image.
+
+    "fov_exit" when a mark outside the image (or behind the camera), or a lost mark
+    touching the border, explains it; else "occluded" when a mark hidden, or a lost mark
+    partly hidden, does; else "feature_lost" (e.g. a disk seen so obliquely, or so small,
+    that no blob is kept). Arguments as :meth:`Supervisor.check`'s.
+    """
+    lost = ~np.asarray(found, dtype=bool)
+    outside, hidden = np.asarray(outside, dtype=bool), np.asarray(hidden, dtype=bool)
+    touching = outside if touching is None else np.asarray(touching, dtype=bool) | outside
+    partly = hidden if partly_hidden is None else np.asarray(partly_hidden, dtype=bool) | hidden
+    if not (lost.any() or outside.any() or hidden.any()):
+        return None, ""
+    at_border = outside | (touching & lost)
+    if at_border.any():
+        return "fov_exit", (f"marks {_ids(at_border)} left the image"
+                            + _details(at_border, _border_of(view, image_size_px)))
+    occluded = hidden | (partly & lost)
+    if occluded.any():
+        return "occluded", f"marks {_ids(occluded)} hidden" + _details(
+            occluded, _hider_of(view, part_names))
+    return "feature_lost", f"marks {_ids(lost)} not found" + _details(lost, _smallness_of(view))
+
+
+def _details(mask, describe) -> str:
+    """' (7: by P1; 8: by P2)' from describe(j) -> str ('' to say nothing of mark j)."""
+    if describe is None:
+        return ""
+    parts = [f"{j + 1}: {text}" for j in np.flatnonzero(mask) if (text := describe(j))]
+    return f" ({'; '.join(parts)})" if parts else ""
+
+
+def _border_of(view, image_size_px):
+    """Which border mark j crossed (or 'behind the camera'), from the true projection."""
+    if view is None:
+        return None
+
+    def describe(j):
+        if not view.depth[j] > 0:
+            return "behind the camera"
+        if image_size_px is None or not np.all(np.isfinite(view.uv[j])):
+            return ""
+        (u, v), (width, height) = view.uv[j], image_size_px
+        gaps = {"left": u, "right": width - u, "top": v, "bottom": height - v}
+        side = min(gaps, key=gaps.get)
+        return f"{side} border, centre {gaps[side]:.1f} px inside" if gaps[side] >= 0 else \
+            f"{side} border, centre {-gaps[side]:.1f} px beyond it"
+    return describe
+
+
+def _hider_of(view, part_names):
+    """Which part hides mark j (ray casting), when the view says."""
+    if view is None or not len(part_names):
+        return None
+
+    def describe(j):
+        k = int(view.hidden_by[j])
+        return f"by {part_names[k]}" if 0 <= k < len(part_names) else ""
+    return describe
+
+
+def _smallness_of(view):
+    """Why a mark in the image, not hidden, may yield no blob: its disk's image."""
+    if view is None:
+        return None
+
+    def describe(j):
+        angle = np.degrees(np.arccos(np.clip(view.view_cos[j], -1.0, 1.0)))
+        return (f"its disk {view.area_px[j]:.1f} px^2 in the image, seen {angle:.1f} deg "
+                f"from its plate's normal")
+    return describe
 
 
 def rms_error_px(s, s_star) -> float:

@@ -41,12 +41,17 @@ class View(NamedTuple):
     uv (n, 2) pixels (NaN for a mark behind the camera); depth (n,) Z in C, metres;
     hidden (n,) by ray casting; margin_px (n,) distance of each projection to the image
     border (negative outside, -inf behind); found (n,) what an ideal extractor finds
-    (in front, inside the image, not hidden); view_angle_deg, the largest angle between
+    (in front, inside the image, not hidden, and its disk's image area_px within the
+    extractor's [vision.min_area_px, vision.max_area_px], as a rendered blob must be);
+    view_angle_deg, the largest angle between
     a mark's plate normal and the mark-to-camera ray (90: seen edge-on); view_cos (n,)
     the cosine of that angle for each mark; radius_px (n,) the image radius of each mark's
     disk (f r / Z);
     occlusion_distance_px (P,) image distance of each guarded mark to its part (NaN
-    when a mark is behind the camera).
+    when a mark is behind the camera); area_px (n,) the image area of each mark's disk,
+    pi radius_px^2 cos(angle) (0 seen edge-on, from behind or behind the camera);
+    hidden_by (n,) the index of the part hiding each hidden mark (its own plate when seen
+    from behind; -1 when not hidden).
     """
 
     uv: np.ndarray
@@ -58,6 +63,8 @@ class View(NamedTuple):
     occlusion_distance_px: np.ndarray
     view_cos: np.ndarray
     radius_px: np.ndarray
+    area_px: np.ndarray
+    hidden_by: np.ndarray
 
 
 class TrueCamera:
@@ -83,13 +90,14 @@ class TrueCamera:
         self.rng = np.random.default_rng(scenario.noise_seed) if rng is None else rng
         self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
         self.radius_m = scenario.target.mark_radius_m
+        self.area_range_px = (scenario.vision.min_area_px, scenario.vision.max_area_px)
 
     def view(self, X_TC) -> View:
         """The frame the true camera sees when the nominal camera frame is at X_TC (4, 4):
         depths, margins and angles are those of the true camera X_TC X_CC'."""
         X_TC = np.asarray(X_TC, dtype=float) @ self.X_CC_true
         p_CM = transform_points(invert_pose(X_TC), self.p_TM)
-        hidden, _ = hidden_marks(X_TC[:3, 3], self.p_TM, self.mark_part, self.plates)
+        hidden, hidden_by = hidden_marks(X_TC[:3, 3], self.p_TM, self.mark_part, self.plates)
         depth = p_CM[:, 2]
         front = depth > 0
         uv = np.full((len(depth), 2), np.nan)
@@ -104,6 +112,10 @@ class TrueCamera:
         cos = np.einsum("ij,ij->i", ray, self.mark_normals) / np.linalg.norm(ray, axis=1)
         occlusion = (occlusion_distances(uv, self.pairs, self.parts) if front.all() and self.pairs
                      else np.full(len(self.pairs), np.nan))
-        return View(uv, depth, hidden, margin, front & (margin >= 0) & ~hidden,
+        radius = np.where(front, self.K[0, 0] * self.radius_m / np.abs(depth), 0.0)
+        area = np.pi * radius**2 * np.clip(cos, 0.0, 1.0)
+        low, high = self.area_range_px
+        found = front & (margin >= 0) & ~hidden & (area >= low) & (area <= high)
+        return View(uv, depth, hidden, margin, found,
                     float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max()), occlusion,
-                    cos, np.where(front, self.K[0, 0] * self.radius_m / np.abs(depth), 0.0))
+                    cos, radius, area, hidden_by)

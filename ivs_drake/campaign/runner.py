@@ -50,11 +50,13 @@ POSE_COLUMNS = ("p_TC_x_m", "p_TC_y_m", "p_TC_z_m", "thetau_TC_x_rad", "thetau_T
                 "thetau_TC_z_rad")
 #: The columns of trials.csv, in order (units in the names; hidden_frames counts
 #: mark-frames: the sum over the marks of the frames each was hidden; sweep and level:
-#: the sweep level of the row, None without sweeps).
+#: the sweep level of the row, None without sweeps; max_tracking_error_px None for the
+#: laws that track no trajectory; final_translation_error_m, final_rotation_error_deg: the
+#: last camera pose against the true desired pose, ivs_drake.report.metrics).
 COLUMNS = ("trial", "controller", "sweep", "level", "seed", "noise_seed", "mode",
            "potentials", *POSE_COLUMNS, "offset_m", "tilt_deg", "roll_deg", "redraws",
            "status", "success", "plan_status", "final_error_px", "max_tracking_error_px",
-           "path_ratio", "frames", "frames_all_marks_visible", "hidden_frames",
+           "final_translation_error_m", "final_rotation_error_deg", "path_ratio", "frames", "frames_all_marks_visible", "hidden_frames",
            "fov_margin_px", "min_joint_limit_margin_rad", "wall_time_s", "message", "error")
 
 
@@ -129,6 +131,8 @@ def row_figures(metrics: dict) -> dict:
     return {"status": run["status"], "success": success, "plan_status": plan["status"],
             "final_error_px": run["final_error_px"],
             "max_tracking_error_px": run["max_tracking_error_px"],
+            "final_translation_error_m": run["final_translation_error_m"],
+            "final_rotation_error_deg": run["final_rotation_error_deg"],
             "path_ratio": path / straight if path is not None and straight > 0 else None,
             "frames": run["frames"], "frames_all_marks_visible": run["frames_all_marks_visible"],
             "hidden_frames": hidden, "fov_margin_px": run["min_border_margin_px"],

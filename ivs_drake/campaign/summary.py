@@ -3,7 +3,8 @@ sweeps.png with sweeps).
 
 Per controller (:func:`summarize`): trials run, successes and success rate (success as
 defined in :mod:`.runner`), median and worst final error (px RMS), median largest tracking
-error (px), median path ratio (camera path length / straight line), and the failures
+error (px; planned law only), median and worst final camera position error (m; mm in
+summary.md) and rotation error (deg) against the true desired pose, median path ratio (camera path length / straight line), and the failures
 counted by status ("error" for a crashed trial; a run that converged but hid a mark, lost
 sight of one or touched a joint limit counts under "converged"). Medians and worst values
 ignore rows where the quantity does not exist (e.g. no frame). With sweeps (rows with a
@@ -40,10 +41,21 @@ def summarize(rows: list[dict]) -> dict[str, dict]:
             "median_final_error_px": _median(final),
             "worst_final_error_px": max(final) if final else None,
             "median_max_tracking_error_px": _median(_values(mine, "max_tracking_error_px")),
+            **_pose_figures(mine),
             "median_path_ratio": _median(_values(mine, "path_ratio")),
             "failures_by_status": dict(sorted(Counter(
                 row["status"] for row in mine if not row["success"]).items())),
         }
+    return out
+
+
+def _pose_figures(rows) -> dict:
+    """Median and worst final camera pose errors of the rows (m, deg; None without)."""
+    out = {}
+    for key in ("final_translation_error_m", "final_rotation_error_deg"):
+        values = _values(rows, key)
+        out[f"median_{key}"] = _median(values)
+        out[f"worst_{key}"] = max(values) if values else None
     return out
 
 
@@ -187,15 +199,21 @@ def summary_markdown(stats: dict, params: dict, rows: list[dict]) -> str:
              "within {tilt_deg} deg of the marks' centroid, roll within +-{roll_deg} deg "
              "(ivs_drake.campaign.sampling).".format(**ranges)) if ranges else ""
     header = ("| controller | trials | success | median final error (px) | worst final "
-              "error (px) | median max tracking error (px) | median path ratio | failures "
-              "by status |")
-    lines = [title, "", poses, "", header, "|---|---:|---:|---:|---:|---:|---:|---|"]
+              "error (px) | median max tracking error (px) | median / worst final position "
+              "error (mm) | median / worst final rotation error (deg) | median path ratio | "
+              "failures by status |")
+    lines = [title, "", poses, "", header,
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for controller, s in stats.items():
         failures = ", ".join(f"{k} {v}" for k, v in s["failures_by_status"].items()) or "-"
         lines.append(f"| {controller} | {s['trials']} | {s['successes']} "
                      f"({100 * s['success_rate']:.0f} %) | {_fmt(s['median_final_error_px'])} "
                      f"| {_fmt(s['worst_final_error_px'])} | "
                      f"{_fmt(s['median_max_tracking_error_px'])} | "
+                     f"{_fmt(_mm(s['median_final_translation_error_m']))} / "
+                     f"{_fmt(_mm(s['worst_final_translation_error_m']))} | "
+                     f"{_fmt(s['median_final_rotation_error_deg'])} / "
+                     f"{_fmt(s['worst_final_rotation_error_deg'])} | "
                      f"{_fmt(s['median_path_ratio'])} | {failures} |")
     errors = [row for row in rows if row["error"]]
     if errors:
@@ -259,6 +277,10 @@ def _values(rows, key) -> list[float]:
 
 def _median(values) -> float | None:
     return float(np.median(values)) if values else None
+
+
+def _mm(metres: float | None) -> float | None:
+    return None if metres is None else 1e3 * metres
 
 
 def _fmt(value) -> str:

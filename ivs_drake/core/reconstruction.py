@@ -191,14 +191,25 @@ def _residuals(model, uv_star, uv, K) -> np.ndarray:
 
 
 def _refine(model0, uv_star, uv, off, K, max_nfev):
-    """Bundle adjustment in the scaled space on the pixel residuals of eq. 15.
+    """Bundle adjustment in the scaled space on the pixel residuals of eq. 15 (unknowns:
+    :func:`_bundle`)."""
+    x0, unpack, jacobian = _bundle(model0, off, K)
+    result = least_squares(lambda x: _residuals(unpack(x), uv_star, uv, K), x0, jac=jacobian,
+                           method="lm", x_scale="jac", max_nfev=max_nfev)
+    return unpack(result.x)
+
+
+def _bundle(model0, off, K):
+    """(x0, unpack, jacobian) of the bundle adjustment around model0.
 
     Unknowns x: a rotation increment dr (R_DC = R0 exp([dr]_x)), t, a tangent increment
     dn of n* (n* = unit(n0 + E dn)), the k_j of the off-plane marks, the desired m*_j.
     Current mark: P_j = R_DC^T (m*_j - c_j t), c_j = n*^T m*_j - k_j = 1 / rho*_j.
+    unpack(x) is the model (R_DC, t, n*, kappa, m*_h); jacobian(x) (4n, len(x)) that of
+    :func:`_residuals` (desired image, then current image, pixels).
     """
     R0, t0, n0, kappa0, m_star0 = model0
-    n, n_off = uv.shape[0], off.size
+    n, n_off = m_star0.shape[0], off.size
     E = np.linalg.svd(n0[None, :])[2][1:].T  # (3, 2) tangent basis at n0
     A2 = K[:2, :2]
 
@@ -238,9 +249,7 @@ def _refine(model0, uv_star, uv, off, K, max_nfev):
         return J.reshape(4 * n, x.size)
 
     x0 = np.concatenate([np.zeros(3), t0, np.zeros(2), kappa0[off], m_star0[:, :2].ravel()])
-    result = least_squares(lambda x: _residuals(unpack(x), uv_star, uv, K), x0, jac=jacobian,
-                           method="lm", x_scale="jac", max_nfev=max_nfev)
-    return unpack(result.x)
+    return x0, unpack, jacobian
 
 
 def _assemble(model, uv_star, uv, plane, K) -> Reconstruction:
@@ -257,3 +266,100 @@ def _assemble(model, uv_star, uv, plane, K) -> Reconstruction:
         rho_star=depths[:len(kappa)], G=K @ H @ np.linalg.inv(K),
         uv_star=m_star[:, :2] @ K[:2, :2].T + K[:2, 2], plane_idx=plane,
         rms_reprojection_px=float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))))
+
+
+#: The confidence of the reprojection test of :func:`check_reconstruction`: a correct
+#: reconstruction with Gaussian centroid noise of the assumed sigma fails it once in 1000.
+REPROJECTION_CONFIDENCE = 0.999
+
+
+@dataclass(frozen=True)
+class ReconstructionQuality:
+    """How far a reconstruction can be trusted, at an assumed centroid noise sigma_px.
+
+    Attributes:
+        sigma_px: the assumed noise of every centroid coordinate, in both images (px).
+        rms_reprojection_px: the reconstruction's RMS reprojection error (px).
+        max_rms_px: the largest RMS reprojection error a correct reconstruction shows at
+            that noise with probability REPROJECTION_CONFIDENCE: sigma sqrt(q / (2n)), q
+            the chi-square quantile with 2n - 8 - n_off degrees of freedom (the residuals
+            of the 4n image coordinates after fitting 8 + n_off + 2n unknowns); inf when
+            there are no such degrees of freedom (the fit is exact whatever the images).
+        rho_star_error: (n,) the standard deviation of each rho*_j relative to rho*_j that
+            the noise gives (the bundle adjustment linearized at the reconstruction:
+            covariance sigma^2 (J^T J)^-1); inf where the images do not determine it
+            (e.g. a pure rotation: n* is unobservable).
+    """
+
+    sigma_px: float
+    rms_reprojection_px: float
+    max_rms_px: float
+    rho_star_error: np.ndarray
+
+
+def reconstruction_quality(recon: Reconstruction, K, sigma_px: float) -> ReconstructionQuality:
+    """The :class:`ReconstructionQuality` of ``recon`` at the centroid noise sigma_px (> 0)."""
+    from scipy.stats import chi2
+
+    K = check_intrinsic_matrix(K)
+    sigma_px = float(sigma_px)
+    if not (np.isfinite(sigma_px) and sigma_px > 0):
+        raise ValueError(f"sigma_px must be finite and > 0, got {sigma_px}")
+    n = len(recon.kappa)
+    off = np.setdiff1d(np.arange(n), recon.plane_idx)
+    m_star = homogeneous(pixels_to_normalized(recon.uv_star, K))
+    x0, _, jacobian = _bundle((recon.R_DC, recon.t, recon.n_star, recon.kappa, m_star), off, K)
+    dof = 2 * n - 8 - off.size
+    max_rms = (sigma_px * float(np.sqrt(chi2.ppf(REPROJECTION_CONFIDENCE, dof) / (2 * n)))
+               if dof > 0 else np.inf)
+    J = jacobian(x0)
+    # d rho*_j / dx with rho*_j = 1 / (n*^T m*_j - k_j) (unknowns of _bundle, dn at 0):
+    E = np.linalg.svd(recon.n_star[None, :])[2][1:].T
+    G = np.zeros((n, x0.size))
+    G[:, 6:8] = m_star @ E
+    G[off, 8 + np.arange(off.size)] = -1.0
+    cols = 8 + off.size + 2 * np.arange(n)
+    G[np.arange(n), cols], G[np.arange(n), cols + 1] = recon.n_star[0], recon.n_star[1]
+    G *= -(recon.rho_star**2)[:, None]
+    U, singular, Vt = np.linalg.svd(J, full_matrices=False)
+    if singular[-1] <= 1e-12 * singular[0]:
+        error = np.full(n, np.inf)
+    else:
+        W = (G @ Vt.T) / singular  # rows g_j^T V S^-1: var_j = sigma^2 |W_j|^2
+        error = sigma_px * np.linalg.norm(W, axis=1) / recon.rho_star
+    return ReconstructionQuality(sigma_px, float(recon.rms_reprojection_px), max_rms, error)
+
+
+def check_reconstruction(recon: Reconstruction, K, *, sigma_px: float,
+                         max_rho_star_error: float) -> ReconstructionQuality:
+    """Refuse a reconstruction the images do not support (docs/method.md sec. 9.11).
+
+    Two tests at the assumed centroid noise sigma_px (px, > 0):
+
+    1. the RMS reprojection error above what that noise explains
+       (:class:`ReconstructionQuality` ``max_rms_px``): the images are not two views of
+       one rigid scene through the model camera, e.g. two marks swapped in one image;
+    2. the rho*_j badly determined: the relative standard deviation of some rho*_j above
+       max_rho_star_error (e.g. a near-pure rotation: little translation between the
+       images, so n* and the depths rest on a few pixels of parallax).
+
+    Returns the quality when both pass. Raises ValueError naming the test, the figure and
+    its threshold.
+    """
+    if not (np.isfinite(max_rho_star_error) and max_rho_star_error > 0):
+        raise ValueError(f"max_rho_star_error must be finite and > 0, got {max_rho_star_error}")
+    quality = reconstruction_quality(recon, K, sigma_px)
+    if quality.rms_reprojection_px > quality.max_rms_px:
+        raise ValueError(
+            f"the reprojection error {quality.rms_reprojection_px:.3g} px RMS exceeds the "
+            f"{quality.max_rms_px:.3g} px that {sigma_px:.3g} px of centroid noise explains: "
+            "the two images are not views of one rigid scene (wrong correspondences?)")
+    worst = int(np.argmax(quality.rho_star_error))
+    if not quality.rho_star_error[worst] <= max_rho_star_error:
+        figure = ("undetermined" if not np.isfinite(quality.rho_star_error[worst]) else
+                  f"uncertain by {100 * quality.rho_star_error[worst]:.0f} %")
+        raise ValueError(
+            f"badly conditioned: rho* of mark {worst + 1} {figure} at {sigma_px:.3g} px of "
+            f"centroid noise (the limit {100 * max_rho_star_error:.0f} %; |t| = "
+            f"{np.linalg.norm(recon.t):.3g} d*: too little translation between the images?)")
+    return quality

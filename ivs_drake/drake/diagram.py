@@ -181,7 +181,7 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star
         extractor = builder.AddSystem(FeatureExtractor(
             initial_uv, period_s=period_s, threshold=vision.threshold_gray,
             min_area_px=vision.min_area_px, max_area_px=vision.max_area_px,
-            gate_px=vision.gate_px))
+            gate_px=vision.gate_px, noise_px=scenario.noise_px, noise_seed=scenario.noise_seed))
         builder.Connect(sensor.color_image_output_port(), extractor.color_image_input_port())
         features = extractor
 

@@ -16,6 +16,13 @@ the outputs hold the last committed frame (a sampled camera). The
 initialization event and the periodic event at t = 0 see the same frame: the second is
 skipped (a frame is committed once per distinct time).
 
+Pixel noise (``noise_px`` > 0, a scenario's noise_px): a real camera's centroids are noisy,
+so every blob centroid of frame k = round(t / period_s) gets a Gaussian offset of sigma
+``noise_px`` per coordinate, drawn from ``numpy.random.default_rng([noise_seed, k])`` in the
+blobs' order, before the tracker matches them: the tracker and everything downstream see
+the noisy measurement. A pure function of the image and the time, so a run is reproducible
+for a seed.
+
 Correspondence. ``initial_uv`` gives the marks' positions in the first image: in simulation
 the operator's initial pointing-out of the marks (e.g. taken from the label image or from the
 projected mark centres of the first frame); it fixes which blob is which mark. Afterwards the
@@ -79,11 +86,14 @@ class FeatureExtractor(LeafSystem):
         gate_px: largest distance from a mark's predicted position to its blob (> 0).
         reject_border_blobs: drop regions touching the image border (a mark cut by the
             border has a biased centroid): that mark is then reported missing.
+        noise_px, noise_seed: the centroids' pixel noise (sigma per coordinate, >= 0) and
+            its seed (>= 0): see the module docstring.
     """
 
     def __init__(self, initial_uv, *, period_s: float, threshold: float = 128.0,
                  min_area_px: float = 4.0, max_area_px: float = 20000.0,
-                 gate_px: float = 20.0, reject_border_blobs: bool = True):
+                 gate_px: float = 20.0, reject_border_blobs: bool = True,
+                 noise_px: float = 0.0, noise_seed: int = 0):
         super().__init__()
         tracker = MarkTracker(initial_uv, gate_px=gate_px)  # validates initial_uv and gate_px
         self._period_s = _check_scalar(period_s, "period_s", 0.0, low_open=True)
@@ -91,6 +101,10 @@ class FeatureExtractor(LeafSystem):
         self._min_area_px = _check_scalar(min_area_px, "min_area_px", 0.0, low_open=True)
         self._max_area_px = _check_scalar(max_area_px, "max_area_px", self._min_area_px)
         self._reject_border = bool(reject_border_blobs)
+        self._noise_px = _check_scalar(noise_px, "noise_px", 0.0)
+        if int(noise_seed) != noise_seed or noise_seed < 0:
+            raise ValueError(f"noise_seed must be an integer >= 0, got {noise_seed!r}")
+        self._noise_seed = int(noise_seed)
         self._n = tracker.predicted_uv.shape[0]
 
         self._image_port = self.DeclareAbstractInputPort(
@@ -140,6 +154,9 @@ class FeatureExtractor(LeafSystem):
         blobs = extract_blobs(image.data, threshold=self._threshold,
                               min_area_px=self._min_area_px, max_area_px=self._max_area_px)
         uv = blobs.uv[~blobs.touches_border] if self._reject_border else blobs.uv
+        if self._noise_px > 0 and len(uv):
+            rng = np.random.default_rng([self._noise_seed, round(t / self._period_s)])
+            uv = uv + rng.normal(scale=self._noise_px, size=uv.shape)
         tracker = copy.deepcopy(previous.tracker)
         tracker.update(uv)
         output.set_value(ExtractorState(tracker, blobs, float(context.get_time())))

@@ -8,13 +8,18 @@ the camera frame C is mapped to qdot through the camera Jacobian J_C(q) (damped 
 singularities, velocity limits kept by uniform scaling, joint limits kept;
 :func:`ivs_drake.drake.kinematics.joint_velocities`). Safe stop: when any mark is not
 found, or the reconstruction fails (reported on the ``failure`` port), qdot = 0.
+
+Joint limits are never crossed, and never silently: when keeping them changes the command
+(a joint at its limit margin stopped, or the step scaled so that a joint stays inside its
+limits), the ``joint_limit`` port flags that joint, and the run ends with the status
+"joint_limit" (the camera no longer moves as the law commands).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from ..choices import CONTROLLERS
 from ..core.control import ibvs_law, pbvs_from_images, tracking_law
@@ -29,7 +34,9 @@ class IbvsController(LeafSystem):
     (6, rad/s), ``T_c`` (6, the commanded camera twist [v; w] in C, m/s and rad/s) and
     ``failure`` (abstract str: why no command could be computed, e.g. the reconstruction
     of ``pbvs`` failed; "" otherwise), both read from ``command`` (abstract (T_c, failure):
-    the law computed once per input change, Drake's output cache).
+    the law computed once per input change, Drake's output cache); ``joint_limit`` (6: 1.0
+    for each joint whose limit changed this command, see the module docstring), read with
+    ``qdot`` from ``joint_command`` (abstract (qdot, limit_hit)).
 
     Args:
         scenario: gains, d* estimate, robot limits (scenario.robot).
@@ -66,7 +73,16 @@ class IbvsController(LeafSystem):
         self.DeclareAbstractOutputPort(
             "failure", lambda: AbstractValue.Make(""),
             lambda context, out: out.set_value(self._command.Eval(context)[1]))
-        self.DeclareVectorOutputPort("qdot", plant.num_positions(), self._calc_qdot)
+        n_q = plant.num_positions()
+        self._joint_command = self.DeclareAbstractOutputPort(
+            "joint_command", lambda: AbstractValue.Make((np.zeros(n_q), np.zeros(n_q, bool))),
+            self._calc_joint_command)
+        self.DeclareVectorOutputPort(
+            "qdot", n_q, lambda context, out: out.SetFromVector(
+                self._joint_command.Eval(context)[0]))
+        self.DeclareVectorOutputPort(
+            "joint_limit", n_q, lambda context, out: out.SetFromVector(
+                self._joint_command.Eval(context)[1].astype(float)))
 
     def _read(self, context, name):
         return self._inputs[name].Eval(context)
@@ -97,17 +113,20 @@ class IbvsController(LeafSystem):
                            self._K, ctrl.lambda_per_s, self._controller.removeprefix("ibvs-"))
         output.set_value((np.asarray(T_c, dtype=float), ""))
 
-    def _calc_qdot(self, context, output: BasicVector):
+    def _calc_joint_command(self, context, output):
+        """(qdot (n_q,), limit_hit (n_q,) bool) of the twist on the ``T_c`` port."""
+        n_q = self._plant.num_positions()
         T_c = self._T_c_port.Eval(context)
         if not np.any(T_c):
-            output.SetFromVector(np.zeros(self._plant.num_positions()))
+            output.set_value((np.zeros(n_q), np.zeros(n_q, dtype=bool)))
             return
         q = self._read(context, "q")
         self._plant.SetPositions(self._plant_context, q)
         J = camera_jacobian(self._plant, self._plant_context, self._frame_C)
         robot = self._scenario.robot
-        qdot, _ = joint_velocities(
+        qdot, info = joint_velocities(
             J, T_c, q, damping=robot.damping, sigma_threshold=robot.sigma_threshold,
             qdot_max=self._qdot_max, q_min=self._q_min, q_max=self._q_max,
             limit_margin_rad=robot.joint_limit_margin_rad, dt_s=self._scenario.camera.period_s)
-        output.SetFromVector(qdot)
+        output.set_value((np.asarray(qdot, dtype=float),
+                          np.asarray(info["limit_hit"], dtype=bool).copy()))

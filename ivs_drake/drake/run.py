@@ -22,7 +22,7 @@ from ..core.pose import invert_pose
 from ..ideal_loop import planned_camera_poses
 from ..results import RunRecorder, RunResult
 from ..scenario import Scenario
-from ..supervisor import Supervisor
+from ..supervisor import Supervisor, lost_status
 from ..true_camera import BORDER_TOUCH_PX, TrueCamera
 from .arm import add_arm, camera_frame
 from .camera import render_images, render_scene
@@ -41,6 +41,9 @@ from .visualization import (
 #: A mark whose label covers less than this fraction of its expected area is hidden (the
 #: run stops), less than PARTLY_HIDDEN explains a lost mark as occluded.
 MOSTLY_HIDDEN, PARTLY_HIDDEN = 0.5, 0.9
+#: The pixel noise of the taught image s* is drawn from default_rng([noise_seed, this]):
+#: a stream no video frame k (default_rng([noise_seed, k])) uses.
+TAUGHT_NOISE_STREAM = 2**62
 
 
 class _Kinematics:
@@ -116,17 +119,18 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
 
     truth = TrueCamera(scenario)  # the true camera: s* is what it sees at the desired pose
     desired = truth.view(scenario.X_TD())
-    if mode == "rendered":  # teaching by showing: the image rendered at the desired pose
-        try:
-            taught, s_star, found = true_camera_image(scenario, X_WT, desired.uv, q=q_desired)
-        except ValueError as error:  # a mark behind the true camera at the desired pose
-            return finish("feature_lost", f"the true camera at the desired pose: {error}")
+    s_star, found = desired.uv, desired.found
+    if mode == "rendered" and np.all(desired.depth > 0):  # teaching by showing: the image
+        taught, s_star, found = true_camera_image(  # rendered at the desired pose
+            scenario, X_WT, desired.uv, q=q_desired,
+            noise_rng=np.random.default_rng([scenario.noise_seed, TAUGHT_NOISE_STREAM]))
         recorder.images = {"desired": taught}
-        if not found.all():
-            return finish("feature_lost", "marks "
-                          f"{(np.flatnonzero(~found) + 1).tolist()} not found in the desired image")
-    else:
-        s_star = desired.uv
+    if not found.all():  # the loop's definitions (supervisor.lost_status)
+        status, message = lost_status(
+            found, desired.margin_px < 0, desired.hidden, view=desired,
+            touching=desired.margin_px < desired.radius_px + BORDER_TOUCH_PX,
+            image_size_px=truth.size, part_names=tuple(scenario.part_names()))
+        return finish(status, f"the desired image: {message}")
     recorder.s_goal = s_star
     X_WC_initial = X_WT @ scenario.X_TC_initial()
     system = make_servo_diagram(
@@ -148,9 +152,9 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     source_context = system.source.GetMyContextFromRoot(context)
     task = system.source.task(source_context)
     duration_s = 0.0
-    if controller == "planned":
-        if task is None:
-            return finish("feature_lost", "a mark is missing from the first image: no plan")
+    # No task for "planned": a mark was missing from the first image; the loop's first
+    # frame then says why, with the loop's definitions (supervisor.lost_status).
+    if controller == "planned" and task is not None:
         if meshcat is not None and len(task.plan.Y):
             X_WC = _planned_world_poses(task.plan.Y, X_WC_initial, scenario.d_star_estimate_m)
             meshcat.SetLine("paths/planned", X_WC[:, :3, 3].T.copy(), 3.0, PLANNED_RGBA)
@@ -168,12 +172,16 @@ def _taught_image(scenario, X_WT, q_desired, expected_uv):
     return true_camera_image(scenario, X_WT, expected_uv, q=q_desired)[1:]
 
 
-def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None):
+def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_rng=None):
     """(rgba (H, W, 4), uv (n, 2), found (n,)): the colour image the TRUE camera
     (scenario.truth: intrinsics, mount X_CC') renders with the arm at the joints q, or, with
     no arm, with the nominal camera frame at X_WC (4, 4); and the marks found in it, matched
     to expected_uv (n, 2) as the run's feature extractor matches its first frame (blobs
-    touching the border dropped). Raises ValueError for a mark behind the camera."""
+    touching the border dropped). With ``noise_rng`` (a numpy Generator) and
+    scenario.noise_px > 0 the centroids get the camera's pixel noise (as the run's
+    FeatureExtractor's: sigma noise_px per coordinate, in the blobs' order, before matching;
+    run_drake's taught s* draws it from [noise_seed, TAUGHT_NOISE_STREAM]). Raises
+    ValueError for a mark behind the camera."""
     if q is not None:
         rgba, _ = render_scene(scenario, X_WT, q=q,
                                X_WBase=RigidTransform(scenario.robot.X_WBase.X()),
@@ -184,7 +192,10 @@ def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None):
     v = scenario.vision
     blobs = extract_blobs(rgba, threshold=v.threshold_gray, min_area_px=v.min_area_px,
                           max_area_px=v.max_area_px)
-    uv, found = match_marks(blobs.uv[~blobs.touches_border], expected_uv, gate_px=v.gate_px)
+    uv = blobs.uv[~blobs.touches_border]
+    if noise_rng is not None and scenario.noise_px > 0 and len(uv):
+        uv = uv + noise_rng.normal(scale=scenario.noise_px, size=uv.shape)
+    uv, found = match_marks(uv, expected_uv, gate_px=v.gate_px)
     return rgba, uv, found
 
 
@@ -248,7 +259,9 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
     distance0 = np.linalg.norm((X_TW @ _X_WC(ideal, sub))[:3, 3])
     view_port = ideal.GetOutputPort("view")
     supervisor = Supervisor(s_star, duration_s, ctrl.converged_error_px, ctrl.converged_hold_s,
-                            ctrl.timeout_s, ctrl.divergence_factor * distance0, T)
+                            ctrl.timeout_s, ctrl.divergence_factor * distance0, T,
+                            (scenario.camera.width_px, scenario.camera.height_px),
+                            tuple(scenario.part_names()))
     if meshcat is not None and system.visualizer is not None:
         system.visualizer.StartRecording()
     status, camera_poses = None, []
@@ -287,11 +300,14 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
         log.q.append(system.q(context).copy())
         status, message = supervisor.check(t, s, found, outside, hidden,
                                            np.linalg.norm(X_TC[:3, 3]), touching=touching,
-                                           partly_hidden=partly)
+                                           partly_hidden=partly, view=view)
         if status is None:  # the controller could not compute a command (it stopped the arm)
             failure = system.controller.GetOutputPort("failure").Eval(sub["controller"])
             if failure:
-                status, message = "reconstruction_failed", f"t = {t:.2f} s: {failure}"
+                status, message = ("reconstruction_failed",
+                                   f"t = {t:.2f} s (frame {frame}): {failure}")
+        if status is None:  # the arm cannot move the camera as commanded
+            status, message = _joint_limit_status(system, sub, t, T, log.q[-1])
         if progress is not None:
             progress(t, duration_s + ctrl.converged_hold_s if duration_s > 0 else None,
                      duration_s + ctrl.timeout_s)
@@ -309,6 +325,26 @@ def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshc
     if status is None:
         raise AssertionError("the supervisor ends every run before the frame budget")
     return recorder.finish(status, message, task)
+
+
+def _joint_limit_status(system, sub, t_s, period_s, q) -> tuple[str | None, str]:
+    """("joint_limit", why) when keeping a joint inside its limits changed this frame's
+    command (IbvsController's ``joint_limit`` port), else (None, "")."""
+    hit = system.controller.GetOutputPort("joint_limit").Eval(sub["controller"]) > 0
+    if not hit.any():
+        return None, ""
+    plant = system.station.plant
+    names = {plant.get_joint(i).position_start(): plant.get_joint(i).name()
+             for i in plant.GetJointIndices(system.station.arm)
+             if plant.get_joint(i).num_positions() == 1}
+    low, high = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    parts = []
+    for i in np.flatnonzero(hit):
+        room = min(q[i] - low[i], high[i] - q[i])
+        parts.append(f"joint {i + 1} ({names.get(i, '?')}) at q = {q[i]:.3f} rad, {room:.3f} "
+                     f"rad from its limit")
+    return "joint_limit", (f"t = {t_s:.2f} s (frame {round(t_s / period_s)}): the arm "
+                           f"cannot move the camera as commanded: {'; '.join(parts)}")
 
 
 def _visible_fractions(label, view) -> np.ndarray:

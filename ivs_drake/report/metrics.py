@@ -50,11 +50,18 @@ cannot reach it: then every quantity of the log is null, and ``hidden_mark_frame
 - ``frames``: number of video frames logged (len of the log's t_s).
 - ``final_error_px``: RMS over the marks of |s_j - s*_j| in the last frame, s* the
   desired image (``RunResult.s_goal``); ``final_error_max_px``: the largest of these
-  |s_j - s*_j|. Marks not found in that frame (NaN features, rendered runs) are left out;
-  ``final_marks_found``: how many were found.
+  |s_j - s*_j|. Marks not found in that frame (NaN features) are left out (null when none
+  was found); ``final_marks_found``: how many were found. ``final_error_px`` is
+  ``RunResult.final_error_px`` (one definition).
+- ``final_translation_error_m``: |p_TC - p_TD| at the last frame, the camera's distance
+  to the TRUE desired pose (the nominal camera frame C, the one the robot moves, against
+  the scenario's X_TD); ``final_rotation_error_deg``: the angle of R_TD^T R_TC there.
+  Ground truth the method never sees: a run whose image error converged while its pose is
+  off (a wrong correspondence, a symmetric target) shows here.
 - ``max_tracking_error_px``: largest |s_j(t) - s*_j(t)| of any found mark at any frame,
-  s*(t) the reference the controller tracked (the planned trajectory; s* for classic
-  IBVS). The paper's Fig. 7e.
+  s*(t) the planned trajectory the controller tracked (the paper's Fig. 7e); null when it
+  tracked none (classic IBVS and PBVS regulate to s*: their s - s* is no tracking error).
+  ``RunResult.max_tracking_error_px`` (one definition).
 - ``min_border_margin_px``: smallest distance of any mark's true projected centre to the
   image border over the run (negative outside; a rendered disk touches the border, and is
   lost, about one disk radius earlier).
@@ -92,6 +99,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.planner import PLAN_STATUSES
+from ..core.rotation import thetau_from_rotation
 from ..ideal_loop import hidden_along_plan
 from ..results import RunResult
 from ..scenario import Scenario
@@ -173,7 +181,7 @@ def _json_dict(d: dict | None) -> dict | None:
 def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
     """The ``run`` section: outcome and quantities of the logged video frames."""
     log = run.log
-    t_s, s, s_ref = (np.asarray(log[k], dtype=float) for k in ("t_s", "s", "s_star"))
+    t_s, s = (np.asarray(log[k], dtype=float) for k in ("t_s", "s"))
     frames = len(t_s)
     straight = float(np.linalg.norm(scenario.X_TD()[:3, 3] - scenario.X_TC_initial()[:3, 3]))
     out = {
@@ -183,6 +191,7 @@ def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
         "hidden_mark_frames": {},
     }
     empty = ("final_error_px", "final_error_max_px", "final_marks_found",
+             "final_translation_error_m", "final_rotation_error_deg",
              "max_tracking_error_px", "min_border_margin_px", "min_occlusion_distance_px",
              "frames_all_marks_visible", "camera_path_length_m", "sim_time_s",
              "real_time_factor", "loop_real_time_factor", "max_joint_speed_rad_s",
@@ -190,14 +199,12 @@ def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
     out.update(dict.fromkeys(empty))
     if frames == 0:
         return out
+    out["final_marks_found"] = run.final_marks_found
     if run.s_goal is not None:
-        last = np.linalg.norm(s[-1] - run.s_goal, axis=1)
-        last = last[np.isfinite(last)]
-        out["final_marks_found"] = len(last)
-        if len(last):
-            out["final_error_px"] = float(np.sqrt(np.mean(last**2)))
-            out["final_error_max_px"] = float(last.max())
-    out["max_tracking_error_px"] = _max(np.linalg.norm(s - s_ref, axis=2))
+        out["final_error_px"] = _float(run.final_error_px)
+        out["final_error_max_px"] = _max(np.linalg.norm(s[-1] - run.s_goal, axis=1))
+    out.update(final_pose_errors(log, scenario.X_TD()))
+    out["max_tracking_error_px"] = _float(run.max_tracking_error_px)
     margin = np.asarray(log["border_margin_px"], dtype=float)
     out["min_border_margin_px"] = _min(margin)
     out["min_occlusion_distance_px"] = _min(log["occlusion_distance_px"])
@@ -216,6 +223,19 @@ def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
     out.update(_joint_metrics(log, run.joint_limits_rad))
     out.update(camera_acceleration_metrics(log["T_c"], t_s, scenario.camera.period_s))
     return out
+
+
+def final_pose_errors(log, X_TD) -> dict:
+    """``final_translation_error_m`` and ``final_rotation_error_deg`` of the last logged
+    camera pose (log p_TC, R_TC) against the desired pose X_TD (4, 4); null without a
+    frame (or a log without rotations)."""
+    p_TC, R_TC = np.asarray(log["p_TC"], dtype=float), np.asarray(log.get("R_TC", []),
+                                                                   dtype=float)
+    if not len(p_TC) or len(R_TC) != len(p_TC):
+        return {"final_translation_error_m": None, "final_rotation_error_deg": None}
+    angle = np.linalg.norm(thetau_from_rotation(X_TD[:3, :3].T @ R_TC[-1]))
+    return {"final_translation_error_m": _float(np.linalg.norm(p_TC[-1] - X_TD[:3, 3])),
+            "final_rotation_error_deg": _float(np.degrees(angle))}
 
 
 ACCELERATION_FIELDS = ("max_camera_acceleration_m_s2", "max_camera_acceleration_deg_s2",
