@@ -405,9 +405,20 @@ class _Progress(_StatusLine):
         self.show(text)
 
 
+#: The longest reason a failed run's summary line quotes (metrics.json has it whole).
+SUMMARY_REASON_CHARS = 600
+
+
 def _summary(metrics: dict, out: Path) -> str:
+    """The run's one line: its status and, for a failure, why (the run's message: which
+    mark, part, border, frame or planned step), then its figures."""
     run, plan = metrics["run"], metrics["plan"]
     parts = [run["status"]]
+    if run["status"] != "converged" and run.get("message"):
+        reason = " ".join(str(run["message"]).split())
+        if len(reason) > SUMMARY_REASON_CHARS:
+            reason = reason[:SUMMARY_REASON_CHARS - 3] + "..."
+        parts[0] = f"{run['status']}: {reason}"
     if plan and plan.get("status") and plan["status"] != "converged":
         parts.append(f"plan {plan['status']}")
     for key, label, unit in (("final_error_px", "final error", "px RMS"),
