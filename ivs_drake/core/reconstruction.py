@@ -321,7 +321,7 @@ def reconstruction_quality(recon: Reconstruction, K, sigma_px: float) -> Reconst
     cols = 8 + off.size + 2 * np.arange(n)
     G[np.arange(n), cols], G[np.arange(n), cols + 1] = recon.n_star[0], recon.n_star[1]
     G *= -(recon.rho_star**2)[:, None]
-    U, singular, Vt = np.linalg.svd(J, full_matrices=False)
+    _, singular, Vt = np.linalg.svd(J, full_matrices=False)
     if singular[-1] <= 1e-12 * singular[0]:
         error = np.full(n, np.inf)
     else:

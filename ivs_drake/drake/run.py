@@ -42,7 +42,8 @@ from .visualization import (
 #: run stops), less than PARTLY_HIDDEN explains a lost mark as occluded.
 MOSTLY_HIDDEN, PARTLY_HIDDEN = 0.5, 0.9
 #: The pixel noise of the taught image s* is drawn from default_rng([noise_seed, this]):
-#: a stream no video frame k (default_rng([noise_seed, k])) uses.
+#: a stream no video frame k (default_rng([noise_seed, k])) uses. (Beware:
+#: default_rng(seed) draws what default_rng([seed, 0]) does, frame 0's noise.)
 TAUGHT_NOISE_STREAM = 2**62
 
 
@@ -117,13 +118,15 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     if not ok:
         return finish("unreachable", f"the arm cannot reach the desired pose ({error})")
 
-    truth = TrueCamera(scenario)  # the true camera: s* is what it sees at the desired pose
+    # The true camera: s* is what it sees at the desired pose, with the camera's pixel noise
+    # drawn from a stream of its own (default_rng(seed) is default_rng([seed, 0]), frame 0's).
+    taught_noise = np.random.default_rng([scenario.noise_seed, TAUGHT_NOISE_STREAM])
+    truth = TrueCamera(scenario, taught_noise)
     desired = truth.view(scenario.X_TD())
     s_star, found = desired.uv, desired.found
     if mode == "rendered" and np.all(desired.depth > 0):  # teaching by showing: the image
         taught, s_star, found = true_camera_image(  # rendered at the desired pose
-            scenario, X_WT, desired.uv, q=q_desired,
-            noise_rng=np.random.default_rng([scenario.noise_seed, TAUGHT_NOISE_STREAM]))
+            scenario, X_WT, desired.uv, q=q_desired, noise_rng=taught_noise)
         recorder.images = {"desired": taught}
     if not found.all():  # the loop's definitions (supervisor.lost_status)
         status, message = lost_status(
