@@ -167,12 +167,21 @@ class RobotConfig:
     max_joint_step_rad: largest joint change between two planned poses (larger: a branch
     switch, the plan is refused); follow_tol_m, follow_tol_rad: a planned pose whose inverse
     kinematics stalls (near a singularity) within this of it counts as followed (the
-    servo's image feedback absorbs the residual). arm_model: "kinematic" (the paper's ideal velocity-
-    controlled robot: joint velocities integrated exactly) or "dynamic" (a discrete
-    MultibodyPlant of plant_time_step_s, gravity off, each joint's actuator a PD
-    controller of the given gains tracking the integrated command [q_d; qdot_d]).
+    servo's image feedback absorbs the residual).
+    arm_model: "kinematic" (the default, the paper's ideal velocity-controlled robot: joint
+    velocities integrated exactly) or "dynamic" (a real velocity-controlled arm,
+    :func:`ivs_drake.drake.diagram.add_arm_drive`: a discrete MultibodyPlant of step
+    plant_time_step_s (s), gravity on, the links' published masses; Drake's
+    InverseDynamicsController tracks the integrated command [q_d; qdot_d] with the joint
+    acceleration gains joint_kp_per_s2 (1/s^2) and joint_kd_per_s (1/s), evaluated every
+    plant step; the torques saturate at the UR5e's limits, 150 N m for the base, shoulder and
+    elbow, 28 N m for the wrists (models/ur5e.urdf); the camera and the controller read the
+    plant's measured q). gravity_compensation: the joint controller's model includes gravity
+    (False: it does not, and the arm sags by about M^-1 tau_g / kp; dynamic arm only).
     Bounds: damping, sigma_threshold <= 1; ik_max_iters <= 10000; plant_time_step_s in
-    [1e-4, 0.1] s.
+    [1e-4, 0.1] s; joint_kp_per_s2, joint_kd_per_s > 0 with joint_kp_per_s2 dt^2 +
+    2 joint_kd_per_s dt <= 2 (dt = plant_time_step_s: the discrete joint loop is stable
+    below 4; half of that keeps it well damped).
     d_star_uncertainty: (low, high) factors by which the true d* may differ from
     d_star_estimate_m: the joint-path check places the planned path at d* estimates over
     this range and refuses only a path that no scale in it lets the arm follow (warning
@@ -183,9 +192,10 @@ class RobotConfig:
     X_WT: Pose
     q_seed_rad: tuple[float, float, float, float, float, float]
     arm_model: Literal["kinematic", "dynamic"] = "kinematic"
-    pd_stiffness_Nm_per_rad: float = 2000.0
-    pd_damping_Nms_per_rad: float = 100.0
     plant_time_step_s: float = 0.004
+    joint_kp_per_s2: float = 1600.0
+    joint_kd_per_s: float = 80.0
+    gravity_compensation: bool = True
     damping: float = 0.05
     sigma_threshold: float = 0.05
     joint_limit_margin_rad: float = 0.1
@@ -199,7 +209,7 @@ class RobotConfig:
 
     def __post_init__(self):
         _positive(self, "damping", "sigma_threshold", "ik_tol_m", "ik_tol_rad", "ik_max_iters",
-                  "max_joint_step_rad", "pd_stiffness_Nm_per_rad", "pd_damping_Nms_per_rad",
+                  "max_joint_step_rad", "joint_kp_per_s2", "joint_kd_per_s",
                   "plant_time_step_s")
         if self.joint_limit_margin_rad < 0:
             raise FieldError("joint_limit_margin_rad",
@@ -220,6 +230,12 @@ class RobotConfig:
         if self.plant_time_step_s < 1e-4:  # 400 plant steps per video frame already
             raise FieldError("plant_time_step_s", f"must be >= 0.0001 s, got "
                              f"{self.plant_time_step_s}")
+        dt = self.plant_time_step_s  # the joint loop of the dynamic arm, closed every step
+        loop = self.joint_kp_per_s2 * dt**2 + 2 * self.joint_kd_per_s * dt
+        if not loop <= 2.0:
+            raise FieldError("joint_kp_per_s2", f"with joint_kd_per_s {self.joint_kd_per_s:g} "
+                             f"and plant_time_step_s {dt:g}: kp dt^2 + 2 kd dt must be <= 2 "
+                             f"(the discrete joint loop), got {loop:.3g}")
 
 
 @dataclass(frozen=True)

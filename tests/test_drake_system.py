@@ -40,6 +40,17 @@ def test_fig7_joint_and_velocity_limits_kept(paper, fig7):
     assert np.linalg.norm(fig7.log["p_TC"][-1] - paper.X_TD()[:3, 3]) < 3e-3
 
 
+def test_fig7_rendered_with_the_dynamic_arm(paper):
+    # The rendered Fig. 7 on the realistic arm (gravity, inverse-dynamics joint control,
+    # the UR5e's torque limits): the camera, controller and ground truth read the measured q.
+    run = run_drake(with_overrides(paper, **{"robot.arm_model": "dynamic"}), mode="rendered")
+    assert run.status == "converged", run.message
+    assert np.all(np.isfinite(run.log["s"]))  # every mark found in every frame
+    assert not run.log["hidden"].any()
+    assert run.final_error_px < 1.0
+    assert run.max_tracking_error_px < 5.0
+
+
 def test_fig5_plan_stops_with_field_of_view_status(paper):
     run = run_drake(paper, mode="rendered", controller="planned", potentials="none")
     assert run.status == "fov_exit", run.message
@@ -90,17 +101,86 @@ def test_bad_arguments(paper):
         run_drake(no_robot)
 
 
+def _joint_gap(run_a, run_b):
+    """Largest |q_a - q_b| (rad) per joint over the frames both runs logged."""
+    frames = min(len(run_a.log["q"]), len(run_b.log["q"]))
+    return np.abs(np.asarray(run_a.log["q"][:frames]) - run_b.log["q"][:frames]).max(axis=0)
+
+
 def test_dynamic_arm_tracks_the_command_and_converges(paper):
     dynamic = with_overrides(paper, **{"robot.arm_model": "dynamic"})
     run = run_drake(dynamic, mode="ideal")
     assert run.status == "converged", run.message
     assert run.max_tracking_error_px < 5.0
     assert np.linalg.norm(run.log["p_TC"][-1] - paper.X_TD()[:3, 3]) < 3e-3
-    # The arm is a real dynamic system: its measured joints differ from a kinematic run's.
+    # The arm is a real dynamic system: its measured joints lag a kinematic run's (about
+    # 1 mrad at these gains: the held command jumps every video period).
     kinematic = run_drake(paper, mode="ideal")
-    frames = min(len(run.log["q"]), len(kinematic.log["q"]))
-    lag = np.abs(run.log["q"][:frames] - kinematic.log["q"][:frames]).max()
-    assert 1e-4 < lag < 0.1
+    lag = _joint_gap(run, kinematic).max()
+    assert 1e-4 < lag < 0.01
+    # Gravity acts on it: a joint controller whose model has no gravity lets the shoulder
+    # sag (by about 5 mrad in the first frames, ~M^-1 tau_g / kp); the image feedback
+    # still brings the camera home, with a larger tracking error.
+    sagging = run_drake(with_overrides(dynamic, **{"robot.gravity_compensation": False}),
+                        mode="ideal")
+    assert sagging.status == "converged", sagging.message
+    assert _joint_gap(sagging, run)[1] > 2e-3  # the shoulder lift joint
+    assert sagging.max_tracking_error_px > run.max_tracking_error_px + 1.0
+
+
+def _arm_at_rest(scenario, q0, qdot_command, duration_s=1.0):
+    """The dynamic arm alone (make_station + add_arm_drive) started at rest at q0 under a
+    constant joint-velocity command: (q (steps, 6) and the applied torques (steps, 6) after
+    every plant step, the gravity generalized forces at the end)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from ivs_drake.drake.diagram import add_arm_drive, make_station, set_arm_positions
+
+    builder = DiagramBuilder()
+    station = make_station(builder, scenario)
+    command = builder.AddSystem(ConstantVectorSource(np.asarray(qdot_command, float)))
+    drive = add_arm_drive(builder, station, command.get_output_port(), scenario.robot)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    set_arm_positions(station, drive, context, q0)
+    step = scenario.robot.plant_time_step_s
+    plant_context = station.plant.GetMyContextFromRoot(context)
+    q_context = drive.q.get_system().GetMyContextFromRoot(context)
+    qs, taus = [], []
+    for k in range(1, round(duration_s / step) + 1):
+        simulator.AdvanceTo(k * step)
+        qs.append(drive.q.Eval(q_context).copy())
+        taus.append(drive.tau.Eval(plant_context).copy())
+    return np.array(qs), np.array(taus), station.plant.CalcGravityGeneralizedForces(
+        plant_context)
+
+
+def test_dynamic_arm_holds_against_gravity_within_its_torque_limits(paper):
+    dynamic = with_overrides(paper, **{"robot.arm_model": "dynamic"})
+    q0 = np.array(paper.robot.q_seed_rad)
+    # At rest the controller holds the arm against gravity: its torques are the gravity
+    # torques (tens of N m at the shoulder), and the arm does not move.
+    q, tau, tau_g = _arm_at_rest(dynamic, q0, np.zeros(6))
+    np.testing.assert_allclose(q, np.broadcast_to(q0, q.shape), atol=1e-6)
+    np.testing.assert_allclose(tau[-1], -tau_g, atol=1e-3)
+    assert abs(tau[-1][1]) > 20.0  # the shoulder lift joint carries the arm
+    # Without gravity in the controller's model, the same torques are missing: it sags.
+    q, _, _ = _arm_at_rest(with_overrides(dynamic, **{"robot.gravity_compensation": False}),
+                           q0, np.zeros(6))
+    assert abs(q[-1, 1] - q0[1]) > 2e-3
+    # A command no real arm follows at once (3 rad/s on every joint from rest) saturates
+    # the actuators at the UR5e's limits (150 N m base/shoulder/elbow, 28 N m wrists) and
+    # never beyond them, so the arm lags the command.
+    limits = np.array([150.0, 150.0, 150.0, 28.0, 28.0, 28.0])
+    q, tau, _ = _arm_at_rest(dynamic, q0, np.full(6, 3.0), duration_s=0.2)
+    assert np.all(np.abs(tau) <= limits + 1e-9)
+    assert np.isclose(np.abs(tau[:, 2]).max(), 150.0) and np.isclose(np.abs(tau[:, 3]).max(), 28.0)
+    t = np.arange(1, len(q) + 1) * dynamic.robot.plant_time_step_s
+    lag = np.abs(q0 + 3.0 * t[:, None] - q).max()
+    assert lag > 0.02
 
 
 def test_joint_path_check_under_an_uncertain_d_star(paper):

@@ -184,6 +184,12 @@ BAD = [
     ("robot.damping", 1e300, r"robot\.damping: must be <= 1"),
     ("robot.ik_max_iters", 10**12, r"robot\.ik_max_iters: must be <= 10000"),
     ("robot.plant_time_step_s", 1e-7, r"robot\.plant_time_step_s: must be >= 0\.0001 s"),
+    ("robot.joint_kp_per_s2", 0, r"robot\.joint_kp_per_s2: must be > 0"),
+    ("robot.joint_kd_per_s", -1, r"robot\.joint_kd_per_s: must be > 0"),
+    ("robot.joint_kd_per_s", 300, (r"robot\.joint_kp_per_s2: with joint_kd_per_s 300 and "
+                                   r"plant_time_step_s 0\.004: kp dt\^2 \+ 2 kd dt must be <= 2")),
+    ("robot.gravity_compensation", 1, r"robot\.gravity_compensation: must be a bool"),
+    ("robot.arm_model", "hydraulic", r"robot\.arm_model: must be one of"),
     ("planner.gamma", 10**400, r"planner\.gamma: must be finite"),
     ("planner.gamma", "x" * 100000, r"planner\.gamma: must be a number, got str 'x+\.\.\.x+'$"),
     ("target.reference_part", "P" * 100000, r"target\.reference_part: unknown part 'P+\.\.\.P+'"),

@@ -9,10 +9,18 @@
 The arm is kinematic by default (the paper's ideal velocity-controlled robot): the joint
 velocities commanded at each video period T are held (zero-order hold) and integrated
 exactly; the plant is finalized but not in the diagram, and the systems that need
-kinematics keep their own plant context. With scenario.robot.arm_model "dynamic", a
-discrete plant in the diagram follows the integrated command with PD-controlled actuators
-(:func:`_add_arm_drive`); the arm's measured q feeds the camera and the controller. In "ideal" mode the IdealCamera's features replace rendering plus
-extraction (no renderer is added).
+kinematics keep their own plant context. With scenario.robot.arm_model "dynamic" the arm
+is a real velocity-controlled arm (:func:`add_arm_drive`): a discrete MultibodyPlant in the
+diagram, gravity on, whose joint controller (Drake's InverseDynamicsController on a control
+plant of the arm alone) tracks the integrated command [q_d; qdot_d] with the UR5e's torque
+limits (the plant clamps the actuation at the URDF's effort limits):
+
+    qdot_d ─> Integrator ─> [q_d; qdot_d] ─> InverseDynamicsController ─> tau ─> plant
+                                                     ^ [q; v] measured  <────────┘
+                                                                   q ─> camera, controller
+
+The arm's measured q feeds the camera, the IdealCamera and the controller. In "ideal" mode
+the IdealCamera's features replace rendering plus extraction (no renderer is added).
 """
 
 from __future__ import annotations
@@ -23,7 +31,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
+from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Demultiplexer,
@@ -46,7 +54,12 @@ from .trajectory_source import TrajectorySource
 
 @dataclass
 class Station:
-    """The arm and the target on a finalized plant registered with a SceneGraph."""
+    """The arm and the target on a finalized plant registered with a SceneGraph.
+
+    control_plant: with the dynamic arm, the joint controller's model (the arm alone, base
+    welded at the same pose, finalized; gravity on unless robot.gravity_compensation is
+    off); None with the kinematic arm.
+    """
 
     plant: MultibodyPlant
     scene_graph: SceneGraph
@@ -54,42 +67,70 @@ class Station:
     frame_C: object
     X_WT: np.ndarray
     target: dict
+    control_plant: MultibodyPlant | None = None
 
 
 def make_station(builder: DiagramBuilder, scenario: Scenario) -> Station:
     """Add a SceneGraph to ``builder`` and build the plant with the arm and the target.
 
     Kinematic arm: the plant is finalized but not added to the diagram. Dynamic arm: a
-    discrete plant in the diagram, gravity off, PD-controlled actuators.
+    discrete plant of robot.plant_time_step_s in the diagram, gravity on (Drake's default,
+    -9.81 m/s^2 along W's z), its six actuators limited to the URDF's effort limits, and
+    the joint controller's own plant of the arm (:attr:`Station.control_plant`).
     """
     robot = scenario.robot
     if robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
+    X_WBase = RigidTransform(robot.X_WBase.X())
+    control_plant = None
     if robot.arm_model == "dynamic":
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, robot.plant_time_step_s)
+        control_plant = MultibodyPlant(time_step=0.0)
+        add_arm(control_plant, X_WBase)
+        if not robot.gravity_compensation:  # a controller that does not know gravity
+            control_plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+        control_plant.Finalize()
     else:
         scene_graph = builder.AddSystem(SceneGraph())
         plant = MultibodyPlant(time_step=0.0)
         plant.RegisterAsSourceForSceneGraph(scene_graph)
-    arm = add_arm(plant, RigidTransform(robot.X_WBase.X()))
+    arm = add_arm(plant, X_WBase)
     X_WT = robot.X_WT.X()
     target = add_target(plant, scenario, X_WT)
-    if robot.arm_model == "dynamic":
-        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
-        for i in range(plant.num_actuators()):  # the arm's six (indices exist before Finalize)
-            plant.get_mutable_joint_actuator(JointActuatorIndex(i)).set_controller_gains(
-                PdControllerGains(p=robot.pd_stiffness_Nm_per_rad,
-                                  d=robot.pd_damping_Nms_per_rad))
     plant.Finalize()
-    return Station(plant, scene_graph, arm, camera_frame(plant, arm), X_WT, target)
+    return Station(plant, scene_graph, arm, camera_frame(plant, arm), X_WT, target,
+                   control_plant)
 
 
-def _add_arm_drive(builder, station: Station, qdot_command):
-    """Drive the arm with the held joint velocities; returns (integrator, q output port).
+@dataclass
+class ArmDrive:
+    """How the held joint-velocity command moves the arm (:func:`add_arm_drive`).
+
+    integrator: the command's integral q_d (its state is the commanded position).
+    q: output port of the arm's joint positions (the plant's measured ones when dynamic).
+    controller: the InverseDynamicsController (None when kinematic); tau: output port of
+    the joint torques the plant applies (N m, after the effort limits; None when
+    kinematic).
+    """
+
+    integrator: Integrator
+    q: object
+    controller: InverseDynamicsController | None = None
+    tau: object | None = None
+
+
+def add_arm_drive(builder, station: Station, qdot_command, robot) -> ArmDrive:
+    """Drive the arm with the held joint velocities ``qdot_command`` (an output port).
 
     Kinematic: q = the integral of the command, posed into the SceneGraph. Dynamic: the
-    integral is the PD actuators' desired position, the command their desired velocity,
-    and q is the plant's measured position.
+    integral q_d and the command qdot_d are the desired state of Drake's
+    InverseDynamicsController (kp robot.joint_kp_per_s2, kd robot.joint_kd_per_s, no
+    integral term, no reference acceleration) on the station's control plant:
+    tau = M(q) (kp (q_d - q) + kd (qdot_d - v)) + C(q, v) v - tau_g(q), applied to the
+    plant's arm actuators, which clamp it at their effort limits (150 N m base, shoulder,
+    elbow; 28 N m wrists: models/ur5e.urdf); q is the plant's measured position. The
+    controller is evaluated at every plant step (robot.plant_time_step_s), as a real
+    arm's joint servo runs faster than its velocity command.
     """
     plant, n_q = station.plant, station.plant.num_positions()
     integrator = builder.AddSystem(Integrator(n_q))
@@ -99,14 +140,34 @@ def _add_arm_drive(builder, station: Station, qdot_command):
         builder.Connect(integrator.get_output_port(), to_pose.get_input_port())
         builder.Connect(to_pose.get_output_port(),
                         station.scene_graph.get_source_pose_port(plant.get_source_id()))
-        return integrator, integrator.get_output_port()
+        return ArmDrive(integrator, integrator.get_output_port())
+    controller = builder.AddSystem(InverseDynamicsController(
+        station.control_plant, kp=np.full(n_q, robot.joint_kp_per_s2), ki=np.zeros(n_q),
+        kd=np.full(n_q, robot.joint_kd_per_s), has_reference_acceleration=False))
+    controller.set_name("joint_controller")
     desired = builder.AddSystem(Multiplexer([n_q, n_q]))
     builder.Connect(integrator.get_output_port(), desired.get_input_port(0))
     builder.Connect(qdot_command, desired.get_input_port(1))
-    builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(station.arm))
+    builder.Connect(desired.get_output_port(), controller.get_input_port_desired_state())
+    builder.Connect(plant.get_state_output_port(station.arm),
+                    controller.get_input_port_estimated_state())
+    builder.Connect(controller.get_output_port_control(),
+                    plant.get_actuation_input_port(station.arm))
     measured = builder.AddSystem(Demultiplexer([n_q, n_q]))
     builder.Connect(plant.get_state_output_port(station.arm), measured.get_input_port())
-    return integrator, measured.get_output_port(0)
+    return ArmDrive(integrator, measured.get_output_port(0), controller,
+                    plant.get_net_actuation_output_port(station.arm))
+
+
+def set_arm_positions(station: Station, drive: ArmDrive, root_context, q) -> None:
+    """Start the arm at the joint positions q (6,), at rest, and its command there."""
+    drive.integrator.set_integral_value(
+        drive.integrator.GetMyMutableContextFromRoot(root_context), q)
+    plant = station.plant
+    if plant.time_step() > 0.0:  # dynamic: the plant has its own state
+        plant_context = plant.GetMyMutableContextFromRoot(root_context)
+        plant.SetPositions(plant_context, station.arm, q)
+        plant.SetVelocities(plant_context, station.arm, np.zeros(plant.num_velocities()))
 
 
 @dataclass
@@ -115,7 +176,7 @@ class ServoDiagram:
 
     diagram: object
     station: Station
-    integrator: Integrator
+    drive: ArmDrive
     ideal_camera: IdealCamera
     sensor: object
     extractor: FeatureExtractor | None
@@ -123,14 +184,14 @@ class ServoDiagram:
     controller: IbvsController
     visualizer: MeshcatVisualizer | None
 
+    @property
+    def integrator(self) -> Integrator:
+        """The joint-velocity command's integrator (the commanded positions)."""
+        return self.drive.integrator
+
     def set_initial_positions(self, root_context, q) -> None:
         """Start the arm (and its command) at the joint positions q."""
-        self.integrator.set_integral_value(
-            self.integrator.GetMyMutableContextFromRoot(root_context), q)
-        plant = self.station.plant
-        if plant.time_step() > 0.0:  # dynamic: the plant has its own state
-            plant.SetPositions(plant.GetMyMutableContextFromRoot(root_context),
-                               self.station.arm, q)
+        set_arm_positions(self.station, self.drive, root_context, q)
 
     def q(self, root_context):
         """The arm's joint positions (the plant's measured ones with a dynamic arm)."""
@@ -168,7 +229,8 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star
     period_s = scenario.camera.period_s
 
     hold = builder.AddSystem(ZeroOrderHold(period_s, n_q))
-    integrator, q_port = _add_arm_drive(builder, station, hold.get_output_port())
+    drive = add_arm_drive(builder, station, hold.get_output_port(), scenario.robot)
+    q_port = drive.q
 
     ideal = builder.AddSystem(IdealCamera(scenario, plant, station.frame_C, station.X_WT))
     builder.Connect(q_port, ideal.GetInputPort("q"))
@@ -199,10 +261,12 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star
     builder.Connect(q_port, ibvs.GetInputPort("q"))
     builder.Connect(ibvs.GetOutputPort("qdot"), hold.get_input_port())
     builder.ExportOutput(q_port, "q")
+    if drive.tau is not None:
+        builder.ExportOutput(drive.tau, "tau")
 
     visualizer = None
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
-    return ServoDiagram(builder.Build(), station, integrator, ideal, sensor, extractor, source,
+    return ServoDiagram(builder.Build(), station, drive, ideal, sensor, extractor, source,
                         ibvs, visualizer)
