@@ -43,10 +43,9 @@ class View(NamedTuple):
     border (negative outside, -inf behind); found (n,) what an ideal extractor finds
     (in front, inside the image, not hidden, and its disk's image area_px within the
     extractor's [vision.min_area_px, vision.max_area_px], as a rendered blob must be);
-    view_angle_deg, the largest angle between
-    a mark's plate normal and the mark-to-camera ray (90: seen edge-on); view_cos (n,)
-    the cosine of that angle for each mark; radius_px (n,) the image radius of each mark's
-    disk (f r / Z);
+    view_angle_deg, the largest angle between a mark's plate normal and the mark-to-camera
+    ray (90: seen edge-on); view_cos (n,) the cosine of that angle for each mark;
+    radius_px (n,) the image radius of each mark's disk (f r / Z);
     occlusion_distance_px (P,) image distance of each guarded mark to its part (NaN
     when a mark is behind the camera); area_px (n,) the image area of each mark's disk,
     pi radius_px^2 cos(angle) (0 seen edge-on, from behind or behind the camera);

@@ -29,7 +29,8 @@ from .kinematics import camera_pose
 class IdealCamera(LeafSystem):
     """Input port ``q`` (arm positions). Output ports: ``view`` (abstract
     :class:`ivs_drake.true_camera.View` of the current frame), ``features`` (2n pixels,
-    NaN for marks not visible), ``found`` (n: in front, inside the image, not hidden),
+    NaN for marks not visible), ``found`` (n: in front, inside the image, not hidden, its
+    disk's image area within vision's blob range: View.found),
     ``depth`` (n, metres, Z in C) and ``X_WC`` (16, the camera pose, row-major).
 
     Args:
