@@ -66,7 +66,7 @@ def test_rendered_features_carry_the_scenario_noise(noisy_rendered):
     residual = (log["s"] - truth).ravel()
     assert residual.size >= 300 and np.all(np.isfinite(residual))
     assert abs(residual.mean()) < 0.15
-    assert 0.85 < residual.std() < 1.15  # noise_px = 1 (the noiseless centroids: < 0.1 px)
+    assert 0.85 < residual.std() < 1.15  # noise_px = 1 (measured 1.00; noiseless: 0.10 px)
     # The taught s*: the rendered desired image with its own noise draw.
     taught = run.s_goal - _pinhole(scenario, scenario.X_TD()[:3, :3], scenario.X_TD()[:3, 3])
     assert 0.5 < taught.std() < 1.6
