@@ -19,12 +19,14 @@
       position: +-360 deg on every joint. The elbow is limited to +-180 deg here, as in that
       description: its physical range is larger, but the upper arm blocks it beyond about +-pi.
       velocity: 180 deg/s = 3.14159 rad/s on every joint (base, shoulder, elbow, wrists 1-3).
-      effort: 150 N m (base, shoulder, elbow), 28 N m (wrists).
+      effort: 150 N m (base, shoulder, elbow), 28 N m (wrists). Drake reads them as the
+      actuators' effort limits and clamps the actuation there (robot.arm_model: dynamic).
   Masses: the published UR5e link masses (same DH article): 3.761, 8.058, 2.846, 1.37, 1.3,
   0.365 kg; base 4.0 kg. Centres of mass: the published ones (given in DH frame i), moved into
   these link frames: p = (a_i, 0, d_i) + Rx(alpha_i) c_i. Rotational inertias: approximations,
   solid cylinders (or a box) of the link's main visual dimensions about the centre of mass, with
-  axes of the link frame (only needed by the optional dynamic mode).
+  axes of the link frame (only needed by the optional dynamic mode, where gravity acts on
+  these masses and the joint controller's model is this same URDF).
 
   camera_link: fixed on tool0, 0.05 m along tool0's +z, same orientation. Its frame is the
   camera frame of Drake's RgbdSensor and of the vision code: +z optical axis (tool0's +z),

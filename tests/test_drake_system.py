@@ -114,7 +114,7 @@ def test_dynamic_arm_tracks_the_command_and_converges(paper):
     assert run.max_tracking_error_px < 5.0
     assert np.linalg.norm(run.log["p_TC"][-1] - paper.X_TD()[:3, 3]) < 3e-3
     # The arm is a real dynamic system: its measured joints lag a kinematic run's (about
-    # 1 mrad at these gains: the held command jumps every video period).
+    # 0.3 mrad at these gains: the held command jumps every video period).
     kinematic = run_drake(paper, mode="ideal")
     lag = _joint_gap(run, kinematic).max()
     assert 1e-4 < lag < 0.01

@@ -85,6 +85,11 @@ def make_station(builder: DiagramBuilder, scenario: Scenario) -> Station:
     control_plant = None
     if robot.arm_model == "dynamic":
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, robot.plant_time_step_s)
+        # Live output ports: the plant's step is then a discrete update, made at a video
+        # frame together with the command's hold, so the frame's command is computed from
+        # the arm's state at the frame (sampled ports step the plant first, as an
+        # unrestricted update, and the controller would see the state one step later).
+        plant.SetUseSampledOutputPorts(False)
         control_plant = MultibodyPlant(time_step=0.0)
         add_arm(control_plant, X_WBase)
         if not robot.gravity_compensation:  # a controller that does not know gravity
