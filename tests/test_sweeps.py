@@ -182,3 +182,16 @@ def test_rendered_camera_is_the_true_camera():
     assert np.abs(first - model_first).max() > 5.0  # the errors are really there
     np.testing.assert_allclose(run.s_goal, TrueCamera(scenario).view(scenario.X_TD()).uv,
                                atol=0.5)  # s* taught by the true camera
+
+
+def test_every_level_replays_the_same_poses(paper):
+    # The poses are drawn and judged with the model camera: a truth error (focal, mount)
+    # must not change which candidates are kept.
+    from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
+
+    levels = [lv for lv in sweep_levels(paper, ["intrinsics", "mount"])]
+    for trial in range(6):
+        nominal = trial_scenario(paper, 21, trial, PoseRanges())[0].X_TC_initial()
+        for level in levels:
+            drawn = trial_scenario(level.apply(paper), 21, trial, PoseRanges())[0]
+            np.testing.assert_array_equal(drawn.X_TC_initial(), nominal, err_msg=level.label)

@@ -17,8 +17,9 @@ optical axis), every range a field of PoseRanges (CLI: --radius-m, --tilt-deg, -
 A candidate the scenario loader refuses (a mark behind the camera or outside the image, a
 plate seen from its back), or whose first image the true camera does not show whole (a
 mark hidden by the target, or its disk cut by the image border:
-:func:`ivs_drake.true_camera.seen_whole`; no method can start from such an image, and a
-rendered camera does not find the cut mark), is redrawn, up to max_attempts candidates per
+:func:`ivs_drake.true_camera.seen_whole`, judged like the loader's checks with the model
+camera, so that a sweep's levels replay the same poses; no method can start from such an
+image, and a rendered camera does not find the cut mark), is redrawn, up to max_attempts candidates per
 trial: accepted poses follow the distribution above conditioned on validity. The number of
 redraws is reported per trial.
 
@@ -32,14 +33,14 @@ with the same noise.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
 
 from ..core.pose import look_at
 from ..core.rotation import rotation_from_thetau, thetau_from_rotation
-from ..scenario import Scenario, with_overrides
+from ..scenario import Scenario, TruthConfig, with_overrides
 from ..true_camera import TrueCamera, seen_whole
 
 
@@ -130,7 +131,8 @@ def draw_initial_pose(scenario: Scenario, rng: np.random.Generator,
         except ValueError as error:
             reason = str(error).splitlines()[0]
             continue
-        cut = ~seen_whole(TrueCamera(drawn).view(drawn.X_TC_initial()))
+        model = replace(drawn, truth=TruthConfig(), noise_px=0.0)  # as the loader: the model
+        cut = ~seen_whole(TrueCamera(model).view(model.X_TC_initial()))
         if cut.any():
             reason = f"marks {(np.flatnonzero(cut) + 1).tolist()} not seen whole"
             continue
