@@ -31,7 +31,7 @@ from .core.path_constraints import (
 )
 from .core.planner import Plan, PlannerParams, failed_plan, plan_path, plan_through
 from .core.prediction import Y_of
-from .core.reconstruction import Reconstruction, reconstruct
+from .core.reconstruction import Reconstruction, check_reconstruction, reconstruct
 from .core.timing import ImageTrajectory, timing_law
 from .scenario import Scenario
 
@@ -122,6 +122,8 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
     K = scenario.camera.intrinsics().K
     try:
         recon = reconstruct(s_star, s_initial, K, plane_idx=scenario.reference_indices())
+        # its quality: the reprojection error against the noise, the conditioning of rho*
+        check_reconstruction(recon, K, **scenario.reconstruction_check())
     except ValueError as error:  # e.g. a pure rotation: n* and the depths are undetermined
         plan = failed_plan("reconstruction_failed", f"reconstruction: {error}",
                            len(scenario.mark_ids()), 0)

@@ -172,9 +172,6 @@ def test_a_pure_rotation_is_reconstruction_failed(paper):
                                  **spun.reconstruction_check())
 
 
-@pytest.mark.xfail(strict=True, reason="ivs_drake.planning.plan_task does not call "
-                   "core.reconstruction.check_reconstruction yet (planning.py is the planner's; "
-                   "remove this marker when it does)")
 def test_a_near_pure_rotation_with_noise_is_reconstruction_failed_in_both_loops(paper):
     # 5 mm of translation (|t| = 0.01 d*) and 0.5 px of noise: rho* comes out tens of per
     # cent off (docs/method.md sec. 9.11); both loops refuse the reconstruction.
