@@ -6,7 +6,7 @@ The control must show the viewer (a WebGL background, not a blank page); the rep
 show the target where the framing puts it (its plates projected through Meshcat's camera
 are dark where the screenshot has them) and large (a useful part of the view), the arm's
 blue, the camera's magenta frustum, objects filling the central region, and the legend.
-Flags: /work/shared/DRAKE_NOTES.md (never --virtual-time-budget: Meshcat's page never goes
+Flags: the usual headless set, never --virtual-time-budget (Meshcat's page never goes
 idle).
 """
 

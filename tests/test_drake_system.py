@@ -186,7 +186,7 @@ def test_dynamic_arm_holds_against_gravity_within_its_torque_limits(paper):
 def test_joint_path_check_under_an_uncertain_d_star(paper):
     # d* estimated twice too large (1.0 m for 0.49 m): placed with the estimate, the planned
     # path leaves the arm's reach; at the true scale, which the tracking follows, it does not.
-    far = with_overrides(paper, **{"d_star_estimate_m": 1.0})
+    far = with_overrides(paper, d_star_estimate_m=1.0)
     alone = run_drake(with_overrides(far, **{"robot.d_star_uncertainty": [1.0, 1.0]}),
                       mode="ideal")
     assert alone.status == "unreachable" and "at the d* estimate" in alone.message

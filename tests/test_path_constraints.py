@@ -27,10 +27,10 @@ def problem(paper):
 
 
 def _params(scenario, **changes):
-    values = dict(width_px=640, height_px=480, border_margin_px=10.0, xi_px=37.0,
-                  min_depth_ratio=0.05, max_view_angle_rad=np.radians(75.0),
-                  guarded_pairs=tuple(scenario.guarded_pair_indices()),
-                  part_points=tuple(tuple(int(i) for i in p) for p in scenario.part_points()))
+    values = {"width_px": 640, "height_px": 480, "border_margin_px": 10.0, "xi_px": 37.0,
+              "min_depth_ratio": 0.05, "max_view_angle_rad": np.radians(75.0),
+              "guarded_pairs": tuple(scenario.guarded_pair_indices()),
+              "part_points": tuple(tuple(int(i) for i in p) for p in scenario.part_points())}
     values.update(changes)
     return ConstraintParams(**values)
 
@@ -67,7 +67,7 @@ def test_batched_prediction_is_the_true_projection(problem):
 
 
 def test_a_long_way_round_configuration_is_the_same_pose(problem):
-    scenario, K, recon = problem
+    _, K, recon = problem
     Y = Y_of(recon)
     theta = np.linalg.norm(Y[3:])
     Y_other = np.concatenate([Y[:3], Y[3:] * (theta - 2 * np.pi) / theta])
@@ -92,7 +92,7 @@ def test_batched_hull_distances_match_the_single_hull_kernel():
 
 def test_part_planes_are_the_plates_planes(problem):
     scenario, K, recon = problem
-    normals, centroids, has_plane = part_planes(recon, K, _params(scenario).part_points)
+    normals, _, has_plane = part_planes(recon, K, _params(scenario).part_points)
     assert has_plane.all()
     R_DT = invert_pose(scenario.X_TD())[:3, :3]
     for (vertices, normal_T), n_D in zip(scenario.plates(), normals):

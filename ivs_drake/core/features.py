@@ -11,7 +11,7 @@ Pixel convention. The image is the continuous rectangle [0, W] x [0, H]; the pix
 
 All ``uv`` arrays here are in that convention, the one of :mod:`ivs_drake.core.camera`
 (``border_margin`` uses the same rectangle). Drake's RgbdSensor with CameraInfo(cx, cy) puts
-the projection of a point at pixel *index* K X / Z - 0.5 (DRAKE_NOTES.md); so with the Drake
+the projection of a point at pixel *index* K X / Z - 0.5 (tests/test_drake_camera.py checks it); so with the Drake
 camera built with cx = W/2, cy = H/2, ``uv`` = K X / Z with the same K: the vision code then
 uses K unchanged, with u0 = W/2, v0 = H/2. (With the index convention instead, the vision
 intrinsics would be cx - 0.5, cy - 0.5; here the +0.5 goes on the centroid.) Measured on

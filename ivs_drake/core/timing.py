@@ -26,7 +26,6 @@ from scipy.interpolate import CubicSpline
 
 from ._checks import as_finite_array
 
-
 #: Default duration of the time scaling's start and end ramps (seconds): the camera starts
 #: from rest and stops at rest over this time (docs/method.md sec. 6).
 RAMP_S = 1.0

@@ -5,8 +5,8 @@ vision model's K unchanged (fx, fy, cx, cy passed explicitly; never the fov cons
 which puts the principal point at W/2 - 0.5). A point at K X / Z then has its rendered
 centroid at K X / Z in the vision convention (pixel centre = index + 0.5).
 
-Lighting (DRAKE_NOTES.md): one directional light along the camera's optical axis plus one
-fixed in the world, and a dark clear colour, so that white marks render near 255 and the
+Lighting (measured with RenderEngineVtk: the default headlight leaves tilted marks grey):
+one directional light along the camera's optical axis plus one fixed in the world, and a dark clear colour, so that white marks render near 255 and the
 dark plates and background far below any mark threshold. These are model settings of the
 simulated camera (keyword arguments with documented defaults), not tunables of the method.
 

@@ -240,11 +240,12 @@ def _joint_path_problem(scenario, kin, Y, X_WC_initial, q_initial):
         low, high = scenario.robot.d_star_uncertainty
         scales = f"any d* from x{low:g} to x{high:g} the estimate" if len(results) > 1 \
             else "the d* estimate"
-        return (status, f"the arm cannot follow the plan at {scales} (at the estimate: "
-                f"{message})")
+        why = f"the arm cannot follow the plan at {scales} (at the estimate: {message})"
+        return status, why
     scales = ", ".join(f"x{f:.3g}" for f in sorted(failing))
-    return ("ok" if status == "ok" else "weak", f"the arm could not follow the plan were d* "
-            f"{scales} the estimate ({results[failing[0]][1]})")
+    why = (f"the arm could not follow the plan were d* {scales} the estimate "
+           f"({results[failing[0]][1]})")
+    return ("ok" if status == "ok" else "weak"), why
 
 
 def _loop(scenario, system, simulator, recorder, task, s_star, duration_s, meshcat, progress,

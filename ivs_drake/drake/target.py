@@ -3,7 +3,7 @@
 :func:`add_target` registers, on the plant's world body, one dark plate per part of the
 scenario's target (a thin prism of the exact plate polygon) and one white disk per mark,
 each with its own RenderLabel so that the label image gives per-mark ground truth
-(DRAKE_NOTES.md "Rendering"). Geometry (model data, not tunables), in the part's frame:
+(robot links get their body index as label). Geometry (model data, not tunables), in the part's frame:
 
 - the visible (front) face of mark k's disk lies in its part's plane, centred on the
   scenario's mark centre p_TM[k] (so a pinhole projection of p_TM[k] is the centre of the

@@ -168,8 +168,8 @@ def label_marks(ax, uv, ids, *, colours=None, fontsize: float = 8.0, avoid=None)
             str(mark_id), uv[j], xytext=tuple(best), textcoords="offset points",
             ha="center", va="center", fontsize=fontsize, color=colour, fontweight="bold",
             path_effects=_HALO, zorder=5,
-            arrowprops=dict(arrowstyle="-", color=colour, linewidth=0.6, shrinkA=0,
-                            shrinkB=2) if far else None))
+            arrowprops={"arrowstyle": "-", "color": colour, "linewidth": 0.6, "shrinkA": 0,
+                            "shrinkB": 2} if far else None))
     return notes
 
 

@@ -120,7 +120,7 @@ class CameraVideo:
             gif = self.path.with_suffix(".gif")
             images = [Image.fromarray(frame) for frame in self._gif]
             images[0].save(gif, save_all=True, append_images=images[1:], loop=0,
-                           duration=max(int(round(1000.0 / self.fps)), 20))
+                           duration=max(round(1000.0 / self.fps), 20))
             self._gif = None
             self.written = gif
         return self.written
@@ -159,7 +159,7 @@ def count_frames(path) -> int:
 
 def _px(uv) -> tuple[int, int]:
     u, v = np.clip(np.asarray(uv, dtype=float), -1e5, 1e5)  # far outside: still drawable
-    return int(round(u)), int(round(v))
+    return round(u), round(v)
 
 
 def _text(frame, text: str, origin, colour, scale: float) -> None:
