@@ -189,14 +189,20 @@ class _Model:
         """Why the image uv violates an active barrier ('' when it does not)."""
         p = self.p
         if p.use_visibility and self.margin(uv) <= margin_px:
-            return f"border margin {self.margin(uv):.1f} px <= {margin_px:.1f} px"
+            return (f"mark index {self._nearest_border_mark(uv)} {self.margin(uv):.1f} px "
+                    f"from the border <= {margin_px:.1f} px")
         if p.use_occlusion and self.pairs:
             below = self.occlusion(uv) - occlusion_px
             if below.min() <= 0:
                 k = int(np.argmin(below))
-                return (f"occlusion distance {self.occlusion(uv)[k]:.1f} px <= "
-                        f"{np.broadcast_to(occlusion_px, below.shape)[k]:.1f} px")
+                mark, part = p.guarded_pairs[k]
+                return (f"mark index {mark} {self.occlusion(uv)[k]:.1f} px from part index "
+                        f"{part}'s hull <= {np.broadcast_to(occlusion_px, below.shape)[k]:.1f} px")
         return ""
+
+    def _nearest_border_mark(self, uv) -> int:
+        """0-based index of the mark nearest the image border."""
+        return int(np.argmin(border_distances(uv, self.p.width_px, self.p.height_px).min(axis=1)))
 
     def force(self, Y, uv, rho, repulsive_gain: float = 1.0) -> np.ndarray:
         """F = F_Y + gamma F_fs + chi F_os (eq. 7), the image terms mapped by (L M)^+."""
@@ -229,14 +235,17 @@ class _Model:
                               float(np.linalg.norm(Y)) - p.eps))
 
     def safe_step(self, Y, step):
-        """Y + step, halved until no barrier is crossed (sec. 9.4); None if impossible."""
+        """Y + step, halved until no barrier is crossed (sec. 9.4): (Y_next, uv, rho), or
+        (None, why the smallest step failed) when every halving crosses one."""
         for _ in range(self.p.max_halvings + 1):
             Y_next = Y + step
             uv, rho = self.predict(Y_next)
-            if rho.min() > 0 and not self.unsafe(uv, 0.0, self.xi):
+            problem = ("a mark behind the camera" if rho.min() <= 0
+                       else self.unsafe(uv, 0.0, self.xi))
+            if not problem:
                 return Y_next, uv, rho
             step = step / 2
-        return None
+        return None, problem
 
 
 class _Path:
@@ -305,9 +314,9 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
         eps_k = model.step_length(Y, F, previous)
         previous = (F, eps_k)
         next_state = model.safe_step(Y, eps_k * F / np.linalg.norm(F))
-        if next_state is None:
-            return path.result("local_minimum", f"step {k}: every step crosses a barrier",
-                               escapes, t0)
+        if next_state[0] is None:
+            return path.result("local_minimum", f"step {k}: every step crosses a barrier "
+                               f"({next_state[1]})", escapes, t0)
         Y, uv, rho = next_state
         path.append(Y, uv, rho)
         if np.linalg.norm(Y) > p.divergence_factor * norm_Y_i:
