@@ -272,7 +272,10 @@ class PathConstraints:
         Y (N, 6): > 0 where met. A constraint with no element (no guarded pair, no plane)
         is left out."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
-        values, R = self._evaluate(Y)
+        return self._slack(Y, *self._evaluate(Y), names)
+
+    def _slack(self, Y, values, R, names=None) -> dict:
+        """:meth:`slack` from the raw values and rotations :meth:`_evaluate` gave at Y."""
         w_s, w_g = self._ramps(Y, R)
         out = {}
         for name in self.p.active if names is None else names:
@@ -329,7 +332,8 @@ class PathConstraints:
         """Judge the path Y (N, 6) densely on every constraint (see the module docstring):
         PathCheck.ok and .violation speak of the active ones, .violations of all."""
         dense = self.densify(Y)
-        slack, values = self.slack(dense, CONSTRAINTS), self.values(dense)
+        values, R = self._evaluate(dense)
+        slack = self._slack(dense, values, R, CONSTRAINTS)
         margins, smallest = dict.fromkeys(CONSTRAINTS), dict.fromkeys(CONSTRAINTS)
         violations, first = dict.fromkeys(CONSTRAINTS, ""), {}
         for name, s in slack.items():

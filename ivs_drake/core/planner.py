@@ -188,8 +188,9 @@ class _Model:
     def unsafe(self, uv, margin_px: float, occlusion_px: float) -> str:
         """Why the image uv violates an active barrier ('' when it does not)."""
         p = self.p
-        if p.use_visibility and self.margin(uv) <= margin_px:
-            return (f"mark index {self._nearest_border_mark(uv)} {self.margin(uv):.1f} px "
+        margin = self.margin(uv) if p.use_visibility else np.inf
+        if margin <= margin_px:
+            return (f"mark index {self._nearest_border_mark(uv)} {margin:.1f} px "
                     f"from the border <= {margin_px:.1f} px")
         if p.use_occlusion and self.pairs:
             below = self.occlusion(uv) - occlusion_px
