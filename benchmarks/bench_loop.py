@@ -1,17 +1,26 @@
-"""Cost of the rendered closed loop on the built-in `paper` scenario (issue: Drake diagram).
+"""Cost of the Drake servo loop on the built-in `paper` scenario (issue: one servo loop).
 
-Prints, from one run, the time per 640x480 frame of rendering (colour; colour + label),
-of feature extraction (OpenCV threshold, regions, centroids, gated matching), of the
-control law (tracking law + camera Jacobian + joint velocities), and of the whole closed
-loop (Fig. 7 settings), with the ratios the issue sets targets for:
-loop / rendering <= 1.25 and extraction <= 2 ms.
+Prints, from one run each, the figures issue 11 sets targets for (2-core machine):
 
-    python benchmarks/bench_loop.py [--frames N]
+- rendered loop: the loop's wall time per frame against the rendering alone of the same
+  camera poses (colour + label image, the same diagram's RgbdSensor), target <= 1.15;
+  its real-time factor at 25 Hz, 640x480, target >= 1.5;
+- ideal mode through the Drake diagram: the loop's real-time factor, target >= 100;
+- the no-Drake ideal loop's real-time factor, target >= 300
+  (benchmarks/bench_ideal_loop.py breaks it down);
+- peak memory (maximum resident set) of a rendered paper run in a fresh process, as
+  `/usr/bin/time -v` reports it, target <= 350 MB (--memory);
+- and the parts of a rendered frame: feature extraction, the controller alone.
+
+    python benchmarks/bench_loop.py [--frames N] [--memory]
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -19,9 +28,15 @@ from pydrake.systems.analysis import Simulator
 
 from ivs_drake.core.features import extract_blobs, match_marks
 from ivs_drake.drake.diagram import make_servo_diagram
-from ivs_drake.drake.run import _Kinematics, run_drake
+from ivs_drake.drake.run import run_drake
+from ivs_drake.ideal_loop import run_ideal
 from ivs_drake.scenario import load_scenario
+from ivs_drake.task import servo_law
 from ivs_drake.true_camera import TrueCamera
+
+MEMORY_RUN = ("from ivs_drake.scenario import load_scenario; "
+              "from ivs_drake.drake.run import run_drake; "
+              "print(run_drake(load_scenario('paper'), mode='rendered').status)")
 
 
 def _median_ms(fn, repeat: int) -> float:
@@ -33,32 +48,46 @@ def _median_ms(fn, repeat: int) -> float:
     return 1e3 * float(np.median(times))
 
 
+def _rate(run) -> tuple[int, float, float]:
+    """(frames, simulated s, loop real-time factor) of a run."""
+    frames, sim_s = len(run.log["t_s"]), float(run.log["t_s"][-1])
+    return frames, sim_s, sim_s / run.loop_time_s
+
+
+def peak_memory_mb() -> float:
+    """Maximum resident set (MB) of a rendered paper run in a child process."""
+    subprocess.run([sys.executable, "-c", MEMORY_RUN], check=True, capture_output=True)
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0  # kB on Linux
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=100,
                         help="frames per measurement of rendering, extraction, control")
+    parser.add_argument("--memory", action="store_true",
+                        help="also measure the peak memory of a rendered run (a child process)")
     args = parser.parse_args()
     if args.frames < 1:
         parser.error("--frames must be >= 1")
     scenario = load_scenario("paper")
+
+    rendered = run_drake(scenario, mode="rendered")  # the closed loop, Fig. 7 settings
+    ideal = run_drake(scenario, mode="ideal")
+    no_drake = run_ideal(scenario)
+
+    # The rendering alone, at the rendered run's own joint positions, in the same diagram.
     truth = TrueCamera(scenario)
     desired, initial = truth.view(scenario.X_TD()), truth.view(scenario.X_TC_initial())
-    system = make_servo_diagram(scenario, mode="rendered", controller="planned",
-                                s_star=desired.uv, Z_star=desired.depth, initial_uv=initial.uv)
-    kin = _Kinematics(scenario)
-    q, ok, _ = kin.ik(scenario.robot.X_WT.X() @ scenario.X_TC_initial(), scenario.robot.q_seed_rad)
-    assert ok
+    system = make_servo_diagram(scenario, mode="rendered", initial_uv=initial.uv,
+                                law=servo_law(scenario, "planned", desired.uv, desired.depth))
     simulator = Simulator(system.diagram)
     context = simulator.get_mutable_context()
-    system.set_initial_positions(context, q)
-    simulator.Initialize()
+    poses = rendered.log["q"]
+    system.set_initial_positions(context, poses[0])
     sensor_context = system.sensor.GetMyContextFromRoot(context)
     color, label = system.sensor.color_image_output_port(), system.sensor.label_image_output_port()
 
-    run = run_drake(scenario, mode="rendered")  # the closed loop, Fig. 7 settings
-    poses = run.log["q"]
-
-    def replay(k):  # the camera at the run's k-th pose: rendering alone, the same frames
+    def replay(k):  # the camera at the run's k-th pose
         system.set_initial_positions(context, poses[k % len(poses)])
         context.SetTime(1e-3 * (k + 1))
 
@@ -75,10 +104,9 @@ def main() -> None:
         args.frames)
     controller = system.controller
     controller_context = controller.CreateDefaultContext()  # the system alone, fixed inputs
-    task = system.source.task(system.source.GetMyContextFromRoot(context))
     inputs = {"features": initial.uv.ravel(), "found": np.ones(len(initial.uv)),
               "s_star": initial.uv.ravel(), "s_star_dot": np.zeros(initial.uv.size),
-              "rho_star": task.plan.rho[0], "depth": initial.depth, "q": q}
+              "rho_star": rendered.task.plan.rho[0], "depth": initial.depth, "q": poses[0]}
     for name, value in inputs.items():
         controller.GetInputPort(name).FixValue(controller_context, value)
     features_port = controller.GetInputPort("features")
@@ -87,20 +115,28 @@ def main() -> None:
         features_port.FixValue(controller_context, initial.uv.ravel() + 1e-3 * (k + 1)),
         qdot.Eval(controller_context)), args.frames)
 
-    frames = len(run.log["t_s"])
-    sim_s = float(run.log["t_s"][-1])
-    loop_ms = 1e3 * run.loop_time_s / frames
+    frames, sim_s, rtf = _rate(rendered)
+    loop_ms = 1e3 * rendered.loop_time_s / frames
     print(f"rendering, colour 640x480:           {render_ms:6.1f} ms/frame")
     print(f"rendering, colour + label:           {both_ms:6.1f} ms/frame")
-    print(f"feature extraction (OpenCV + match): {extract_ms:6.2f} ms/frame  (target <= 2 ms)")
-    print(f"control law + joint velocities:      {control_ms:6.2f} ms/frame")
-    print(f"closed loop, Fig. 7 ({run.status}, {frames} frames, {sim_s:.1f} s simulated): "
-          f"{loop_ms:.1f} ms/frame; set-up (IK, teaching, plan, joint path) "
-          f"{run.wall_time_s - run.loop_time_s:.2f} s; real-time factor "
-          f"{sim_s / run.wall_time_s:.2f} with set-up, {sim_s / run.loop_time_s:.2f} without")
-    print(f"loop / colour rendering = {loop_ms / render_ms:.2f}  (target <= 1.25; the loop also "
-          f"renders the label image for ground truth: loop / (colour + label) = "
-          f"{loop_ms / both_ms:.2f})")
+    print(f"feature extraction (OpenCV + match): {extract_ms:6.2f} ms/frame")
+    print(f"controller (law + joint velocities): {control_ms:6.2f} ms/frame")
+    print(f"rendered loop, Fig. 7 ({rendered.status}, {frames} frames, {sim_s:.1f} s "
+          f"simulated): {loop_ms:.1f} ms/frame; set-up (IK, teaching, first image, plan, "
+          f"joint path) {rendered.wall_time_s - rendered.loop_time_s:.2f} s")
+    print(f"  loop / (colour + label rendering) = {loop_ms / both_ms:.2f}  (target <= 1.15)")
+    print(f"  real-time factor {rtf:.2f} without set-up, "
+          f"{sim_s / rendered.wall_time_s:.2f} with it  (target >= 1.5)")
+    frames, sim_s, rtf = _rate(ideal)
+    print(f"ideal mode, Drake diagram ({ideal.status}, {frames} frames): loop "
+          f"{1e3 * ideal.loop_time_s:.0f} ms, real-time factor {rtf:.0f}  (target >= 100); "
+          f"with set-up {sim_s / ideal.wall_time_s:.1f}")
+    frames, sim_s, rtf = _rate(no_drake)
+    print(f"ideal loop, no Drake ({no_drake.status}, {frames} frames): loop "
+          f"{1e3 * no_drake.loop_time_s:.0f} ms, real-time factor {rtf:.0f}  (target >= 300)")
+    if args.memory:
+        print(f"peak memory of a rendered paper run: {peak_memory_mb():.0f} MB  "
+              "(target <= 350 MB)")
 
 
 if __name__ == "__main__":

@@ -18,3 +18,10 @@ MODES = ("rendered", "ideal")
 #: global stage; "potential-field", the paper's method alone; "global", the global stage
 #: alone (ivs_drake.planning).
 PLANNERS = ("auto", "potential-field", "global")
+
+
+def check_option(name: str, value, allowed):
+    """``value`` if it is one of ``allowed``, else ValueError naming the option."""
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {tuple(allowed)}, got {value!r}")
+    return value

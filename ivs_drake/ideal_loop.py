@@ -15,13 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 from .choices import CONTROLLERS
-from .core.control import ibvs_law, pbvs_from_images, tracking_law
 from .core.pose import make_pose, twist_displacement
 from .core.rotation import rotation_from_thetau
+from .core.servo import Reference
 from .planning import plan_task
 from .results import RunRecorder, RunResult
 from .scenario import Scenario
-from .supervisor import RUN_STATUSES, Supervisor, lost_status  # noqa: F401 (re-exported)
+from .supervisor import RUN_STATUSES, lost_status  # noqa: F401 (re-exported)
+from .task import servo_law, supervisor
 from .true_camera import TrueCamera
 
 
@@ -83,40 +84,28 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
 
 
 def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish):
-    """The video-rate loop: observe, check, command, move."""
-    ctrl, T = scenario.control, scenario.camera.period_s
-    K, d_star_est = scenario.camera.intrinsics().K, scenario.d_star_estimate_m  # the model
+    """The video-rate loop: observe, check, command (:meth:`ServoLaw.twist`), move."""
+    T = scenario.camera.period_s
+    law = servo_law(scenario, controller, s_star, Z_star)
     duration = task.trajectory.duration_s if task else 0.0
-    supervisor = Supervisor(s_star, duration, ctrl.converged_error_px, ctrl.converged_hold_s,
-                            ctrl.timeout_s, ctrl.divergence_factor * np.linalg.norm(X_TC[:3, 3]),
-                            T, camera.size, tuple(scenario.part_names()))
-    for frame in range(int(np.ceil((duration + ctrl.timeout_s) / T)) + 2):
+    watch = supervisor(scenario, s_star, duration, np.linalg.norm(X_TC[:3, 3]))
+    for frame in range(watch.frame_budget):
         t = frame * T
         view = camera.view(X_TC)
-        s, Z = np.where(view.found[:, None], view.uv, np.nan), view.depth  # as Drake's
-        s_ref = task.trajectory.s_star(t) if task else s_star
-        log.add_frame(t, s, s_ref, X_TC, view.hidden, view)
+        s = np.where(view.found[:, None], view.uv, np.nan)  # as Drake's
+        reference = task.trajectory.reference(t) if task else Reference.hold(s_star)
+        log.add_frame(t, s, reference.s_star, X_TC, view.hidden, view)
         # A mark behind the camera is outside the image (margin -inf): fov_exit, as in Drake.
-        status, message = supervisor.check(t, s, view.found, view.margin_px < 0, view.hidden,
-                                           np.linalg.norm(X_TC[:3, 3]), view=view)
+        status, message = watch.check(t, s, view.found, view.margin_px < 0, view.hidden,
+                                      np.linalg.norm(X_TC[:3, 3]), view=view)
+        if status is None:
+            T_c, failure = law.twist(s, view.found, reference, view.depth)
+            if failure:
+                status, message = "reconstruction_failed", \
+                    f"t = {t:.2f} s (frame {frame}): {failure}"
         if status is not None:
             log.T_c.append(np.zeros(6))  # safe stop
             return finish(status, message, task)
-        if task:
-            T_c = tracking_law(s, s_ref, task.trajectory.s_star_dot(t),
-                               task.trajectory.rho_star(t), d_star_est, K, ctrl.lambda_per_s)
-        elif controller == "pbvs":
-            try:
-                T_c, _ = pbvs_from_images(s, s_star, K, scenario.reference_indices(),
-                                          d_star_est, ctrl.lambda_per_s)
-            except ValueError as error:
-                log.T_c.append(np.zeros(6))  # safe stop
-                return finish("reconstruction_failed", f"t = {t:.2f} s (frame {frame}): {error}",
-                              task)
-        else:
-            T_c = ibvs_law(s, s_star, Z, Z_star, K, ctrl.lambda_per_s,
-                           controller.removeprefix("ibvs-"))
         log.T_c.append(T_c)
         X_TC = X_TC @ twist_displacement(T_c, T)
     raise AssertionError("the supervisor ends every run before the frame budget")
-

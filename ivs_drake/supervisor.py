@@ -83,6 +83,30 @@ class Supervisor:
                                f"{self.timeout_s} s after the end of the path")
         return None, ""
 
+    @classmethod
+    def for_task(cls, control, camera, part_names, s_star, path_duration_s: float,
+                 distance0_m: float) -> Supervisor:
+        """The supervisor of a run: ``control`` (a scenario's ControlConfig: convergence
+        test, timeout, divergence factor), ``camera`` (its CameraConfig: video period,
+        image size), the parts' names, the goal image s* (n, 2), the end of the planned
+        path (0 s without one) and the camera's initial distance to the target (m)."""
+        return cls(np.asarray(s_star, dtype=float), path_duration_s,
+                   control.converged_error_px, control.converged_hold_s, control.timeout_s,
+                   control.divergence_factor * distance0_m, camera.period_s,
+                   (camera.width_px, camera.height_px), tuple(part_names))
+
+    @property
+    def frame_budget(self) -> int:
+        """Frames a run may last: every run ends (converged or timeout) before the last."""
+        return int(np.ceil((self.path_duration_s + self.timeout_s) / self.period_s)) + 2
+
+    @property
+    def expected_end_s(self) -> float | None:
+        """When a run converging on time ends (the path's end plus the hold; None without
+        a planned path)."""
+        return self.path_duration_s + self.converged_hold_s if self.path_duration_s > 0 \
+            else None
+
     def _when(self, t_s: float) -> str:
         return f"t = {t_s:.2f} s (frame {round(t_s / self.period_s)})"
 

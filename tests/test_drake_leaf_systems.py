@@ -4,15 +4,18 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.analysis import Simulator
 
 from ivs_drake.core.interaction import interaction_matrix_pixels
 from ivs_drake.core.pose import invert_pose, transform_points
 from ivs_drake.drake.arm import add_arm, camera_frame
-from ivs_drake.drake.ibvs_controller import IbvsController
+from ivs_drake.drake.ibvs_controller import IbvsController, JointCommandParams
 from ivs_drake.drake.ideal_camera import IdealCamera
+from ivs_drake.drake.image_trajectory_source import ImageTrajectorySource
 from ivs_drake.drake.kinematics import camera_jacobian, solve_ik
-from ivs_drake.drake.trajectory_source import TrajectorySource
+from ivs_drake.drake.task_setup import exact_camera
+from ivs_drake.planning import plan_task
+from ivs_drake.task import servo_law
+from ivs_drake.true_camera import TrueCamera
 
 
 @pytest.fixture(scope="module")
@@ -29,45 +32,57 @@ def arm(paper):
     return plant, frame_C, q_i
 
 
-def test_trajectory_source_plans_once_from_the_first_image(paper):
-    source = TrajectorySource(paper, paper.desired_image())
-    context = source.CreateDefaultContext()
-    source.GetInputPort("features").FixValue(context, paper.initial_image().ravel())
-    source.GetInputPort("found").FixValue(context, np.ones(11))
-    Simulator(source, context).Initialize()
-    task = source.task(context)
+def test_image_trajectory_source_outputs_the_timed_plan(paper):
+    task = plan_task(paper, paper.desired_image(), paper.initial_image())
     assert task.plan.status == "converged"
+    source = ImageTrajectorySource(paper.desired_image(), task.trajectory)
+    context = source.CreateDefaultContext()
     s0 = source.GetOutputPort("s_star").Eval(context).reshape(-1, 2)
     np.testing.assert_allclose(s0, paper.initial_image(), atol=1e-6)  # s*(0) = s_i
+    t = 0.5 * task.trajectory.duration_s
+    context.SetTime(t)
+    np.testing.assert_allclose(source.GetOutputPort("s_star_dot").Eval(context),
+                               task.trajectory.s_star_dot(t).ravel(), atol=1e-12)
+    np.testing.assert_allclose(source.GetOutputPort("rho_star").Eval(context),
+                               task.trajectory.rho_star(t), atol=1e-12)
     context.SetTime(task.trajectory.duration_s + 1.0)
     np.testing.assert_allclose(source.GetOutputPort("s_star").Eval(context).reshape(-1, 2),
                                task.plan.s[-1], atol=1e-9)  # then the desired image, held
     np.testing.assert_array_equal(source.GetOutputPort("s_star_dot").Eval(context), 0.0)
 
 
-def test_trajectory_source_without_every_mark_does_not_plan(paper):
-    source = TrajectorySource(paper, paper.desired_image())
+def test_image_trajectory_source_without_a_plan_holds_the_goal(paper):
+    source = ImageTrajectorySource(paper.desired_image())
     context = source.CreateDefaultContext()
-    source.GetInputPort("features").FixValue(context, paper.initial_image().ravel())
-    found = np.ones(11)
-    found[3] = 0.0
-    source.GetInputPort("found").FixValue(context, found)
-    Simulator(source, context).Initialize()
-    assert source.task(context) is None
-    with pytest.raises(ValueError, match="s_star must be"):
-        TrajectorySource(paper, np.zeros((3, 2)))
+    context.SetTime(3.0)
+    np.testing.assert_array_equal(source.GetOutputPort("s_star").Eval(context),
+                                  paper.desired_image().ravel())
+    np.testing.assert_array_equal(source.GetOutputPort("s_star_dot").Eval(context), 0.0)
+    np.testing.assert_array_equal(source.GetOutputPort("rho_star").Eval(context), 1.0)
+    with pytest.raises(ValueError, match="s_goal must be"):
+        ImageTrajectorySource(np.full((3, 2), np.nan))
+    task = plan_task(paper, paper.desired_image(), paper.initial_image())
+    with pytest.raises(ValueError, match="the trajectory has 11 marks, s_goal 3"):
+        ImageTrajectorySource(np.zeros((3, 2)), task.trajectory)
 
 
 def test_ideal_camera_projects_the_true_marks(paper, arm):
     plant, frame_C, q_i = arm
     X_WT = paper.robot.X_WT.X()
-    camera = IdealCamera(paper, plant, frame_C, X_WT)
+    camera = IdealCamera(exact_camera(paper), plant, frame_C, X_WT,
+                         period_s=paper.camera.period_s)
     context = camera.CreateDefaultContext()
     camera.GetInputPort("q").FixValue(context, q_i)
     uv = camera.GetOutputPort("features").Eval(context).reshape(-1, 2)
     np.testing.assert_allclose(uv, paper.initial_image(), atol=1e-6)  # IK to 1e-9
     assert camera.GetOutputPort("found").Eval(context).all()
     assert not camera.GetOutputPort("view").Eval(context).hidden.any()
+    X_WC = camera.GetOutputPort("X_WC").Eval(context)  # a RigidTransform, not 16 numbers
+    np.testing.assert_allclose(X_WC.GetAsMatrix4(), X_WT @ paper.X_TC_initial(), atol=1e-8)
+    noisy = TrueCamera(paper)
+    noisy.noise_px = 0.5
+    with pytest.raises(ValueError, match="truth must be noise-free"):
+        IdealCamera(noisy, plant, frame_C, X_WT, period_s=paper.camera.period_s)
 
 
 def test_controller_realizes_the_tracking_law_in_joint_space(paper, arm):
@@ -75,7 +90,8 @@ def test_controller_realizes_the_tracking_law_in_joint_space(paper, arm):
     s_star = paper.desired_image()
     X_TC = paper.X_TC_initial()
     depth = transform_points(invert_pose(X_TC), paper.p_TM())[:, 2]
-    controller = IbvsController(paper, plant, frame_C, "planned", s_star, depth)
+    controller = IbvsController(servo_law(paper, "planned", s_star, depth), plant, frame_C,
+                                _joint_params(paper))
     context = controller.CreateDefaultContext()
     s = paper.initial_image()
     # s = s*(t): the command is the feed-forward term alone; make ds*/dt a real motion.
@@ -99,7 +115,12 @@ def test_controller_realizes_the_tracking_law_in_joint_space(paper, arm):
     np.testing.assert_array_equal(controller.GetOutputPort("qdot").Eval(context), 0.0)
 
 
-def test_controller_refuses_unknown_law(paper, arm):
-    plant, frame_C, _ = arm
-    with pytest.raises(ValueError, match="controller must be one of"):
-        IbvsController(paper, plant, frame_C, "magic", paper.desired_image(), np.ones(11))
+def _joint_params(scenario):
+    r = scenario.robot
+    return JointCommandParams(r.damping, r.sigma_threshold, r.joint_limit_margin_rad,
+                              scenario.camera.period_s)
+
+
+def test_controller_refuses_unknown_law(paper):
+    with pytest.raises(ValueError, match="law must be one of"):
+        servo_law(paper, "magic", paper.desired_image(), np.ones(11))

@@ -30,9 +30,9 @@ def test_fig7_every_mark_found_and_mark7_never_hidden(fig7):
 
 
 def test_fig7_joint_and_velocity_limits_kept(paper, fig7):
-    from ivs_drake.drake.run import _Kinematics
+    from ivs_drake.drake.arm import ArmKinematics
 
-    plant = _Kinematics(paper).plant
+    plant = ArmKinematics().plant
     q, qdot = fig7.log["q"], fig7.log["qdot"]
     assert np.all(q > plant.GetPositionLowerLimits()) and np.all(q < plant.GetPositionUpperLimits())
     assert np.all(np.abs(qdot) <= plant.GetVelocityUpperLimits() + 1e-12)

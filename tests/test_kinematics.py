@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.multibody.plant import MultibodyPlant
 
-from ivs_drake.drake.arm import add_arm, camera_frame
+from ivs_drake.drake.arm import ArmKinematics, add_arm, camera_frame
 from ivs_drake.drake.kinematics import (
     camera_jacobian,
     camera_pose,
@@ -24,7 +24,6 @@ from ivs_drake.drake.kinematics import (
     solve_ik,
 )
 from ivs_drake.drake.placement import (
-    ArmModel,
     _segment_distance,
     check_reachability,
     clearances,
@@ -280,7 +279,7 @@ def test_elbow_height_and_clearances():
 
 
 def test_check_reachability_grades_a_simple_path(arm):
-    model = ArmModel()
+    model = ArmKinematics()
     q0 = np.array([1.4, -1.2, 1.4, -1.8, -1.4, 0.0])  # elbow up, camera looking down-forward
     X_path = line_path(arm, q0, [0.05, 0.05, 0.0], 5)
     p_BM = X_path[0][:3, 3] + X_path[0][:3, 2] * 0.5  # a mark 0.5 m along the optical axis

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ._checks import as_finite_array
+from .servo import Reference
 
 #: Default duration of the time scaling's start and end ramps (seconds): the camera starts
 #: from rest and stops at rest over this time (docs/method.md sec. 6).
@@ -148,6 +149,10 @@ class ImageTrajectory:
     def rho_star(self, t: float) -> np.ndarray:
         """Desired depth ratios rho*_j(t) = Z_j / d* (n,)."""
         return self.rho_spline(float(self.scaling.u(t)))
+
+    def reference(self, t: float) -> Reference:
+        """s*(t), ds*/dt and rho*(t) together: what the tracking law follows at t."""
+        return Reference(self.s_star(t), self.s_star_dot(t), self.rho_star(t))
 
 
 def knot_times(Y, period_s: float) -> np.ndarray:

@@ -22,9 +22,13 @@ from __future__ import annotations
 
 from importlib.resources import as_file, files
 
+import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
+
+from .kinematics import camera_jacobian, camera_pose, joint_path, solve_ik
 
 #: The arm's URDF: the resource ur5e.urdf of the package ivs_drake.models (the repository's
 #: models/ folder); a pathlib.Path for an installed or editable package.
@@ -75,3 +79,53 @@ def camera_frame(plant, arm: ModelInstanceIndex) -> Frame:
 def tool_frame(plant, arm: ModelInstanceIndex) -> Frame:
     """The flange frame ``tool0`` (DH frame 6) of the arm ``arm`` in ``plant``."""
     return plant.GetFrameByName(TOOL_FRAME, arm)
+
+
+class ArmKinematics:
+    """The arm alone on a plant of its own, its base welded at X_WBase in W: the camera
+    frame C's forward and inverse kinematics, for the set-up of a run (joint paths, IK of
+    the initial and desired poses) and the base placement search.
+
+    Attributes: plant (finalized, continuous), arm (model instance), context (the plant's,
+    left at the last q asked for), frame_C. Positions q (6,) in UR5E_JOINTS order, rad.
+    """
+
+    def __init__(self, X_WBase: RigidTransform | None = None):
+        self.plant = MultibodyPlant(time_step=0.0)
+        self.arm = add_arm(self.plant, X_WBase)
+        self.plant.Finalize()
+        self.context = self.plant.CreateDefaultContext()
+        self.frame_C = camera_frame(self.plant, self.arm)
+
+    @property
+    def limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q_min, q_max) (6,) the joints' position limits, rad."""
+        return self.plant.GetPositionLowerLimits(), self.plant.GetPositionUpperLimits()
+
+    def camera_pose(self, q) -> np.ndarray:
+        """X_WC (4, 4) at the joint positions q."""
+        self.plant.SetPositions(self.context, q)
+        return camera_pose(self.plant, self.context, self.frame_C)
+
+    def jacobian(self, q) -> np.ndarray:
+        """J_C (6, 6) at q: the camera twist [v; w] in C per joint velocity."""
+        self.plant.SetPositions(self.context, q)
+        return camera_jacobian(self.plant, self.context, self.frame_C)
+
+    def body_origins(self, q, names) -> np.ndarray:
+        """(len(names), 3) the origins in W of the arm's bodies ``names`` at q."""
+        self.plant.SetPositions(self.context, q)
+        return np.array([self.plant.EvalBodyPoseInWorld(
+            self.context, self.plant.GetBodyByName(name, self.arm)).translation()
+            for name in names])
+
+    def ik(self, X_WC, q_seed, *, tol_m, tol_rad, max_iters, **options):
+        """(q, ok, PoseError) putting C at X_WC (:func:`~.kinematics.solve_ik`)."""
+        return solve_ik(self.plant, self.context, self.frame_C, X_WC, q_seed, tol_m=tol_m,
+                        tol_rad=tol_rad, max_iters=max_iters, **options)
+
+    def path(self, X_WC_path, q_start, **options):
+        """(q_path, status, message) following X_WC_path (N, 4, 4)
+        (:func:`~.kinematics.joint_path`, same options)."""
+        return joint_path(self.plant, self.context, self.frame_C, X_WC_path, q_start,
+                          **options)

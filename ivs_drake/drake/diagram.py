@@ -1,14 +1,22 @@
-"""The eye-in-hand servoing diagram (issue: the Drake diagram).
+"""The eye-in-hand servoing diagram (issue: the Drake diagram), built with the plan.
 
     q ──> MultibodyPositionToGeometryPose ──> SceneGraph ──> RgbdSensor ──> FeatureExtractor
-    ^                                                                              │
-    │                      IdealCamera (ground truth; features in ideal mode) <── q │
-    │                                                                              v
-    Integrator <── ZeroOrderHold(T) <── IbvsController <── TrajectorySource <── features
+    ^                                                     label │                  │
+    │     IdealCamera (ground truth; features in ideal mode) <── q                 │
+    │          │ view ──> LabelVisibility <── label (rendered)                     v
+    Integrator <── qdot_held ── IbvsController (sampled at T) <── features, found
+                                              ^
+                                   ImageTrajectorySource (s*(t), ds*/dt, rho*(t))
+
+The plan is made before the diagram exists (:mod:`ivs_drake.drake.task_setup`), so the
+diagram is a plain closed loop: :func:`ivs_drake.drake.run.run_drake` runs it with one
+``Simulator.AdvanceTo`` whose monitor ends the run with the supervisor's status. Every
+signal a notebook may want is an exported output port (:func:`make_servo_diagram`), and
+the per-frame record is kept by loggers at the video rate (:class:`ServoDiagram`).
 
 The arm is kinematic by default (the paper's ideal velocity-controlled robot): the joint
-velocities commanded at each video period T are held (zero-order hold) and integrated
-exactly; the plant is finalized but not in the diagram, and the systems that need
+velocities commanded at each video period T are held (the controller's sampled output) and
+integrated exactly; the plant is finalized but not in the diagram, and the systems that need
 kinematics keep their own plant context. With scenario.robot.arm_model "dynamic" the arm
 is a real velocity-controlled arm (:func:`add_arm_drive`): a discrete MultibodyPlant in the
 diagram, gravity on, whose joint controller (Drake's InverseDynamicsController on a control
@@ -36,20 +44,25 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Demultiplexer,
     Integrator,
+    LogVectorOutput,
     Multiplexer,
-    ZeroOrderHold,
 )
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from ..choices import MODES
+from ..choices import MODES, check_option
+from ..core.servo import ServoLaw
+from ..core.timing import ImageTrajectory
 from ..scenario import Scenario
 from .arm import add_arm, camera_frame
 from .camera import add_camera
 from .feature_extractor import FeatureExtractor
-from .ibvs_controller import IbvsController
+from .ground_truth import LabelVisibility
+from .ibvs_controller import IbvsController, JointCommandParams
 from .ideal_camera import IdealCamera
+from .image_trajectory_source import ImageTrajectorySource
+from .loggers import AbstractLogger
 from .target import add_target
-from .trajectory_source import TrajectorySource
+from .task_setup import exact_camera
 
 
 @dataclass
@@ -86,9 +99,10 @@ def make_station(builder: DiagramBuilder, scenario: Scenario) -> Station:
     if robot.arm_model == "dynamic":
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, robot.plant_time_step_s)
         # Live output ports: the plant's step is then a discrete update, made at a video
-        # frame together with the command's hold, so the frame's command is computed from
-        # the arm's state at the frame (sampled ports step the plant first, as an
-        # unrestricted update, and the controller would see the state one step later).
+        # frame after the command's hold (the controller's unrestricted update), so the
+        # frame's command is computed from the arm's state at the frame (sampled ports
+        # step the plant as an unrestricted update too: the controller would read the
+        # sampled state of the step before).
         plant.SetUseSampledOutputPorts(False)
         control_plant = MultibodyPlant(time_step=0.0)
         add_arm(control_plant, X_WBase)
@@ -177,7 +191,13 @@ def set_arm_positions(station: Station, drive: ArmDrive, root_context, q) -> Non
 
 @dataclass
 class ServoDiagram:
-    """The built diagram and handles on its systems (sensor and extractor None in ideal)."""
+    """The built diagram and handles on its systems (sensor and extractor None in ideal).
+
+    loggers: the per-frame records, by exported port name: Drake's VectorLogSink for the
+    vector ports (``features``, ``found``, ``s_star``, ``T_c``, ``qdot``, ``q``, and
+    ``visible_fraction`` when rendered), :class:`~.loggers.AbstractLogger` for ``view``
+    and ``X_WC``; all sample at the video rate from t = 0.
+    """
 
     diagram: object
     station: Station
@@ -185,93 +205,119 @@ class ServoDiagram:
     ideal_camera: IdealCamera
     sensor: object
     extractor: FeatureExtractor | None
-    source: TrajectorySource
+    source: ImageTrajectorySource
     controller: IbvsController
     visualizer: MeshcatVisualizer | None
-
-    @property
-    def integrator(self) -> Integrator:
-        """The joint-velocity command's integrator (the commanded positions)."""
-        return self.drive.integrator
+    loggers: dict
 
     def set_initial_positions(self, root_context, q) -> None:
         """Start the arm (and its command) at the joint positions q."""
         set_arm_positions(self.station, self.drive, root_context, q)
 
-    def q(self, root_context):
-        """The arm's joint positions (the plant's measured ones with a dynamic arm)."""
-        return self.diagram.GetOutputPort("q").Eval(root_context)
+    def port(self, name: str, root_context):
+        """The value of the diagram's exported output port ``name`` (module docstring)."""
+        return self.diagram.GetOutputPort(name).Eval(root_context)
 
-    def features_system(self):
-        """The system whose ``features`` and ``found`` ports the controller uses."""
-        return self.extractor if self.extractor is not None else self.ideal_camera
+    def log(self, name: str, root_context) -> tuple[np.ndarray, object]:
+        """(times (F,), values) recorded from the port ``name``: (size, F) for a vector
+        port, a list of F values for an abstract one."""
+        logger = self.loggers[name]
+        if isinstance(logger, AbstractLogger):
+            return np.asarray(logger.times_s), logger.values
+        record = logger.FindLog(root_context)
+        return record.sample_times(), record.data()
 
 
-def make_servo_diagram(scenario: Scenario, *, mode: str, controller: str, s_star, Z_star,
-                       initial_uv, potentials: str | None = None, planner: str | None = None,
-                       accept=None, meshcat: Meshcat | None = None) -> ServoDiagram:
-    """Build the servoing diagram.
+#: The vector ports logged every video frame (ServoDiagram.loggers).
+LOGGED_VECTORS = ("features", "found", "s_star", "T_c", "qdot", "q", "visible_fraction")
+
+
+def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_uv,
+                       trajectory: ImageTrajectory | None = None,
+                       meshcat: Meshcat | None = None) -> ServoDiagram:
+    """Build the servoing diagram with the plan (made before: :mod:`.task_setup`).
 
     Args:
-        scenario: the task (scenario.robot places the arm and the target).
+        scenario: the task (scenario.robot places the arm and the target; the camera, the
+            vision and the robot's limits give the systems' parameters).
         mode: "rendered" (RgbdSensor + FeatureExtractor) or "ideal" (IdealCamera).
-        controller: "planned" or a classic IBVS law (see IbvsController).
-        s_star: (n, 2) desired image, taught by showing; Z_star (n,) its true depths
-            (used by the classic laws only).
+        law: the control law (:class:`ivs_drake.core.servo.ServoLaw`, its goal image s*
+            taught by showing).
         initial_uv: (n, 2) where the marks are in the first image (the operator's
             correspondence for the tracker; rendered mode).
-        potentials: the planner's repulsive potentials (None: the scenario's).
-        planner: the planner's stages (None: the scenario's planner.method); accept: an
-            optional test of a planned path (the run's joint-path check).
+        trajectory: the planned image trajectories (the planned law), None to hold s*.
         meshcat: if given, a MeshcatVisualizer draws the scene (illustration role).
+
+    Exported output ports: ``q`` (6, rad), ``X_WC`` (abstract RigidTransform, the nominal
+    camera frame), ``view`` (abstract View: the ground truth), ``depth`` (n, m),
+    ``features`` (2n px, NaN missing), ``found`` (n), ``s_star``, ``s_star_dot`` (2n),
+    ``rho_star`` (n), ``T_c`` (6, [v; w] in C), ``qdot`` (6, rad/s), ``failure``
+    (abstract str), ``joint_limit`` (6); rendered: ``color_image``, ``label_image`` and
+    ``visible_fraction`` (n); dynamic arm: ``tau`` (6, N m).
     """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    check_option("mode", mode, MODES)
     builder = DiagramBuilder()
     station = make_station(builder, scenario)
     plant, scene_graph = station.plant, station.scene_graph
-    n_q = plant.num_positions()
     period_s = scenario.camera.period_s
+    robot, vision = scenario.robot, scenario.vision
+    exported = {}
 
-    hold = builder.AddSystem(ZeroOrderHold(period_s, n_q))
-    drive = add_arm_drive(builder, station, hold.get_output_port(), scenario.robot)
-    q_port = drive.q
+    ibvs = builder.AddSystem(IbvsController(law, plant, station.frame_C, JointCommandParams(
+        robot.damping, robot.sigma_threshold, robot.joint_limit_margin_rad, period_s)))
+    drive = add_arm_drive(builder, station, ibvs.GetOutputPort("qdot_held"), robot)
+    exported["q"] = drive.q
 
-    ideal = builder.AddSystem(IdealCamera(scenario, plant, station.frame_C, station.X_WT))
-    builder.Connect(q_port, ideal.GetInputPort("q"))
+    ideal = builder.AddSystem(IdealCamera(
+        exact_camera(scenario), plant, station.frame_C, station.X_WT, period_s=period_s,
+        noise_px=scenario.noise_px, noise_seed=scenario.noise_seed))
+    builder.Connect(drive.q, ideal.GetInputPort("q"))
+    for name in ("X_WC", "view", "depth"):
+        exported[name] = ideal.GetOutputPort(name)
     sensor = extractor = None
     features = ideal
     if mode == "rendered":
         sensor = add_camera(builder, scene_graph, plant, station.frame_C,  # the true camera
                             scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
-        vision = scenario.vision
         extractor = builder.AddSystem(FeatureExtractor(
             initial_uv, period_s=period_s, threshold=vision.threshold_gray,
             min_area_px=vision.min_area_px, max_area_px=vision.max_area_px,
             gate_px=vision.gate_px, noise_px=scenario.noise_px, noise_seed=scenario.noise_seed))
         builder.Connect(sensor.color_image_output_port(), extractor.color_image_input_port())
         features = extractor
+        visibility = builder.AddSystem(LabelVisibility(len(law.s_goal)))
+        builder.Connect(sensor.label_image_output_port(), visibility.GetInputPort("label_image"))
+        builder.Connect(ideal.GetOutputPort("view"), visibility.GetInputPort("view"))
+        exported["color_image"] = sensor.color_image_output_port()
+        exported["label_image"] = sensor.label_image_output_port()
+        exported["visible_fraction"] = visibility.get_output_port()
 
-    source = builder.AddSystem(TrajectorySource(scenario, s_star, controller == "planned",
-                                                potentials, planner, accept))
-    ibvs = builder.AddSystem(IbvsController(scenario, plant, station.frame_C, controller,
-                                            s_star, Z_star))
+    source = builder.AddSystem(ImageTrajectorySource(law.s_goal, trajectory))
     for name in ("features", "found"):
-        port = features.GetOutputPort(name)
-        builder.Connect(port, source.GetInputPort(name))
-        builder.Connect(port, ibvs.GetInputPort(name))
+        exported[name] = features.GetOutputPort(name)
+        builder.Connect(exported[name], ibvs.GetInputPort(name))
     for name in ("s_star", "s_star_dot", "rho_star"):
-        builder.Connect(source.GetOutputPort(name), ibvs.GetInputPort(name))
+        exported[name] = source.GetOutputPort(name)
+        builder.Connect(exported[name], ibvs.GetInputPort(name))
     builder.Connect(ideal.GetOutputPort("depth"), ibvs.GetInputPort("depth"))
-    builder.Connect(q_port, ibvs.GetInputPort("q"))
-    builder.Connect(ibvs.GetOutputPort("qdot"), hold.get_input_port())
-    builder.ExportOutput(q_port, "q")
+    builder.Connect(drive.q, ibvs.GetInputPort("q"))
+    for name in ("T_c", "qdot", "failure", "joint_limit"):
+        exported[name] = ibvs.GetOutputPort(name)
     if drive.tau is not None:
-        builder.ExportOutput(drive.tau, "tau")
+        exported["tau"] = drive.tau
+    for name, port in exported.items():
+        builder.ExportOutput(port, name)
+
+    loggers = {name: LogVectorOutput(exported[name], builder, period_s)
+               for name in LOGGED_VECTORS if name in exported}
+    for name, model in (("view", None), ("X_WC", RigidTransform())):
+        loggers[name] = builder.AddSystem(AbstractLogger(model, period_s))
+        loggers[name].set_name(f"{name}_logger")
+        builder.Connect(exported[name], loggers[name].get_input_port())
 
     visualizer = None
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
     return ServoDiagram(builder.Build(), station, drive, ideal, sensor, extractor, source,
-                        ibvs, visualizer)
+                        ibvs, visualizer, loggers)

@@ -70,6 +70,14 @@ def _check_scalar(value, name: str, low: float, high: float = np.inf, *,
 class FeatureExtractor(LeafSystem):
     """Mark centroids from an RGBA image, tracked frame to frame (module docstring).
 
+    .. code-block:: text
+
+                        ┌──────────────────┐
+        color_image ───>│ FeatureExtractor │──> features    (2n pixels; NaN not found)
+                        │                  │──> found       (n)
+                        │                  │──> measurement (abstract ExtractorState)
+                        └──────────────────┘
+
     Input port ``color_image`` (abstract ImageRgba8U, e.g. RgbdSensor.color_image_output_port()).
     Output ports:
         ``features``: (2n,) s = [u0, v0, u1, v1, ...] pixels of the current frame,

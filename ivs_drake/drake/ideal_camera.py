@@ -8,61 +8,74 @@ classic IBVS baselines get the true depths (their best case). It is the TRUE cam
 (scenario.truth: true intrinsics, riding on the nominal camera frame with the mount
 error X_CC'); ``X_WC`` is the nominal frame's pose.
 
-Pixel noise (scenario.noise_px > 0) is added to the ``features`` port only (what the
-controller sees in ideal mode), never to ``view``: the noise of frame k = round(t / T)
-(T the video period) is drawn from ``numpy.random.default_rng([noise_seed, k])``, a pure
-function of the time, so repeated evaluations of a frame agree.
+Pixel noise (noise_px > 0) is added to the ``features`` port only (what the controller
+sees in ideal mode), never to ``view``: the noise of frame k = round(t / T) (T the video
+period) is drawn from ``numpy.random.default_rng([noise_seed, k])``, a pure function of
+the time, so repeated evaluations of a frame agree.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.pose import invert_pose
-from ..scenario import Scenario
 from ..true_camera import TrueCamera
-from .kinematics import camera_pose
 
 
 class IdealCamera(LeafSystem):
-    """Input port ``q`` (arm positions). Output ports: ``view`` (abstract
-    :class:`ivs_drake.true_camera.View` of the current frame), ``features`` (2n pixels,
-    NaN for marks not visible), ``found`` (n: in front, inside the image, not hidden, its
-    disk's image area within vision's blob range: View.found),
-    ``depth`` (n, metres, Z in C) and ``X_WC`` (16, the camera pose, row-major).
+    """The true camera's exact view of the marks.
+
+    .. code-block:: text
+
+                   ┌─────────────┐
+              q ──>│ IdealCamera │──> X_WC      (abstract RigidTransform: C in W)
+                   │             │──> view      (abstract View: the frame's ground truth)
+                   │             │──> features  (2n pixels u0, v0, u1, ...; NaN not found)
+                   │             │──> found     (n: 1.0 where View.found)
+                   │             │──> depth     (n metres: Z of each mark in C)
+                   └─────────────┘
 
     Args:
-        scenario: marks, plates, the true camera, noise_px and noise_seed (features only).
-        plant, frame_C: the arm and its camera frame (this system keeps its own plant
-            context). X_WT: (4, 4) target pose in W.
+        truth: the true camera (marks, plates, intrinsics, mount) with no noise of its own
+            (``noise_px`` 0: ``view`` is exact; the features' noise is this system's).
+        plant, frame_C: a finalized plant with the arm and its camera frame C (this
+            system keeps its own plant context). X_WT: (4, 4) the target's pose in W.
+        period_s: the video period T (s); noise_px (pixels, >= 0) and noise_seed: the
+            features' pixel noise (module docstring).
     """
 
-    def __init__(self, scenario: Scenario, plant, frame_C, X_WT):
+    def __init__(self, truth: TrueCamera, plant, frame_C, X_WT, *, period_s: float,
+                 noise_px: float = 0.0, noise_seed: int = 0):
         super().__init__()
+        if truth.noise_px != 0:
+            raise ValueError(f"truth must be noise-free (noise_px 0), got {truth.noise_px}")
+        if not noise_px >= 0:
+            raise ValueError(f"noise_px must be >= 0, got {noise_px}")
         self._plant, self._frame_C = plant, frame_C
         self._plant_context = plant.CreateDefaultContext()
-        self._truth = TrueCamera(scenario)
-        self._truth.noise_px = 0.0  # the view is exact; features get the noise below
-        self._noise_px, self._noise_seed = scenario.noise_px, scenario.noise_seed
-        self._period_s = scenario.camera.period_s
-        self._X_TW = invert_pose(X_WT)
-        n = len(scenario.mark_ids())
+        self._truth = truth
+        self._noise_px, self._noise_seed, self._period_s = noise_px, noise_seed, period_s
+        self._X_TW = invert_pose(np.asarray(X_WT, dtype=float))
+        n = len(truth.p_TM)
         self._q = self.DeclareVectorInputPort("q", plant.num_positions())
-        self._pose = self.DeclareVectorOutputPort("X_WC", 16, self._calc_X_WC)
+        self._pose = self.DeclareAbstractOutputPort(
+            "X_WC", lambda: AbstractValue.Make(RigidTransform()), self._calc_X_WC)
         self._view = self.DeclareAbstractOutputPort(
             "view", lambda: AbstractValue.Make(None), self._calc_view)
         self.DeclareVectorOutputPort("features", 2 * n, self._calc_features)
         self.DeclareVectorOutputPort("found", n, self._calc_found)
         self.DeclareVectorOutputPort("depth", n, self._calc_depth)
 
-    def _calc_X_WC(self, context, output: BasicVector):
+    def _calc_X_WC(self, context, output):
         self._plant.SetPositions(self._plant_context, self._q.Eval(context))
-        output.SetFromVector(camera_pose(self._plant, self._plant_context, self._frame_C).ravel())
+        output.set_value(self._plant.CalcRelativeTransform(
+            self._plant_context, self._plant.world_frame(), self._frame_C))
 
     def _calc_view(self, context, output):
-        X_WC = self._pose.Eval(context).reshape(4, 4)
+        X_WC = self._pose.Eval(context).GetAsMatrix4()
         output.set_value(self._truth.view(self._X_TW @ X_WC))
 
     def _calc_features(self, context, output: BasicVector):

@@ -18,12 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import MultibodyPlant
 
 from ..ideal_loop import planned_camera_poses
 from ..planning import plan_task
-from .arm import add_arm, camera_frame
-from .kinematics import camera_jacobian, joint_path, solve_ik
+from .arm import ArmKinematics
 
 #: Bodies whose frame origins form the arm skeleton, base to camera.
 SKELETON = ("base_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
@@ -117,29 +115,6 @@ class Requirements:
     base_clearance_m: float = 0.15
 
 
-class ArmModel:
-    """A UR5e welded at the identity (base frame B = world of this plant) for the search."""
-
-    def __init__(self):
-        self.plant = MultibodyPlant(time_step=0.0)
-        self.arm = add_arm(self.plant)
-        self.plant.Finalize()
-        self.context = self.plant.CreateDefaultContext()
-        self.frame_C = camera_frame(self.plant, self.arm)
-        self.bodies = [self.plant.GetBodyByName(name, self.arm) for name in SKELETON]
-
-    def skeleton(self, q) -> np.ndarray:
-        """Joint-origin points (len(SKELETON), 3) in the base frame at q."""
-        self.plant.SetPositions(self.context, q)
-        return np.array([self.plant.EvalBodyPoseInWorld(self.context, b).translation()
-                         for b in self.bodies])
-
-    def sigma_min(self, q) -> float:
-        self.plant.SetPositions(self.context, q)
-        return float(np.linalg.svd(camera_jacobian(self.plant, self.context, self.frame_C),
-                                   compute_uv=False).min())
-
-
 def seed_configurations(azimuth_rad: float) -> np.ndarray:
     """IK seeds (16, 6) around the usual UR postures for a goal at base azimuth azimuth_rad:
     shoulder toward or away from it, lift and elbow signs, wrist flip."""
@@ -149,35 +124,34 @@ def seed_configurations(azimuth_rad: float) -> np.ndarray:
     return np.array(list(grid))
 
 
-def check_reachability(model: ArmModel, X_BC_path, p_BM, *, ik, max_joint_step_rad,
+def check_reachability(model: ArmKinematics, X_BC_path, p_BM, *, ik, max_joint_step_rad,
                        required: Requirements = Requirements()) -> Reachability:
     """Grade the camera path X_BC_path (N, 4, 4, base frame) for the best IK branch.
 
     The first pose is solved from every seed_configurations() seed; each distinct
     solution is followed along the path with joint_path (limit margin 0, the margins are
     measured instead) and graded; the best grade is returned. p_BM: marks (n, 3) in B.
-    ik: dict of solve_ik options (tol_m, tol_rad, max_iters).
+    ik: dict of solve_ik options (tol_m, tol_rad, max_iters). model: the arm with its
+    base at the identity (base frame B = world of its plant).
     """
-    plant, ctx, frame_C = model.plant, model.context, model.frame_C
-    lo, hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    lo, hi = model.limits
     p0 = X_BC_path[0][:3, 3]
     starts = []
     for seed in seed_configurations(float(np.arctan2(p0[1], p0[0]))):
-        q, ok, _ = solve_ik(plant, ctx, frame_C, X_BC_path[0], seed, **ik)
+        q, ok, _ = model.ik(X_BC_path[0], seed, **ik)
         if ok and not any(np.abs(q - s).max() < 1e-3 for s in starts):
             starts.append(q)
     best = Reachability("unreachable", "initial pose not reached from any seed", np.empty((0, 6)))
     for q_start in starts:
-        q_path, status, message = joint_path(plant, ctx, frame_C, X_BC_path, q_start,
-                                             limit_margin_rad=0.0,
+        q_path, status, message = model.path(X_BC_path, q_start, limit_margin_rad=0.0,
                                              max_joint_step_rad=max_joint_step_rad, **ik)
         if status != "ok":
             if best.status != "ok" and not np.isfinite(best.score):
                 best = Reachability(status, message, q_path)
             continue
         margin = float(np.minimum(q_path - lo, hi - q_path).min())
-        sigma = min(model.sigma_min(q) for q in q_path)
-        pts = [model.skeleton(q) for q in q_path]
+        sigma = min(np.linalg.svd(model.jacobian(q), compute_uv=False).min() for q in q_path)
+        pts = [model.body_origins(q, SKELETON) for q in q_path]
         elbow = min(elbow_height(p) for p in pts)
         cam, sight = np.min([clearances(p, p_BM) for p in pts], axis=0)
         r = required
@@ -203,7 +177,7 @@ def place_base(X_WT, poses_T, p_TM, target_points_T, *, base_x_m, base_y_m, base
     "base_collision"). Returns (X_WBase, Reachability of the best, list of
     (x, y, z, yaw, score, status, rank) per cell).
     """
-    model = ArmModel() if model is None else model
+    model = ArmKinematics() if model is None else model
     X_WT = np.asarray(X_WT, dtype=float)
     X_WC = X_WT @ np.asarray(poses_T, dtype=float)
     p_WM = np.asarray(p_TM, dtype=float) @ X_WT[:3, :3].T + X_WT[:3, 3]

@@ -1,7 +1,7 @@
 """Preview a task before the arm moves: the two camera images and every check a run makes.
 
 ``ivs-drake preview`` (and :func:`preview_task`) renders the initial and the desired images
-with the TRUE camera (rendered mode, :func:`ivs_drake.drake.run.true_camera_image`: what
+with the TRUE camera (rendered mode, :func:`ivs_drake.drake.task_setup.true_camera_image`: what
 the run's camera sees and its feature extractor finds) and runs, without simulating
 anything, the checks :func:`ivs_drake.drake.run.run_drake` makes before its loop starts:
 
@@ -20,7 +20,7 @@ constraints         the plan's smallest margin per constraint (border, occlusion
                     facing); a constraint the potentials do not enforce is reported from
                     the predicted path (WARN when the path breaks it: the run will fail)
 joint path          the arm's joint-path check of the planned camera path (phase b,
-                    ``_joint_path_problem``: the run's own test)
+                    ``joint_path_verdict``: the run's own test)
 ==================  ===================================================================
 
 A verdict is PASS, WARN (the run can start, but look), FAIL (the run would stop before
@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from pydrake.math import RigidTransform
 
 from ..core.camera import border_margin, project
 from ..core.path_constraints import CONSTRAINTS
@@ -47,14 +48,16 @@ from ..core.potentials import occlusion_distances
 from ..planning import PlannedTask, plan_task
 from ..scenario import Scenario
 from ..true_camera import TrueCamera
-from .run import _joint_path_problem, _Kinematics, true_camera_image
+from .arm import ArmKinematics
+from .joint_path_check import ik_options, joint_path_verdict
+from .task_setup import true_camera_image
 
 PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
 #: A reprojection error of the reconstruction above this (pixels RMS) is a warning: the
 #: images do not fit one rigid motion of the model's points well (wrong intrinsics or
 #: reference plane, a mismatched mark); rendered images give about 0.1 px.
 REPROJECTION_WARN_PX = 1.0
-#: Verdicts of the joint-path check (run._joint_path_problem) that accept a path with a
+#: Verdicts of the joint-path check (joint_path_check.joint_path_verdict) that accept a path with a
 #: warning: "ok" (followed at the d* estimate, not at every d* scale), "weak" (followed
 #: only at other scales; the planner keeps it when it finds nothing better).
 _ACCEPTING = ("ok", "weak")
@@ -139,13 +142,13 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
     potentials = scenario.planner.potentials if potentials is None else potentials
     planner = scenario.planner.method if planner is None else planner
     checks = []
-    kin = _Kinematics(scenario)
+    kin = ArmKinematics(RigidTransform(scenario.robot.X_WBase.X()))
     X_WT = scenario.robot.X_WT.X()
     X_WC = {"initial": X_WT @ scenario.X_TC_initial(), "desired": X_WT @ scenario.X_TD()}
     q = {}
     seed = scenario.robot.q_seed_rad
     for which in ("initial", "desired"):
-        q_which, ok, error = kin.ik(X_WC[which], seed)
+        q_which, ok, error = kin.ik(X_WC[which], seed, **ik_options(scenario.robot))
         figure = (f"IK error {1e3 * error.position_m:.2f} mm, "
                   f"{np.degrees(error.rotation_rad):.2f} deg, {error.iterations} iterations")
         data = {"position_error_m": error.position_m, "rotation_error_rad": error.rotation_rad}
@@ -180,7 +183,8 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
         def accept(Y):
             if "initial" not in q:
                 return None
-            verdict = _joint_path_problem(scenario, kin, Y, X_WC["initial"], q["initial"])
+            verdict = joint_path_verdict(kin, scenario.robot, scenario.d_star_estimate_m, Y,
+                                         X_WC["initial"], q["initial"])
             accepted.append((len(Y), verdict))
             return verdict
 

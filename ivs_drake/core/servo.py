@@ -1,0 +1,98 @@
+"""One servo step: the camera twist of a frame for any of the control laws (sec. 5).
+
+The ideal loop (ivs_drake.ideal_loop) and the Drake controller system
+(ivs_drake.drake.ibvs_controller.IbvsController) both call :meth:`ServoLaw.twist`, so
+the laws are dispatched in one place:
+
+- ``planned``: the tracking law of sec. 5 on the reference s*(t), ds*/dt, rho*(t) with the
+  estimate of d* (:func:`~ivs_drake.core.control.tracking_law`);
+- ``ibvs-current`` | ``ibvs-desired`` | ``ibvs-mean``: classic IBVS to the goal image s*
+  with L at the current, the desired or the mean features and their TRUE depths (the
+  baselines' most favourable case, :func:`~ivs_drake.core.control.ibvs_law`);
+- ``pbvs``: position-based servoing on the pose reconstructed from s* and s at every frame
+  (sec. 3.1, :func:`~ivs_drake.core.control.pbvs_from_images`).
+
+Safe stop: a frame with a mark missing gives the zero twist (never servo on a guess).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .control import ibvs_law, pbvs_from_images, tracking_law
+
+#: The laws :class:`ServoLaw` dispatches (ivs_drake.choices.CONTROLLERS).
+LAWS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs")
+
+
+@dataclass(frozen=True)
+class Reference:
+    """What the law tracks at a frame: s*(t) and ds*/dt (n, 2: pixels, pixels/s) and
+    rho*(t) (n,: Z / d*). Without a planned trajectory: the goal image, zero velocity and
+    ones."""
+
+    s_star: np.ndarray
+    s_star_dot: np.ndarray
+    rho_star: np.ndarray
+
+    @staticmethod
+    def hold(s_goal) -> Reference:
+        """The constant reference of the classic laws: s* = s_goal, at rest."""
+        s_goal = np.asarray(s_goal, dtype=float)
+        return Reference(s_goal, np.zeros_like(s_goal), np.ones(len(s_goal)))
+
+
+@dataclass(frozen=True)
+class ServoLaw:
+    """A control law with its parameters, fixed for a run.
+
+    Attributes:
+        law: one of :data:`LAWS`.
+        K: (3, 3) the model intrinsics (pixels) the method uses.
+        lambda_per_s: the gain lambda (1/s) of every law.
+        d_star_est_m: the estimate of d* (metres): planned and pbvs.
+        s_goal: (n, 2) the desired image s*, taught by showing (pixels).
+        Z_goal: (n,) its true depths (metres): classic IBVS only.
+        reference_indices: the marks on the reference plane Pi (pbvs's reconstruction).
+    """
+
+    law: str
+    K: np.ndarray
+    lambda_per_s: float
+    d_star_est_m: float
+    s_goal: np.ndarray
+    Z_goal: np.ndarray
+    reference_indices: tuple[int, ...] = ()
+
+    def __post_init__(self):
+        if self.law not in LAWS:
+            raise ValueError(f"law must be one of {LAWS}, got {self.law!r}")
+
+    def twist(self, s, found, reference: Reference, Z=None) -> tuple[np.ndarray, str]:
+        """(T_c (6,) = [v; w] in C, m/s and rad/s; failure) of one frame.
+
+        Args:
+            s: (n, 2) the features of the frame (pixels; NaN where not found); found (n,).
+            reference: the law's reference at the frame's time (:class:`Reference`).
+            Z: (n,) the true depths of the frame (metres): classic IBVS only.
+
+        failure is "" or why no twist could be computed (pbvs: the reconstruction
+        failed); T_c is then zero, as on a frame with a mark missing.
+        """
+        if not np.all(found):
+            return np.zeros(6), ""  # safe stop
+        if self.law == "planned":
+            T_c = tracking_law(s, reference.s_star, reference.s_star_dot, reference.rho_star,
+                               self.d_star_est_m, self.K, self.lambda_per_s)
+        elif self.law == "pbvs":
+            try:
+                T_c, _ = pbvs_from_images(s, self.s_goal, self.K, self.reference_indices,
+                                          self.d_star_est_m, self.lambda_per_s)
+            except ValueError as error:
+                return np.zeros(6), f"reconstruction: {error}"
+        else:
+            T_c = ibvs_law(s, self.s_goal, Z, self.Z_goal, self.K, self.lambda_per_s,
+                           self.law.removeprefix("ibvs-"))
+        return np.asarray(T_c, dtype=float), ""

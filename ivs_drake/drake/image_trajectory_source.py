@@ -1,0 +1,65 @@
+"""ImageTrajectorySource: the planned image trajectories s*(t), ds*/dt, rho*(t) (sec. 3-4).
+
+The plan is made before the diagram is built (:mod:`ivs_drake.drake.task_setup`: the
+reconstruction, the planned path and the timing law from the taught and the first image);
+this system outputs its spline at the context's time. With a classic law (no trajectory)
+it outputs the goal image s* with zero velocity and rho* = 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..core.servo import Reference
+from ..core.timing import ImageTrajectory
+
+
+class ImageTrajectorySource(LeafSystem):
+    """The reference the tracking law follows (no inputs; a time-varying source).
+
+    .. code-block:: text
+
+        ┌───────────────────────┐
+        │                       │──> s_star     (2n pixels u0, v0, u1, ...: s*(t))
+        │ ImageTrajectorySource │──> s_star_dot (2n pixels/s: ds*/dt)
+        │                       │──> rho_star   (n: Z_j / d* along the plan, ones without)
+        └───────────────────────┘
+
+    Args:
+        s_goal: (n, 2) the desired image s* taught by showing (pixels): the output of a
+            run with no trajectory, and the shape every trajectory must have.
+        trajectory: the timed plan (:class:`ivs_drake.core.timing.ImageTrajectory`), or
+            None to hold s_goal (the classic laws).
+    """
+
+    def __init__(self, s_goal, trajectory: ImageTrajectory | None = None):
+        super().__init__()
+        s_goal = np.asarray(s_goal, dtype=float)
+        n = len(s_goal)
+        if s_goal.shape != (n, 2) or not np.isfinite(s_goal).all():
+            raise ValueError(f"s_goal must be a finite (n, 2) array, got shape {s_goal.shape}")
+        if trajectory is not None and trajectory.s_star(0.0).shape != s_goal.shape:
+            raise ValueError(f"the trajectory has {trajectory.s_star(0.0).shape[0]} marks, "
+                             f"s_goal {n}")
+        self._hold, self._trajectory = Reference.hold(s_goal), trajectory
+        self.DeclareVectorOutputPort("s_star", 2 * n, self._calc_s_star)
+        self.DeclareVectorOutputPort("s_star_dot", 2 * n, self._calc_s_star_dot)
+        self.DeclareVectorOutputPort("rho_star", n, self._calc_rho_star)
+
+    @property
+    def trajectory(self) -> ImageTrajectory | None:
+        return self._trajectory
+
+    def reference(self, t_s: float) -> Reference:
+        """The reference at time t_s (s)."""
+        return self._trajectory.reference(t_s) if self._trajectory else self._hold
+
+    def _calc_s_star(self, context, output: BasicVector):
+        output.SetFromVector(self.reference(context.get_time()).s_star.ravel())
+
+    def _calc_s_star_dot(self, context, output: BasicVector):
+        output.SetFromVector(self.reference(context.get_time()).s_star_dot.ravel())
+
+    def _calc_rho_star(self, context, output: BasicVector):
+        output.SetFromVector(self.reference(context.get_time()).rho_star)

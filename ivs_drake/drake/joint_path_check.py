@@ -1,0 +1,77 @@
+"""Phase b of the method (docs/method.md sec. 9): can the arm follow the planned camera path?
+
+The plan lives in the image and in Y = [t; theta*u] with t = p_DC / d*, so the camera path
+in the world needs d*, which the method knows only roughly (the scenario's
+d_star_estimate_m). The path is placed at several d* scales (robot.d_star_uncertainty)
+and mapped to joints (:func:`ivs_drake.drake.kinematics.joint_path`) before anything moves.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.pose import invert_pose
+from ..ideal_loop import planned_camera_poses
+from .arm import ArmKinematics
+
+
+def ik_options(robot) -> dict:
+    """The IK tolerances of a scenario's RobotConfig, as solve_ik's keyword arguments."""
+    return {"tol_m": robot.ik_tol_m, "tol_rad": robot.ik_tol_rad,
+            "max_iters": robot.ik_max_iters}
+
+
+def path_options(robot) -> dict:
+    """joint_path's keyword arguments from a RobotConfig: IK tolerances, the joint-limit
+    margin, the largest joint step between poses, the follow tolerance."""
+    return {**ik_options(robot), "limit_margin_rad": robot.joint_limit_margin_rad,
+            "max_joint_step_rad": robot.max_joint_step_rad,
+            "follow_tol_m": robot.follow_tol_m, "follow_tol_rad": robot.follow_tol_rad}
+
+
+def planned_world_poses(Y, X_WC_initial, d_star_m: float) -> np.ndarray:
+    """X_WC_k (N, 4, 4) of the planned configurations Y (N, 6) placed with the distance
+    d_star_m: X_WD = X_WC_i X_DC_i^-1 with p_DC_i = d* t_i (phase b, docs/method.md sec. 9)."""
+    X_DC = planned_camera_poses(np.eye(4), Y, d_star_m)
+    X_WD = np.asarray(X_WC_initial) @ invert_pose(X_DC[0])
+    return np.einsum("ij,kjl->kil", X_WD, X_DC)
+
+
+def d_star_scales(low: float, high: float) -> list[float]:
+    """The d* factors the joint-path check tries: 1 first, then low, high and their
+    geometric means with 1 (a geometric grid over [low, high])."""
+    return list(dict.fromkeys([1.0, low, high, float(np.sqrt(low)), float(np.sqrt(high))]))
+
+
+def joint_path_verdict(kin: ArmKinematics, robot, d_star_est_m: float, Y, X_WC_initial,
+                       q_initial):
+    """Phase b under an uncertain d*: the planned path Y (N, 6) placed at every d* scale of
+    robot.d_star_uncertainty (:func:`d_star_scales`) around d_star_est_m and mapped to
+    joints from q_initial (6,), the camera starting at X_WC_initial (4, 4). The
+    image-based tracking follows the path at the TRUE scale, which the method does not know.
+
+    Returns None when the arm can follow it at every scale; ("ok", warning) when it can at
+    the estimate but not at every scale; ("weak", warning) when it can at some scales but
+    not at the estimate (the planner then looks for a better path first); (status, why) of
+    the estimate's own check when it can at none. This is the ``accept`` test of
+    :func:`ivs_drake.planning.plan_task` in a Drake run.
+    """
+    options = path_options(robot)
+    results = {}
+    for factor in d_star_scales(*robot.d_star_uncertainty):
+        X_WC = planned_world_poses(Y, X_WC_initial, factor * d_star_est_m)
+        _, status, message = kin.path(X_WC, q_initial, **options)
+        results[factor] = (status, message)
+    failing = [f for f, (status, _) in results.items() if status != "ok"]
+    if not failing:
+        return None
+    status, message = results[1.0]
+    if len(failing) == len(results):
+        low, high = robot.d_star_uncertainty
+        scales = f"any d* from x{low:g} to x{high:g} the estimate" if len(results) > 1 \
+            else "the d* estimate"
+        return status, f"the arm cannot follow the plan at {scales} (at the estimate: {message})"
+    scales = ", ".join(f"x{f:.3g}" for f in sorted(failing))
+    why = (f"the arm could not follow the plan were d* {scales} the estimate "
+           f"({results[failing[0]][1]})")
+    return ("ok" if status == "ok" else "weak"), why
