@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .planning import PlannedTask
+from .supervisor import rms_error_px
 
 
 @dataclass
@@ -91,9 +92,7 @@ class RunResult:
         image or any mark found. metrics.json's ``run.final_error_px`` is this value."""
         if not len(self.log["s"]) or self.s_goal is None:
             return np.nan
-        error = np.linalg.norm(np.asarray(self.log["s"][-1], dtype=float) - self.s_goal, axis=1)
-        error = error[np.isfinite(error)]
-        return float(np.sqrt(np.mean(error**2))) if error.size else np.nan
+        return rms_error_px(self.log["s"][-1], self.s_goal)
 
     @property
     def tracked_trajectory(self) -> bool:

@@ -188,8 +188,12 @@ def _smallness_of(view):
 
 
 def rms_error_px(s, s_star) -> float:
-    """RMS over the marks of |s_j - s*_j| (pixels)."""
-    return float(np.sqrt(np.mean(np.sum((np.asarray(s) - s_star) ** 2, axis=-1))))
+    """RMS over the marks of |s_j - s*_j| (pixels), s and s* (n, 2); marks not found (NaN
+    in s) are left out; NaN when none is found. The supervisor's convergence test (every
+    mark found) and RunResult.final_error_px (the last frame) are this one definition."""
+    error = np.linalg.norm(np.asarray(s, dtype=float) - s_star, axis=-1)
+    error = error[np.isfinite(error)]
+    return float(np.sqrt(np.mean(error**2))) if error.size else np.nan
 
 
 def _ids(mask) -> list[int]:

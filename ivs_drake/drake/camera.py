@@ -160,23 +160,14 @@ def render_images(sensor: RgbdSensor, root_context) -> tuple[np.ndarray, np.ndar
     return rgba, label
 
 
-def render_scene(
-    scenario: Scenario,
-    X_WT,
-    *,
-    q=None,
-    X_WBase=None,
-    X_WC=None,
-    intrinsics: Intrinsics | None = None,
-    mark_label_base: int = 100,
-    extra_geometry=None,
-    **camera_kwargs,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Render the target once, in a diagram of its own: colour (H, W, 4) and label (H, W).
+class SceneCamera:
+    """The target (and the arm) with one camera, in a diagram of its own, rendered on demand.
 
-    Teaching by showing: s* is taken from the image rendered at the desired pose. Give
-    either ``q`` (the arm, its base at ``X_WBase``, at joint positions q (6,); the camera is
-    camera_link; the arm's links render too) or ``X_WC`` (a free camera fixed at X_WC, no arm).
+    Teaching by showing: s* is taken from the image rendered at the desired pose, and the
+    first image before planning; one scene serves both (one renderer). With
+    ``X_WBase`` the arm is in the scene (its base there) and the camera is camera_link
+    (``X_PC``: the camera's pose in it, e.g. a mount error; the arm's links render too); with
+    ``X_WC`` instead, a free camera fixed at X_WC, no arm.
 
     Args:
         scenario: the target and camera intrinsics.
@@ -184,31 +175,58 @@ def render_scene(
         extra_geometry: optional callable(plant) registering more geometry before Finalize
             (e.g. an occluder for tests).
         intrinsics: the camera's intrinsics (default: the scenario's camera section).
-        camera_kwargs: passed to :func:`add_camera` (near_m, far_m, lights...).
+        camera_kwargs: passed to :func:`add_camera` (X_PC, near_m, far_m, lights...).
     """
+
+    def __init__(self, scenario: Scenario, X_WT, *, X_WBase=None, X_WC=None,
+                 intrinsics: Intrinsics | None = None, mark_label_base: int = 100,
+                 extra_geometry=None, **camera_kwargs):
+        if (X_WBase is None) == (X_WC is None):
+            raise ValueError("give exactly one of X_WBase (the arm's base) or X_WC (a free "
+                             "camera)")
+        builder = DiagramBuilder()
+        self._plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+        self._arm = add_arm(self._plant, X_WBase) if X_WBase is not None else None
+        add_target(self._plant, scenario, X_WT, mark_label_base)
+        if extra_geometry is not None:
+            extra_geometry(self._plant)
+        self._plant.Finalize()
+        intrinsics = scenario.camera.intrinsics() if intrinsics is None else intrinsics
+        if self._arm is not None:
+            self._sensor = add_camera(builder, scene_graph, self._plant,
+                                      camera_frame(self._plant, self._arm), intrinsics,
+                                      **camera_kwargs)
+        else:
+            self._sensor = add_camera(builder, scene_graph, None, scene_graph.world_frame_id(),
+                                      intrinsics, X_PC=X_WC, **camera_kwargs)
+        self._diagram = builder.Build()
+        self._context = self._diagram.CreateDefaultContext()
+
+    def render(self, q=None) -> tuple[np.ndarray, np.ndarray]:
+        """Colour (H, W, 4) and label (H, W) images, the arm at the joints q (6,) (None
+        for a free camera)."""
+        if (q is None) != (self._arm is None):
+            raise ValueError("q (the arm's joints) is needed exactly when the arm is in the "
+                             "scene")
+        if q is not None:
+            n = self._plant.num_positions(self._arm)
+            q = np.asarray(q, dtype=float)
+            if q.shape != (n,) or not np.all(np.isfinite(q)):
+                raise ValueError(f"q must be finite with shape ({n},), got {q.shape}")
+            self._plant.SetPositions(self._plant.GetMyMutableContextFromRoot(self._context),
+                                     self._arm, q)
+        return render_images(self._sensor, self._context)
+
+
+def render_scene(scenario: Scenario, X_WT, *, q=None, X_WBase=None, X_WC=None,
+                 **options) -> tuple[np.ndarray, np.ndarray]:
+    """Render the target once (a :class:`SceneCamera` of its own): colour (H, W, 4) and
+    label (H, W). Give either ``q`` (the arm, its base at ``X_WBase`` (identity if None),
+    at joint positions q (6,)) or ``X_WC`` (a free camera fixed at X_WC, no arm); the
+    other options are SceneCamera's."""
     if (q is None) == (X_WC is None):
         raise ValueError("give exactly one of q (arm configuration) or X_WC (free camera)")
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    arm = add_arm(plant, X_WBase) if q is not None else None
-    add_target(plant, scenario, X_WT, mark_label_base)
-    if extra_geometry is not None:
-        extra_geometry(plant)
-    plant.Finalize()
-    intrinsics = scenario.camera.intrinsics() if intrinsics is None else intrinsics
-    if arm is not None:
-        sensor = add_camera(builder, scene_graph, plant, camera_frame(plant, arm), intrinsics,
-                            **camera_kwargs)
-    else:
-        sensor = add_camera(builder, scene_graph, None, scene_graph.world_frame_id(),
-                            intrinsics, X_PC=X_WC, **camera_kwargs)
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    if arm is not None:
-        q = np.asarray(q, dtype=float)
-        if q.shape != (plant.num_positions(arm),) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q must be finite with shape ({plant.num_positions(arm)},), "
-                             f"got {q.shape}")
-        plant.SetPositions(plant.GetMyContextFromRoot(context), arm, q)
-    return render_images(sensor, context)
-
+    if q is not None:
+        X_WBase = RigidTransform() if X_WBase is None else X_WBase
+        return SceneCamera(scenario, X_WT, X_WBase=X_WBase, **options).render(q)
+    return SceneCamera(scenario, X_WT, X_WC=X_WC, **options).render()

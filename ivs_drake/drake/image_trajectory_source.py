@@ -9,6 +9,7 @@ it outputs the goal image s* with zero velocity and rho* = 1.
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.servo import Reference
@@ -24,6 +25,7 @@ class ImageTrajectorySource(LeafSystem):
         │                       │──> s_star     (2n pixels u0, v0, u1, ...: s*(t))
         │ ImageTrajectorySource │──> s_star_dot (2n pixels/s: ds*/dt)
         │                       │──> rho_star   (n: Z_j / d* along the plan, ones without)
+        │                       │──> reference  (abstract core.servo.Reference: all three)
         └───────────────────────┘
 
     Args:
@@ -43,6 +45,11 @@ class ImageTrajectorySource(LeafSystem):
             raise ValueError(f"the trajectory has {trajectory.s_star(0.0).shape[0]} marks, "
                              f"s_goal {n}")
         self._hold, self._trajectory = Reference.hold(s_goal), trajectory
+        # The three vectors are evaluated together, once per time (Drake's output cache).
+        self._reference = self.DeclareAbstractOutputPort(
+            "reference", lambda: AbstractValue.Make(self._hold),
+            lambda context, out: out.set_value(self.reference(context.get_time())),
+            prerequisites_of_calc={self.time_ticket()})
         self.DeclareVectorOutputPort("s_star", 2 * n, self._calc_s_star)
         self.DeclareVectorOutputPort("s_star_dot", 2 * n, self._calc_s_star_dot)
         self.DeclareVectorOutputPort("rho_star", n, self._calc_rho_star)
@@ -56,10 +63,10 @@ class ImageTrajectorySource(LeafSystem):
         return self._trajectory.reference(t_s) if self._trajectory else self._hold
 
     def _calc_s_star(self, context, output: BasicVector):
-        output.SetFromVector(self.reference(context.get_time()).s_star.ravel())
+        output.SetFromVector(self._reference.Eval(context).s_star.ravel())
 
     def _calc_s_star_dot(self, context, output: BasicVector):
-        output.SetFromVector(self.reference(context.get_time()).s_star_dot.ravel())
+        output.SetFromVector(self._reference.Eval(context).s_star_dot.ravel())
 
     def _calc_rho_star(self, context, output: BasicVector):
-        output.SetFromVector(self.reference(context.get_time()).rho_star)
+        output.SetFromVector(self._reference.Eval(context).rho_star)

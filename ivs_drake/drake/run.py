@@ -19,7 +19,7 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
 from ..choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, check_option
-from ..core.pose import invert_pose
+from ..core.pose import invert_pose, make_pose
 from ..results import RunRecorder, RunResult
 from ..scenario import Scenario
 from ..task import servo_law, supervisor
@@ -214,8 +214,7 @@ def _replay(meshcat, scenario, system: ServoDiagram, log) -> None:
     meshcat.SetLine("paths/executed", p_WC.copy(), 3.0, FOLLOWED_RGBA)
     if system.visualizer is not None:
         system.visualizer.StopRecording()
-        X_WC = [X_WT @ np.vstack([np.column_stack([R, p]), [0, 0, 0, 1]])
-                for R, p in zip(log.R_TC, log.p_TC)]
+        X_WC = [X_WT @ make_pose(R, p) for R, p in zip(log.R_TC, log.p_TC)]
         animate_camera(meshcat, **frustum_camera(scenario), X_WC_frames=X_WC,
                        times_s=log.t_s, points_W=scene_points(scenario, X_WT, p_WC.T))
         system.visualizer.PublishRecording()

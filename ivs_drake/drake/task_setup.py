@@ -22,7 +22,7 @@ from ..scenario import Scenario
 from ..supervisor import lost_status
 from ..true_camera import BORDER_TOUCH_PX, TrueCamera
 from .arm import ArmKinematics
-from .camera import render_scene
+from .camera import SceneCamera, render_scene
 from .joint_path_check import ik_options, joint_path_verdict
 
 #: The pixel noise of the taught image s* is drawn from default_rng([noise_seed, this]):
@@ -78,9 +78,10 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
     truth = TrueCamera(scenario, taught_noise)
     desired = truth.view(scenario.X_TD())
     s_star, found, images = desired.uv, desired.found, {}
+    scene = true_scene_camera(scenario, X_WT) if mode == "rendered" else None
     if mode == "rendered" and np.all(desired.depth > 0):  # teaching by showing: the image
         images["desired"], s_star, found = true_camera_image(  # rendered at the desired pose
-            scenario, X_WT, desired.uv, q=q_desired, noise_rng=taught_noise)
+            scenario, X_WT, desired.uv, q=q_desired, noise_rng=taught_noise, scene=scene)
     if not found.all():  # the loop's definitions (supervisor.lost_status)
         status, message = lost_status(
             found, desired.margin_px < 0, desired.hidden, view=desired,
@@ -88,10 +89,11 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
             image_size_px=truth.size, part_names=tuple(scenario.part_names()))
         return status, f"the desired image: {message}"
 
-    s_initial, found_initial = first_image(scenario, X_WT, q_initial, kin.camera_pose(q_initial),
-                                           mode)
+    s_initial, found_initial = first_image(scenario, X_WT, q_initial,
+                                           kin.camera_pose(q_initial), scene)
     setup = RunSetup(q_initial, q_desired, X_WC_initial, X_WC_desired, s_star, desired.depth,
                      s_initial, found_initial, images=images)
+    del scene  # its renderer, before the loop's
     if controller == "planned" and found_initial.all():
         setup.task = plan_task(
             scenario, s_star, s_initial, potentials, method=planner,
@@ -100,17 +102,19 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
     return setup
 
 
-def first_image(scenario: Scenario, X_WT, q_initial, X_WC_initial, mode: str):
+def first_image(scenario: Scenario, X_WT, q_initial, X_WC_initial,
+                scene: SceneCamera | None):
     """(s (n, 2), found (n,)): the features of the video's frame 0, the arm at the joints
-    q_initial (6,) that put the camera at X_WC_initial (4, 4, in W): the rendered image's
-    blobs matched to the true projections (rendered), or the projections (ideal); with
+    q_initial (6,) that put the camera at X_WC_initial (4, 4, in W): the blobs of the image
+    rendered in ``scene`` matched to the true projections (rendered mode), or, with no
+    scene, the projections (ideal mode); with
     frame 0's pixel noise, default_rng([noise_seed, 0]), as the diagram's
     FeatureExtractor and IdealCamera draw it."""
     noise = np.random.default_rng([scenario.noise_seed, 0])
     view = exact_camera(scenario).view(invert_pose(X_WT) @ X_WC_initial)
-    if mode == "rendered":
+    if scene is not None:
         _, uv, found = true_camera_image(scenario, X_WT, np.nan_to_num(view.uv, nan=-1e6),
-                                         q=q_initial, noise_rng=noise)
+                                         q=q_initial, noise_rng=noise, scene=scene)
         return uv, found
     uv = view.uv
     if scenario.noise_px > 0:
@@ -126,19 +130,27 @@ def exact_camera(scenario: Scenario) -> TrueCamera:
     return truth
 
 
-def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_rng=None):
+def true_scene_camera(scenario: Scenario, X_WT) -> SceneCamera:
+    """The TRUE camera (scenario.truth: intrinsics, mount X_CC') on the arm, with the
+    target at X_WT (4, 4): the scene the set-up renders its images in."""
+    return SceneCamera(scenario, X_WT, X_WBase=RigidTransform(scenario.robot.X_WBase.X()),
+                       intrinsics=scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
+
+
+def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_rng=None,
+                      scene: SceneCamera | None = None):
     """(rgba (H, W, 4), uv (n, 2), found (n,)): the colour image the TRUE camera
-    (scenario.truth: intrinsics, mount X_CC') renders with the arm at the joints q, or, with
-    no arm, with the nominal camera frame at X_WC (4, 4); and the marks found in it, matched
-    to expected_uv (n, 2) as the run's feature extractor matches its first frame (blobs
-    touching the border dropped). With ``noise_rng`` (a numpy Generator) and
-    scenario.noise_px > 0 the centroids get the camera's pixel noise (as the run's
-    FeatureExtractor's: sigma noise_px per coordinate, in the blobs' order, before matching).
-    Raises ValueError for a mark behind the camera."""
+    (scenario.truth: intrinsics, mount X_CC') renders with the arm at the joints q (in
+    ``scene``, :func:`true_scene_camera`, made here if None), or, with no arm, with the
+    nominal camera frame at X_WC (4, 4); and the marks found in it, matched to expected_uv
+    (n, 2) as the run's feature extractor matches its first frame (blobs touching the
+    border dropped). With ``noise_rng`` (a numpy Generator) and scenario.noise_px > 0 the
+    centroids get the camera's pixel noise (as the run's FeatureExtractor's: sigma noise_px
+    per coordinate, in the blobs' order, before matching). Raises ValueError for a mark
+    behind the camera."""
     if q is not None:
-        rgba, _ = render_scene(scenario, X_WT, q=q,
-                               X_WBase=RigidTransform(scenario.robot.X_WBase.X()),
-                               intrinsics=scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
+        scene = true_scene_camera(scenario, X_WT) if scene is None else scene
+        rgba, _ = scene.render(q)
     else:
         rgba, _ = render_scene(scenario, X_WT, X_WC=np.asarray(X_WC) @ scenario.X_CC_true(),
                                intrinsics=scenario.true_intrinsics())
