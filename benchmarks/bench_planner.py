@@ -14,7 +14,7 @@ import time
 
 from ivs_drake.core.planner import plan_path
 from ivs_drake.core.reconstruction import reconstruct
-from ivs_drake.planning import planner_params
+from ivs_drake.planning import constraint_params
 from ivs_drake.scenario import load_scenario
 
 
@@ -32,8 +32,8 @@ def main() -> None:
                         plane_idx=scenario.reference_indices())
     print(f"reconstruction (with refinement): {1e3 * (time.perf_counter() - start):.1f} ms")
     for potentials in ("none", "visibility", "both"):
-        params = planner_params(scenario, potentials)
-        best = min((plan_path(recon, K, params) for _ in range(args.repeat)),
+        task = constraint_params(scenario, potentials, scenario.guarded_pair_indices())
+        best = min((plan_path(recon, K, scenario.planner, task) for _ in range(args.repeat)),
                    key=lambda plan: plan.time_s)
         print(f"plan {potentials:<10} {best.status:<10} {best.iterations:4d} steps "
               f"{1e3 * best.time_s:7.1f} ms  {1e6 * best.time_s / best.iterations:6.0f} us/step  "

@@ -10,8 +10,10 @@ keys (fields without a default) and wrong types raise :class:`FieldError`, a
 
     paper.yaml: planner.gamma: must be > 0, got -1.0
 
-A dataclass's ``__post_init__`` may raise ``FieldError`` with a path relative to itself;
-the loader prefixes the path of the field being built. ``to_data`` is the inverse:
+A dataclass's ``__post_init__`` may raise ``FieldError`` with a path relative to itself,
+or a plain ``ValueError`` "name: problem" naming one of its fields (so that a dataclass of
+the numerical core, which knows nothing of this loader, is reported at its field); the
+loader prefixes the path of the field being built. ``to_data`` is the inverse:
 dataclasses to dicts, tuples to lists, so ``yaml.safe_dump`` can write it back.
 
 The YAML reader also takes ``1e4`` as a float (YAML 1.2 style; PyYAML's YAML 1.1 resolver
@@ -271,7 +273,10 @@ def _build(cls, data, path: tuple):
         return cls(**kwargs)
     except FieldError as error:
         raise FieldError(path + error.path, error.message) from None
-    except ValueError as error:
+    except ValueError as error:  # "name: problem" (the core's parameter types) names a field
+        name, _, problem = str(error).partition(": ")
+        if name in fields and problem:
+            raise FieldError((*path, name), problem) from None
         raise FieldError(path, str(error)) from None
 
 

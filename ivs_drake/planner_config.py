@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 from ._typed_yaml import FieldError
+from .choices import GlobalMethod
 from .core.global_planner import GlobalParams
 
 
@@ -71,7 +71,7 @@ class GlobalStageConfig(GlobalParams):
     refused (e.g. by the arm's joint-path check). seed: of the first search.
     """
 
-    method: Literal["rrt-connect"] = "rrt-connect"
+    method: GlobalMethod = "rrt-connect"
     buffer_px: float = 3.0
     buffer_deg: float = 2.0
     restarts: int = 5

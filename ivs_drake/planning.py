@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .choices import PLANNERS, POTENTIALS
+from .choices import PLANNERS, POTENTIALS, check_option
 from .core.global_planner import rrt_connect
 from .core.path_constraints import (
     ACTIVE_BY_POTENTIALS,
@@ -29,7 +29,7 @@ from .core.path_constraints import (
     PathConstraints,
     auto_guarded_pairs,
 )
-from .core.planner import Plan, PlannerParams, failed_plan, plan_path, plan_through
+from .core.planner import Plan, failed_plan, plan_path, plan_through
 from .core.prediction import Y_of
 from .core.reconstruction import Reconstruction, check_reconstruction, reconstruct
 from .core.timing import ImageTrajectory, timing_law
@@ -50,36 +50,13 @@ class PlannedTask:
     trajectory: ImageTrajectory | None
 
 
-def planner_params(scenario: Scenario, potentials: str | None = None,
-                   guarded_pairs=None) -> PlannerParams:
-    """Stage one's PlannerParams from the scenario; ``potentials`` overrides
-    scenario.planner.potentials: "both" (Fig. 7), "visibility" (Fig. 6) or "none" (Fig. 5,
-    attraction only). guarded_pairs: 0-based pairs (None: the scenario's explicit ones)."""
-    potentials = _potentials(scenario, potentials)
-    cfg, cam = scenario.planner, scenario.camera
-    pairs = scenario.guarded_pair_indices() if guarded_pairs is None else guarded_pairs
-    return PlannerParams(
-        width_px=cam.width_px, height_px=cam.height_px,
-        alpha_px=cfg.alpha_px, xi_px=cfg.xi_px, l_px=cfg.l_px,
-        gamma=cfg.gamma, chi=cfg.chi, eps=cfg.eps,
-        use_visibility=potentials in ("both", "visibility"),
-        use_occlusion=potentials == "both",
-        guarded_pairs=tuple(tuple(int(i) for i in pair) for pair in pairs),
-        part_points=_part_points(scenario),
-        max_steps=cfg.max_steps,
-        stall_window_steps=cfg.stall.window_steps, stall_fraction=cfg.stall.fraction,
-        divergence_factor=cfg.divergence_factor,
-        escape_gain=cfg.escape.gain_factor, escape_steps=cfg.escape.steps,
-        max_escapes=cfg.escape.max_attempts, max_halvings=cfg.max_halvings,
-        relax_tolerance_px=cfg.constraints.relax_tolerance_px,
-        max_step_growth=cfg.max_step_growth,
-    )
-
-
 def constraint_params(scenario: Scenario, potentials: str | None, guarded_pairs,
                       buffer_px: float = 0.0, buffer_deg: float = 0.0) -> ConstraintParams:
-    """The path constraints of the scenario for the given potentials; buffer_px and
-    buffer_deg tighten the pixel and angle thresholds (the global search's margins)."""
+    """The path constraints of the scenario for the given potentials (None: the scenario's)
+    and guarded pairs (0-based (mark, part) indices); buffer_px and buffer_deg tighten the
+    pixel and angle thresholds (the global search's margins). Unbuffered, they are also
+    stage one's task (:func:`ivs_drake.core.planner.plan_path`): the image, the pairs, the
+    parts, and which potentials the active constraints call for."""
     c, cam = scenario.planner.constraints, scenario.camera
     return ConstraintParams(
         width_px=cam.width_px, height_px=cam.height_px,
@@ -115,9 +92,8 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
             (scenario.planner.global_stage.restarts); the first weak path is the fallback;
             a plan that fails keeps the last refusal's status.
     """
-    method = scenario.planner.method if method is None else method
-    if method not in PLANNERS:
-        raise ValueError(f"method must be one of {PLANNERS}, got {method!r}")
+    method = check_option("method", scenario.planner.method if method is None else method,
+                          PLANNERS)
     potentials = _potentials(scenario, potentials)
     K = scenario.camera.intrinsics().K
     try:
@@ -129,13 +105,13 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
                            len(scenario.mark_ids()), 0)
         return PlannedTask(None, plan, None)
     pairs = _guarded_pairs(scenario, recon, K)
-    constraints = PathConstraints(recon, K, constraint_params(scenario, potentials, pairs),
-                                  Y_of(recon))
+    task = constraint_params(scenario, potentials, pairs)
+    constraints = PathConstraints(recon, K, task, Y_of(recon))
     accept = accept or (lambda Y: None)
     plan = weak = None
     if method != "global":
-        plan, weak = _judged(plan_path(recon, K, planner_params(scenario, potentials, pairs)),
-                             constraints, accept, potentials)
+        plan, weak = _judged(plan_path(recon, K, scenario.planner, task), constraints, accept,
+                             potentials)
     if method == "global" or (method == "auto" and not plan.ok):
         plan = _global_stage(scenario, recon, K, potentials, pairs, constraints, accept, plan,
                              weak)
@@ -214,8 +190,8 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
         check = constraints.check_path(result.Y)
         verdict = ("unreachable", check.violation) if check.violation else accept(result.Y)
         if verdict is None or verdict[0] in ("ok", "weak"):
-            plan = plan_through(recon, K, planner_params(scenario, potentials, pairs),
-                                result.Y, f"global stage: a path of {len(result.Y) - 1} steps "
+            plan = plan_through(recon, K, scenario.planner, constraints.p, result.Y,
+                                f"global stage: a path of {len(result.Y) - 1} steps "
                                 f"({restart} restarts)", t0)
             plan = replace(plan, stage="global", global_stage=figures,
                            stage_one=_summary(stage_one), time_s=plan.time_s +
@@ -256,7 +232,6 @@ def _part_points(scenario: Scenario) -> tuple:
 
 
 def _potentials(scenario: Scenario, potentials: str | None) -> str:
-    potentials = scenario.planner.potentials if potentials is None else potentials
-    if potentials not in POTENTIALS:
-        raise ValueError(f"potentials must be one of {POTENTIALS}, got {potentials!r}")
-    return potentials
+    """``potentials``, or the scenario's when None; ValueError when unknown."""
+    return check_option("potentials", scenario.planner.potentials if potentials is None
+                        else potentials, POTENTIALS)

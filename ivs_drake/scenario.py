@@ -30,7 +30,9 @@ import numpy as np
 import yaml
 
 from ._typed_yaml import FieldError, from_data, read_yaml, short, to_data
+from .choices import ArmModel, Controller, Planner, Potentials
 from .core.camera import Intrinsics, border_margin, project
+from .core.planner import PlannerParams
 from .planner_config import GlobalStageConfig, PathConstraintConfig
 from .scenario_types import (  # noqa: F401 (re-exported: the scenario's data types)
     CameraConfig,
@@ -51,72 +53,26 @@ D_STAR_FACTOR = 10.0  # d_star_estimate_m within this factor of the true d*
 
 
 @dataclass(frozen=True)
-class StallTest:
-    """A stall: net displacement of Y below fraction times the path length over the last
-    window_steps steps (fraction * window_steps * eps with a constant step)."""
-
-    window_steps: int = 20
-    fraction: float = 0.2
-
-    def __post_init__(self):
-        _positive(self, "window_steps", "fraction")
-
-
-@dataclass(frozen=True)
-class LocalMinimumEscape:
-    """Escape (paper sec. 2): gamma and chi times gain_factor for `steps` steps, per attempt."""
-
-    gain_factor: float = 10.0
-    steps: int = 20
-    max_attempts: int = 3
-
-    def __post_init__(self):
-        _positive(self, "gain_factor", "steps")
-        if self.max_attempts < 0:
-            raise FieldError("max_attempts", f"must be >= 0, got {self.max_attempts}")
-
-
-@dataclass(frozen=True)
-class PlannerConfig:
-    """Path planning in Y = [t; theta*u] (docs/method.md). eps is the step in Y units.
+class PlannerConfig(PlannerParams):
+    """Path planning in Y = [t; theta*u] (docs/method.md): the potential field's parameters
+    (:class:`ivs_drake.core.planner.PlannerParams`: alpha_px, xi_px, l_px, gamma, chi, eps,
+    max_steps, divergence_factor, stall, escape, max_halvings, max_step_growth) and how the
+    planner is used.
 
     method: "auto" (the paper's potential field, then the global stage when it fails),
     "potential-field" (stage one alone) or "global" (the global stage alone).
     guarded_pairs: [mark_id, part_name] pairs whose occlusion distance is guarded, or
     "auto": every (mark, part) pair whose mark lies behind the part's plane, found from
     the reconstruction (:func:`ivs_drake.core.path_constraints.auto_guarded_pairs`).
-    divergence_factor: the plan fails when |Y| > divergence_factor |Y_i|.
-    max_step_growth: the step eps_k of eq. 1 grows up to this times eps while the force
-    keeps its direction (>= 1; 1: a constant step, as in the paper).
+    potentials: the repulsive potentials (:data:`ivs_drake.choices.POTENTIALS`).
     constraints: the hard constraints of every plan; global_stage: the global search.
     """
 
-    alpha_px: float
-    xi_px: float
-    l_px: float
-    gamma: float
-    chi: float
-    eps: float
-    max_steps: int
-    divergence_factor: float
     guarded_pairs: Literal["auto"] | tuple[tuple[int, str], ...] = "auto"
-    potentials: Literal["both", "visibility", "none"] = "both"
-    method: Literal["auto", "potential-field", "global"] = "auto"
-    stall: StallTest = StallTest()
-    escape: LocalMinimumEscape = LocalMinimumEscape()
-    max_halvings: int = 10
-    max_step_growth: float = 4.0
+    potentials: Potentials = "both"
+    method: Planner = "auto"
     constraints: PathConstraintConfig = PathConstraintConfig()  # noqa: RUF009 (frozen)
     global_stage: GlobalStageConfig = GlobalStageConfig()  # noqa: RUF009 (frozen)
-
-    def __post_init__(self):
-        _positive(self, "alpha_px", "xi_px", "l_px", "gamma", "chi", "eps", "max_steps")
-        if self.max_halvings < 0:
-            raise FieldError("max_halvings", f"must be >= 0, got {self.max_halvings}")
-        if not 1.0 <= self.max_step_growth <= 100.0:
-            raise FieldError("max_step_growth", f"must be in [1, 100], got {self.max_step_growth}")
-        if not self.divergence_factor > 1:
-            raise FieldError("divergence_factor", f"must be > 1, got {self.divergence_factor}")
 
 
 @dataclass(frozen=True)
@@ -138,7 +94,7 @@ class ControlConfig:
     converged_error_px: float
     converged_hold_s: float
     timeout_s: float
-    law: Literal["planned", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs"] = "planned"
+    law: Controller = "planned"
     divergence_factor: float = 3.0
 
     def __post_init__(self):
@@ -191,7 +147,7 @@ class RobotConfig:
     X_WBase: Pose
     X_WT: Pose
     q_seed_rad: tuple[float, float, float, float, float, float]
-    arm_model: Literal["kinematic", "dynamic"] = "kinematic"
+    arm_model: ArmModel = "kinematic"
     plant_time_step_s: float = 0.004
     joint_kp_per_s2: float = 1600.0
     joint_kd_per_s: float = 80.0

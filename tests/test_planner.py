@@ -2,10 +2,12 @@
 behaviours judged by ground-truth ray casting, the straight line of attraction alone,
 and the statuses of purpose-built failures."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from ivs_drake.core.planner import PLAN_STATUSES
+from ivs_drake.core.planner import PLAN_STATUSES, PlannerParams, failed_plan
 from ivs_drake.ideal_loop import hidden_along_plan, planned_camera_poses
 from ivs_drake.planning import plan_task
 from ivs_drake.scenario import with_overrides
@@ -128,6 +130,46 @@ def test_stall_is_reported_as_local_minimum(paper):
 def test_timeout(paper):
     plan = _plan(with_overrides(paper, **{"planner.max_steps": 10}))
     assert plan.status == "timeout" and plan.iterations == 10
+
+
+def test_the_scenarios_planner_section_is_what_the_planner_uses(paper, monkeypatch):
+    # Every tunable parameter of the potential field (core PlannerParams, the nested stall
+    # test and escape included), overridden in the scenario, reaches plan_path as it is; so
+    # does the path constraints' relax_tolerance_px, in plan_path's task.
+    seen = []
+
+    def plan_path(recon, K, params, task):  # records what it is given, plans nothing
+        seen.append((params, task))
+        return failed_plan("timeout", "stopped by the test", len(paper.mark_ids()), 0)
+
+    monkeypatch.setattr("ivs_drake.planning.plan_path", plan_path)
+    names = list(_leaves(PlannerParams))
+    assert "escape.gain_factor" in names and len(names) == 15
+    for name in [*names, "constraints.relax_tolerance_px"]:
+        value = _get(paper.planner, name)
+        changed = with_overrides(paper, **{f"planner.{name}": value + 1 if isinstance(value, int)
+                                           else value * 1.5})
+        plan_task(changed, paper.desired_image(), paper.initial_image(),
+                  method="potential-field")
+        params, task = seen.pop()
+        used = (task.relax_tolerance_px if name == "constraints.relax_tolerance_px"
+                else _get(params, name))
+        assert used == _get(changed.planner, name) != value, name
+
+
+def _leaves(cls, prefix=""):
+    """The dotted names of the fields of dataclass cls, nested dataclasses expanded."""
+    for field in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(field.default):
+            yield from _leaves(type(field.default), f"{prefix}{field.name}.")
+        else:
+            yield prefix + field.name
+
+
+def _get(obj, dotted: str):
+    for name in dotted.split("."):
+        obj = getattr(obj, name)
+    return obj
 
 
 def test_statuses_are_documented(plans):

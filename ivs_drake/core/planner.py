@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import check_intrinsic_matrix
+from .path_constraints import ConstraintParams
 from .potentials import GuardedPairs, border_distances, visibility_kernel
 from .prediction import Y_of, _image_jacobian_Y, _predict, prediction_m_star
 from .reconstruction import Reconstruction
@@ -35,57 +36,85 @@ PLAN_STATUSES = ("converged", "fov_exit", "occluded", "unreachable", "local_mini
                  "diverged", "timeout", "reconstruction_failed")
 
 
+def _require(ok: bool, name: str, requirement: str, value) -> None:
+    """ValueError "NAME: must be REQUIREMENT, got VALUE" unless ok (the scenario's loader
+    reports it at that field, e.g. ``planner.gamma``)."""
+    if not ok:
+        raise ValueError(f"{name}: must be {requirement}, got {value}")
+
+
+@dataclass(frozen=True)
+class StallTest:
+    """A stall (docs/method.md sec. 9.7): the net displacement of Y over the last
+    window_steps steps below fraction times the path length over them (fraction *
+    window_steps * eps with a constant step)."""
+
+    window_steps: int = 20
+    fraction: float = 0.2
+
+    def __post_init__(self):
+        for name in ("window_steps", "fraction"):
+            _require(getattr(self, name) > 0, name, "> 0", getattr(self, name))
+
+
+@dataclass(frozen=True)
+class LocalMinimumEscape:
+    """The paper's local-minimum escape (sec. 2): after a stall, gamma and chi times
+    gain_factor for `steps` steps; tried at most max_attempts times."""
+
+    gain_factor: float = 10.0
+    steps: int = 20
+    max_attempts: int = 3
+
+    def __post_init__(self):
+        for name in ("gain_factor", "steps"):
+            _require(getattr(self, name) > 0, name, "> 0", getattr(self, name))
+        _require(self.max_attempts >= 0, "max_attempts", ">= 0", self.max_attempts)
+
+
 @dataclass(frozen=True)
 class PlannerParams:
-    """Parameters of the planner (all from the scenario; see scenario.PlannerConfig).
+    """The potential field's tunable parameters (the scenario's ``planner`` section,
+    :class:`ivs_drake.scenario.PlannerConfig`, extends them). Checked on construction
+    (ValueError naming the field).
 
     Attributes:
-        width_px, height_px: image size; the image is [0, width] x [0, height].
-        alpha_px: visibility influence margin alpha: V_fs = 0 when every point is at
-            least alpha inside the image (set C of sec. 3.5.1).
-        xi_px, l_px: occlusion distance xi (the paper's d_min) and influence l: V_os = 0
-            when every guarded distance is >= xi + l (set O of sec. 3.5.2).
+        alpha_px: visibility influence margin alpha (pixels): V_fs = 0 when every point is
+            at least alpha inside the image (set C of sec. 3.5.1).
+        xi_px, l_px: occlusion distance xi (the paper's d_min) and influence l (pixels):
+            V_os = 0 when every guarded distance is >= xi + l (set O of sec. 3.5.2).
         gamma, chi: gains of the visibility and occlusion forces (eq. 7).
         eps: step length in Y (d*-scaled metres and radians mixed, eq. 1).
-        use_visibility, use_occlusion: which repulsive potentials are active.
-        guarded_pairs: (mark index, part index) pairs watched for occlusion (0-based).
-        part_points: per part, the 0-based indices of the marks whose hull is its image.
         max_steps: step budget before the status "timeout".
-        stall_window_steps, stall_fraction: a net displacement below stall_fraction
-            times the path length over window steps is a stall (docs/method.md sec. 9.7).
-        divergence_factor: |Y| > factor * |Y_i| is a divergence.
-        escape_gain, escape_steps, max_escapes: the paper's local-minimum escape, the
-            repulsive gains multiplied by escape_gain for escape_steps steps, tried at
-            most max_escapes times.
-        max_halvings: step halvings tried before a barrier is declared impassable.
-        relax_tolerance_px: a threshold relaxed to the start or goal image sits this far
-            below that image's own distance (see the module docstring).
+        divergence_factor: |Y| > divergence_factor |Y_i| is a divergence (> 1).
+        stall: when the path has stalled (:class:`StallTest`).
+        escape: the local-minimum escape tried then (:class:`LocalMinimumEscape`).
+        max_halvings: step halvings tried before a barrier is declared impassable (>= 0).
         max_step_growth: eps_k of eq. 1 may grow up to this times eps where the force
-            keeps its direction (:meth:`_Model.step_length`); 1 keeps eps_k = eps.
+            keeps its direction (:meth:`_Model.step_length`), in [1, 100]; 1 keeps
+            eps_k = eps, as in the paper.
     """
 
-    width_px: float
-    height_px: float
     alpha_px: float
     xi_px: float
     l_px: float
     gamma: float
     chi: float
     eps: float
-    use_visibility: bool
-    use_occlusion: bool
-    guarded_pairs: tuple
-    part_points: tuple
     max_steps: int
-    stall_window_steps: int
-    stall_fraction: float
     divergence_factor: float
-    escape_gain: float
-    escape_steps: int
-    max_escapes: int
-    max_halvings: int
-    relax_tolerance_px: float = 1.0
-    max_step_growth: float = 1.0
+    stall: StallTest = StallTest()
+    escape: LocalMinimumEscape = LocalMinimumEscape()
+    max_halvings: int = 10
+    max_step_growth: float = 4.0
+
+    def __post_init__(self):
+        for name in ("alpha_px", "xi_px", "l_px", "gamma", "chi", "eps", "max_steps"):
+            _require(getattr(self, name) > 0, name, "> 0", getattr(self, name))
+        _require(self.divergence_factor > 1, "divergence_factor", "> 1", self.divergence_factor)
+        _require(self.max_halvings >= 0, "max_halvings", ">= 0", self.max_halvings)
+        _require(1.0 <= self.max_step_growth <= 100.0, "max_step_growth", "in [1, 100]",
+                 self.max_step_growth)
 
 
 @dataclass(frozen=True)
@@ -143,29 +172,36 @@ class Plan:
 
 class _Model:
     """What the planner evaluates at every step, validated once: the image predicted at
-    Y (eqs. 13-16), its Jacobian L M, the barriers' distances and the total force."""
+    Y (eqs. 13-16), its Jacobian L M, the barriers' distances and the total force.
 
-    def __init__(self, recon: Reconstruction, K, p: PlannerParams):
-        self.p, self.K = p, check_intrinsic_matrix(K)
+    p: the tunable parameters; task: the image, the guarded pairs, the parts and the active
+    constraints (:func:`plan_path`)."""
+
+    def __init__(self, recon: Reconstruction, K, p: PlannerParams, task: ConstraintParams):
+        self.p, self.task, self.K = p, task, check_intrinsic_matrix(K)
         self.m_star_h = prediction_m_star(recon, self.K)
         self.n_star, self.kappa, self.rho_star = recon.n_star, recon.kappa, recon.rho_star
-        self.pairs = (GuardedPairs(p.guarded_pairs, p.part_points, len(recon.kappa))
-                      if p.guarded_pairs else None)
+        # each repulsive potential is the soft form of a constraint (eqs. 18, 21-22)
+        self.use_visibility = "border" in task.active
+        self.use_occlusion = "occlusion" in task.active
+        self.width, self.height = task.width_px, task.height_px
+        self.pairs = (GuardedPairs(task.guarded_pairs, task.part_points, len(recon.kappa))
+                      if task.guarded_pairs else None)
         self.alpha, self.xi, self.l = p.alpha_px, p.xi_px, p.l_px
 
     def relax(self, uv_start, uv_goal) -> str:
         """Relax the thresholds to the start and goal images (module docstring); returns
         why one of them cannot be accepted at all ('' when both can)."""
-        p, tol = self.p, self.p.relax_tolerance_px
+        p, tol = self.p, self.task.relax_tolerance_px
         for name, uv in (("initial", uv_start), ("desired", uv_goal)):
-            if p.use_visibility and self.margin(uv) <= 0:
+            if self.use_visibility and self.margin(uv) <= 0:
                 return f"the {name} image is not safe: a mark is on or outside the border"
-            if p.use_occlusion and self.pairs and self.occlusion(uv).min() <= 0:
+            if self.use_occlusion and self.pairs and self.occlusion(uv).min() <= 0:
                 return f"the {name} image is not safe: a guarded mark is inside a part's hull"
-        if p.use_visibility:
-            self.alpha = np.minimum(p.alpha_px, border_distances(uv_goal, p.width_px,
-                                                                 p.height_px))
-        if p.use_occlusion and self.pairs:
+        if self.use_visibility:
+            self.alpha = np.minimum(p.alpha_px, border_distances(uv_goal, self.width,
+                                                                 self.height))
+        if self.use_occlusion and self.pairs:
             d_start, d_goal = self.occlusion(uv_start), self.occlusion(uv_goal)
             self.xi = np.maximum(np.minimum(p.xi_px, np.minimum(d_start, d_goal) - tol),
                                  0.5 * np.minimum(d_start, d_goal))
@@ -179,7 +215,7 @@ class _Model:
     def margin(self, uv) -> float:
         """Smallest distance of any feature to the image border (negative outside)."""
         return float(min(uv[:, 0].min(), uv[:, 1].min(),
-                         self.p.width_px - uv[:, 0].max(), self.p.height_px - uv[:, 1].max()))
+                         self.width - uv[:, 0].max(), self.height - uv[:, 1].max()))
 
     def occlusion(self, uv) -> np.ndarray:
         """Signed distances (P,) of the guarded marks to their parts' hulls (sec. 9.5)."""
@@ -187,32 +223,31 @@ class _Model:
 
     def unsafe(self, uv, margin_px: float, occlusion_px: float) -> str:
         """Why the image uv violates an active barrier ('' when it does not)."""
-        p = self.p
-        margin = self.margin(uv) if p.use_visibility else np.inf
+        margin = self.margin(uv) if self.use_visibility else np.inf
         if margin <= margin_px:
             return (f"mark index {self._nearest_border_mark(uv)} {margin:.1f} px "
                     f"from the border <= {margin_px:.1f} px")
-        if p.use_occlusion and self.pairs:
+        if self.use_occlusion and self.pairs:
             below = self.occlusion(uv) - occlusion_px
             if below.min() <= 0:
                 k = int(np.argmin(below))
-                mark, part = p.guarded_pairs[k]
+                mark, part = self.task.guarded_pairs[k]
                 return (f"mark index {mark} {self.occlusion(uv)[k]:.1f} px from part index "
                         f"{part}'s hull <= {np.broadcast_to(occlusion_px, below.shape)[k]:.1f} px")
         return ""
 
     def _nearest_border_mark(self, uv) -> int:
         """0-based index of the mark nearest the image border."""
-        return int(np.argmin(border_distances(uv, self.p.width_px, self.p.height_px).min(axis=1)))
+        return int(np.argmin(border_distances(uv, self.width, self.height).min(axis=1)))
 
     def force(self, Y, uv, rho, repulsive_gain: float = 1.0) -> np.ndarray:
         """F = F_Y + gamma F_fs + chi F_os (eq. 7), the image terms mapped by (L M)^+."""
         p = self.p
         F = -Y
         grad = np.zeros_like(uv)
-        if p.use_visibility and self.margin(uv) < p.alpha_px:
-            grad += p.gamma * visibility_kernel(uv, p.width_px, p.height_px, self.alpha)[1]
-        if p.use_occlusion and self.pairs:
+        if self.use_visibility and self.margin(uv) < p.alpha_px:
+            grad += p.gamma * visibility_kernel(uv, self.width, self.height, self.alpha)[1]
+        if self.use_occlusion and self.pairs:
             grad += p.chi * self.pairs.potential(uv, self.xi, self.l)[1]
         if np.any(grad):
             LM = _image_jacobian_Y(uv, rho, Y, self.K)
@@ -267,7 +302,7 @@ class _Path:
         return Plan(status, message, np.array(self.Y), np.array(self.s), np.array(self.rho),
                     np.array(self.margin), np.array(self.occ).reshape(len(self.Y), -1),
                     escapes, time.perf_counter() - t0,
-                    guarded_pairs=tuple(self.model.p.guarded_pairs), **fields)
+                    guarded_pairs=tuple(self.model.task.guarded_pairs), **fields)
 
 
 def failed_plan(status: str, message: str, n_marks: int, n_pairs: int) -> Plan:
@@ -276,14 +311,21 @@ def failed_plan(status: str, message: str, n_marks: int, n_pairs: int) -> Plan:
                 np.zeros((0, n_marks)), np.zeros(0), np.zeros((0, n_pairs)), 0, 0.0)
 
 
-def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
+def plan_path(recon: Reconstruction, K, params: PlannerParams,
+              task: ConstraintParams) -> Plan:
     """Plan the camera path from the initial configuration Y_i to Y = 0 (eqs. 1, 7).
 
     Args:
         recon: the scaled Euclidean reconstruction between the desired and initial
             images (gives Y_i and the image prediction of eqs. 13-16).
         K: (3, 3) intrinsics A.
-        params: planner parameters.
+        params: the potential field's parameters (e.g. the scenario's planner section).
+        task: the path constraints of the task (:class:`.path_constraints.ConstraintParams`),
+            of which the planner uses the image size, the guarded pairs and the parts'
+            marks, ``relax_tolerance_px`` (module docstring) and which constraints are
+            active: the visibility potential is used when "border" is, the occlusion
+            potential when "occlusion" is. Its thresholds are not used: the barriers are
+            params' xi_px and the image border.
 
     Returns:
         a Plan; a plan that fails is not an exception, its status says why.
@@ -291,7 +333,7 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
     """
     t0 = time.perf_counter()
     p = params
-    model = _Model(recon, K, p)
+    model = _Model(recon, K, p, task)
     path = _Path(model)
     Y = Y_of(recon)
     uv, rho = model.predict(Y)
@@ -326,13 +368,13 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams) -> Plan:
         escape_left = max(escape_left - 1, 0)
         if escape_left == 0:
             gain = 1.0
-        w = p.stall_window_steps
-        if k + 1 - last_stall_check >= w and _stalled(path.Y, w, p):
-            if escapes >= p.max_escapes:
+        w = p.stall.window_steps
+        if k + 1 - last_stall_check >= w and _stalled(path.Y, p.stall):
+            if escapes >= p.escape.max_attempts:
                 return path.result("local_minimum", f"step {k}: stalled at |Y| = "
                                    f"{np.linalg.norm(Y):.3f} after {escapes} escapes", escapes, t0)
             escapes += 1
-            gain, escape_left, last_stall_check = p.escape_gain, p.escape_steps, k + 1
+            gain, escape_left, last_stall_check = p.escape.gain_factor, p.escape.steps, k + 1
     return path.result("timeout", f"no convergence within {p.max_steps} steps", escapes, t0)
 
 
@@ -349,22 +391,23 @@ def _least_squares(A, b) -> np.ndarray:
     return np.linalg.pinv(A) @ b
 
 
-def _stalled(Ys: list, window: int, p: PlannerParams) -> bool:
-    """Net displacement over the last `window` steps below stall_fraction times the path
-    length over them (stall_fraction * window * eps with a constant step)."""
-    if len(Ys) <= window:
+def _stalled(Ys: list, stall: StallTest) -> bool:
+    """Net displacement over the last stall.window_steps steps below stall.fraction times
+    the path length over them (:class:`StallTest`)."""
+    if len(Ys) <= stall.window_steps:
         return False
-    recent = np.array(Ys[-1 - window:])
+    recent = np.array(Ys[-1 - stall.window_steps:])
     length = np.linalg.norm(np.diff(recent, axis=0), axis=1).sum()
-    return np.linalg.norm(recent[-1] - recent[0]) < p.stall_fraction * length
+    return np.linalg.norm(recent[-1] - recent[0]) < stall.fraction * length
 
 
-def plan_through(recon: Reconstruction, K, params: PlannerParams, Y, message: str,
-                 t0: float) -> Plan:
+def plan_through(recon: Reconstruction, K, params: PlannerParams, task: ConstraintParams, Y,
+                 message: str, t0: float) -> Plan:
     """A converged Plan along the given path Y (N, 6) (e.g. the global stage's): the
     predicted images, depth ratios, margins and occlusion distances at every Y_k.
-    t0: the perf_counter() time the planning started (for time_s)."""
-    path = _Path(_Model(recon, K, params))
+    params, task: as for :func:`plan_path`. t0: the perf_counter() time the planning
+    started (for time_s)."""
+    path = _Path(_Model(recon, K, params, task))
     for Y_k in np.asarray(Y, dtype=float):
         path.append(Y_k, *path.model.predict(Y_k))
     return path.result("converged", message, 0, t0)
