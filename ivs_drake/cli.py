@@ -202,32 +202,44 @@ def _list_scenarios() -> int:
     return EXIT_OK
 
 
-def _run(args) -> int:
+def _drake_scenario(name: str):
+    """The scenario SCENARIO names (built-in or a YAML file), with the robot section the
+    Drake diagram needs; _UsageError naming the file and the field otherwise."""
     from .scenario import load_scenario
 
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = load_scenario(name)
     except ValueError as error:  # names the file and the field
         raise _UsageError(str(error)) from None
+    if scenario.robot is None:
+        raise _UsageError(f"{name}: robot: missing (the Drake diagram needs the arm's "
+                          "placement)")
+    return scenario
+
+
+def _make_folder(out: Path) -> Path:
+    """``out``, created with its parents; _UsageError when it cannot be."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise _UsageError(f"--out {out}: cannot create the folder ({error.strerror})") from None
+    return out
+
+
+def _run(args) -> int:
+    scenario = _drake_scenario(args.scenario)
     controller = args.controller or scenario.control.law
     for flag, value in (("--potentials", args.potentials), ("--planner", args.planner)):
         if controller != "planned" and value:
             raise _UsageError(f"{flag} applies to the planned controller, not {controller}")
     potentials = (args.potentials or scenario.planner.potentials) if controller == "planned" \
         else None
-    if scenario.robot is None:
-        raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
-                          "placement)")
     if not 1 <= args.dpi <= MAX_DPI:
         raise _UsageError(f"--dpi must be in [1, {MAX_DPI}], got {args.dpi}")
     if args.video and args.mode != "rendered":
         raise _UsageError("--video needs --mode rendered (an ideal run renders no image)")
-    out = args.out or Path("out") / "-".join(
-        part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise _UsageError(f"--out {out}: cannot create the folder ({error.strerror})") from None
+    out = _make_folder(args.out or Path("out") / "-".join(
+        part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part))
 
     from .drake.run import run_drake
     from .drake.visualization import save_recording, start_meshcat
@@ -284,20 +296,8 @@ def _run(args) -> int:
 
 
 def _preview(args) -> int:
-    from .scenario import load_scenario
-
-    try:
-        scenario = load_scenario(args.scenario)
-    except ValueError as error:  # names the file and the field
-        raise _UsageError(str(error)) from None
-    if scenario.robot is None:
-        raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
-                          "placement)")
-    out = args.out or Path("out") / f"{folder_name(scenario.name)}-preview"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise _UsageError(f"--out {out}: cannot create the folder ({error.strerror})") from None
+    scenario = _drake_scenario(args.scenario)
+    out = _make_folder(args.out or Path("out") / f"{folder_name(scenario.name)}-preview")
 
     from .drake.preview import preview_task, write_preview
 
@@ -448,10 +448,9 @@ def _campaign(args) -> int:
     from .campaign.runner import check_controllers
     from .campaign.store import CampaignFolder, check_writable, read_rows
     from .campaign.sweeps import sweep_levels
-    from .scenario import load_scenario
 
+    scenario = _drake_scenario(args.scenario)
     try:
-        scenario = load_scenario(args.scenario)
         controllers = check_controllers(
             None if args.controllers is None
             else [name for item in args.controllers for name in item.split(",") if name])
@@ -472,9 +471,6 @@ def _campaign(args) -> int:
         raise _UsageError(f"--max-attempts must be <= {MAX_ATTEMPTS}, got {args.max_attempts}")
     if args.radius_m > MAX_RADIUS_M:
         raise _UsageError(f"--radius-m must be <= {MAX_RADIUS_M:g} m, got {args.radius_m}")
-    if scenario.robot is None:
-        raise _UsageError(f"{args.scenario}: robot: missing (the Drake diagram needs the arm's "
-                          "placement)")
     out = args.out or Path("out") / (f"campaign-{folder_name(scenario.name)}-{args.mode}-"
                                      f"seed{args.seed}")
     runs = args.trials * len(controllers) * (len(levels) if levels else 1)

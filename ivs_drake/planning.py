@@ -123,6 +123,12 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
     return PlannedTask(recon, plan, trajectory)
 
 
+def accepts(verdict) -> bool:
+    """Whether a verdict of an ``accept`` test (:func:`plan_task`) lets the path be run:
+    None, ("ok", warning) or ("weak", warning)."""
+    return verdict is None or verdict[0] in ("ok", "weak")
+
+
 def _judged(plan: Plan, constraints: PathConstraints, accept, potentials: str):
     """A stage-one plan that reached the goal, checked against the constraints and
     ``accept`` (docs/method.md sec. 10.1). Returns (plan, weak): weak is the executable form
@@ -189,7 +195,7 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
             continue
         check = constraints.check_path(result.Y)
         verdict = ("unreachable", check.violation) if check.violation else accept(result.Y)
-        if verdict is None or verdict[0] in ("ok", "weak"):
+        if accepts(verdict):
             plan = plan_through(recon, K, scenario.planner, constraints.p, result.Y,
                                 f"global stage: a path of {len(result.Y) - 1} steps "
                                 f"({restart} restarts)", t0)

@@ -42,7 +42,7 @@ from .scenario_types import (  # noqa: F401 (re-exported: the scenario's data ty
     Poses,
     Target,
     Vec3,
-    _positive,
+    check_positive,
 )
 
 MAX_TIMEOUT_S = 3600.0  # control.timeout_s
@@ -98,7 +98,7 @@ class ControlConfig:
     divergence_factor: float = 3.0
 
     def __post_init__(self):
-        _positive(self, "lambda_per_s", "converged_error_px", "timeout_s")
+        check_positive(self, "lambda_per_s", "converged_error_px", "timeout_s")
         if not self.divergence_factor > 1:
             raise FieldError("divergence_factor", f"must be > 1, got {self.divergence_factor}")
         if self.converged_hold_s < 0:
@@ -164,7 +164,7 @@ class RobotConfig:
     follow_tol_rad: float = 0.01
 
     def __post_init__(self):
-        _positive(self, "damping", "sigma_threshold", "ik_tol_m", "ik_tol_rad", "ik_max_iters",
+        check_positive(self, "damping", "sigma_threshold", "ik_tol_m", "ik_tol_rad", "ik_max_iters",
                   "max_joint_step_rad", "joint_kp_per_s2", "joint_kd_per_s",
                   "plant_time_step_s")
         if self.joint_limit_margin_rad < 0:
@@ -218,7 +218,7 @@ class VisionConfig:
     max_depth_error: float = 0.25
 
     def __post_init__(self):
-        _positive(self, "min_area_px", "gate_px", "centroid_sigma_px", "max_depth_error")
+        check_positive(self, "min_area_px", "gate_px", "centroid_sigma_px", "max_depth_error")
         for name, high in (("centroid_sigma_px", 10.0), ("max_depth_error", 10.0)):
             if not math.isfinite(getattr(self, name)) or getattr(self, name) > high:
                 raise FieldError(name, f"must be finite and <= {high:g}, got "
@@ -293,7 +293,7 @@ class Scenario:
     truth: TruthConfig = TruthConfig()
 
     def __post_init__(self):
-        _positive(self, "d_star_estimate_m")
+        check_positive(self, "d_star_estimate_m")
         if not 0 <= self.noise_px <= MAX_NOISE_PX:
             raise FieldError("noise_px", f"must be in [0, {MAX_NOISE_PX:g}] px, got "
                              f"{self.noise_px}")

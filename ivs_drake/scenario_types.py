@@ -21,7 +21,9 @@ PERIOD_RANGE_S = (1e-3, 1.0)  # video period: 1 kHz to 1 Hz
 COLLINEAR_TOL = 5e-3  # reference marks within this fraction of their extent of a line: collinear
 
 
-def _positive(obj, *names: str) -> None:
+def check_positive(obj, *names: str) -> None:
+    """FieldError "NAME: must be > 0, got VALUE" for the first of obj's fields ``names``
+    that is not > 0 (NaN included)."""
     for name in names:
         if not getattr(obj, name) > 0:
             raise FieldError(name, f"must be > 0, got {getattr(obj, name)}")
@@ -89,7 +91,7 @@ class Target:
     coplanarity_tol_m: float = 1e-3
 
     def __post_init__(self):
-        _positive(self, "mark_radius_m", "coplanarity_tol_m")
+        check_positive(self, "mark_radius_m", "coplanarity_tol_m")
         names = [part.name for part in self.parts]
         for i, name in enumerate(names):
             if name in names[:i]:
@@ -190,7 +192,7 @@ class CameraConfig:
     skew_px: float = 0.0
 
     def __post_init__(self):
-        _positive(self, "fx_px", "fy_px", "width_px", "height_px", "period_s")
+        check_positive(self, "fx_px", "fy_px", "width_px", "height_px", "period_s")
         for name in ("width_px", "height_px"):
             if getattr(self, name) > MAX_IMAGE_PX:
                 raise FieldError(name, f"must be <= {MAX_IMAGE_PX} px, got {getattr(self, name)}")

@@ -119,9 +119,11 @@ def test_bad_ranges_are_refused(field, value):
         PoseRanges(**{field: value})
 
 
-@pytest.mark.parametrize("kwargs, match", [({"trials": 0}, "trials"), ({"seed": -1}, "seed"),
-                                           ({"controllers": ["nope"]}, "unknown"),
-                                           ({"mode": "fast"}, "mode"), ({"workers": 0}, "workers")])
+@pytest.mark.parametrize("kwargs, match", [
+    ({"trials": 0}, "trials"), ({"seed": -1}, "seed"),
+    ({"controllers": ["nope"]}, r"controllers\[0\] must be one of 'planned', .*, got 'nope'"),
+    ({"controllers": ["pbvs", "pbvs"]}, "controllers: empty or repeated"),
+    ({"mode": "fast"}, "mode must be one of"), ({"workers": 0}, "workers")])
 def test_bad_campaign_input_is_refused(scenario, kwargs, match):
     args = {"trials": 1, "seed": 0, "controllers": ["planned"], **kwargs}
     with pytest.raises(ValueError, match=match):

@@ -129,6 +129,12 @@ def test_a_pure_rotation_fails_the_reconstruction():
     assert p.check("plan").verdict == SKIP
 
 
+@pytest.mark.parametrize("option, value", [("potentials", "some"), ("planner", "magic")])
+def test_an_unknown_option_is_refused_before_anything_runs(paper, option, value):
+    with pytest.raises(ValueError, match=f"{option} must be one of .*, got '{value}'"):
+        preview_task(paper, **{option: value})
+
+
 def test_command_line_on_a_safe_scenario_exits_0(tmp_path):
     out = ivs_drake("preview", "paper", "--out", tmp_path / "p")
     assert out.returncode == 0, out.stderr

@@ -216,15 +216,14 @@ def row_key(row: dict) -> tuple:
 
 
 def check_controllers(controllers) -> list[str]:
-    """The controllers as a list (None: all of choices.CONTROLLERS); ValueError if unknown."""
-    known = choices.CONTROLLERS
+    """The controllers as a list (None: all of choices.CONTROLLERS); ValueError naming an
+    unknown one, or when the list is empty or repeats a name."""
     if controllers is None:
-        return list(known)
-    controllers = list(controllers)
-    unknown = [c for c in controllers if c not in known]
-    if unknown or not controllers or len(set(controllers)) != len(controllers):
-        what = f"unknown {unknown}" if unknown else "empty or repeated names"
-        raise ValueError(f"controllers: {what}; choose from {', '.join(known)}")
+        return list(choices.CONTROLLERS)
+    controllers = [choices.check_option(f"controllers[{k}]", controller, choices.CONTROLLERS)
+                   for k, controller in enumerate(controllers)]
+    if not controllers or len(set(controllers)) != len(controllers):
+        raise ValueError(f"controllers: empty or repeated names, got {controllers}")
     return controllers
 
 
@@ -463,8 +462,7 @@ def _check_inputs(scenario, trials, seed, mode, ranges, workers) -> None:
         raise ValueError(f"trials must be an int >= 1, got {trials!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an int >= 0, got {seed!r}")
-    if mode not in choices.MODES:
-        raise ValueError(f"mode must be one of {choices.MODES}, got {mode!r}")
+    choices.check_option("mode", mode, choices.MODES)
     if not isinstance(ranges, PoseRanges):
         raise TypeError(f"ranges must be a PoseRanges, got {type(ranges).__name__}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)

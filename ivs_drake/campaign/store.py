@@ -29,7 +29,7 @@ import tempfile
 from pathlib import Path
 
 from .runner import COLUMNS, row_key
-from .summary import _plain, write_csv, write_outputs
+from .summary import campaign_json, write_csv, write_outputs
 
 #: Parameters that may differ when a campaign is resumed: how it runs, not what it runs.
 RESUMABLE_DIFFERENCES = ("workers", "scheduler", "scenario_source")
@@ -107,7 +107,7 @@ class CampaignFolder:
             rows = []
         try:
             if not resume:
-                _write_text(json_path, _json({**params, "complete": False}))
+                _write_text(json_path, campaign_json({**params, "complete": False}))
             return cls(out, params, rows)
         except OSError as error:
             raise ValueError(f"{out}: cannot write there ({error.strerror})") from None
@@ -145,7 +145,7 @@ def param_differences(recorded: dict, params: dict) -> list[str]:
     :data:`RESUMABLE_DIFFERENCES` and :data:`OUTPUT_KEYS`), e.g. ["trials: 20 here, 30 in
     the folder"]."""
     ignored = set(RESUMABLE_DIFFERENCES) | set(OUTPUT_KEYS)
-    mine = json.loads(_json(params))
+    mine = json.loads(campaign_json(params))
     out = []
     for key in sorted((set(mine) | set(recorded)) - ignored):
         here, there = mine.get(key), recorded.get(key)
@@ -238,7 +238,3 @@ def _write_text(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
-
-
-def _json(record: dict) -> str:
-    return json.dumps(_plain(record), indent=2, sort_keys=True) + "\n"

@@ -76,9 +76,14 @@ def write_outputs(rows: list[dict], params: dict, out_dir) -> dict[str, Path]:
     record = {**params, "redraws": sum(redraws.values()), "summary": stats}
     if sweeps:
         record["sweep_summary"] = sweeps
-    paths["campaign.json"].write_text(json.dumps(_plain(record), indent=2, sort_keys=True)
-                                      + "\n")
+    paths["campaign.json"].write_text(campaign_json(record))
     return paths
+
+
+def campaign_json(record: dict) -> str:
+    """The text of campaign.json: ``record`` made JSON-safe (numpy scalars to Python
+    numbers, NaN and inf to null), indented, its keys sorted."""
+    return json.dumps(_plain(record), indent=2, sort_keys=True) + "\n"
 
 
 def campaign_params(scenario, *, source: str, trials: int, seed: int, mode: str,

@@ -40,11 +40,12 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..choices import PLANNERS, POTENTIALS, check_option
 from ..core.camera import border_margin, project
 from ..core.path_constraints import CONSTRAINTS
 from ..core.pose import invert_pose, transform_points
 from ..core.potentials import occlusion_distances
-from ..planning import PlannedTask, plan_task
+from ..planning import PlannedTask, accepts, plan_task
 from ..scenario import Scenario
 from ..true_camera import TrueCamera
 from .run import _joint_path_problem, _Kinematics, true_camera_image
@@ -54,10 +55,6 @@ PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
 #: images do not fit one rigid motion of the model's points well (wrong intrinsics or
 #: reference plane, a mismatched mark); rendered images give about 0.1 px.
 REPROJECTION_WARN_PX = 1.0
-#: Verdicts of the joint-path check (run._joint_path_problem) that accept a path with a
-#: warning: "ok" (followed at the d* estimate, not at every d* scale), "weak" (followed
-#: only at other scales; the planner keeps it when it finds nothing better).
-_ACCEPTING = ("ok", "weak")
 #: The files written to the preview's folder.
 FILES = {"initial": "initial_image.png", "desired": "desired_image.png",
          "report": "preview.json"}
@@ -136,8 +133,10 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
     t0 = time.perf_counter()
     if scenario.robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
-    potentials = scenario.planner.potentials if potentials is None else potentials
-    planner = scenario.planner.method if planner is None else planner
+    potentials = check_option("potentials", scenario.planner.potentials if potentials is None
+                              else potentials, POTENTIALS)
+    planner = check_option("planner", scenario.planner.method if planner is None else planner,
+                           PLANNERS)
     checks = []
     kin = _Kinematics(scenario)
     X_WT = scenario.robot.X_WT.X()
@@ -270,8 +269,7 @@ def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> l
         checks.append(Check("joint path", SKIP, "no path to check" if not plan.ok else
                             "not checked"))
     elif plan.ok:  # the plan's path is the last one the check accepted
-        kept = [verdict for _, verdict in accepted if verdict is None or verdict[0] in
-                _ACCEPTING]
+        kept = [verdict for _, verdict in accepted if accepts(verdict)]
         refused = len(accepted) - len(kept)
         before = f" ({refused} paths refused before)" if refused else ""
         data = {"checked_paths": len(accepted), "refused_paths": refused}
@@ -282,7 +280,7 @@ def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> l
                                 f"({len(plan.Y)} poses){before}", data))
     else:
         poses, verdict = accepted[-1]
-        if verdict is None or verdict[0] in _ACCEPTING:
+        if accepts(verdict):
             checks.append(Check("joint path", SKIP, "the last path checked was accepted, but "
                                 "the plan failed"))
         else:
