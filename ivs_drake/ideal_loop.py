@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .choices import CONTROLLERS
+from .choices import CONTROLLERS, check_option
 from .core.pose import make_pose, twist_displacement
 from .core.rotation import rotation_from_thetau
 from .core.servo import Reference
@@ -58,8 +58,7 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
     "reconstruction_failed".
     """
     controller = scenario.control.law if controller is None else controller
-    if controller not in CONTROLLERS:
-        raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+    check_option("controller", controller, CONTROLLERS)
     recorder = RunRecorder(controller)
     log, finish = recorder.log, recorder.finish
     camera = TrueCamera(scenario)

@@ -21,10 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import ibvs_law, pbvs_from_images, tracking_law
-
-#: The laws :class:`ServoLaw` dispatches (ivs_drake.choices.CONTROLLERS).
-LAWS = ("planned", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs")
+from .control import IBVS_LAWS, ibvs_law, pbvs_from_images, tracking_law
 
 
 @dataclass(frozen=True)
@@ -49,7 +46,8 @@ class ServoLaw:
     """A control law with its parameters, fixed for a run.
 
     Attributes:
-        law: one of :data:`LAWS`.
+        law: "planned", "pbvs" or "ibvs-" + one of core.control.IBVS_LAWS (the run
+            option ivs_drake.choices.CONTROLLERS).
         K: (3, 3) the model intrinsics (pixels) the method uses.
         lambda_per_s: the gain lambda (1/s) of every law.
         d_star_est_m: the estimate of d* (metres): planned and pbvs.
@@ -67,8 +65,10 @@ class ServoLaw:
     reference_indices: tuple[int, ...] = ()
 
     def __post_init__(self):
-        if self.law not in LAWS:
-            raise ValueError(f"law must be one of {LAWS}, got {self.law!r}")
+        laws = ("planned", "pbvs", *(f"ibvs-{law}" for law in IBVS_LAWS))
+        if self.law not in laws:
+            raise ValueError(f"law must be one of {', '.join(map(repr, laws))}, "
+                             f"got {self.law!r}")
 
     def twist(self, s, found, reference: Reference, Z=None) -> tuple[np.ndarray, str]:
         """(T_c (6,) = [v; w] in C, m/s and rad/s; failure) of one frame.
