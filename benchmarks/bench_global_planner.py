@@ -22,9 +22,9 @@ import numpy as np
 import yaml
 
 from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
-from ivs_drake.planning import plan_task
 from ivs_drake.scenario import load_scenario, with_overrides
-from ivs_drake.true_camera import TrueCamera
+from ivs_drake.servo.planning import plan_task
+from ivs_drake.servo.true_camera import TrueCamera
 
 
 def _best_of(count, plan):

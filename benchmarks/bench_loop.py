@@ -29,10 +29,10 @@ from pydrake.systems.analysis import Simulator
 from ivs_drake.core.features import extract_blobs, match_marks
 from ivs_drake.drake.diagram import make_servo_diagram
 from ivs_drake.drake.run import run_drake
-from ivs_drake.ideal_loop import run_ideal
 from ivs_drake.scenario import load_scenario
-from ivs_drake.task import servo_law
-from ivs_drake.true_camera import TrueCamera
+from ivs_drake.servo.ideal_loop import run_ideal
+from ivs_drake.servo.task import servo_law
+from ivs_drake.servo.true_camera import TrueCamera
 
 MEMORY_RUN = ("from ivs_drake.scenario import load_scenario; "
               "from ivs_drake.drake.run import run_drake; "

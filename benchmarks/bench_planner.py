@@ -14,8 +14,8 @@ import time
 
 from ivs_drake.core.planner import plan_path
 from ivs_drake.core.reconstruction import reconstruct
-from ivs_drake.planning import constraint_params
 from ivs_drake.scenario import load_scenario
+from ivs_drake.servo.planning import constraint_params
 
 
 def main() -> None:

@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from .choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS
+from .scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS
 
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
 FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.figures.FORMATS (not imported here)

@@ -41,8 +41,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import choices
-from ..scenario import Scenario
+from ..scenario import Scenario, choices
 from .sampling import PoseRanges, trial_noise_seed, trial_scenario
 
 #: The initial pose's columns (p_TC and theta*u of R_TC, in T).
@@ -151,8 +150,8 @@ def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ide
     Args:
         scenario: the task (its initial pose is the centre of the distribution; it needs
             a robot section). trials (>= 1) initial poses, seeded by ``seed`` (int >= 0).
-        mode: "ideal" or "rendered" (ivs_drake.choices.MODES). controllers: names from
-            ivs_drake.choices.CONTROLLERS (None: all of them). ranges: the distribution
+        mode: "ideal" or "rendered" (ivs_drake.scenario.choices.MODES). controllers: names from
+            ivs_drake.scenario.choices.CONTROLLERS (None: all of them). ranges: the distribution
             (None: PoseRanges()).
         workers: local processes (None: os.cpu_count(); 1: this process, no pool).
         client: a dask.distributed Client; when given, the trials run there instead.

@@ -17,7 +17,7 @@ optical axis), every range a field of PoseRanges (CLI: --radius-m, --tilt-deg, -
 A candidate the scenario loader refuses (a mark behind the camera or outside the image, a
 plate seen from its back), or whose first image the true camera does not show whole (a
 mark hidden by the target, or its disk cut by the image border:
-:func:`ivs_drake.true_camera.seen_whole`, judged like the loader's checks with the model
+:func:`ivs_drake.servo.true_camera.seen_whole`, judged like the loader's checks with the model
 camera, so that a sweep's levels replay the same poses; no method can start from such an
 image, and a rendered camera does not find the cut mark), is redrawn, up to max_attempts candidates per
 trial: accepted poses follow the distribution above conditioned on validity. The number of
@@ -41,7 +41,7 @@ import numpy as np
 from ..core.pose import look_at
 from ..core.rotation import rotation_from_thetau, thetau_from_rotation
 from ..scenario import Scenario, TruthConfig, with_overrides
-from ..true_camera import TrueCamera, seen_whole
+from ..servo.true_camera import TrueCamera, seen_whole
 
 
 @dataclass(frozen=True)

@@ -72,7 +72,7 @@ def pbvs_law(R_DC, t, d_star_est_m, lambda_per_s) -> np.ndarray:
     its direction. Held over a video period T (the ideal loop), theta still decays exactly
     as (1 - lambda T)^k, but w turns the direction of v about u during each period: the
     centre bends off the line by at most about theta_0 lambda T / 4 of the initial
-    distance (first order; tests/test_pbvs.py measured 0.5 % for theta_0 = 0.32 rad,
+    distance (first order; tests/drake/test_pbvs.py measured 0.5 % for theta_0 = 0.32 rad,
     lambda T = 0.2, bound 1.6 %).
 
     Args:

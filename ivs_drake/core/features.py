@@ -11,11 +11,11 @@ Pixel convention. The image is the continuous rectangle [0, W] x [0, H]; the pix
 
 All ``uv`` arrays here are in that convention, the one of :mod:`ivs_drake.core.camera`
 (``border_margin`` uses the same rectangle). Drake's RgbdSensor with CameraInfo(cx, cy) puts
-the projection of a point at pixel *index* K X / Z - 0.5 (tests/test_drake_camera.py checks it); so with the Drake
+the projection of a point at pixel *index* K X / Z - 0.5 (tests/drake/test_drake_camera.py checks it); so with the Drake
 camera built with cx = W/2, cy = H/2, ``uv`` = K X / Z with the same K: the vision code then
 uses K unchanged, with u0 = W/2, v0 = H/2. (With the index convention instead, the vision
 intrinsics would be cx - 0.5, cy - 0.5; here the +0.5 goes on the centroid.) Measured on
-RgbdSensor renderings of thin disks facing the camera (tests/test_arm_model.py): centroid - K X / Z
+RgbdSensor renderings of thin disks facing the camera (tests/drake/test_arm_model.py): centroid - K X / Z
 within 0.08 px, mean offset below 0.03 px. Beware: Drake's CameraInfo(width, height, fov_y) sets
 cx = W/2 - 0.5, cy = H/2 - 0.5; build it with explicit cx = W/2, cy = H/2.
 
@@ -27,7 +27,7 @@ bounding box) that are neither above the threshold nor in the grown region. On a
 synthetic disks (radius 3-10 px, 220 disks) this was within 0.017 px of the true centre
 (0.025 px with grey-level noise sigma 3), against 0.27 px (0.20 px) for the plain binary
 centroid of the thresholded region, and 0.15 px for grey-level weights over the thresholded
-region alone: so it is the one kept (tests/test_features.py prints the comparison). Shading across a mark would pull it
+region alone: so it is the one kept (tests/core/test_features.py prints the comparison). Shading across a mark would pull it
 towards the mark's bright side (under directional lights a flat disk is evenly lit). Regions
 are found by their external contours (a region inside a hole of another one is ignored).
 

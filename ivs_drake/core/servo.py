@@ -1,6 +1,6 @@
 """One servo step: the camera twist of a frame for any of the control laws (sec. 5).
 
-The ideal loop (ivs_drake.ideal_loop) and the Drake controller system
+The ideal loop (ivs_drake.servo.ideal_loop) and the Drake controller system
 (ivs_drake.drake.ibvs_controller.IbvsController) both call :meth:`ServoLaw.twist`, so
 the laws are dispatched in one place:
 
@@ -47,7 +47,7 @@ class ServoLaw:
 
     Attributes:
         law: "planned", "pbvs" or "ibvs-" + one of core.control.IBVS_LAWS (the run
-            option ivs_drake.choices.CONTROLLERS).
+            option ivs_drake.scenario.choices.CONTROLLERS).
         K: (3, 3) the model intrinsics (pixels) the method uses.
         lambda_per_s: the gain lambda (1/s) of every law.
         d_star_est_m: the estimate of d* (metres): planned and pbvs.

@@ -49,10 +49,10 @@ from pydrake.systems.primitives import (
 )
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from ..choices import MODES, check_option
 from ..core.servo import ServoLaw
 from ..core.timing import ImageTrajectory
 from ..scenario import Scenario
+from ..scenario.choices import MODES, check_option
 from .arm import add_arm, camera_frame
 from .camera import add_camera
 from .feature_extractor import FeatureExtractor

@@ -3,7 +3,7 @@
 In ideal mode it is the true camera's View (projection, ray casting). In rendered mode
 the label image says which marks are hidden: :class:`LabelVisibility` counts each mark's
 label pixels against its expected area, and :func:`frame_truth` turns that into the
-supervisor's inputs (:meth:`ivs_drake.supervisor.Supervisor.check`).
+supervisor's inputs (:meth:`ivs_drake.servo.supervisor.Supervisor.check`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageLabel16I
 
-from ..true_camera import BORDER_TOUCH_PX
+from ..servo.true_camera import BORDER_TOUCH_PX
 from .target import MARK_LABEL_BASE
 
 #: A mark whose label covers less than this fraction of its expected area is hidden (the

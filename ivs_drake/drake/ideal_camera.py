@@ -1,7 +1,7 @@
 """IdealCamera: the marks as a perfect camera sees them, from the arm's joints.
 
 Replaces rendering plus feature extraction for fast runs of the same diagram, and gives
-the ground truth of a rendered run (:class:`ivs_drake.true_camera.TrueCamera`: the
+the ground truth of a rendered run (:class:`ivs_drake.servo.true_camera.TrueCamera`: the
 pinhole projection of the true mark centres, the occlusion by ray casting against the
 target's plates). The method itself never sees the depths or the occlusion flags; the
 classic IBVS baselines get the true depths (their best case). It is the TRUE camera
@@ -22,7 +22,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.pose import invert_pose
-from ..true_camera import TrueCamera
+from ..servo.true_camera import TrueCamera
 
 
 class IdealCamera(LeafSystem):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.pose import invert_pose
-from ..ideal_loop import planned_camera_poses
+from ..servo.ideal_loop import planned_camera_poses
 from .arm import ArmKinematics
 
 
@@ -54,7 +54,7 @@ def joint_path_verdict(kin: ArmKinematics, robot, d_star_est_m: float, Y, X_WC_i
     the estimate but not at every scale; ("weak", warning) when it can at some scales but
     not at the estimate (the planner then looks for a better path first); (status, why) of
     the estimate's own check when it can at none. This is the ``accept`` test of
-    :func:`ivs_drake.planning.plan_task` in a Drake run.
+    :func:`ivs_drake.servo.planning.plan_task` in a Drake run.
     """
     options = path_options(robot)
     results = {}

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from ..ideal_loop import planned_camera_poses
-from ..planning import plan_task
+from ..servo.ideal_loop import planned_camera_poses
+from ..servo.planning import plan_task
 from .arm import ArmKinematics
 
 #: Bodies whose frame origins form the arm skeleton, base to camera.

@@ -15,7 +15,7 @@ initial image       the same for the first image (the start's safety)
 reconstruction      the scaled Euclidean reconstruction and its reprojection error
                     (run: ``reconstruction_failed``); WARN above REPROJECTION_WARN_PX
 plan                the two-stage plan with the run's joint-path ``accept`` test
-                    (:func:`ivs_drake.planning.plan_task`) and the run's expected length
+                    (:func:`ivs_drake.servo.planning.plan_task`) and the run's expected length
 constraints         the plan's smallest margin per constraint (border, occlusion, depth,
                     facing); a constraint the potentials do not enforce is reported from
                     the predicted path (WARN when the path breaks it: the run will fail)
@@ -41,14 +41,14 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from pydrake.math import RigidTransform
 
-from ..choices import PLANNERS, POTENTIALS, check_option
 from ..core.camera import border_margin, project
 from ..core.path_constraints import CONSTRAINTS
 from ..core.pose import invert_pose, transform_points
 from ..core.potentials import occlusion_distances
-from ..planning import PlannedTask, accepts, plan_task
 from ..scenario import Scenario
-from ..true_camera import TrueCamera
+from ..scenario.choices import PLANNERS, POTENTIALS, check_option
+from ..servo.planning import PlannedTask, accepts, plan_task
+from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
 from .joint_path_check import ik_options, joint_path_verdict
 from .task_setup import true_camera_image

@@ -4,7 +4,7 @@ The way Drake runs systems: everything that happens before the arm moves is done
 (:func:`ivs_drake.drake.task_setup.set_up_run`: inverse kinematics, teaching by showing,
 the first image, the plan and its joint-path check); the diagram is built with the plan
 (:func:`ivs_drake.drake.diagram.make_servo_diagram`); then one ``Simulator.AdvanceTo``
-runs it, and the simulator's monitor asks the :class:`~ivs_drake.supervisor.Supervisor`
+runs it, and the simulator's monitor asks the :class:`~ivs_drake.servo.supervisor.Supervisor`
 at every video frame, ending the run with its status. The per-frame record comes from the
 diagram's loggers. Ground truth for the status and the log: the IdealCamera (projection,
 ray casting) and, in rendered mode, the label image (:mod:`.ground_truth`).
@@ -18,11 +18,11 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
-from ..choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, check_option
 from ..core.pose import invert_pose, make_pose
-from ..results import RunRecorder, RunResult
 from ..scenario import Scenario
-from ..task import servo_law, supervisor
+from ..scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, check_option
+from ..servo.records import RunRecorder, RunResult
+from ..servo.task import servo_law, supervisor
 from .arm import ArmKinematics
 from .diagram import ServoDiagram, make_servo_diagram
 from .ground_truth import frame_truth
@@ -95,7 +95,8 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     system.set_initial_positions(simulator.get_mutable_context(), setup.q_initial)
     if meshcat is not None:
         _draw_plan(meshcat, scenario, setup)
-    if failed:
+    if failed:  # the replay shows the arm at the start and the refused plan
+        simulator.Initialize()
         return recorder.finish(task.plan.status, f"plan failed: {task.plan.message}", task)
     recorder.loop_starts()
     status, message = _simulate(scenario, system, simulator, setup, recorder, progress,
@@ -163,7 +164,8 @@ def _simulate(scenario, system: ServoDiagram, simulator, setup: RunSetup, record
         raise AssertionError("the supervisor ends every run before the frame budget")
     context = simulator.get_context()
     if rendered:
-        recorder.images["last"] = system.port("color_image", context).data.copy()
+        recorder.images = {**(recorder.images or {}),
+                           "last": system.port("color_image", context).data.copy()}
     _record(system, context, X_TW, recorder.log, rendered)
     if meshcat is not None:
         _replay(meshcat, scenario, system, recorder.log)

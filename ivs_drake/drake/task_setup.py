@@ -17,10 +17,10 @@ from pydrake.math import RigidTransform
 
 from ..core.features import extract_blobs, match_marks
 from ..core.pose import invert_pose
-from ..planning import PlannedTask, plan_task
 from ..scenario import Scenario
-from ..supervisor import lost_status
-from ..true_camera import BORDER_TOUCH_PX, TrueCamera
+from ..servo.planning import PlannedTask, plan_task
+from ..servo.supervisor import lost_status
+from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
 from .arm import ArmKinematics
 from .camera import SceneCamera, render_scene
 from .joint_path_check import ik_options, joint_path_verdict
@@ -59,7 +59,7 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
                potentials: str | None, planner: str | None) -> RunSetup | tuple[str, str]:
     """The run's set-up (module docstring), or (status, message) when the run ends before
     the arm moves: a pose the arm cannot reach ("unreachable"), a mark missing from the
-    taught image (the loop's statuses, :func:`ivs_drake.supervisor.lost_status`). A
+    taught image (the loop's statuses, :func:`ivs_drake.servo.supervisor.lost_status`). A
     planned run whose first image misses a mark gets no plan (task None): its first frame
     then says why, with the loop's ground truth. A failed plan is returned in the set-up
     (``task.plan.ok`` False) for the caller to report."""

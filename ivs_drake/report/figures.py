@@ -42,8 +42,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 from matplotlib.patheffects import withStroke
 
-from ..results import RunResult
 from ..scenario import Scenario
+from ..servo.records import RunResult
 
 DPI = 110
 #: The file formats of :func:`save_figures` (pdf and svg: vector output).

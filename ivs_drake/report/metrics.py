@@ -1,6 +1,6 @@
 """Figures of merit of one run, as a JSON-serializable dict (issue: report).
 
-Works on a :class:`~ivs_drake.results.RunResult` of the ideal loop (``run_ideal``) or of
+Works on a :class:`~ivs_drake.servo.records.RunResult` of the ideal loop (``run_ideal``) or of
 the Drake diagram (``run_drake``, ideal or rendered camera). Every value is a plain
 float, int, str, list, dict or ``null`` (never NaN): a quantity that does not exist for a
 run (no plan, no frame, no arm) is ``null``. Pixels: the image frame, u right, v down.
@@ -100,10 +100,10 @@ import numpy as np
 
 from ..core.planner import PLAN_STATUSES
 from ..core.rotation import thetau_from_rotation
-from ..ideal_loop import hidden_along_plan
-from ..results import RunResult
 from ..scenario import Scenario
-from ..supervisor import RUN_STATUSES
+from ..servo.ideal_loop import hidden_along_plan
+from ..servo.records import RunResult
+from ..servo.supervisor import RUN_STATUSES
 
 PLAN_FIELDS = ("status", "message", "iterations", "time_s", "min_border_margin_px",
                "min_occlusion_distance_px", "min_occlusion_distance_per_pair_px",

@@ -4,8 +4,8 @@ Fig. 5 and Fig. 6 plans fail in execution as they must, classic IBVS fails where
 import numpy as np
 import pytest
 
-from ivs_drake.ideal_loop import RUN_STATUSES, run_ideal
 from ivs_drake.scenario import with_overrides
+from ivs_drake.servo.ideal_loop import RUN_STATUSES, run_ideal
 
 MARK_7, P1 = 6, 0  # 0-based indices of the paper's mark 7 and plane 1
 FAILURES = set(RUN_STATUSES) - {"converged"}

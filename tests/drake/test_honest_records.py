@@ -18,10 +18,10 @@ from ivs_drake.core.pose import look_at
 from ivs_drake.drake.feature_extractor import FeatureExtractor
 from ivs_drake.drake.run import run_drake
 from ivs_drake.drake.task_setup import true_camera_image
-from ivs_drake.ideal_loop import run_ideal
 from ivs_drake.report.metrics import run_metrics
 from ivs_drake.scenario import with_overrides
-from ivs_drake.true_camera import TrueCamera
+from ivs_drake.servo.ideal_loop import run_ideal
+from ivs_drake.servo.true_camera import TrueCamera
 
 #: P1 hides mark 7 from this initial pose (tests/test_statuses.py).
 HIDDEN_7_POSE = {"poses.X_TC_initial.translation_m": [-0.70564, -0.06436, -0.6],
@@ -59,6 +59,7 @@ def noisy_rendered(paper):
                       for _ in range(2)]
 
 
+@pytest.mark.slow
 def test_rendered_features_carry_the_scenario_noise(noisy_rendered):
     scenario, (run, _) = noisy_rendered
     assert run.status == "timeout", run.message
@@ -74,6 +75,7 @@ def test_rendered_features_carry_the_scenario_noise(noisy_rendered):
     assert not np.allclose(taught, residual[:taught.size].reshape(taught.shape))
 
 
+@pytest.mark.slow
 def test_rendered_noise_is_reproducible_for_a_seed(noisy_rendered):
     _, (first, second) = noisy_rendered
     np.testing.assert_array_equal(first.log["s"], second.log["s"])

@@ -21,19 +21,19 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .choices import PLANNERS, POTENTIALS, check_option
-from .core.global_planner import rrt_connect
-from .core.path_constraints import (
+from ..core.global_planner import rrt_connect
+from ..core.path_constraints import (
     ACTIVE_BY_POTENTIALS,
     ConstraintParams,
     PathConstraints,
     auto_guarded_pairs,
 )
-from .core.planner import Plan, failed_plan, plan_path, plan_through
-from .core.prediction import Y_of
-from .core.reconstruction import Reconstruction, check_reconstruction, reconstruct
-from .core.timing import ImageTrajectory, timing_law
-from .scenario import Scenario
+from ..core.planner import Plan, failed_plan, plan_path, plan_through
+from ..core.prediction import Y_of
+from ..core.reconstruction import Reconstruction, check_reconstruction, reconstruct
+from ..core.timing import ImageTrajectory, timing_law
+from ..scenario import Scenario
+from ..scenario.choices import PLANNERS, POTENTIALS, check_option
 
 #: The plan status of a path that fails a constraint, by the constraint.
 STATUS_OF_CONSTRAINT = {"border": "fov_exit", "occlusion": "occluded", "facing": "occluded",

@@ -4,8 +4,8 @@ planned method converges with every mark visible, each classic IBVS law fails.""
 import numpy as np
 import pytest
 
-from ivs_drake.ideal_loop import RUN_STATUSES, run_ideal
 from ivs_drake.scenario import load_scenario
+from ivs_drake.servo.ideal_loop import RUN_STATUSES, run_ideal
 
 FAILURES = {"fov_exit", "occluded", "diverged", "timeout"}
 HARD_CASES = ("rotation170", "large_motion")

@@ -16,9 +16,9 @@ from ivs_drake.campaign import run_campaign, sweep_levels, write_outputs
 from ivs_drake.campaign.runner import POSE_COLUMNS, simulate_drake
 from ivs_drake.campaign.summary import campaign_params
 from ivs_drake.campaign.sweeps import SWEEPS
-from ivs_drake.ideal_loop import run_ideal
 from ivs_drake.scenario import TruthConfig, load_scenario, with_overrides
-from ivs_drake.true_camera import TrueCamera
+from ivs_drake.servo.ideal_loop import run_ideal
+from ivs_drake.servo.true_camera import TrueCamera
 
 
 @pytest.fixture(scope="module")
@@ -166,10 +166,11 @@ def test_cli_unknown_sweep_exits_2(tmp_path):
     assert len(out.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_rendered_camera_is_the_true_camera():
     """With intrinsics and mount errors, the rendered image is the TRUE camera's."""
     from ivs_drake.drake.run import run_drake
-    from ivs_drake.true_camera import TrueCamera
+    from ivs_drake.servo.true_camera import TrueCamera
 
     base = load_scenario("paper")
     scenario = with_overrides(base, **{"truth.focal_scale": 1.05,

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._typed_yaml import FieldError, short
-from .core.camera import Intrinsics
-from .core.rotation import rotation_from_thetau, thetau_from_rotation
+from ..core.camera import Intrinsics
+from ..core.rotation import rotation_from_thetau, thetau_from_rotation
+from .typed_yaml import FieldError, short
 
 Vec3 = tuple[float, float, float]
 

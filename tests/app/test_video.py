@@ -12,6 +12,7 @@ from ivs_drake.cli import main
 from ivs_drake.report.video import DESIRED_RGB, CameraVideo, count_frames
 
 
+@pytest.mark.slow
 def test_rendered_run_writes_one_video_frame_per_frame(tmp_path, capsys):
     """One rendered CLI run (the paper's Fig. 5: it leaves the image after about 3 s) with
     --video and vector figures."""

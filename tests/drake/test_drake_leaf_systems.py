@@ -13,9 +13,9 @@ from ivs_drake.drake.ideal_camera import IdealCamera
 from ivs_drake.drake.image_trajectory_source import ImageTrajectorySource
 from ivs_drake.drake.kinematics import camera_jacobian, solve_ik
 from ivs_drake.drake.task_setup import exact_camera
-from ivs_drake.planning import plan_task
-from ivs_drake.task import servo_law
-from ivs_drake.true_camera import TrueCamera
+from ivs_drake.servo.planning import plan_task
+from ivs_drake.servo.task import servo_law
+from ivs_drake.servo.true_camera import TrueCamera
 
 
 @pytest.fixture(scope="module")

@@ -6,6 +6,8 @@ import pytest
 from ivs_drake.drake.run import run_drake
 from ivs_drake.scenario import with_overrides
 
+pytestmark = pytest.mark.slow  # rendered closed-loop runs
+
 MARK_7 = 6
 
 
@@ -66,7 +68,7 @@ def test_fig6_plan_stops_when_plane1_hides_mark7(paper):
 
 
 def test_ideal_mode_matches_the_ideal_loop(paper):
-    from ivs_drake.ideal_loop import run_ideal
+    from ivs_drake.servo.ideal_loop import run_ideal
 
     drake_run = run_drake(paper, mode="ideal")
     loop_run = run_ideal(paper)

@@ -9,10 +9,10 @@ from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
 from ivs_drake.core.global_planner import other_form, resample
 from ivs_drake.core.pose import make_pose
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
-from ivs_drake.ideal_loop import planned_camera_poses, run_ideal
-from ivs_drake.planning import plan_task
 from ivs_drake.scenario import load_scenario, with_overrides
-from ivs_drake.true_camera import TrueCamera
+from ivs_drake.servo.ideal_loop import planned_camera_poses, run_ideal
+from ivs_drake.servo.planning import plan_task
+from ivs_drake.servo.true_camera import TrueCamera
 
 #: Trials of `ivs-drake campaign paper --seed 11` where stage one ends in a local minimum
 #: (rolls of -146 and +109 degrees).

@@ -8,8 +8,8 @@ from ivs_drake.core import servo
 from ivs_drake.core.control import pbvs_from_images, pbvs_law
 from ivs_drake.core.pose import invert_pose, make_pose, twist_displacement
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
-from ivs_drake.ideal_loop import RUN_STATUSES, run_ideal
 from ivs_drake.scenario import with_overrides
+from ivs_drake.servo.ideal_loop import RUN_STATUSES, run_ideal
 
 FAILURES = set(RUN_STATUSES) - {"converged"}
 # A moderate displacement from which PBVS converges: R_DC = exp([tu]_x), p_DC (metres, in D).

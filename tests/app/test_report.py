@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from ivs_drake.ideal_loop import run_ideal
 from ivs_drake.report import FIGURES, run_metrics, save_figures, write_metrics
 from ivs_drake.report.figures import (
     figure_desired_image,
@@ -17,7 +16,8 @@ from ivs_drake.report.figures import (
     synthetic_image,
 )
 from ivs_drake.scenario import load_scenario, with_overrides
-from ivs_drake.supervisor import RUN_STATUSES
+from ivs_drake.servo.ideal_loop import run_ideal
+from ivs_drake.servo.supervisor import RUN_STATUSES
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -237,6 +237,7 @@ def test_synthetic_image_disks():
     assert np.mean(u + 0.5) == pytest.approx(100.0) and np.mean(v + 0.5) == pytest.approx(50.0)
 
 
+@pytest.mark.slow
 def test_rendered_run_images(scenario, tmp_path):
     from ivs_drake.drake.run import run_drake
 
@@ -269,7 +270,7 @@ def test_smooth_start_and_hand_over(scenario, fig7, monkeypatch):
     (ramp 0) jumps at both."""
     from functools import partial
 
-    import ivs_drake.planning
+    import ivs_drake.servo.planning
     from ivs_drake.core.timing import timing_law
 
     T = scenario.camera.period_s
@@ -294,7 +295,7 @@ def test_smooth_start_and_hand_over(scenario, fig7, monkeypatch):
     assert run["max_camera_acceleration_m_s2"] < 1.0  # measured 0.46 (a turn of the path)
     assert fig7.max_tracking_error_px < 5.0
 
-    monkeypatch.setattr(ivs_drake.planning, "timing_law", partial(timing_law, ramp_s=0.0))
+    monkeypatch.setattr(ivs_drake.servo.planning, "timing_law", partial(timing_law, ramp_s=0.0))
     abrupt = run_ideal(scenario, "planned", "both")
     assert abrupt.status == "converged"
     start0, end0 = end_jumps(abrupt)

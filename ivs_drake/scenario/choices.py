@@ -30,7 +30,7 @@ MODES = get_args(Mode)
 
 #: The planner's stages: "auto", the paper's potential field then, when it fails, the
 #: global stage; "potential-field", the paper's method alone; "global", the global stage
-#: alone (ivs_drake.planning).
+#: alone (ivs_drake.servo.planning).
 Planner = Literal["auto", "potential-field", "global"]
 PLANNERS = get_args(Planner)
 

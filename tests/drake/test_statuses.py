@@ -9,9 +9,9 @@ import pytest
 from ivs_drake.core.raycast import Plate, hidden_marks
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 from ivs_drake.drake.run import run_drake
-from ivs_drake.ideal_loop import run_ideal
 from ivs_drake.scenario import load_scenario, with_overrides
-from ivs_drake.supervisor import RUN_STATUSES
+from ivs_drake.servo.ideal_loop import run_ideal
+from ivs_drake.servo.supervisor import RUN_STATUSES
 
 #: A reachable initial pose (found by a grid search over lines from mark 7 through P1's
 #: plate) from which P1 hides mark 7 and every other mark is well inside the image.

@@ -29,12 +29,12 @@ from typing import Literal
 import numpy as np
 import yaml
 
-from ._typed_yaml import FieldError, from_data, read_yaml, short, to_data
+from ..core.camera import Intrinsics, border_margin, project
+from ..core.planner import PlannerParams
 from .choices import ArmModel, Controller, Planner, Potentials
-from .core.camera import Intrinsics, border_margin, project
-from .core.planner import PlannerParams
 from .planner_config import GlobalStageConfig, PathConstraintConfig
-from .scenario_types import (  # noqa: F401 (re-exported: the scenario's data types)
+from .typed_yaml import FieldError, from_data, read_yaml, short, to_data
+from .types import (  # noqa: F401 (re-exported: the scenario's data types)
     CameraConfig,
     Mark,
     Part,
@@ -64,7 +64,7 @@ class PlannerConfig(PlannerParams):
     guarded_pairs: [mark_id, part_name] pairs whose occlusion distance is guarded, or
     "auto": every (mark, part) pair whose mark lies behind the part's plane, found from
     the reconstruction (:func:`ivs_drake.core.path_constraints.auto_guarded_pairs`).
-    potentials: the repulsive potentials (:data:`ivs_drake.choices.POTENTIALS`).
+    potentials: the repulsive potentials (:data:`ivs_drake.scenario.choices.POTENTIALS`).
     constraints: the hard constraints of every plan; global_stage: the global search.
     """
 

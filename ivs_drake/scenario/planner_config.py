@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._typed_yaml import FieldError
+from ..core.global_planner import GlobalParams
 from .choices import GlobalMethod
-from .core.global_planner import GlobalParams
+from .typed_yaml import FieldError
 
 
 def _check_range(obj, name: str, low: float, high: float = math.inf, *,

@@ -17,11 +17,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .core.camera import border_margin, project
-from .core.pose import invert_pose, transform_points
-from .core.potentials import occlusion_distances
-from .core.raycast import Plate, hidden_marks
-from .scenario import Scenario
+from ..core.camera import border_margin, project
+from ..core.pose import invert_pose, transform_points
+from ..core.potentials import occlusion_distances
+from ..core.raycast import Plate, hidden_marks
+from ..scenario import Scenario
 
 #: A mark's disk closer than this to the border (pixels, beyond its image radius) touches
 #: it: a real extractor drops a blob cut by the border.

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from ivs_drake.core.planner import PLAN_STATUSES, PlannerParams, failed_plan
-from ivs_drake.ideal_loop import hidden_along_plan, planned_camera_poses
-from ivs_drake.planning import plan_task
 from ivs_drake.scenario import with_overrides
+from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses
+from ivs_drake.servo.planning import plan_task
 
 MARK_7 = 6  # 0-based index of the paper's mark 7
 
@@ -142,7 +142,7 @@ def test_the_scenarios_planner_section_is_what_the_planner_uses(paper, monkeypat
         seen.append((params, task))
         return failed_plan("timeout", "stopped by the test", len(paper.mark_ids()), 0)
 
-    monkeypatch.setattr("ivs_drake.planning.plan_path", plan_path)
+    monkeypatch.setattr("ivs_drake.servo.planning.plan_path", plan_path)
     names = list(_leaves(PlannerParams))
     assert "escape.gain_factor" in names and len(names) == 15
     for name in [*names, "constraints.relax_tolerance_px"]:

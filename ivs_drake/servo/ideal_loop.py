@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .choices import CONTROLLERS, check_option
-from .core.pose import make_pose, twist_displacement
-from .core.rotation import rotation_from_thetau
-from .core.servo import Reference
+from ..core.pose import make_pose, twist_displacement
+from ..core.rotation import rotation_from_thetau
+from ..core.servo import Reference
+from ..scenario import Scenario
+from ..scenario.choices import CONTROLLERS, check_option
 from .planning import plan_task
-from .results import RunRecorder, RunResult
-from .scenario import Scenario
+from .records import RunRecorder, RunResult
 from .supervisor import RUN_STATUSES, lost_status  # noqa: F401 (re-exported)
 from .task import servo_law, supervisor
 from .true_camera import TrueCamera

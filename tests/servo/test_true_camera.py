@@ -4,7 +4,7 @@ import numpy as np
 
 from ivs_drake.core.pose import look_at
 from ivs_drake.scenario import load_scenario
-from ivs_drake.true_camera import TrueCamera
+from ivs_drake.servo.true_camera import TrueCamera
 
 
 def test_camera_looking_away_sees_nothing_and_does_not_raise():

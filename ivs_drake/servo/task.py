@@ -1,6 +1,6 @@
 """What both servo loops take from a scenario: the control law and the supervisor of a task.
 
-The ideal loop (:func:`ivs_drake.ideal_loop.run_ideal`) and the Drake run
+The ideal loop (:func:`ivs_drake.servo.ideal_loop.run_ideal`) and the Drake run
 (:func:`ivs_drake.drake.run.run_drake`) build these two the same way, here.
 """
 
@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .core.servo import ServoLaw
-from .scenario import Scenario
+from ..core.servo import ServoLaw
+from ..scenario import Scenario
 from .supervisor import Supervisor
 
 
 def servo_law(scenario: Scenario, controller: str, s_goal, Z_goal) -> ServoLaw:
-    """The law ``controller`` (ivs_drake.choices.CONTROLLERS) with the scenario's gain, model
+    """The law ``controller`` (ivs_drake.scenario.choices.CONTROLLERS) with the scenario's gain, model
     intrinsics, d* estimate and reference plane, to the goal image s_goal (n, 2, pixels)
     whose true depths are Z_goal (n,, metres; used by classic IBVS only)."""
     return ServoLaw(controller, scenario.camera.intrinsics().K, scenario.control.lambda_per_s,

@@ -1,0 +1,30 @@
+"""A task as data: the target, the camera, the poses and every parameter of a run, with units.
+
+Scenarios are typed YAML files (``ivs_drake/scenarios/*.yaml``, or your own), loaded into
+frozen dataclasses whose fields are checked with a message naming the file and the field:
+
+- :mod:`.scenario`: :class:`Scenario` and its sections (planner, control, robot, vision,
+  truth), :func:`load_scenario`, :func:`with_overrides`, :func:`scenario_from_dict`;
+- :mod:`.types`: the target (marks, parts), the camera and the poses;
+- :mod:`.planner_config`: the planner's path constraints and global stage;
+- :mod:`.choices`: the run options (potentials, controllers, modes, planners, arm models),
+  each declared once, and :func:`~.choices.check_option`;
+- :mod:`.typed_yaml`: the YAML reader and the typed builder (safe, bounded).
+"""
+
+from .scenario import (
+    ControlConfig,
+    PlannerConfig,
+    RobotConfig,
+    Scenario,
+    TruthConfig,
+    VisionConfig,
+    builtin_scenarios,
+    load_scenario,
+    scenario_from_dict,
+    with_overrides,
+)
+
+__all__ = ["ControlConfig", "PlannerConfig", "RobotConfig", "Scenario", "TruthConfig",
+           "VisionConfig", "builtin_scenarios", "load_scenario", "scenario_from_dict",
+           "with_overrides"]
