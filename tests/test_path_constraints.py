@@ -13,7 +13,7 @@ from ivs_drake.core.path_constraints import (
 )
 from ivs_drake.core.polygon import signed_distances_batch, signed_distances_to_hull
 from ivs_drake.core.pose import invert_pose, look_at
-from ivs_drake.core.prediction import Y_of, predict_batch, prediction_m_star
+from ivs_drake.core.prediction import Y_of, predict_unchecked, prediction_m_star
 from ivs_drake.core.reconstruction import reconstruct
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 
@@ -58,8 +58,8 @@ def test_batched_prediction_is_the_true_projection(problem):
     scenario, K, recon = problem
     poses = _random_camera_poses(scenario, np.random.default_rng(1), 40)
     Y = np.array([_Y_true(scenario, X) for X in poses])
-    uv, rho, _, _ = predict_batch(Y, prediction_m_star(recon, K), recon.n_star, recon.kappa,
-                                  recon.rho_star, K)
+    uv, rho, _, _ = predict_unchecked(Y, prediction_m_star(recon, K), recon.n_star,
+                                      recon.kappa, recon.rho_star, K)
     for k, X_TC in enumerate(poses):
         np.testing.assert_allclose(uv[k], scenario.project_marks(X_TC), atol=1e-3)
         Z = ((scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3])[:, 2]
@@ -72,7 +72,8 @@ def test_a_long_way_round_configuration_is_the_same_pose(problem):
     theta = np.linalg.norm(Y[3:])
     Y_other = np.concatenate([Y[:3], Y[3:] * (theta - 2 * np.pi) / theta])
     m = prediction_m_star(recon, K)
-    a = predict_batch(np.array([Y, Y_other]), m, recon.n_star, recon.kappa, recon.rho_star, K)[0]
+    a = predict_unchecked(np.array([Y, Y_other]), m, recon.n_star, recon.kappa, recon.rho_star,
+                          K)[0]
     np.testing.assert_allclose(a[0], a[1], atol=1e-9)
 
 
@@ -146,8 +147,8 @@ def test_dense_check_moves_no_mark_more_than_the_step(problem):
     scenario, K, recon = problem
     constraints = PathConstraints(recon, K, _params(scenario, check_step_px=0.5), Y_of(recon))
     dense = constraints.densify(np.array([Y_of(recon), np.zeros(6)]))
-    uv = predict_batch(dense, prediction_m_star(recon, K), recon.n_star, recon.kappa,
-                       recon.rho_star, K)[0]
+    uv = predict_unchecked(dense, prediction_m_star(recon, K), recon.n_star, recon.kappa,
+                           recon.rho_star, K)[0]
     assert np.linalg.norm(np.diff(uv, axis=0), axis=2).max() <= 0.5 + 1e-9
     np.testing.assert_array_equal(dense[[0, -1]], [Y_of(recon), np.zeros(6)])
 

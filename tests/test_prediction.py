@@ -8,15 +8,14 @@ from ivs_drake.core.interaction import interaction_matrix_rho
 from ivs_drake.core.prediction import (
     M_matrix,
     Y_of,
-    _image_jacobian_Y,
-    _L_w_inv,
-    _predict,
     image_jacobian_Y,
+    image_jacobian_Y_unchecked,
     predict_image,
+    predict_unchecked,
     prediction_m_star,
 )
 from ivs_drake.core.reconstruction import reconstruct
-from ivs_drake.core.rotation import L_w, L_w_inv, rotation_from_thetau, thetau_from_rotation
+from ivs_drake.core.rotation import L_w, rotation_from_thetau, thetau_from_rotation
 
 
 def _scenes(seed, count):
@@ -63,7 +62,7 @@ def test_random_poses_match_true_projection():
             uv, rho = predict_image(Y, recon, scene.K)
             assert np.max(np.abs(uv - true_uv)) < 1e-7
             assert np.max(np.abs(rho - true_rho)) < 1e-9
-            fast = _predict(Y, m_star_h, recon.n_star, recon.kappa, recon.rho_star, scene.K)
+            fast = predict_unchecked(Y, m_star_h, recon.n_star, recon.kappa, recon.rho_star, scene.K)
             assert np.array_equal(fast[0], uv) and np.array_equal(fast[1], rho)
             checked += 1
     assert checked > 200
@@ -104,7 +103,8 @@ def test_image_jacobian_matches_finite_differences_and_not_d_star():
 
             J_fd = _central_difference(uv_at, Y, 1e-6)
             assert np.max(np.abs(J - J_fd)) < 1e-6 * np.max(np.abs(J))
-            assert np.allclose(_image_jacobian_Y(uv, rho, Y, scene.K), J, rtol=0, atol=1e-9)
+            assert np.allclose(image_jacobian_Y_unchecked(uv, rho, Y, scene.K), J, rtol=0,
+                               atol=1e-9)
             for d_star in (0.05, 0.7, 3.0):
                 J_d = interaction_matrix_rho(uv, rho, d_star, scene.K) @ M_matrix(Y, d_star)
                 assert np.allclose(J_d, J, rtol=0, atol=1e-9 * np.max(np.abs(J)))
@@ -138,12 +138,3 @@ def test_M_matrix_bad_input():
         M_matrix(np.zeros(6), np.nan)
     with pytest.raises(ValueError, match=r"Y must have shape \(6\)"):
         M_matrix(np.zeros(3), 1.0)
-
-
-def test_fast_L_w_inv_matches_rotation_module():
-    rng = np.random.default_rng(24)
-    for theta in [0.0, 1e-9, 1e-4, 9.9e-4, 1e-3, 0.5, 2.0, np.pi - 1e-6, np.pi]:
-        for _ in range(5):
-            u = rng.normal(size=3)
-            thetau = theta * u / np.linalg.norm(u)
-            assert np.allclose(_L_w_inv(thetau), L_w_inv(thetau), rtol=0, atol=1e-12)

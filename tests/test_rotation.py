@@ -5,7 +5,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ivs_drake.core.rotation import L_w, L_w_inv, rotation_from_thetau, skew, thetau_from_rotation
+from ivs_drake.core.rotation import (
+    L_w,
+    L_w_inv,
+    L_w_inv_unchecked,
+    rotation_from_thetau,
+    rotation_from_thetau_unchecked,
+    skew,
+    thetau_from_rotation,
+)
 
 
 def random_rotation(rng):
@@ -79,6 +87,32 @@ def test_L_w_finite_differences():
         minus = thetau_from_rotation(R @ rotation_from_thetau(-h * w))
         np.testing.assert_allclose((plus - minus) / (2 * h), L_w(tu) @ w, atol=1e-6)
         np.testing.assert_allclose(L_w_inv(tu) @ L_w(tu), np.eye(3), atol=1e-12)
+
+
+ANGLES = [0.0, 1e-12, 1e-8, 1e-4, 9.99e-4, 1e-3, 1.001e-3, 0.5, 2.0, np.pi, 4.0, 2 * np.pi - 0.1]
+
+
+def test_one_vector_and_batch_kernels_agree_at_every_angle():
+    """The unchecked kernels' scalar path (one vector) and array path (a batch), on both
+    sides of the switch to the Taylor series, against exp by its series and L_w's inverse."""
+    rng = np.random.default_rng(2)
+    axes = rng.normal(size=(len(ANGLES), 3))
+    thetau = np.asarray(ANGLES)[:, None] * axes / np.linalg.norm(axes, axis=1, keepdims=True)
+    R_batch, J_batch = rotation_from_thetau_unchecked(thetau), L_w_inv_unchecked(thetau)
+    assert R_batch.shape == J_batch.shape == (len(ANGLES), 3, 3)
+    np.testing.assert_allclose(rotation_from_thetau_unchecked(thetau.reshape(3, 4, 3)),
+                               R_batch.reshape(3, 4, 3, 3), rtol=0, atol=0)
+    for k, tu in enumerate(thetau):
+        R, J = rotation_from_thetau(tu), L_w_inv(tu)
+        np.testing.assert_allclose(R_batch[k], R, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(J_batch[k], J, rtol=0, atol=1e-15)
+        W, term, expm = skew(tu), np.eye(3), np.eye(3)
+        for n in range(1, 60):
+            term = term @ W / n
+            expm = expm + term
+        np.testing.assert_allclose(R, expm, rtol=0, atol=1e-13)
+        if ANGLES[k] < np.pi:  # L_w is singular at 2 pi
+            np.testing.assert_allclose(J @ L_w(tu), np.eye(3), rtol=0, atol=1e-12)
 
 
 def test_bad_input():

@@ -70,7 +70,9 @@ def check_intrinsic_matrix(K) -> np.ndarray:
     K = as_finite_array(K, "K", (3, 3))
     if K[0, 0] <= 0 or K[1, 1] <= 0:
         raise ValueError(f"K is singular or has a non-positive focal length: diag = {np.diag(K)}")
-    if not np.allclose(K[2], [0.0, 0.0, 1.0]) or K[1, 0] != 0.0:
+    # np.allclose(K[2], [0, 0, 1])'s tolerances, written out (checked at every video frame).
+    if K[1, 0] != 0.0 or not (abs(K[2, 0]) <= 1e-8 and abs(K[2, 1]) <= 1e-8
+                              and abs(K[2, 2] - 1.0) <= 1e-8 + 1e-5):
         raise ValueError("K must be upper triangular with last row [0, 0, 1]")
     return K
 
@@ -95,17 +97,26 @@ def project_normalized(p_CP) -> np.ndarray:
 
 def pixels_to_normalized(uv, K) -> np.ndarray:
     """Normalized coordinates (n, 2) of pixel coordinates (n, 2): m = A^-1 p."""
-    uv = as_points(uv, "uv")
-    K = check_intrinsic_matrix(K)
-    y = (uv[:, 1] - K[1, 2]) / K[1, 1]
-    x = (uv[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
-    return np.column_stack([x, y])
+    return pixels_to_normalized_unchecked(as_points(uv, "uv"), check_intrinsic_matrix(K))
 
 
 def normalized_to_pixels(xy, K) -> np.ndarray:
     """Pixel coordinates (n, 2) of normalized coordinates (n, 2): p = A m."""
-    xy = as_points(xy, "xy")
-    K = check_intrinsic_matrix(K)
+    return normalized_to_pixels_unchecked(as_points(xy, "xy"), check_intrinsic_matrix(K))
+
+
+def pixels_to_normalized_unchecked(uv: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """m = A^-1 p of pixels uv (..., 2), normalized xy (..., 2); unchecked: for validated
+    data in inner loops (:func:`pixels_to_normalized` validates)."""
+    xy = np.empty(uv.shape)
+    xy[..., 1] = (uv[..., 1] - K[1, 2]) / K[1, 1]
+    xy[..., 0] = (uv[..., 0] - K[0, 2] - K[0, 1] * xy[..., 1]) / K[0, 0]
+    return xy
+
+
+def normalized_to_pixels_unchecked(xy: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """p = A m of normalized xy (..., 2), pixels uv (..., 2); unchecked: for validated
+    data in inner loops (:func:`normalized_to_pixels` validates)."""
     return xy @ K[:2, :2].T + K[:2, 2]
 
 
@@ -120,7 +131,11 @@ def border_margin(uv, width: float, height: float) -> np.ndarray:
 
     The image is the rectangle [0, width] x [0, height] (pixel edges, docs/method.md sec. 2).
     """
-    uv = as_points(uv, "uv")
-    return np.min(
-        np.column_stack([uv[:, 0], width - uv[:, 0], uv[:, 1], height - uv[:, 1]]), axis=1
-    )
+    return border_margin_unchecked(as_points(uv, "uv"), width, height)
+
+
+def border_margin_unchecked(uv: np.ndarray, width: float, height: float) -> np.ndarray:
+    """:func:`border_margin` of pixels uv (n, 2) without validation (NaN for a NaN point):
+    for validated data in inner loops."""
+    return np.minimum(np.minimum(uv[:, 0], width - uv[:, 0]),
+                      np.minimum(uv[:, 1], height - uv[:, 1]))

@@ -3,6 +3,10 @@
 For a point with normalized coordinates (x, y) and depth Z in the camera frame C,
 d[x, y]/dt = L_m T_c, where T_c = [v; w] is the camera twist (linear then angular
 velocity, both expressed in C; ViSP's order, not Drake's [w; v]).
+
+Eq. 20 is written once, in :func:`interaction_blocks_unchecked`; the public functions
+validate their input and call it. The ``_unchecked`` kernels are for validated data in
+inner loops (the planner's Jacobian, the tracking law at every video frame).
 """
 
 from __future__ import annotations
@@ -10,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import as_finite_array, as_points, same_count
-from .camera import check_intrinsic_matrix, pixels_to_normalized
+from .camera import check_intrinsic_matrix, pixels_to_normalized_unchecked
 
 
 def interaction_matrix(xy, Z) -> np.ndarray:
@@ -23,24 +27,17 @@ def interaction_matrix(xy, Z) -> np.ndarray:
 
     Columns follow T_c = [v; w] expressed in C. Raises ValueError on Z <= 0.
     """
-    xy = as_points(xy, "xy")
-    Z = as_finite_array(Z, "Z", (None,))
-    same_count("xy", xy, "Z", Z)
-    if np.any(Z <= 0):
-        raise ValueError(f"depths Z must be > 0, got points {np.flatnonzero(Z <= 0).tolist()}")
-    S = _S(xy, Z)
-    Q = _Q(xy)
-    return np.concatenate([S, Q], axis=2).reshape(-1, 6)
+    xy, Z = _points_and_depths(xy, "xy", Z)
+    return interaction_blocks_unchecked(xy, Z).reshape(-1, 6)
 
 
 def interaction_matrix_pixels(uv, Z, K) -> np.ndarray:
     """Interaction matrix (2n, 6) of pixel points (n, 2): L_p = A2 L_m, A2 = A[:2, :2].
 
-    d[u, v]/dt = L_p T_c, with T_c = [v; w] in C.
+    d[u, v]/dt = L_p T_c, with T_c = [v; w] in C. Raises ValueError on Z <= 0.
     """
-    K = check_intrinsic_matrix(K)
-    L_m = interaction_matrix(pixels_to_normalized(uv, K), Z)
-    return _apply_A2(L_m, K)
+    uv, Z = _points_and_depths(uv, "uv", Z)
+    return interaction_matrix_pixels_unchecked(uv, Z, check_intrinsic_matrix(K))
 
 
 def interaction_matrix_rho(uv, rho, d_star, K) -> np.ndarray:
@@ -58,25 +55,33 @@ def interaction_matrix_rho(uv, rho, d_star, K) -> np.ndarray:
     return interaction_matrix_pixels(uv, rho * d_star, K)
 
 
-def _S(xy: np.ndarray, Z: np.ndarray) -> np.ndarray:
-    """Translational blocks (n, 2, 3) of eq. 20."""
+def interaction_blocks_unchecked(xy: np.ndarray, Z: np.ndarray) -> np.ndarray:
+    """L_m of eq. 20 as blocks (n, 2, 6) of normalized points xy (n, 2) at depths Z (n,):
+    block j holds the rows of x_j and y_j. Unchecked: for validated data (Z > 0) in
+    inner loops."""
     x, y = xy[:, 0], xy[:, 1]
     inv_Z = 1.0 / Z
-    zero = np.zeros_like(x)
-    return np.stack(
-        [np.stack([-inv_Z, zero, x * inv_Z], -1), np.stack([zero, -inv_Z, y * inv_Z], -1)], 1
-    )
+    L_m = np.zeros((x.shape[0], 2, 6))
+    L_m[:, 0, 0] = L_m[:, 1, 1] = -inv_Z
+    L_m[:, 0, 2], L_m[:, 1, 2] = x * inv_Z, y * inv_Z
+    L_m[:, 0, 3], L_m[:, 0, 4], L_m[:, 0, 5] = x * y, -(1.0 + x * x), y
+    L_m[:, 1, 3], L_m[:, 1, 4], L_m[:, 1, 5] = 1.0 + y * y, -x * y, -x
+    return L_m
 
 
-def _Q(xy: np.ndarray) -> np.ndarray:
-    """Rotational blocks (n, 2, 3) of eq. 20."""
-    x, y = xy[:, 0], xy[:, 1]
-    return np.stack(
-        [np.stack([x * y, -(1 + x**2), y], -1), np.stack([1 + y**2, -x * y, -x], -1)], 1
-    )
+def interaction_matrix_pixels_unchecked(uv: np.ndarray, Z: np.ndarray,
+                                        K: np.ndarray) -> np.ndarray:
+    """L_p = A2 L_m (2n, 6) of pixels uv (n, 2) at depths Z (n,) (eq. 20), K (3, 3) the
+    intrinsic matrix A. Unchecked: :func:`interaction_matrix_pixels` validates."""
+    L_m = interaction_blocks_unchecked(pixels_to_normalized_unchecked(uv, K), Z)
+    return (K[:2, :2] @ L_m).reshape(-1, 6)
 
 
-def _apply_A2(L_m: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Left-multiply each point's (2, 6) block of L_m by A2 = A[:2, :2]."""
-    n = L_m.shape[0] // 2
-    return np.einsum("ab,nbk->nak", K[:2, :2], L_m.reshape(n, 2, 6)).reshape(-1, 6)
+def _points_and_depths(points, name: str, Z) -> tuple[np.ndarray, np.ndarray]:
+    """Validated points (n, 2) and depths Z (n,) > 0."""
+    points = as_points(points, name)
+    Z = as_finite_array(Z, "Z", (None,))
+    same_count(name, points, "Z", Z)
+    if np.any(Z <= 0):
+        raise ValueError(f"depths Z must be > 0, got points {np.flatnonzero(Z <= 0).tolist()}")
+    return points, Z

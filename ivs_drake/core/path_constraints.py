@@ -1,7 +1,7 @@
 """The constraints every planned camera path must meet, judged from the reconstruction alone.
 
 A configuration Y = [t; theta*u] (t = p_DC / d*, theta*u of R_DC; paper sec. 3.2) is
-judged on the image predicted there by eqs. 13-16 (:func:`~.prediction.predict_batch`),
+judged on the image predicted there by eqs. 13-16 (:func:`~.prediction.predict_unchecked`),
 never on the true poses or depths. The constraints (docs/method.md, "Constraints"):
 
 - ``border``: every mark at least ``border_margin_px`` inside the image (the set C of
@@ -36,7 +36,8 @@ import numpy as np
 
 from .camera import check_intrinsic_matrix
 from .polygon import signed_distances_batch
-from .prediction import predict_batch, prediction_m_star, rodrigues_batch
+from .prediction import predict_unchecked, prediction_m_star
+from .rotation import rotation_from_thetau_unchecked
 
 #: The constraints, in the order of :attr:`PathCheck.margins`.
 CONSTRAINTS = ("border", "occlusion", "depth", "facing")
@@ -209,7 +210,7 @@ class PathConstraints:
         self.faced = np.flatnonzero((owner >= 0) & has_plane[np.maximum(owner, 0)])
         self.mark_normals = normals[owner[self.faced]] if len(self.faced) else np.zeros((0, 3))
         self.Y_start = np.asarray(Y_start, dtype=float)
-        self.R_start = rodrigues_batch(self.Y_start[None, 3:])[0]
+        self.R_start = rotation_from_thetau_unchecked(self.Y_start[3:])
         self.nominal = {"border": params.border_margin_px, "occlusion": params.xi_px,
                         "depth": params.min_depth_ratio, "facing": params.max_view_angle_rad}
         self._start = self.values(self.Y_start[None])
@@ -232,8 +233,8 @@ class PathConstraints:
 
     def _evaluate(self, Y) -> tuple[dict, np.ndarray]:
         """(:meth:`values`, R_DC (N, 3, 3)) at Y (N, 6)."""
-        uv, rho, R, P = predict_batch(np.atleast_2d(Y), self.m_star_h, self.n_star,
-                                      self.kappa, self.rho_star, self.K)
+        uv, rho, R, P = predict_unchecked(np.atleast_2d(Y), self.m_star_h, self.n_star,
+                                          self.kappa, self.rho_star, self.K)
         behind = rho <= 0
         uv = np.where(behind[..., None], np.nan, uv)
         border = np.minimum(np.minimum(uv[..., 0], self.p.width_px - uv[..., 0]),
@@ -310,8 +311,8 @@ class PathConstraints:
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         step = self.p.check_step_px
         for _ in range(max_rounds):
-            uv = predict_batch(Y, self.m_star_h, self.n_star, self.kappa, self.rho_star,
-                               self.K)[0]
+            uv = predict_unchecked(Y, self.m_star_h, self.n_star, self.kappa, self.rho_star,
+                                   self.K)[0]
             jump = np.linalg.norm(np.diff(uv, axis=0), axis=2).max(axis=1)
             jump = np.where(np.isfinite(jump), jump, 10 * step)
             splits = np.maximum(np.ceil(jump / step).astype(int), 1)

@@ -27,7 +27,7 @@ import numpy as np
 
 from .camera import check_intrinsic_matrix
 from .potentials import GuardedPairs, border_distances, visibility_kernel
-from .prediction import Y_of, _image_jacobian_Y, _predict, prediction_m_star
+from .prediction import Y_of, image_jacobian_Y_unchecked, predict_unchecked, prediction_m_star
 from .reconstruction import Reconstruction
 
 # Plan outcomes. "converged": the path reached Y = 0. The others are failures.
@@ -174,7 +174,8 @@ class _Model:
 
     def predict(self, Y):
         """(uv (n, 2), rho (n,)); rho <= 0 marks a point predicted behind the camera."""
-        return _predict(Y, self.m_star_h, self.n_star, self.kappa, self.rho_star, self.K)
+        return predict_unchecked(Y, self.m_star_h, self.n_star, self.kappa, self.rho_star,
+                                 self.K)[:2]
 
     def margin(self, uv) -> float:
         """Smallest distance of any feature to the image border (negative outside)."""
@@ -215,7 +216,7 @@ class _Model:
         if p.use_occlusion and self.pairs:
             grad += p.chi * self.pairs.potential(uv, self.xi, self.l)[1]
         if np.any(grad):
-            LM = _image_jacobian_Y(uv, rho, Y, self.K)
+            LM = image_jacobian_Y_unchecked(uv, rho, Y, self.K)
             F = F - repulsive_gain * _least_squares(LM, grad.ravel())
         return F
 

@@ -8,14 +8,20 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import as_finite_array, check_rotation
-from .rotation import rotation_from_thetau, skew
+from .rotation import L_w_inv_unchecked, rotation_from_thetau, rotation_from_thetau_unchecked
 
 
 def make_pose(R_AB, p_AB) -> np.ndarray:
     """X_AB (4, 4) from R_AB (3, 3) and p_AB (3,)."""
+    return pose_unchecked(check_rotation(R_AB, "R_AB"), as_finite_array(p_AB, "p_AB", (3,)))
+
+
+def pose_unchecked(R_AB: np.ndarray, p_AB: np.ndarray) -> np.ndarray:
+    """:func:`make_pose` without validation: for rotations produced by the code itself
+    (e.g. by :func:`~.rotation.rotation_from_thetau_unchecked`) in inner loops."""
     X = np.eye(4)
-    X[:3, :3] = check_rotation(R_AB, "R_AB")
-    X[:3, 3] = as_finite_array(p_AB, "p_AB", (3,))
+    X[:3, :3] = R_AB
+    X[:3, 3] = p_AB
     return X
 
 
@@ -32,20 +38,15 @@ def transform_points(X_AB, p_BQ) -> np.ndarray:
 
 def twist_displacement(T_c, dt_s: float) -> np.ndarray:
     """X_CC' (4, 4): where frame C ends up, in C, after moving with the constant twist
-    T_c = [v; w] (expressed in C) during dt_s seconds (the SE(3) exponential)."""
+    T_c = [v; w] (expressed in C) during dt_s seconds (the SE(3) exponential).
+
+    With W = [w dt]_x: R_CC' = exp(W) (Rodrigues) and p_CC' = V v dt, where
+    V = I + (1 - cos(theta)) / theta^2 W + (theta - sin(theta)) / theta^3 W^2 is the left
+    Jacobian of SO(3), equal to L_w^-1 of -w dt (:func:`~.rotation.L_w_inv_unchecked`).
+    """
     T_c = as_finite_array(T_c, "T_c", (6,))
     v, w = T_c[:3] * dt_s, T_c[3:] * dt_s
-    theta = float(np.linalg.norm(w))
-    W = skew(w)
-    if theta < 1e-9:
-        V = np.eye(3) + 0.5 * W
-    else:
-        V = (
-            np.eye(3)
-            + (1 - np.cos(theta)) / theta**2 * W
-            + (theta - np.sin(theta)) / theta**3 * (W @ W)
-        )
-    return make_pose(rotation_from_thetau(w), V @ v)
+    return pose_unchecked(rotation_from_thetau_unchecked(w), L_w_inv_unchecked(-w) @ v)
 
 
 def look_at(p_AE, p_AT, up_A=(0.0, -1.0, 0.0), roll_rad: float = 0.0) -> np.ndarray:

@@ -19,8 +19,8 @@ from ._checks import as_finite_array
 from .camera import check_intrinsic_matrix, homogeneous, pixels_to_normalized
 from .decomposition import decompose_homography
 from .homography import estimate_homography
-from .prediction import _project_eq15, _rodrigues
-from .rotation import L_w_inv
+from .prediction import project_eq15_unchecked
+from .rotation import L_w_inv_unchecked, rotation_from_thetau_unchecked
 
 
 @dataclass(frozen=True)
@@ -178,14 +178,14 @@ def _depths(model, K) -> np.ndarray:
     """Z*_j / d* and Z_j / d* (2n,) of a model (R_DC, t, n*, kappa, m*_h)."""
     R_DC, t, n_star, kappa, m_star = model
     rho_star = 1.0 / (m_star @ n_star - kappa)
-    return np.concatenate([rho_star, _project_eq15(R_DC, t, m_star, n_star, kappa, K)[1]
+    return np.concatenate([rho_star, project_eq15_unchecked(R_DC, t, m_star, n_star, kappa, K)[1]
                            * rho_star])
 
 
 def _residuals(model, uv_star, uv, K) -> np.ndarray:
     """Pixel residuals (4n,) of the model: desired image, then current image (eq. 15)."""
     R_DC, t, n_star, kappa, m_star = model
-    uv_model = _project_eq15(R_DC, t, m_star, n_star, kappa, K)[0]
+    uv_model = project_eq15_unchecked(R_DC, t, m_star, n_star, kappa, K)[0]
     uv_star_model = m_star[:, :2] @ K[:2, :2].T + K[:2, 2]
     return np.concatenate([(uv_star_model - uv_star).ravel(), (uv_model - uv).ravel()])
 
@@ -222,7 +222,7 @@ def _bundle(model0, off, K):
         n_raw = n0 + E @ x[6:8]
         m_star = np.ones((n, 3))
         m_star[:, :2] = x[8 + n_off:].reshape(n, 2)
-        return (R0 @ _rodrigues(x[:3]), x[3:6], n_raw / np.linalg.norm(n_raw), kappa, m_star)
+        return (R0 @ rotation_from_thetau_unchecked(x[:3]), x[3:6], n_raw / np.linalg.norm(n_raw), kappa, m_star)
 
     def jacobian(x):
         R, t, n_star, kappa, m_star = unpack(x)
@@ -238,7 +238,7 @@ def _bundle(model0, off, K):
         cross_P[:, 0, 1], cross_P[:, 0, 2], cross_P[:, 1, 2] = -P[:, 2], P[:, 1], -P[:, 0]
         cross_P -= cross_P.transpose(0, 2, 1)
         J = np.zeros((2 * n, 2, x.size))
-        J[n:, :, :3] = proj @ cross_P @ L_w_inv(x[:3])  # dP_j/dr = [P_j]_x J_r(dr)
+        J[n:, :, :3] = proj @ cross_P @ L_w_inv_unchecked(x[:3])  # dP_j/dr = [P_j]_x J_r(dr)
         J[n:, :, 3:6] = -c[:, None, None] * (proj @ R.T)  # dP_j/dt = -c_j R^T
         J[n:, :, 6:8] = -(proj @ Rt_t)[:, :, None] * (m_star @ dn)[:, None, :]
         J[n + off, :, 8 + np.arange(n_off)] = (proj[off] @ Rt_t)  # dP_j/dk_j = R^T t
