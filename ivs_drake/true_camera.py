@@ -13,14 +13,19 @@ nominal frame (the one the robot moves) and get the view of the true camera X_TC
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-from .core.camera import border_margin, project
-from .core.pose import invert_pose, transform_points
-from .core.potentials import occlusion_distances
-from .core.raycast import Plate, hidden_marks
+from .core._checks import as_finite_array, as_points, check_rotation
+from .core.camera import (
+    border_margin_unchecked,
+    check_intrinsic_matrix,
+    normalized_to_pixels_unchecked,
+)
+from .core.potentials import GuardedPairs
+from .core.raycast import Plate, RayCaster
 from .scenario import Scenario
 
 #: A mark's disk closer than this to the border (pixels, beyond its image radius) touches
@@ -74,47 +79,59 @@ class TrueCamera:
     Args:
         scenario: marks, plates, the true camera (scenario.truth) and noise_px.
         rng: the generator of the pixel noise (scenario.noise_px; none when 0).
+
+    Everything that does not move is validated and prepared here once (the ray caster of
+    the marks and plates, the guarded pairs, the marks' plate normals), so that
+    :meth:`view`, called at every video frame, runs unchecked kernels.
     """
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator | None = None):
-        self.K = scenario.true_intrinsics().K
+        self.K = check_intrinsic_matrix(scenario.true_intrinsics().K)
         self.X_CC_true = scenario.X_CC_true()
+        check_rotation(self.X_CC_true[:3, :3], "X_CC_true rotation")
         self.size = (scenario.camera.width_px, scenario.camera.height_px)
-        self.p_TM = scenario.p_TM()
-        self.mark_part = scenario.mark_part_index()
+        self.p_TM = as_points(scenario.p_TM(), "p_TM", dim=3)
         self.plates = [Plate(name, vertices, normal) for name, (vertices, normal)
                        in zip(scenario.part_names(), scenario.plates())]
+        self._ray_caster = RayCaster(self.p_TM, scenario.mark_part_index(), self.plates)
+        self.mark_part = self._ray_caster.mark_plate
         self.pairs, self.parts = scenario.guarded_pair_indices(), scenario.part_points()
         self.noise_px = scenario.noise_px
         self.rng = np.random.default_rng(scenario.noise_seed) if rng is None else rng
         self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
         self.radius_m = scenario.target.mark_radius_m
         self.area_range_px = (scenario.vision.min_area_px, scenario.vision.max_area_px)
+        self._guarded = GuardedPairs(self.pairs, self.parts, len(self.p_TM)) if self.pairs \
+            else None
 
     def view(self, X_TC) -> View:
         """The frame the true camera sees when the nominal camera frame is at X_TC (4, 4):
-        depths, margins and angles are those of the true camera X_TC X_CC'."""
-        X_TC = np.asarray(X_TC, dtype=float) @ self.X_CC_true
-        p_CM = transform_points(invert_pose(X_TC), self.p_TM)
-        hidden, hidden_by = hidden_marks(X_TC[:3, 3], self.p_TM, self.mark_part, self.plates)
+        depths, margins and angles are those of the true camera X_TC X_CC'.
+
+        Raises ValueError when X_TC is not a finite pose (4, 4) with a rotation block.
+        """
+        X_TC = as_finite_array(X_TC, "X_TC", (4, 4))
+        check_rotation(X_TC[:3, :3], "X_TC rotation")
+        X_TC = X_TC @ self.X_CC_true
+        R_TC, p_TC = X_TC[:3, :3], X_TC[:3, 3]
+        p_CM = (self.p_TM - p_TC) @ R_TC  # the marks in the true camera frame
+        hidden, hidden_by = self._ray_caster.hidden(p_TC)
         depth = p_CM[:, 2]
         front = depth > 0
         uv = np.full((len(depth), 2), np.nan)
-        if front.any():
-            uv[front] = project(p_CM[front], self.K)
+        uv[front] = normalized_to_pixels_unchecked(p_CM[front, :2] / depth[front, None], self.K)
         if self.noise_px > 0:
             uv[front] += self.rng.normal(scale=self.noise_px, size=(int(front.sum()), 2))
-        margin = np.full(len(depth), -np.inf)
-        if front.any():
-            margin[front] = border_margin(uv[front], *self.size)
-        ray = X_TC[:3, 3] - self.p_TM
+        margin = border_margin_unchecked(uv, *self.size)
+        margin[~front] = -np.inf
+        ray = p_TC - self.p_TM
         cos = np.einsum("ij,ij->i", ray, self.mark_normals) / np.linalg.norm(ray, axis=1)
-        occlusion = (occlusion_distances(uv, self.pairs, self.parts) if front.all() and self.pairs
+        occlusion = (self._guarded.distances(uv) if front.all() and self._guarded
                      else np.full(len(self.pairs), np.nan))
         radius = np.where(front, self.K[0, 0] * self.radius_m / np.abs(depth), 0.0)
         area = np.pi * radius**2 * np.clip(cos, 0.0, 1.0)
         low, high = self.area_range_px
         found = front & (margin >= 0) & ~hidden & (area >= low) & (area <= high)
-        return View(uv, depth, hidden, margin, found,
-                    float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max()), occlusion,
-                    cos, radius, area, hidden_by)
+        view_angle_deg = math.degrees(math.acos(min(max(float(cos.min()), -1.0), 1.0)))
+        return View(uv, depth, hidden, margin, found, view_angle_deg, occlusion, cos, radius,
+                    area, hidden_by)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+_EYE = np.eye(3)
+
 
 def as_finite_array(value, name: str, shape: tuple | None = None) -> np.ndarray:
     """Return ``value`` as a float64 array, checking finiteness and shape.
@@ -24,7 +26,7 @@ def as_finite_array(value, name: str, shape: tuple | None = None) -> np.ndarray:
     )):
         wanted = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
         raise ValueError(f"{name} must have shape {wanted}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ValueError(f"{name} contains NaN or inf")
     return array
 
@@ -47,8 +49,14 @@ def same_count(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
 
 
 def check_rotation(R, name: str = "R", tol: float = 1e-6) -> np.ndarray:
-    """Return ``R`` as a (3, 3) array, checking that it is a proper rotation."""
+    """Return ``R`` as a (3, 3) array, checking that it is a proper rotation.
+
+    R^T R must be I within tol off the diagonal and tol + 1e-5 on it (np.allclose's
+    tolerances, written out: this check runs at every video frame) and det(R) > 0.
+    """
     R = as_finite_array(R, name, (3, 3))
-    if not np.allclose(R.T @ R, np.eye(3), atol=tol) or np.linalg.det(R) <= 0:
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if not (np.abs(R.T @ R - _EYE) <= tol + 1e-5 * _EYE).all() or det <= 0:
         raise ValueError(f"{name} is not a rotation matrix (R^T R != I or det(R) <= 0)")
     return R

@@ -137,7 +137,11 @@ def plate_around_points(name: str, p_FP, normal, grow_m: float, planarity_tol_m:
     return Plate(name, vertices, fit_normal)
 
 
-def hidden_marks(p_FC, p_FM, mark_plate, plates, eps_m: float = 1e-6):
+#: The default tolerance of :func:`hidden_marks` along the segment (metres).
+EPS_M = 1e-6
+
+
+def hidden_marks(p_FC, p_FM, mark_plate, plates, eps_m: float = EPS_M):
     """Which marks the camera centre cannot see, by ray casting (ground truth).
 
     Mark i is hidden when
@@ -159,42 +163,80 @@ def hidden_marks(p_FC, p_FM, mark_plate, plates, eps_m: float = 1e-6):
 
     Returns:
         hidden (n,) bool and hidden_by (n,) int (-1 when visible).
+
+    For many camera positions and the same marks and plates, build a :class:`RayCaster`
+    once and call its :meth:`~RayCaster.hidden`.
     """
     p_FC = as_finite_array(p_FC, "p_FC", (3,))
-    p_FM = as_points(p_FM, "p_FM", dim=3)
-    mark_plate = as_finite_array(mark_plate, "mark_plate", (p_FM.shape[0],))
-    if np.any(mark_plate != np.round(mark_plate)) or np.any(mark_plate < -1) or np.any(
-        mark_plate >= len(plates)
-    ):
-        raise ValueError(f"mark_plate must hold plate indices in [-1, {len(plates)})")
-    mark_plate = mark_plate.astype(np.intp)
-    if not all(isinstance(plate, Plate) for plate in plates):
-        raise ValueError("plates must be a sequence of Plate")
-    eps_m = float(eps_m)
-    if not np.isfinite(eps_m) or eps_m < 0:
-        raise ValueError(f"eps_m must be finite and >= 0, got {eps_m}")
+    return RayCaster(p_FM, mark_plate, plates, eps_m).hidden(p_FC)
 
-    segment = p_FM - p_FC
-    length = np.linalg.norm(segment, axis=1)
-    hidden_by = np.full(p_FM.shape[0], -1, dtype=np.intp)
-    nearest = np.full(p_FM.shape[0], np.inf)
-    for k, plate in enumerate(plates):
-        s_C = plate.normal @ p_FC - plate.offset
-        s_M = p_FM @ plate.normal - plate.offset
-        crossing = (s_C * s_M < 0) & (mark_plate != k)
-        lam = np.where(crossing, s_C / np.where(crossing, s_C - s_M, 1.0), np.inf)
-        crossing &= (lam * length > eps_m) & ((1.0 - lam) * length > eps_m)
-        crossing &= lam < nearest
-        if not crossing.any():
-            continue
-        X = p_FC + lam[crossing, None] * segment[crossing]
-        inward = np.einsum("kmj,mj->km", X[:, None, :] - plate.vertices, plate.inward_edge_normals)
-        hit = np.flatnonzero(crossing)[np.all(inward >= 0.0, axis=1)]
-        hidden_by[hit] = k
-        nearest[hit] = lam[hit]
-    own = np.flatnonzero(mark_plate >= 0)
-    if own.size:
-        normals = np.array([plate.normal for plate in plates])[mark_plate[own]]
-        back = np.einsum("ij,ij->i", p_FC - p_FM[own], normals) <= 0.0
-        hidden_by[own[back]] = mark_plate[own[back]]
-    return hidden_by >= 0, hidden_by
+
+class RayCaster:
+    """:func:`hidden_marks` for fixed marks and plates (frame F) and a moving camera: all
+    that does not depend on the camera is validated and computed once, and
+    :meth:`hidden` tests every mark against every plate at once (the true camera calls it
+    at every video frame).
+
+    Args:
+        p_FM, mark_plate, plates, eps_m: as in :func:`hidden_marks` (ValueError when bad).
+    """
+
+    def __init__(self, p_FM, mark_plate, plates, eps_m: float = EPS_M):
+        self.p_FM = as_points(p_FM, "p_FM", dim=3)
+        n, P = self.p_FM.shape[0], len(plates)
+        mark_plate = as_finite_array(mark_plate, "mark_plate", (n,))
+        if np.any(mark_plate != np.round(mark_plate)) or np.any(mark_plate < -1) or np.any(
+            mark_plate >= P
+        ):
+            raise ValueError(f"mark_plate must hold plate indices in [-1, {P})")
+        self.mark_plate = mark_plate.astype(np.intp)
+        if not all(isinstance(plate, Plate) for plate in plates):
+            raise ValueError("plates must be a sequence of Plate")
+        self.eps_m = float(eps_m)
+        if not np.isfinite(self.eps_m) or self.eps_m < 0:
+            raise ValueError(f"eps_m must be finite and >= 0, got {eps_m}")
+        # The plates stacked: unit normals (P, 3), planes normal . x = offset (P,), corners
+        # and inward edge normals (P, m, 3), m the largest corner count; a plate with fewer
+        # corners repeats its last corner and edge (the same half-plane test twice).
+        m = max((len(plate.vertices) for plate in plates), default=3)
+
+        def padded(rows):
+            return np.concatenate([rows, np.repeat(rows[-1:], m - len(rows), axis=0)])
+
+        self.normals = np.array([plate.normal for plate in plates]).reshape(P, 3)
+        self.offsets = np.array([plate.offset for plate in plates])
+        self.corners = np.array([padded(plate.vertices) for plate in plates]).reshape(P, m, 3)
+        self.inward = np.array([padded(plate.inward_edge_normals)
+                                for plate in plates]).reshape(P, m, 3)
+        # Signed distances (n, P) of the marks to the planes, and which plates may hide
+        # which mark (not its own).
+        self._s_M = self.p_FM @ self.normals.T - self.offsets
+        self._others = self.mark_plate[:, None] != np.arange(P)
+        self._own = self.mark_plate >= 0
+        self._own_normal = self.normals[self.mark_plate] if P else np.zeros((n, 3))
+
+    def hidden(self, p_FC) -> tuple[np.ndarray, np.ndarray]:
+        """(hidden (n,) bool, hidden_by (n,) int) seen from the camera centre p_FC (3,), a
+        finite array (unchecked): :func:`hidden_marks` validates it."""
+        segment = self.p_FM - p_FC
+        hidden_by = np.full(segment.shape[0], -1, dtype=np.intp)
+        s_C = self.normals @ p_FC - self.offsets  # (P,) the camera's signed distances
+        crossing = (s_C * self._s_M < 0) & self._others
+        if crossing.any():
+            hidden_by = self._occluders(p_FC, segment, s_C, crossing)
+        # Back face: normal . (p_FC - p_FM) <= 0, i.e. normal . segment >= 0.
+        back = self._own & (np.einsum("ij,ij->i", segment, self._own_normal) >= 0.0)
+        hidden_by[back] = self.mark_plate[back]
+        return hidden_by >= 0, hidden_by
+
+    def _occluders(self, p_FC, segment, s_C, crossing) -> np.ndarray:
+        """hidden_by (n,) from the plates whose planes the segments cross (n, P): the
+        nearest plate to the camera whose polygon the segment meets (-1: none)."""
+        length = np.linalg.norm(segment, axis=1)[:, None]
+        lam = s_C / np.where(crossing, s_C - self._s_M, 1.0)  # where it meets the plane
+        crossing &= (lam * length > self.eps_m) & ((1.0 - lam) * length > self.eps_m)
+        X = p_FC + np.where(crossing, lam, 0.0)[..., None] * segment[:, None, :]  # (n, P, 3)
+        inward = np.einsum("npmj,pmj->npm", X[:, :, None, :] - self.corners, self.inward)
+        lam = np.where(crossing & (inward >= 0.0).all(axis=2), lam, np.inf)
+        nearest = lam.argmin(axis=1)  # the first of equals, as a loop over the plates would
+        return np.where(lam[np.arange(len(nearest)), nearest] < np.inf, nearest, -1)
