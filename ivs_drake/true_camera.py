@@ -118,18 +118,19 @@ class TrueCamera:
         hidden, hidden_by = self._ray_caster.hidden(p_TC)
         depth = p_CM[:, 2]
         front = depth > 0
-        uv = np.full((len(depth), 2), np.nan)
-        uv[front] = normalized_to_pixels_unchecked(p_CM[front, :2] / depth[front, None], self.K)
+        xy = np.divide(p_CM[:, :2], depth[:, None], out=np.full((len(depth), 2), np.nan),
+                       where=front[:, None])  # NaN behind the camera
+        uv = normalized_to_pixels_unchecked(xy, self.K)
         if self.noise_px > 0:
             uv[front] += self.rng.normal(scale=self.noise_px, size=(int(front.sum()), 2))
-        margin = border_margin_unchecked(uv, *self.size)
-        margin[~front] = -np.inf
+        margin = np.where(front, border_margin_unchecked(uv, *self.size), -np.inf)
         ray = p_TC - self.p_TM
-        cos = np.einsum("ij,ij->i", ray, self.mark_normals) / np.linalg.norm(ray, axis=1)
-        occlusion = (self._guarded.distances(uv) if front.all() and self._guarded
+        cos = (np.einsum("ij,ij->i", ray, self.mark_normals)
+               / np.sqrt(np.einsum("ij,ij->i", ray, ray)))
+        occlusion = (self._guarded.distances(uv) if self._guarded and front.all()
                      else np.full(len(self.pairs), np.nan))
         radius = np.where(front, self.K[0, 0] * self.radius_m / np.abs(depth), 0.0)
-        area = np.pi * radius**2 * np.clip(cos, 0.0, 1.0)
+        area = np.pi * radius**2 * np.minimum(np.maximum(cos, 0.0), 1.0)
         low, high = self.area_range_px
         found = front & (margin >= 0) & ~hidden & (area >= low) & (area <= high)
         view_angle_deg = math.degrees(math.acos(min(max(float(cos.min()), -1.0), 1.0)))

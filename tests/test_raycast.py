@@ -5,7 +5,7 @@ import pytest
 
 from ivs_drake.core.camera import project
 from ivs_drake.core.polygon import signed_distance_to_hull
-from ivs_drake.core.raycast import Plate, hidden_marks, plate_around_points
+from ivs_drake.core.raycast import Plate, RayCaster, hidden_marks, plate_around_points
 
 # the prototype case (docs/method.md sec. 8), in the desired camera frame D, metres.
 P_DM = 1e-3 * np.array([
@@ -111,6 +111,48 @@ def test_random_cases_against_brute_force():
             compared += 1
         occluded += hidden.sum()
     assert compared == 1200 and occluded > 80  # 117 hidden marks with this seed
+
+
+def hidden_by_plate_loop(p_C, marks, mark_plate, plates, eps):
+    """Reference: one plate at a time, the nearest crossing kept, then the back faces."""
+    segment = marks - p_C
+    length = np.linalg.norm(segment, axis=1)
+    hidden_by, nearest = np.full(len(marks), -1), np.full(len(marks), np.inf)
+    for k, plate in enumerate(plates):
+        s_C, s_M = plate.normal @ p_C - plate.offset, marks @ plate.normal - plate.offset
+        for i in range(len(marks)):
+            if not s_C * s_M[i] < 0 or mark_plate[i] == k:
+                continue
+            lam = s_C / (s_C - s_M[i])
+            if not (lam * length[i] > eps and (1 - lam) * length[i] > eps and lam < nearest[i]):
+                continue
+            X = p_C + lam * segment[i]
+            if np.all(np.einsum("mj,mj->m", X - plate.vertices, plate.inward_edge_normals) >= 0):
+                hidden_by[i], nearest[i] = k, lam
+    for i, k in enumerate(mark_plate):
+        if k >= 0 and plates[k].normal @ (p_C - marks[i]) <= 0:
+            hidden_by[i] = k
+    return hidden_by
+
+
+def test_ray_caster_matches_a_loop_over_the_plates():
+    """All marks against all plates at once (plates of 3 to 6 corners, marks on plates or
+    not, many camera positions of one RayCaster): the same hidden_by as a plain loop."""
+    rng = np.random.default_rng(3)
+    occluded = back = 0
+    for _ in range(20):
+        plates = [random_plate(rng, f"R{k}") for k in range(4)]
+        marks = rng.uniform([-2, -2, 1], [2, 2, 6], size=(25, 3))
+        mark_plate = rng.integers(-1, len(plates), size=25)
+        caster = RayCaster(marks, mark_plate, plates)
+        for p_C in rng.uniform([-2, -2, -3], [2, 2, 1], size=(10, 3)):
+            hidden, hidden_by = caster.hidden(p_C)
+            expected = hidden_by_plate_loop(p_C, marks, mark_plate, plates, 1e-6)
+            np.testing.assert_array_equal(hidden_by, expected)
+            np.testing.assert_array_equal(hidden, expected >= 0)
+            occluded += np.sum((expected >= 0) & (expected != mark_plate))
+            back += np.sum((expected >= 0) & (expected == mark_plate))
+    assert occluded > 100 and back > 100
 
 
 def test_random_cases_against_image_projection():

@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ivs_drake.core._checks import check_rotation
 from ivs_drake.core.rotation import (
     L_w,
     L_w_inv,
@@ -113,6 +114,26 @@ def test_one_vector_and_batch_kernels_agree_at_every_angle():
         np.testing.assert_allclose(R, expm, rtol=0, atol=1e-13)
         if ANGLES[k] < np.pi:  # L_w is singular at 2 pi
             np.testing.assert_allclose(J @ L_w(tu), np.eye(3), rtol=0, atol=1e-12)
+
+
+def test_check_rotation_has_np_allclose_tolerances():
+    """check_rotation accepts R exactly when R^T R is np.allclose to I (atol 1e-6, rtol
+    1e-5) and det(R) > 0: its tolerances written out."""
+    rng = np.random.default_rng(3)
+    accepted = rejected = 0
+    for _ in range(400):
+        R = random_rotation(rng) + rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-9, -4)
+        if rng.uniform() < 0.2:
+            R = -R
+        expected = np.allclose(R.T @ R, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0
+        try:
+            check_rotation(R)
+            assert expected
+            accepted += 1
+        except ValueError:
+            assert not expected
+            rejected += 1
+    assert accepted > 50 and rejected > 50
 
 
 def test_bad_input():

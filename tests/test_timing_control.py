@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from ivs_drake.core.camera import project
-from ivs_drake.core.control import ibvs_law, tracking_law
+from ivs_drake.core.control import _pinv_times, ibvs_law, tracking_law
 from ivs_drake.core.interaction import interaction_matrix_pixels
 from ivs_drake.core.pose import invert_pose, transform_points, twist_displacement
-from ivs_drake.core.timing import knot_times, timing_law
+from ivs_drake.core.timing import TimeScaling, knot_times, timing_law
 
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
 
@@ -96,6 +96,21 @@ def test_time_scaling_starts_and_ends_at_rest_and_is_c2(n_steps):
                                    rtol=1e-4, atol=1e-1)
 
 
+@pytest.mark.parametrize(("U", "ramp"), [(7.3, 1.0), (0.6, 1.0), (2.0, 0.0), (0.0, 1.0)])
+def test_time_scaling_one_time_is_the_array_at_that_time(U, ramp):
+    """u(t) for one t (scalar arithmetic, the loops' case) is u of an array at that t."""
+    scaling = TimeScaling(U, ramp)
+    D = scaling.duration_s
+    t = np.concatenate([np.linspace(-0.5, D + 0.5, 301), [0.0, ramp, D - ramp, D, D + 1e-12]])
+    for order in (0, 1, 2):
+        values = scaling.u(t, order)
+        for t_k, value in zip(t, values):
+            assert scaling.u(float(t_k), order) == pytest.approx(value, rel=1e-15, abs=1e-15)
+            assert scaling.u(np.float64(t_k), order) == pytest.approx(value, rel=1e-15, abs=1e-15)
+    with pytest.raises(ValueError, match="order must be 0, 1 or 2"):
+        scaling.u(0.5, 3)
+
+
 def test_timing_bad_input():
     Y = np.zeros((3, 6))
     with pytest.raises(ValueError, match="repeated"):
@@ -137,6 +152,16 @@ def test_ibvs_law_decreases_the_error_exponentially():
         e, e_next = (s - s_star).ravel(), (s_next - s_star).ravel()
         # d|e|^2/dt < 0: the error decreases (exactly -2 lambda |e|^2 when e is in range(L)).
         assert np.dot(e, (e_next - e) / dt) < 0
+
+
+def test_pinv_times_is_the_pseudo_inverse_times_the_error():
+    """L^+ e by one SVD equals np.linalg.pinv(L) @ e, also for a rank-deficient L."""
+    rng = np.random.default_rng(4)
+    for rank in (6, 5, 3, 0):
+        L = rng.normal(size=(22, rank)) @ rng.normal(size=(rank, 6)) if rank else np.zeros((22, 6))
+        e = rng.normal(size=22)
+        np.testing.assert_allclose(_pinv_times(L, e), np.linalg.pinv(L) @ e, rtol=1e-10,
+                                   atol=1e-12)
 
 
 def test_twist_displacement_matches_small_steps():

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-_EYE = np.eye(3)
-
 
 def as_finite_array(value, name: str, shape: tuple | None = None) -> np.ndarray:
     """Return ``value`` as a float64 array, checking finiteness and shape.
@@ -21,14 +19,22 @@ def as_finite_array(value, name: str, shape: tuple | None = None) -> np.ndarray:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as error:
         raise ValueError(f"{name} must be numeric, got {type(value).__name__}") from error
-    if shape is not None and (array.ndim != len(shape) or any(
-        expected is not None and got != expected for got, expected in zip(array.shape, shape)
-    )):
+    if shape is not None and not _has_shape(array.shape, shape):
         wanted = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
         raise ValueError(f"{name} must have shape {wanted}, got {array.shape}")
     if not np.isfinite(array).all():
         raise ValueError(f"{name} contains NaN or inf")
     return array
+
+
+def _has_shape(got: tuple, shape: tuple) -> bool:
+    """Whether the shape ``got`` matches ``shape`` (None: any size)."""
+    if len(got) != len(shape):
+        return False
+    for size, expected in zip(got, shape):
+        if expected is not None and size != expected:
+            return False
+    return True
 
 
 def as_points(value, name: str, dim: int = 2, min_count: int = 1) -> np.ndarray:
@@ -57,6 +63,9 @@ def check_rotation(R, name: str = "R", tol: float = 1e-6) -> np.ndarray:
     R = as_finite_array(R, name, (3, 3))
     (a, b, c), (d, e, f), (g, h, i) = R.tolist()
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if not (np.abs(R.T @ R - _EYE) <= tol + 1e-5 * _EYE).all() or det <= 0:
+    gram = (R.T @ R).tolist()
+    orthonormal = all(abs(gram[j][k] - 1.0) <= tol + 1e-5 if j == k else abs(gram[j][k]) <= tol
+                      for j in range(3) for k in range(3))
+    if not orthonormal or det <= 0:
         raise ValueError(f"{name} is not a rotation matrix (R^T R != I or det(R) <= 0)")
     return R

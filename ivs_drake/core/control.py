@@ -126,8 +126,8 @@ def _pinv_times(L: np.ndarray, e: np.ndarray) -> np.ndarray:
     """L^+ e, as ``np.linalg.pinv(L) @ e`` (its cut-off: singular values below 1e-15 times
     the largest are dropped) without forming L^+: one SVD, half the time of pinv."""
     U, sigma, Vt = np.linalg.svd(L, full_matrices=False)
-    keep = sigma > 1e-15 * sigma[0]
-    return Vt[keep].T @ ((U[:, keep].T @ e) / sigma[keep])
+    inverse = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 1e-15 * sigma[0])
+    return Vt.T @ (inverse * (U.T @ e))
 
 
 def _gain(lambda_per_s: float) -> float:

@@ -82,6 +82,6 @@ def _points_and_depths(points, name: str, Z) -> tuple[np.ndarray, np.ndarray]:
     points = as_points(points, name)
     Z = as_finite_array(Z, "Z", (None,))
     same_count(name, points, "Z", Z)
-    if np.any(Z <= 0):
+    if (Z <= 0).any():
         raise ValueError(f"depths Z must be > 0, got points {np.flatnonzero(Z <= 0).tolist()}")
     return points, Z

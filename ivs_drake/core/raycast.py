@@ -219,11 +219,10 @@ class RayCaster:
         """(hidden (n,) bool, hidden_by (n,) int) seen from the camera centre p_FC (3,), a
         finite array (unchecked): :func:`hidden_marks` validates it."""
         segment = self.p_FM - p_FC
-        hidden_by = np.full(segment.shape[0], -1, dtype=np.intp)
         s_C = self.normals @ p_FC - self.offsets  # (P,) the camera's signed distances
         crossing = (s_C * self._s_M < 0) & self._others
-        if crossing.any():
-            hidden_by = self._occluders(p_FC, segment, s_C, crossing)
+        hidden_by = (self._occluders(p_FC, segment, s_C, crossing) if crossing.any()
+                     else np.full(segment.shape[0], -1, dtype=np.intp))
         # Back face: normal . (p_FC - p_FM) <= 0, i.e. normal . segment >= 0.
         back = self._own & (np.einsum("ij,ij->i", segment, self._own_normal) >= 0.0)
         hidden_by[back] = self.mark_plate[back]
@@ -232,7 +231,7 @@ class RayCaster:
     def _occluders(self, p_FC, segment, s_C, crossing) -> np.ndarray:
         """hidden_by (n,) from the plates whose planes the segments cross (n, P): the
         nearest plate to the camera whose polygon the segment meets (-1: none)."""
-        length = np.linalg.norm(segment, axis=1)[:, None]
+        length = np.sqrt(np.einsum("ij,ij->i", segment, segment))[:, None]
         lam = s_C / np.where(crossing, s_C - self._s_M, 1.0)  # where it meets the plane
         crossing &= (lam * length > self.eps_m) & ((1.0 - lam) * length > self.eps_m)
         X = p_FC + np.where(crossing, lam, 0.0)[..., None] * segment[:, None, :]  # (n, P, 3)

@@ -67,26 +67,48 @@ class TimeScaling:
 
     def u(self, t, order: int = 0):
         """u(t) (order 0), du/dt (1) or d2u/dt2 (2) at t (scalar or array), t clamped to
-        [0, D] for order 0 and the derivatives zero outside it."""
-        t = np.asarray(t, dtype=float)
+        [0, D] for order 0 and the derivatives zero outside it.
+
+        A scalar t gives a float, in scalar arithmetic (the loops call this several times
+        a video frame); an array gives an array.
+        """
+        if order not in (0, 1, 2):
+            raise ValueError(f"order must be 0, 1 or 2, got {order}")
         U, Ta, D = self.path_duration_s, self.ramp_s, self.duration_s
         if Ta <= 0 or D <= 0:
+            t = np.asarray(t, dtype=float)
             return (np.clip(t, 0.0, U) if order == 0 else
                     np.where((t >= 0) & (t <= U), 1.0 if order == 1 else 0.0, 0.0))
-        c = self.rate
+        if isinstance(t, float | int):  # also np.float64; other scalars take the array path
+            t = float(t)
+            if order > 0 and not 0.0 <= t <= D:
+                return 0.0
+            tc = min(max(t, 0.0), D)
+            up, down = tc < Ta, tc > D - Ta
+            x = tc / Ta if up else (D - tc) / Ta if down else 1.0
+            on_up, on_down, cruising = self._pieces(tc, x, order)
+            return on_up if up else on_down if down else cruising
+        t = np.asarray(t, dtype=float)
         tc = np.clip(t, 0.0, D)
         up, down = tc < Ta, tc > D - Ta
         x = np.where(up, tc / Ta, np.where(down, (D - tc) / Ta, 1.0))
+        on_up, on_down, cruising = self._pieces(tc, x, order)
+        value = np.where(up, on_up, np.where(down, on_down, cruising))
+        return value if order == 0 else np.where((t >= 0) & (t <= D), value, 0.0)
+
+    def _pieces(self, tc, x, order: int):
+        """The order-th derivative of u on the start ramp, the end ramp and the cruise, at
+        the clamped time tc with x = tc / Ta, (D - tc) / Ta (the ramps) or 1 (floats or
+        arrays)."""
+        c, Ta = self.rate, self.ramp_s
         if order == 0:
             ramp = c * Ta * (x**3 - x**4 / 2)
-            return np.where(up, ramp, np.where(down, U - ramp, c * (tc - Ta / 2)))
-        inside = (t >= 0) & (t <= D)
+            return ramp, self.path_duration_s - ramp, c * (tc - Ta / 2)
         if order == 1:
-            return np.where(inside, c * (3 * x**2 - 2 * x**3), 0.0)
-        if order == 2:
-            a = c * (6 * x - 6 * x**2) / Ta
-            return np.where(inside & up, a, np.where(inside & down, -a, 0.0))
-        raise ValueError(f"order must be 0, 1 or 2, got {order}")
+            rate = c * (3 * x**2 - 2 * x**3)
+            return rate, rate, c
+        acceleration = c * (6 * x - 6 * x**2) / Ta
+        return acceleration, -acceleration, 0.0
 
     def t_of_u(self, u) -> np.ndarray:
         """The physical times (array) at which the path time reaches u (the inverse of
