@@ -127,7 +127,7 @@ class TrueCamera:
         ray = p_TC - self.p_TM
         cos = (np.einsum("ij,ij->i", ray, self.mark_normals)
                / np.sqrt(np.einsum("ij,ij->i", ray, ray)))
-        occlusion = (self._guarded.distances(uv) if self._guarded and front.all()
+        occlusion = (self._guarded.distances(uv) if self._guarded is not None and front.all()
                      else np.full(len(self.pairs), np.nan))
         radius = np.where(front, self.K[0, 0] * self.radius_m / np.abs(depth), 0.0)
         area = np.pi * radius**2 * np.minimum(np.maximum(cos, 0.0), 1.0)
