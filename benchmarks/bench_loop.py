@@ -10,9 +10,11 @@ Prints, from one run each, the figures issue 11 sets targets for (2-core machine
   (benchmarks/bench_ideal_loop.py breaks it down);
 - peak memory (maximum resident set) of a rendered paper run in a fresh process, as
   `/usr/bin/time -v` reports it, target <= 350 MB (--memory);
+- the rendered Fig. 7 on the dynamic arm beside the kinematic one: status, largest
+  tracking error, real-time factor (--dynamic);
 - and the parts of a rendered frame: feature extraction, the controller alone.
 
-    python benchmarks/bench_loop.py [--frames N] [--memory]
+    python benchmarks/bench_loop.py [--frames N] [--memory] [--dynamic]
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from pydrake.systems.analysis import Simulator
 from ivs_drake.core.features import extract_blobs, match_marks
 from ivs_drake.drake.diagram import make_servo_diagram
 from ivs_drake.drake.run import run_drake
-from ivs_drake.scenario import load_scenario
+from ivs_drake.scenario import load_scenario, with_overrides
 from ivs_drake.servo.ideal_loop import run_ideal
 from ivs_drake.servo.task import servo_law
 from ivs_drake.servo.true_camera import TrueCamera
@@ -66,6 +68,8 @@ def main() -> None:
                         help="frames per measurement of rendering, extraction, control")
     parser.add_argument("--memory", action="store_true",
                         help="also measure the peak memory of a rendered run (a child process)")
+    parser.add_argument("--dynamic", action="store_true",
+                        help="also run the rendered Fig. 7 on the dynamic arm")
     args = parser.parse_args()
     if args.frames < 1:
         parser.error("--frames must be >= 1")
@@ -134,6 +138,13 @@ def main() -> None:
     frames, sim_s, rtf = _rate(no_drake)
     print(f"ideal loop, no Drake ({no_drake.status}, {frames} frames): loop "
           f"{1e3 * no_drake.loop_time_s:.0f} ms, real-time factor {rtf:.0f}  (target >= 300)")
+    if args.dynamic:
+        arm = with_overrides(scenario, **{"robot.arm_model": "dynamic"})
+        for name, run in (("kinematic", rendered), ("dynamic", run_drake(arm, mode="rendered"))):
+            frames, sim_s, rtf = _rate(run)
+            print(f"rendered Fig. 7, {name} arm: {run.status}, {frames} frames, largest "
+                  f"tracking error {run.max_tracking_error_px:.2f} px, final error "
+                  f"{run.final_error_px:.3f} px, real-time factor {rtf:.2f} without set-up")
     if args.memory:
         print(f"peak memory of a rendered paper run: {peak_memory_mb():.0f} MB  "
               "(target <= 350 MB)")

@@ -1,0 +1,81 @@
+"""The servo diagram as a Drake user sees it: built with the plan, named exported ports,
+loggers at the video rate, one Simulator.AdvanceTo ended by the monitor, one law per frame."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+
+from ivs_drake.core import servo
+from ivs_drake.drake.arm import ArmKinematics
+from ivs_drake.drake.diagram import make_servo_diagram
+from ivs_drake.drake.run import run_drake
+from ivs_drake.drake.task_setup import exact_camera, set_up_run
+from ivs_drake.servo.task import servo_law
+
+PORTS = {"q", "X_WC", "view", "depth", "features", "found", "s_star", "s_star_dot", "rho_star",
+         "T_c", "qdot", "failure", "joint_limit"}
+
+
+@pytest.fixture(scope="module")
+def built(paper):
+    kin = ArmKinematics(RigidTransform(paper.robot.X_WBase.X()))
+    setup = set_up_run(paper, kin, mode="ideal", controller="planned", potentials=None,
+                       planner=None)
+    assert setup.task.plan.ok
+    system = make_servo_diagram(
+        paper, mode="ideal", law=servo_law(paper, "planned", setup.s_star, setup.Z_star),
+        initial_uv=exact_camera(paper).view(paper.X_TC_initial()).uv,
+        trajectory=setup.task.trajectory)
+    return kin, setup, system
+
+
+def test_the_diagram_exports_named_ports(built):
+    _, _, system = built
+    d = system.diagram
+    names = {d.get_output_port(i).get_name() for i in range(d.num_output_ports())}
+    assert names == PORTS  # ideal mode, kinematic arm: no images, no torques
+
+
+def test_one_advance_to_logs_every_frame(built, paper):
+    kin, setup, system = built
+    simulator = Simulator(system.diagram)
+    context = simulator.get_mutable_context()
+    system.set_initial_positions(context, setup.q_initial)
+    simulator.AdvanceTo(1.0)
+    T = paper.camera.period_s
+    times, q_log = system.log("q", context)
+    np.testing.assert_allclose(times, T * np.arange(round(1.0 / T) + 1), atol=1e-12)
+    np.testing.assert_allclose(q_log[:, -1], system.port("q", context), atol=1e-12)
+    X_WC = system.port("X_WC", context)
+    assert isinstance(X_WC, RigidTransform)
+    np.testing.assert_allclose(X_WC.GetAsMatrix4(), kin.camera_pose(system.port("q", context)),
+                               atol=1e-12)
+    _, s_star = system.log("s_star", context)  # the plan's reference, frame by frame
+    np.testing.assert_allclose(s_star[:, 10], setup.task.trajectory.s_star(10 * T).ravel(),
+                               atol=1e-9)
+    _, views = system.log("view", context)
+    assert len(views) == len(times) and all(v.found.all() for v in views)
+
+
+def test_the_monitor_ends_the_run_and_the_law_runs_once_per_frame(paper, monkeypatch):
+    """Rendered Fig. 5 (attraction only): a mark leaves the image after about 3 s. The
+    FeatureExtractor commits each frame with an unrestricted update; the controller samples
+    its command in the same update, so the law is evaluated once per frame (twice before)."""
+    calls = []
+    twist = servo.ServoLaw.twist
+
+    def counted(self, *args, **kwargs):
+        calls.append(1)
+        return twist(self, *args, **kwargs)
+
+    monkeypatch.setattr(servo.ServoLaw, "twist", counted)
+    run = run_drake(paper, mode="rendered", potentials="none")
+    assert run.status == "fov_exit", run.message
+    frames = len(run.log["t_s"])
+    # The supervisor's status stopped the simulator at the frame the mark was lost, long
+    # before the frame budget (the path's end plus the timeout).
+    assert f"(frame {frames - 1})" in run.message
+    assert run.log["t_s"][-1] == pytest.approx((frames - 1) * paper.camera.period_s)
+    assert run.log["t_s"][-1] < run.task.trajectory.duration_s
+    assert len(calls) == frames - 1  # once per frame; none at the frame that lost the mark
