@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+from ..core.pose import invert_pose, transform_points
 from ..servo.ideal_loop import planned_camera_poses
 from ..servo.planning import plan_task
 from .arm import ArmKinematics
@@ -180,16 +181,16 @@ def place_base(X_WT, poses_T, p_TM, target_points_T, *, base_x_m, base_y_m, base
     model = ArmKinematics() if model is None else model
     X_WT = np.asarray(X_WT, dtype=float)
     X_WC = X_WT @ np.asarray(poses_T, dtype=float)
-    p_WM = np.asarray(p_TM, dtype=float) @ X_WT[:3, :3].T + X_WT[:3, 3]
-    p_WP = np.asarray(target_points_T, dtype=float) @ X_WT[:3, :3].T + X_WT[:3, 3]
+    p_WM = transform_points(X_WT, np.asarray(p_TM, dtype=float))
+    p_WP = transform_points(X_WT, np.asarray(target_points_T, dtype=float))
     best, best_X, table = None, None, []
     for x, y, z, yaw in itertools.product(base_x_m, base_y_m, base_z_m, base_yaw_rad):
         if np.hypot(p_WP[:, 0] - x, p_WP[:, 1] - y).min() < required.base_clearance_m:
             table.append((x, y, z, yaw, -np.inf, "base_collision", ()))
             continue
         X_WB = RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]).GetAsMatrix4()
-        X_BW = np.linalg.inv(X_WB)
-        p_BM = p_WM @ X_BW[:3, :3].T + X_BW[:3, 3]
+        X_BW = invert_pose(X_WB)
+        p_BM = transform_points(X_BW, p_WM)
         grade = check_reachability(model, X_BW @ X_WC, p_BM, ik=ik,
                                    max_joint_step_rad=max_joint_step_rad, required=required)
         table.append((x, y, z, yaw, grade.score, grade.status, grade.rank()))

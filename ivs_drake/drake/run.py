@@ -18,7 +18,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
-from ..core.pose import invert_pose, make_pose
+from ..core.pose import invert_pose, make_pose, transform_points
 from ..scenario import Scenario
 from ..scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, check_option
 from ..servo.records import RunRecorder, RunResult
@@ -212,7 +212,7 @@ def _record(system: ServoDiagram, context, X_TW, log, rendered: bool) -> None:
 def _replay(meshcat, scenario, system: ServoDiagram, log) -> None:
     """The executed camera path and the camera's animation, after the recording."""
     X_WT = system.station.X_WT
-    p_WC = X_WT[:3, :3] @ np.array(log.p_TC).T + X_WT[:3, 3:]
+    p_WC = transform_points(X_WT, np.array(log.p_TC)).T
     meshcat.SetLine("paths/executed", p_WC.copy(), 3.0, FOLLOWED_RGBA)
     if system.visualizer is not None:
         system.visualizer.StopRecording()

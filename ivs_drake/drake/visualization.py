@@ -17,6 +17,8 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, Rgba
 from pydrake.math import RigidTransform
 
+from ..core.pose import transform_points
+
 #: Colours of the replay's own objects (the robot and the target keep their own).
 PLANNED_RGBA = Rgba(0.1, 0.4, 1.0, 1.0)
 FOLLOWED_RGBA = Rgba(1.0, 0.5, 0.0, 1.0)
@@ -147,7 +149,7 @@ def scene_points(scenario, X_WT, p_WC) -> np.ndarray:
     """What the replay's view frames (N, 3) in W: the marks (the target at X_WT (4, 4)),
     the desired camera position and the camera positions p_WC (K, 3)."""
     X_WT = np.asarray(X_WT, dtype=float)
-    p_WM = scenario.p_TM() @ X_WT[:3, :3].T + X_WT[:3, 3]
+    p_WM = transform_points(X_WT, scenario.p_TM())
     p_WC = np.asarray(p_WC, dtype=float).reshape(-1, 3)
     return np.vstack([p_WM, (X_WT @ scenario.X_TD())[:3, 3], p_WC])
 
