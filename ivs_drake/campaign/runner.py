@@ -39,6 +39,7 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from ..scenario import Scenario, choices
@@ -98,7 +99,7 @@ def run_trial(task: TrialTask) -> dict:
     row = _base_row(task)
     row["success"] = False
     try:
-        scenario, pose = trial_scenario(task.scenario, task.seed, task.trial, task.ranges)
+        scenario, pose = _trial_scenario(task.scenario, task.seed, task.trial, task.ranges)
         p, thetau = scenario.poses.X_TC_initial.translation_m, \
             scenario.poses.X_TC_initial.thetau_rad
         row.update(zip(POSE_COLUMNS, (*p, *thetau)))
@@ -116,6 +117,12 @@ def run_trial(task: TrialTask) -> dict:
         row.update(status="error", success=False, error=one_line(error))
     row["wall_time_s"] = time.perf_counter() - start
     return row
+
+
+#: trial_scenario, kept for the last few trials of this process: a trial's five controllers
+#: (run one after the other, or spread over the workers) draw the same pose. The key is the
+#: (frozen, hashable) scenario by value, so a task's unpickled copy finds it.
+_trial_scenario = lru_cache(maxsize=8)(trial_scenario)
 
 
 def row_figures(metrics: dict) -> dict:

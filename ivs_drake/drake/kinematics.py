@@ -21,6 +21,7 @@ Example::
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -40,6 +41,11 @@ def drake_to_paper_twist(V):
     V = np.asarray(V, dtype=float)
     if V.shape[:1] != (6,):
         raise ValueError(f"V must have 6 rows, got shape {V.shape}")
+    return _swap_halves(V)
+
+
+def _swap_halves(V: np.ndarray) -> np.ndarray:
+    """The rows [3:6] then [0:3] of V (6, ...): both twist conversions, unchecked."""
     return np.concatenate([V[3:], V[:3]])
 
 
@@ -48,7 +54,7 @@ def paper_to_drake_twist(T_c):
     T_c = np.asarray(T_c, dtype=float)
     if T_c.shape[:1] != (6,):
         raise ValueError(f"T_c must have 6 rows, got shape {T_c.shape}")
-    return np.concatenate([T_c[3:], T_c[:3]])
+    return _swap_halves(T_c)
 
 
 def camera_pose(plant, plant_context, frame_C) -> np.ndarray:
@@ -62,10 +68,18 @@ def camera_jacobian(plant, plant_context, frame_C) -> np.ndarray:
     v is the velocity of C's origin. Taken with respect to qdot (for the arm's revolute
     joints qdot = v); n_q = plant.num_positions().
     """
-    J_drake = plant.CalcJacobianSpatialVelocity(
-        plant_context, JacobianWrtVariable.kQDot, frame_C, np.zeros(3),
-        plant.world_frame(), frame_C)
-    return drake_to_paper_twist(J_drake)
+    return _camera_jacobian(plant, plant_context, frame_C, plant.world_frame())
+
+
+#: The point of frame C whose velocity J_C gives: C's origin (read only).
+_ORIGIN = np.zeros(3)
+_ORIGIN.flags.writeable = False
+
+
+def _camera_jacobian(plant, plant_context, frame_C, world) -> np.ndarray:
+    """:func:`camera_jacobian` with the plant's world frame given (the IK loop's form)."""
+    return _swap_halves(plant.CalcJacobianSpatialVelocity(
+        plant_context, JacobianWrtVariable.kQDot, frame_C, _ORIGIN, world, frame_C))
 
 
 def damped_pseudoinverse_solve(J, T, *, damping, sigma_threshold):
@@ -77,18 +91,33 @@ def damped_pseudoinverse_solve(J, T, *, damping, sigma_threshold):
     (sigma_min >= sigma_threshold) mu = 0 and x is the exact (pseudo-)inverse solution; at a
     singularity mu = damping and |x| <= |T| / (2 damping).
 
-    Returns (x (n,), sigma_min, mu).
+    T: (m,). Returns (x (n,), sigma_min, mu). ValueError for damping or sigma_threshold
+    not > 0, or J, T not finite arrays of shapes (m, n), (m,).
     """
+    _check_damping(damping, sigma_threshold)
+    J = as_finite_array(J, "J", (None, None))
+    return _dls(J, as_finite_array(T, "T", (J.shape[0],)), damping, sigma_threshold)
+
+
+def _check_damping(damping, sigma_threshold) -> None:
     if not damping > 0 or not sigma_threshold > 0:
         raise ValueError(f"damping and sigma_threshold must be > 0, got {damping}, "
                          f"{sigma_threshold}")
+
+
+def _dls(J: np.ndarray, T: np.ndarray, damping: float, sigma_threshold: float):
+    """:func:`damped_pseudoinverse_solve` unchecked (finite J (m, n), T (m,); damping,
+    sigma_threshold > 0): for the inner loops of the IK and the joint velocities."""
     U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
-    sigma_min = float(sigma.min())
+    sigma_min = float(sigma[-1])  # LAPACK's singular values come sorted, largest first
     mu2 = damping**2 * max(0.0, 1.0 - (sigma_min / sigma_threshold) ** 2)
     # V diag(sigma / (sigma^2 + mu^2)) U^T == J^T (J J^T + mu^2 I)^-1, stable at sigma = 0.
     denom = sigma**2 + mu2
-    gain = np.divide(sigma, denom, out=np.zeros_like(sigma), where=denom > 0)
-    return Vt.T @ (gain * (U.T @ T)), sigma_min, float(np.sqrt(mu2))
+    if mu2 > 0.0 or sigma_min > 0.0:  # every denominator > 0
+        gain = sigma / denom
+    else:
+        gain = np.divide(sigma, denom, out=np.zeros_like(sigma), where=denom > 0)
+    return Vt.T @ (gain * (U.T @ T)), sigma_min, math.sqrt(mu2)
 
 
 def joint_velocities(J, T_c, q, *, damping, sigma_threshold, qdot_max, q_min, q_max,
@@ -123,9 +152,9 @@ def joint_velocities(J, T_c, q, *, damping, sigma_threshold, qdot_max, q_min, q_
     if not limit_margin_rad >= 0 or not dt_s > 0:
         raise ValueError(f"need limit_margin_rad >= 0 and dt_s > 0, got {limit_margin_rad}, "
                          f"{dt_s}")
+    _check_damping(damping, sigma_threshold)
     stopped = np.zeros(n, dtype=bool)
-    qdot, sigma_min, mu = damped_pseudoinverse_solve(
-        J, T_c, damping=damping, sigma_threshold=sigma_threshold)
+    qdot, sigma_min, mu = _dls(J, T_c, damping, sigma_threshold)
     low, high = q <= q_min + limit_margin_rad, q >= q_max - limit_margin_rad
     for _ in range(n):
         blocked = ~stopped & ((low & (qdot < 0)) | (high & (qdot > 0)))
@@ -135,8 +164,7 @@ def joint_velocities(J, T_c, q, *, damping, sigma_threshold, qdot_max, q_min, q_
         qdot = np.zeros(n)
         if not stopped.all():
             free = ~stopped
-            qdot[free], _, mu = damped_pseudoinverse_solve(
-                J[:, free], T_c, damping=damping, sigma_threshold=sigma_threshold)
+            qdot[free], _, mu = _dls(J[:, free], T_c, damping, sigma_threshold)
     speed = np.abs(qdot)
     s_v = float(min(1.0, np.min(np.divide(qdot_max, speed, out=np.full(n, np.inf),
                                           where=speed > 0))))
@@ -181,52 +209,91 @@ def _pose_error_C(X_WC: RigidTransform, X_WCd: RigidTransform) -> np.ndarray:
     return np.concatenate([X_CCd.translation(), angle_axis.angle() * angle_axis.axis()])
 
 
+def _check_rigid(X: np.ndarray, name: str) -> None:
+    """ValueError naming ``name`` (or ``name[k]``) when a pose of the finite X (4, 4) or
+    (N, 4, 4) has a rotation block not orthonormal (R^T R = I within 1e-6) with det +1, or
+    a last row not [0, 0, 0, 1]."""
+    R = X[..., :3, :3]
+    gram = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+    bad = (gram > 1e-6) | (np.linalg.det(R) <= 0) | np.any(X[..., 3, :] != [0.0, 0.0, 0.0, 1.0],
+                                                           axis=-1)
+    if np.any(bad):
+        which = name if X.ndim == 2 else f"{name}[{int(np.flatnonzero(bad)[0])}]"
+        raise ValueError(f"{which} is not a rigid transform (rotation block not orthonormal "
+                         "with det +1, or last row not [0, 0, 0, 1])")
+
+
 def _as_rigid_transform(X, name: str) -> RigidTransform:
     if isinstance(X, RigidTransform):
         return X
     X = as_finite_array(X, name, (4, 4))
-    R = X[:3, :3]
-    if (np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) <= 0
-            or np.any(X[3] != [0.0, 0.0, 0.0, 1.0])):
-        raise ValueError(f"{name} is not a rigid transform (rotation block not orthonormal "
-                         "with det +1, or last row not [0, 0, 0, 1])")
+    _check_rigid(X, name)
     return RigidTransform(X)
 
 
+#: solve_ik's defaults: the damped least squares' damping and sigma_threshold, the largest
+#: joint step of one iteration (rad).
+IK_DAMPING, IK_SIGMA_THRESHOLD, IK_MAX_STEP_RAD = 1e-2, 1e-2, 0.5
+
+
 def solve_ik(plant, plant_context, frame_C, X_WC_desired, q_seed, *, tol_m, tol_rad,
-             max_iters, q_min=None, q_max=None, damping=1e-2, sigma_threshold=1e-2,
-             max_step_rad=0.5):
-    """Joint positions q putting frame_C at X_WC_desired (4x4 or RigidTransform).
+             max_iters, q_min=None, q_max=None, damping=IK_DAMPING,
+             sigma_threshold=IK_SIGMA_THRESHOLD, max_step_rad=IK_MAX_STEP_RAD):
+    """Joint positions q putting frame_C at X_WC_desired (4x4 or RigidTransform, in W).
 
     Damped Newton iterations on the 6D pose error e = [p_CCd; theta*u(R_CCd)] (in C):
     q += clip(DLS(J_C, e)), the step scaled uniformly to at most max_step_rad per joint
     (damping, sigma_threshold: see damped_pseudoinverse_solve), q clamped to [q_min, q_max]
     (default: the plant's position limits) after every step. Deterministic. Leaves the
-    context's positions at the returned q.
+    context's positions at the returned q. q_seed (n_q,) rad; tol_m (m), tol_rad (rad) >= 0;
+    max_iters an int >= 0.
 
     Returns (q (n_q,), ok, PoseError): ok when |p_CCd| <= tol_m and |theta| <= tol_rad.
+    ValueError naming a bad argument.
     """
     X_d = _as_rigid_transform(X_WC_desired, "X_WC_desired")
-    n = plant.num_positions()
-    q = as_finite_array(q_seed, "q_seed", (n,)).copy()
+    q = as_finite_array(q_seed, "q_seed", (plant.num_positions(),))
     lo, hi = _limits(plant, q_min, q_max)
-    q = np.clip(q, lo, hi)
+    ik = _ik_options(tol_m, tol_rad, max_iters, damping, sigma_threshold, max_step_rad)
+    return _solve_ik(plant, plant_context, frame_C, X_d, q, lo, hi, **ik)
+
+
+def _ik_options(tol_m, tol_rad, max_iters, damping=IK_DAMPING,
+                sigma_threshold=IK_SIGMA_THRESHOLD, max_step_rad=IK_MAX_STEP_RAD) -> dict:
+    """The IK options, checked, as :func:`_solve_ik`'s keyword arguments."""
+    if not tol_m >= 0 or not tol_rad >= 0:
+        raise ValueError(f"tol_m and tol_rad must be >= 0, got {tol_m}, {tol_rad}")
+    if isinstance(max_iters, bool) or int(max_iters) != max_iters or max_iters < 0:
+        raise ValueError(f"max_iters must be an integer >= 0, got {max_iters!r}")
+    if not max_step_rad > 0:
+        raise ValueError(f"max_step_rad must be > 0, got {max_step_rad}")
+    _check_damping(damping, sigma_threshold)
+    return {"tol_m": float(tol_m), "tol_rad": float(tol_rad), "max_iters": int(max_iters),
+            "damping": damping, "sigma_threshold": sigma_threshold,
+            "max_step_rad": max_step_rad}
+
+
+def _solve_ik(plant, ctx, frame_C, X_d: RigidTransform, q, lo, hi, *, tol_m, tol_rad,
+              max_iters, damping, sigma_threshold, max_step_rad):
+    """:func:`solve_ik` unchecked: X_d a RigidTransform, q (n_q,) finite, lo < hi (n_q,)
+    (+-inf allowed), the options as :func:`_ik_options` checks them. The inner loop of
+    :func:`joint_path`: per iteration one forward kinematics, one Jacobian, one SVD."""
+    world = plant.world_frame()
+    q = np.minimum(np.maximum(q, lo), hi)
     for it in range(max_iters + 1):
-        plant.SetPositions(plant_context, q)
-        X_WC = plant.CalcRelativeTransform(plant_context, plant.world_frame(), frame_C)
-        e = _pose_error_C(X_WC, X_d)
-        err_m, err_rad = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+        plant.SetPositions(ctx, q)
+        e = _pose_error_C(plant.CalcRelativeTransform(ctx, world, frame_C), X_d)
+        p, w = e[:3], e[3:]
+        err_m, err_rad = math.sqrt(p.dot(p)), math.sqrt(w.dot(w))  # np.linalg.norm's sums
         if err_m <= tol_m and err_rad <= tol_rad:
             return q, True, PoseError(err_m, err_rad, it)
         if it == max_iters:
             break
-        J = camera_jacobian(plant, plant_context, frame_C)
-        dq, _, _ = damped_pseudoinverse_solve(J, e, damping=damping,
-                                              sigma_threshold=sigma_threshold)
-        biggest = np.abs(dq).max()
+        dq = _dls(_camera_jacobian(plant, ctx, frame_C, world), e, damping, sigma_threshold)[0]
+        biggest = max(map(abs, dq.tolist()))
         if biggest > max_step_rad:
             dq *= max_step_rad / biggest
-        q = np.clip(q + dq, lo, hi)
+        q = np.minimum(np.maximum(q + dq, lo), hi)
     return q, False, PoseError(err_m, err_rad, max_iters)
 
 
@@ -246,18 +313,26 @@ def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_
           limit_margin_rad of a limit;
       "ok" otherwise. On failure q_path holds the poses solved before it (fewer than N rows).
 
+    Every argument is checked once, before the first pose (ValueError naming it); the poses
+    are then solved by the unchecked kernel of solve_ik.
+
     Returns (q_path, status, message).
     """
     X_path = as_finite_array(X_WC_path, "X_WC_path", (None, 4, 4))
+    _check_rigid(X_path, "X_WC_path")
     n = plant.num_positions()
     lo, hi = _limits(plant, q_min, q_max)
     q_prev = as_finite_array(q_start, "q_start", (n,))
-    opts = {"tol_m": tol_m, "tol_rad": tol_rad, "max_iters": max_iters}
+    ik = _ik_options(tol_m, tol_rad, max_iters)
+    if not limit_margin_rad >= 0 or not max_joint_step_rad > 0:
+        raise ValueError(f"need limit_margin_rad >= 0 and max_joint_step_rad > 0, got "
+                         f"{limit_margin_rad}, {max_joint_step_rad}")
     follow = (max(follow_tol_m, tol_m), max(follow_tol_rad, tol_rad))
     q_path = []
     for k, X_WC in enumerate(X_path):
-        status, message = _path_step(plant, plant_context, frame_C, X_WC, q_prev, lo, hi, opts,
-                                     limit_margin_rad, max_joint_step_rad, follow)
+        status, message = _path_step(plant, plant_context, frame_C, RigidTransform(X_WC),
+                                     q_prev, lo, hi, ik, limit_margin_rad, max_joint_step_rad,
+                                     follow)
         if status != "ok":
             return np.array(q_path).reshape(-1, n), status, f"pose {k}: {message}"
         q_path.append(message)
@@ -265,15 +340,14 @@ def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_
     return np.array(q_path), "ok", f"{len(q_path)} poses reached"
 
 
-def _path_step(plant, ctx, frame_C, X_WC, q_prev, lo, hi, opts, limit_margin_rad,
-               max_joint_step_rad, follow):
+def _path_step(plant, ctx, frame_C, X_WC: RigidTransform, q_prev, lo, hi, ik,
+               limit_margin_rad, max_joint_step_rad, follow):
     """One pose of joint_path: ("ok", q) or (status, reason)."""
-    n = len(q_prev)
-    q, ok, err = solve_ik(plant, ctx, frame_C, X_WC, q_prev, q_min=lo, q_max=hi, **opts)
+    q, ok, err = _solve_ik(plant, ctx, frame_C, X_WC, q_prev, lo, hi, **ik)
     ok = ok or (err.position_m <= follow[0] and err.rotation_rad <= follow[1])
     if not ok:
-        free = np.full(n, np.inf)
-        if solve_ik(plant, ctx, frame_C, X_WC, q_prev, q_min=-free, q_max=free, **opts)[1]:
+        free = np.full(len(q_prev), np.inf)
+        if _solve_ik(plant, ctx, frame_C, X_WC, q_prev, -free, free, **ik)[1]:
             return "joint_limit", "reachable only beyond the joint limits"
         return "unreachable", (f"not reached (error {err.position_m:.3g} m, "
                                f"{err.rotation_rad:.3g} rad after {err.iterations} iterations)")

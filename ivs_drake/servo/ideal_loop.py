@@ -12,10 +12,14 @@ hand-eye calibration error. The logged p_TC is the nominal frame's.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..core.pose import make_pose, twist_displacement
-from ..core.rotation import rotation_from_thetau
+from ..core._checks import as_finite_array, check_rotation
+from ..core.pose import twist_displacement
+from ..core.raycast import RayCaster
+from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.servo import Reference
 from ..scenario import Scenario
 from ..scenario.choices import CONTROLLERS, check_option
@@ -27,20 +31,36 @@ from .true_camera import TrueCamera
 
 
 def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
-    """X_TC_k (N, 4, 4) of the planned configurations Y (N, 6) with the distance d*
-    (docs/method.md sec. 5, joint space): X_TC_k = X_TD X_DC_k, p_DC_k = d* t_k."""
-    X = np.empty((len(Y), 4, 4))
-    for k, Y_k in enumerate(np.asarray(Y)):
-        X[k] = X_TD @ make_pose(rotation_from_thetau(Y_k[3:]), d_star_m * Y_k[:3])
-    return X
+    """X_TC_k (N, 4, 4) of the planned configurations Y (N, 6) = [t; theta*u] with the
+    distance d* (metres) (docs/method.md sec. 5, joint space): X_TC_k = X_TD X_DC_k, with
+    R_DC_k = exp([theta*u_k]_x) and p_DC_k = d* t_k; X_TD (4, 4) the desired pose in the
+    frame T (any frame: the result is in it).
+
+    All poses at once (Rodrigues on the batch); ValueError for a Y not finite (N, 6), an
+    X_TD not a finite (4, 4) pose with a rotation block, or a d_star_m not finite.
+    """
+    Y = as_finite_array(Y, "Y", (None, 6))
+    X_TD = as_finite_array(X_TD, "X_TD", (4, 4))
+    check_rotation(X_TD[:3, :3], "X_TD rotation")
+    if not math.isfinite(d_star_m):
+        raise ValueError(f"d_star_m must be finite, got {d_star_m}")
+    X_DC = np.zeros((len(Y), 4, 4))
+    X_DC[:, :3, :3] = rotation_from_thetau_unchecked(Y[:, 3:])
+    X_DC[:, :3, 3] = d_star_m * Y[:, :3]
+    X_DC[:, 3, 3] = 1.0
+    return X_TD @ X_DC
 
 
 def hidden_along_plan(scenario: Scenario, Y) -> np.ndarray:
     """Ground truth (N, n) bool: mark j hidden at the planned pose k, placed with the TRUE
-    d* (the planner never sees this; it is how a plan is judged)."""
+    d* (the planner never sees this; it is how a plan is judged): the true camera's
+    (:class:`TrueCamera`, its mount X_CC' included) ray casting from each pose's centre,
+    which is all of :meth:`TrueCamera.view` that ``hidden`` depends on."""
     camera = TrueCamera(scenario)
-    poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
-    return np.array([camera.view(X_TC).hidden for X_TC in poses])
+    poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m()) @ camera.X_CC_true
+    caster = RayCaster(camera.p_TM, camera.mark_part, camera.plates)
+    return np.array([caster.hidden(p_TC)[0] for p_TC in poses[:, :3, 3]]).reshape(
+        len(poses), len(camera.p_TM))
 
 
 def run_ideal(scenario: Scenario, controller: str | None = None,
