@@ -31,6 +31,7 @@ more than ``check_step_px`` between two consecutive ones (:meth:`PathConstraints
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -184,6 +185,35 @@ def rotation_angle_between(R_a, R_b) -> np.ndarray:
     return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
+class _Prediction(NamedTuple):
+    """The image predicted at N configurations (eqs. 13-16), what every constraint is
+    computed from: uv (N, n, 2) pixels (NaN for a mark behind the camera), rho (N, n),
+    R (N, 3, 3) the rotations R_DC, P (N, n, 3) the marks' scaled directions in C,
+    behind (N, n) bool (rho <= 0)."""
+
+    uv: np.ndarray
+    rho: np.ndarray
+    R: np.ndarray
+    P: np.ndarray
+    behind: np.ndarray
+
+    @classmethod
+    def of(cls, raw) -> _Prediction:
+        """From predict_unchecked's (uv, rho, R, P)."""
+        uv, rho, R, P = raw
+        behind = rho <= 0
+        return cls(np.where(behind[..., None], np.nan, uv), rho, R, P, behind)
+
+    def rows(self, rows: np.ndarray) -> _Prediction:
+        """The prediction at the configurations ``rows`` only."""
+        return _Prediction(*(a[rows] for a in self))
+
+
+#: The order :meth:`PathConstraints.feasible` tests the constraints in: the cheap ones
+#: first, so that the costly occlusion distances are computed only where the others hold.
+_CHEAP_FIRST = ("depth", "border", "facing", "occlusion")
+
+
 class PathConstraints:
     """The constraints of one planning problem: reconstruction, intrinsics, start Y_s.
 
@@ -215,6 +245,7 @@ class PathConstraints:
                         "depth": params.min_depth_ratio, "facing": params.max_view_angle_rad}
         self._start = self.values(self.Y_start[None])
         self._goal = self.values(np.zeros((1, 6)))
+        self._thresholds = {name: self._threshold_ends(name) for name in CONSTRAINTS}
 
     def target_centroid(self) -> np.ndarray:
         """The centroid (3,) of the reconstructed marks X_j / d* = rho*_j m*_j, in D."""
@@ -231,32 +262,42 @@ class PathConstraints:
         """
         return self._evaluate(Y)[0]
 
-    def _evaluate(self, Y) -> tuple[dict, np.ndarray]:
-        """(:meth:`values`, R_DC (N, 3, 3)) at Y (N, 6)."""
-        uv, rho, R, P = predict_unchecked(np.atleast_2d(Y), self.m_star_h, self.n_star,
-                                          self.kappa, self.rho_star, self.K)
-        behind = rho <= 0
-        uv = np.where(behind[..., None], np.nan, uv)
-        border = np.minimum(np.minimum(uv[..., 0], self.p.width_px - uv[..., 0]),
-                            np.minimum(uv[..., 1], self.p.height_px - uv[..., 1]))
-        border = np.where(behind, -np.inf, border)
-        out = {"border": border, "depth": rho}
-        occ = np.zeros((len(uv), len(self.pairs)))
-        for rows, guarded, marks in self._pair_groups:
-            occ[:, rows] = signed_distances_batch(uv[:, guarded], uv[:, marks])
-        bad = behind.any(axis=1)
-        occ[bad] = -np.inf
-        out["occlusion"] = occ
-        if len(self.faced):
-            n_C = self.mark_normals @ R                                  # (R_DC^T n_P)^T
-            sight = -P[:, self.faced]                                    # mark -> camera, in C
-            sight = sight / np.linalg.norm(sight, axis=-1, keepdims=True)
-            cos = (n_C * sight).sum(axis=-1)
-            out["facing"] = np.where(behind[:, self.faced], np.pi,
-                                     np.arccos(np.clip(cos, -1.0, 1.0)))
-        else:
-            out["facing"] = np.zeros((len(uv), 0))
-        return out, R
+    def _evaluate(self, Y, prediction: _Prediction | None = None) -> tuple[dict, np.ndarray]:
+        """(:meth:`values`, R_DC (N, 3, 3)) at Y (N, 6) (``prediction``: Y's, if known)."""
+        pred = self._predict(Y) if prediction is None else prediction
+        names = ("border", "depth", "occlusion", "facing")
+        return {name: self._value(name, pred) for name in names}, pred.R
+
+    def _predict(self, Y) -> _Prediction:
+        return _Prediction.of(self._predict_raw(np.atleast_2d(Y)))
+
+    def _predict_raw(self, Y):
+        return predict_unchecked(Y, self.m_star_h, self.n_star, self.kappa, self.rho_star,
+                                 self.K)
+
+    def _value(self, name: str, pred: _Prediction) -> np.ndarray:
+        """The raw values (N, elements) of the constraint ``name`` (see :meth:`values`),
+        row by row: the rows of a prediction give the rows of its values."""
+        uv, behind = pred.uv, pred.behind
+        if name == "border":
+            border = np.minimum(np.minimum(uv[..., 0], self.p.width_px - uv[..., 0]),
+                                np.minimum(uv[..., 1], self.p.height_px - uv[..., 1]))
+            return np.where(behind, -np.inf, border)
+        if name == "depth":
+            return pred.rho
+        if name == "occlusion":
+            occ = np.zeros((len(uv), len(self.pairs)))
+            for rows, guarded, marks in self._pair_groups:
+                occ[:, rows] = signed_distances_batch(uv[:, guarded], uv[:, marks])
+            occ[behind.any(axis=1)] = -np.inf
+            return occ
+        if not len(self.faced):
+            return np.zeros((len(uv), 0))
+        n_C = self.mark_normals @ pred.R                                 # (R_DC^T n_P)^T
+        sight = -pred.P[:, self.faced]                                   # mark -> camera, in C
+        sight = sight / np.linalg.norm(sight, axis=-1, keepdims=True)
+        cos = (n_C * sight).sum(axis=-1)
+        return np.where(behind[:, self.faced], np.pi, np.arccos(np.clip(cos, -1.0, 1.0)))
 
     # --- thresholds and slack -------------------------------------------------------
     def _ramps(self, Y, R) -> tuple[np.ndarray, np.ndarray]:
@@ -278,62 +319,113 @@ class PathConstraints:
     def _slack(self, Y, values, R, names=None) -> dict:
         """:meth:`slack` from the raw values and rotations :meth:`_evaluate` gave at Y."""
         w_s, w_g = self._ramps(Y, R)
-        out = {}
-        for name in self.p.active if names is None else names:
-            v = values[name]
-            if v.shape[1] == 0:
-                continue
-            sign = -1.0 if name == "facing" else 1.0  # facing: an upper bound on the angle
-            tol = (self.p.relax_tolerance_rad if name == "facing" else
-                   0.5 * self.p.min_depth_ratio if name == "depth"
-                   else self.p.relax_tolerance_px)
-            h = sign * self.nominal[name]
-            threshold = np.full(v.shape, h)
-            for ends, w in ((self._start, w_s), (self._goal, w_g)):
-                end = sign * ends[name][0] - tol
-                relaxed = np.minimum(h, end)
-                threshold = np.minimum(threshold, relaxed + (h - relaxed) * w[:, None])
-            out[name] = sign * v - threshold
-        return out
+        return {name: self._slack_of(name, values[name], w_s, w_g)
+                for name in (self.p.active if names is None else names)
+                if values[name].shape[1]}
+
+    def _threshold_ends(self, name: str) -> tuple:
+        """(sign, h, (relaxed_start, relaxed_goal)) of the constraint ``name``: sign -1 for
+        facing (an upper bound on the angle) else 1, h the signed nominal threshold, and the
+        signed thresholds (elements,) it is relaxed to at the start and at the goal."""
+        sign = -1.0 if name == "facing" else 1.0
+        tol = (self.p.relax_tolerance_rad if name == "facing" else
+               0.5 * self.p.min_depth_ratio if name == "depth"
+               else self.p.relax_tolerance_px)
+        h = sign * self.nominal[name]
+        return sign, h, tuple(np.minimum(h, sign * ends[name][0] - tol)
+                              for ends in (self._start, self._goal))
+
+    def _slack_of(self, name: str, v, w_s, w_g) -> np.ndarray:
+        """The slack (N, elements) of the constraint ``name`` from its raw values v and the
+        ramps (w_s, w_g) (N,) of :meth:`_ramps` at the same configurations: sign v minus
+        the threshold, min(h, r + (h - r) w) over the start's and the goal's relaxed r."""
+        sign, h, relaxed_ends = self._thresholds[name]
+        threshold = np.full(v.shape, h)
+        for relaxed, w in zip(relaxed_ends, (w_s, w_g)):
+            threshold = np.minimum(threshold, relaxed + (h - relaxed) * w[:, None])
+        return sign * v - threshold
+
+    def _decided(self, name: str, v) -> tuple[np.ndarray, np.ndarray]:
+        """(met, open) (N,) bool from the raw values v (N, elements) alone, without the
+        ramps: the threshold of :meth:`_slack_of` lies in [min(r_start, r_goal), h] (w in
+        [0, 1], rounding monotone), so a row whose every element beats h is met, one with an
+        element not beating the lowest is not, and only the others (open) need the ramps.
+        Elements with a non-finite relaxed threshold are always open."""
+        sign, h, (r_start, r_goal) = self._thresholds[name]
+        signed, low = sign * v, np.minimum(r_start, r_goal)
+        met = ((signed - h > 0) & np.isfinite(low)).all(axis=1)
+        failed = (signed - low <= 0).any(axis=1)
+        return met, ~met & ~failed
 
     def feasible(self, Y) -> np.ndarray:
         """(N,) bool: every active constraint met at each configuration of Y (N, 6)."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        return self._feasible(Y, self._predict(Y))
+
+    def _feasible(self, Y, pred: _Prediction, every: bool = False) -> np.ndarray:
+        """:meth:`feasible` at Y (N, 6) from its prediction: the constraints in the order
+        _CHEAP_FIRST, each only at the configurations that met the ones before, the ramps
+        only where the values alone do not decide (:meth:`_decided`): the same answer, row
+        by row. ``every``: stop at the first constraint some configuration fails, when only
+        ``.all()`` of the answer is wanted (the rows then are not all decided)."""
+        ramps = None
         ok = np.ones(len(Y), dtype=bool)
-        for s in self.slack(Y).values():
-            ok &= (s > 0).all(axis=1)
+        for name in sorted(self.p.active, key=_CHEAP_FIRST.index):
+            rows = None if ok.all() else np.flatnonzero(ok)
+            if rows is not None and not len(rows):
+                break
+            v = self._value(name, pred if rows is None else pred.rows(rows))
+            if not v.shape[1]:
+                continue
+            met, undecided = self._decided(name, v)
+            if undecided.any():
+                ramps = self._ramps(Y, pred.R) if ramps is None else ramps
+                at = np.flatnonzero(undecided) if rows is None else rows[undecided]
+                met[undecided] = (self._slack_of(name, v[undecided], ramps[0][at],
+                                                 ramps[1][at]) > 0).all(axis=1)
+            if every and not met.all():
+                ok[:] = False
+                break
+            if rows is None:
+                ok &= met
+            else:
+                ok[rows] = met
         return ok
 
     # --- paths ----------------------------------------------------------------------
     def densify(self, Y, max_rounds: int = 6) -> np.ndarray:
         """Y (N, 6) with samples inserted on the straight segments (in Y) between
         configurations until no mark moves more than check_step_px between two samples."""
+        return self._densify(Y, max_rounds)[0]
+
+    def _densify(self, Y, max_rounds: int = 6) -> tuple[np.ndarray, _Prediction]:
+        """(:meth:`densify`, its prediction): the last round's when it ended the search."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         step = self.p.check_step_px
         for _ in range(max_rounds):
-            uv = predict_unchecked(Y, self.m_star_h, self.n_star, self.kappa, self.rho_star,
-                                   self.K)[0]
-            jump = np.linalg.norm(np.diff(uv, axis=0), axis=2).max(axis=1)
+            raw = self._predict_raw(Y)
+            jump = np.linalg.norm(np.diff(raw[0], axis=0), axis=2).max(axis=1)
             jump = np.where(np.isfinite(jump), jump, 10 * step)
             splits = np.maximum(np.ceil(jump / step).astype(int), 1)
             if len(jump) == 0 or splits.max() <= 1:
-                return Y
+                return Y, _Prediction.of(raw)
             segment = np.repeat(np.arange(len(splits)), splits)
             start = np.concatenate([[0], np.cumsum(splits)[:-1]])
             frac = (np.arange(len(segment)) - start[segment]) / splits[segment]
             Y = np.concatenate([Y[segment] + frac[:, None] * (Y[segment + 1] - Y[segment]),
                                 Y[-1:]])
-        return Y
+        return Y, self._predict(Y)
 
     def segment_ok(self, Y_a, Y_b) -> bool:
         """Whether the straight segment Y_a -> Y_b (in Y) meets every active constraint."""
-        return bool(self.feasible(self.densify(np.array([Y_a, Y_b]))).all())
+        dense, pred = self._densify(np.array([Y_a, Y_b]))
+        return bool(self._feasible(dense, pred, every=True).all())
 
     def check_path(self, Y) -> PathCheck:
         """Judge the path Y (N, 6) densely on every constraint (see the module docstring):
         PathCheck.ok and .violation speak of the active ones, .violations of all."""
-        dense = self.densify(Y)
-        values, R = self._evaluate(dense)
+        dense, pred = self._densify(Y)
+        values, R = self._evaluate(dense, pred)
         slack = self._slack(dense, values, R, CONSTRAINTS)
         margins, smallest = dict.fromkeys(CONSTRAINTS), dict.fromkeys(CONSTRAINTS)
         violations, first = dict.fromkeys(CONSTRAINTS, ""), {}

@@ -289,3 +289,77 @@ def test_check_reachability_grades_a_simple_path(arm):
     far = line_path(arm, q0, [3.0, 0.0, 0.0], 3)
     assert check_reachability(model, far, p_BM[None], ik=IK,
                               max_joint_step_rad=0.3).status == "unreachable"
+
+
+# --- the unchecked IK kernel against the textbook loop ---
+def _reference_ik(plant, ctx, frame_C, X_WC, q_seed, tol_m, tol_rad, max_iters, lo, hi,
+                  damping=1e-2, sigma_threshold=1e-2, max_step_rad=0.5):
+    """solve_ik written with the validated public functions, as it was before its kernel:
+    the loop the kernel must reproduce bit for bit."""
+    from pydrake.math import RigidTransform
+
+    X_d = RigidTransform(X_WC)
+    q = np.clip(np.asarray(q_seed, dtype=float), lo, hi)
+    for it in range(max_iters + 1):
+        plant.SetPositions(ctx, q)
+        X_CCd = plant.CalcRelativeTransform(ctx, plant.world_frame(), frame_C).InvertAndCompose(
+            X_d)
+        aa = X_CCd.rotation().ToAngleAxis()
+        e = np.concatenate([X_CCd.translation(), aa.angle() * aa.axis()])
+        err_m, err_rad = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+        if err_m <= tol_m and err_rad <= tol_rad:
+            return q, True, (err_m, err_rad, it)
+        if it == max_iters:
+            break
+        dq, _, _ = damped_pseudoinverse_solve(camera_jacobian(plant, ctx, frame_C), e,
+                                              damping=damping, sigma_threshold=sigma_threshold)
+        biggest = np.abs(dq).max()
+        if biggest > max_step_rad:
+            dq *= max_step_rad / biggest
+        q = np.clip(q + dq, lo, hi)
+    return q, False, (err_m, err_rad, max_iters)
+
+
+def test_ik_kernel_is_the_reference_loop_bit_for_bit(arm):
+    """Converging, crawling (few iterations allowed), clamped by tight limits, far seeds
+    (steps capped): the same q, verdict and residual as the textbook loop."""
+    plant, ctx, frame_C = arm
+    rng = np.random.default_rng(8)
+    lo0, hi0 = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    for k in range(24):
+        q_true = comfortable_q(rng)
+        X_WC = fk(arm, q_true)
+        seed = q_true + rng.normal(scale=[0.05, 0.3, 1.5][k % 3], size=N_Q)
+        lo, hi = (q_true - 0.02, q_true + 0.02) if k % 4 == 3 else (lo0, hi0)
+        tol, iters = (1e-6, 100) if k % 2 else (1e-12, 3)
+        q, ok, err = solve_ik(plant, ctx, frame_C, X_WC, seed, tol_m=tol, tol_rad=tol,
+                              max_iters=iters, q_min=lo, q_max=hi)
+        q_ref, ok_ref, err_ref = _reference_ik(plant, ctx, frame_C, X_WC, seed, tol, tol, iters,
+                                               lo, hi)
+        assert np.array_equal(q, q_ref) and ok == ok_ref and tuple(err) == err_ref
+
+
+def test_joint_path_is_solve_ik_pose_after_pose(arm):
+    plant, ctx, frame_C = arm
+    X_path = line_path(arm, Q0, [0.1, -0.1, 0.05], 12)
+    q_path, status, _ = joint_path(plant, ctx, frame_C, X_path, Q0, **PATH)
+    assert status == "ok"
+    q = Q0
+    for X, q_k in zip(X_path, q_path):
+        q = solve_ik(plant, ctx, frame_C, X, q, **IK)[0]
+        assert np.array_equal(q, q_k)
+
+
+def test_ik_and_paths_refuse_bad_arguments(arm):
+    plant, ctx, frame_C = arm
+    X = fk(arm, Q0)
+    for bad, match in (({"tol_m": -1.0}, "tol_m"), ({"max_iters": 2.5}, "max_iters"),
+                       ({"damping": 0.0}, "damping"), ({"max_step_rad": 0.0}, "max_step_rad")):
+        with pytest.raises(ValueError, match=match):
+            solve_ik(plant, ctx, frame_C, X, Q0, **{**IK, **bad})
+    path = line_path(arm, Q0, [0.1, 0.0, 0.0], 4)
+    path[2, :3, :3] *= 1.1
+    with pytest.raises(ValueError, match=r"X_WC_path\[2\] is not a rigid transform"):
+        joint_path(plant, ctx, frame_C, path, Q0, **PATH)
+    with pytest.raises(ValueError, match="T must have shape"):
+        damped_pseudoinverse_solve(np.eye(6), np.zeros(5), damping=0.1, sigma_threshold=0.1)

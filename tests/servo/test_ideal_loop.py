@@ -76,3 +76,30 @@ def test_noise_and_wrong_d_star_still_converge(paper):
 def test_unknown_controller_is_refused(paper):
     with pytest.raises(ValueError, match="controller must be one of"):
         run_ideal(paper, "pbvs-magic")
+
+
+def test_planned_camera_poses_is_the_loop_of_make_pose(paper):
+    """The batch form (Rodrigues on all configurations at once) against one make_pose of
+    the validated rotation per configuration; the ground truth of hidden marks against the
+    true camera's view at each planned pose."""
+    from ivs_drake.core.pose import make_pose
+    from ivs_drake.core.rotation import rotation_from_thetau
+    from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses
+    from ivs_drake.servo.true_camera import TrueCamera
+
+    rng = np.random.default_rng(3)
+    Y = np.concatenate([rng.normal(scale=0.3, size=(30, 6)), np.zeros((1, 6)),
+                        rng.normal(scale=1e-5, size=(3, 6))])  # theta near 0: the series
+    Y[:5, 3:] *= 10  # beyond pi: the long way round
+    X_TD, d = paper.X_TD(), paper.d_star_m()
+    loop = np.array([X_TD @ make_pose(rotation_from_thetau(y[3:]), d * y[:3]) for y in Y])
+    assert np.abs(planned_camera_poses(X_TD, Y, d) - loop).max() < 1e-12
+    camera = TrueCamera(paper)
+    hidden = hidden_along_plan(paper, Y)
+    assert np.array_equal(hidden, [camera.view(X).hidden for X in loop])
+    assert hidden.any() and not hidden.all()
+    assert hidden_along_plan(paper, np.zeros((0, 6))).shape == (0, len(paper.mark_ids()))
+    with pytest.raises(ValueError, match="Y"):
+        planned_camera_poses(X_TD, Y[:, :5], d)
+    with pytest.raises(ValueError, match="X_TD"):
+        planned_camera_poses(2 * X_TD, Y, d)

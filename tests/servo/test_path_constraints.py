@@ -196,3 +196,52 @@ def test_a_path_past_a_plate_seen_from_behind_fails_the_facing_constraint(proble
     check = constraints.check_path(np.array([Y_of(recon), Y_back, np.zeros(6)]))
     assert not check.ok and check.violation.startswith("facing: mark ")
     assert np.degrees(check.smallest["facing"]) > 90.0
+
+
+def _definition_feasible(constraints, Y) -> np.ndarray:
+    """feasible as defined: every active constraint's slack > 0 at every element."""
+    ok = np.ones(len(Y), dtype=bool)
+    for s in constraints.slack(Y).values():
+        ok &= (s > 0).all(axis=1)
+    return ok
+
+
+@pytest.mark.parametrize("potentials", ["both", "visibility", "none"])
+def test_feasible_fast_path_is_the_slack_definition(problem, potentials):
+    """feasible tests the cheap constraints first, the costly ones only on the rows left, and
+    the start/goal ramps only where the values alone do not decide: the same answer, row by
+    row, as every slack > 0 (configurations near the start and goal, where the relaxed
+    thresholds matter, and far away, many infeasible)."""
+    from ivs_drake.core.path_constraints import ACTIVE_BY_POTENTIALS
+
+    scenario, K, recon = problem
+    Y0 = Y_of(recon)
+    c = PathConstraints(recon, K, _params(scenario, active=ACTIVE_BY_POTENTIALS[potentials]),
+                        Y0)
+    rng = np.random.default_rng(11)
+    lam = rng.uniform(0, 1, (400, 1))
+    Y = np.concatenate([lam * Y0 + rng.normal(scale=0.05, size=(400, 6)),   # along the path
+                        Y0 + rng.normal(scale=0.01, size=(100, 6)),       # at the start
+                        rng.normal(scale=0.01, size=(100, 6)),            # at the goal
+                        rng.normal(scale=0.5, size=(200, 6))])            # far: many fail
+    expected = _definition_feasible(c, Y)
+    assert 0 < expected.sum() < len(Y)
+    assert np.array_equal(c.feasible(Y), expected)
+    assert [bool(c.feasible(y[None])[0]) for y in Y[::10]] == list(expected[::10])
+    for a, b in zip(Y[:40:2], Y[1:40:2]):  # a segment: every densified sample feasible
+        assert c.segment_ok(a, b) == bool(_definition_feasible(c, c.densify([a, b])).all())
+
+
+def test_check_path_reuses_the_dense_prediction(problem):
+    """check_path judges the densified path on the values evaluated there (the dense
+    prediction reused): the same values as evaluated afresh."""
+    scenario, K, recon = problem
+    Y0 = Y_of(recon)
+    c = PathConstraints(recon, K, _params(scenario), Y0)
+    Y = np.linspace(Y0, np.zeros(6), 7)
+    check = c.check_path(Y)
+    dense = c.densify(Y)
+    values = c.values(dense)
+    assert check.samples == len(dense)
+    assert check.smallest["border"] == float(values["border"].min())
+    assert check.smallest["depth"] == float(values["depth"].min())
