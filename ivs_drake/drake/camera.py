@@ -37,7 +37,8 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from ..core.camera import Intrinsics
 from ..scenario import Scenario
 from .arm import add_arm, camera_frame
-from .target import add_target, as_rigid_transform
+from .kinematics import as_rigid_transform
+from .target import add_target
 
 #: Name of the render engine added by :func:`add_renderer`.
 RENDERER_NAME = "ivs_vtk"

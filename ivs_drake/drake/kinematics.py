@@ -223,7 +223,10 @@ def _check_rigid(X: np.ndarray, name: str) -> None:
                          "with det +1, or last row not [0, 0, 0, 1])")
 
 
-def _as_rigid_transform(X, name: str) -> RigidTransform:
+def as_rigid_transform(X, name: str) -> RigidTransform:
+    """``X`` (RigidTransform or (4, 4) array) as a RigidTransform; ValueError naming ``name``
+    if it is not finite, its rotation block not a rotation, or its last row not
+    [0, 0, 0, 1]."""
     if isinstance(X, RigidTransform):
         return X
     X = as_finite_array(X, name, (4, 4))
@@ -251,7 +254,7 @@ def solve_ik(plant, plant_context, frame_C, X_WC_desired, q_seed, *, tol_m, tol_
     Returns (q (n_q,), ok, PoseError): ok when |p_CCd| <= tol_m and |theta| <= tol_rad.
     ValueError naming a bad argument.
     """
-    X_d = _as_rigid_transform(X_WC_desired, "X_WC_desired")
+    X_d = as_rigid_transform(X_WC_desired, "X_WC_desired")
     q = as_finite_array(q_seed, "q_seed", (plant.num_positions(),))
     lo, hi = _limits(plant, q_min, q_max)
     ik = _ik_options(tol_m, tol_rad, max_iters, damping, sigma_threshold, max_step_rad)

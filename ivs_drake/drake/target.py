@@ -32,6 +32,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 
 from ..scenario import Scenario
+from .kinematics import as_rigid_transform
 
 #: Render label of mark 0 (mark k gets MARK_LABEL_BASE + k).
 MARK_LABEL_BASE = 100
@@ -44,19 +45,6 @@ MARK_THICKNESS_M = 1e-3
 MARK_PROUD_M = 2e-4
 #: Thickness of a plate (metres), behind its front face.
 PLATE_THICKNESS_M = 4e-3
-
-
-def as_rigid_transform(X, name: str) -> RigidTransform:
-    """``X`` (RigidTransform or (4, 4) array) as a RigidTransform; ValueError if invalid."""
-    if isinstance(X, RigidTransform):
-        return X
-    X = np.asarray(X, dtype=float)
-    if X.shape != (4, 4) or not np.all(np.isfinite(X)):
-        raise ValueError(f"{name} must be a RigidTransform or a finite (4, 4) array")
-    R = X[:3, :3]
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0:
-        raise ValueError(f"{name}: its (3, 3) block is not a rotation matrix")
-    return RigidTransform(RotationMatrix(R), X[:3, 3])
 
 
 def _instance(X_WG, shape, name: str, rgba, label: int) -> GeometryInstance:
