@@ -184,14 +184,87 @@ def test_rendered_camera_is_the_true_camera():
                                atol=0.5)  # s* taught by the true camera
 
 
-def test_every_level_replays_the_same_poses(paper):
-    # The poses are drawn and judged with the model camera: a truth error (focal, mount)
-    # must not change which candidates are kept.
-    from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
+def _whole_in_image(scenario, X_TC, focal_scale):
+    """(n,) bool, written out: each mark's centre at least its image radius f r / Z plus
+    1.5 px (true_camera.BORDER_TOUCH_PX) inside the image of the camera of focal lengths
+    focal_scale times the model's (principal point exact, no mount error)."""
+    c = scenario.camera
+    f = focal_scale * c.fx_px
+    uv = _pinhole(scenario, X_TC, f, focal_scale * c.fy_px, c.cx_px, c.cy_px)
+    depth = ((scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3])[:, 2]
+    margin = np.minimum(np.minimum(uv[:, 0], c.width_px - uv[:, 0]),
+                        np.minimum(uv[:, 1], c.height_px - uv[:, 1]))
+    return margin >= f * scenario.target.mark_radius_m / depth + 1.5
 
-    levels = [lv for lv in sweep_levels(paper, ["intrinsics", "mount"])]
-    for trial in range(6):
-        nominal = trial_scenario(paper, 21, trial, PoseRanges())[0].X_TC_initial()
-        for level in levels:
-            drawn = trial_scenario(level.apply(paper), 21, trial, PoseRanges())[0]
-            np.testing.assert_array_equal(drawn.X_TC_initial(), nominal, err_msg=level.label)
+
+def _no_run(scenario, mode, controller, potentials):
+    raise RuntimeError("not run")  # the row keeps its drawn pose
+
+
+def test_sampler_refuses_a_first_image_the_true_camera_cuts(paper):
+    """Judged with the true camera of focal x1.1, a candidate the model camera sees whole
+    but the x1.1 camera cuts (ground truth written out) is redrawn."""
+    from ivs_drake.campaign import sampling
+
+    trial_scenario, long_focal = sampling.trial_scenario, TruthConfig(focal_scale=1.1)
+    ranges, seed = sampling.PoseRanges(), 21
+    found = 0
+    for trial in range(12):
+        model, pose = trial_scenario(paper, seed, trial, ranges)
+        if pose.redraws or _whole_in_image(paper, model.X_TC_initial(), 1.1).all():
+            continue  # wanted: a first candidate the model accepts and x1.1 cuts
+        found += 1
+        assert _whole_in_image(paper, model.X_TC_initial(), 1.0).all()
+        judged, judged_pose = trial_scenario(paper, seed, trial, ranges, (long_focal,))
+        assert judged_pose.redraws >= 1
+        assert _whole_in_image(paper, judged.X_TC_initial(), 1.1).all()
+        # the accepted pose is a later candidate of the same seeded stream
+        rng = sampling.trial_rng(seed, trial)
+        p0, aim = paper.X_TC_initial()[:3, 3], paper.p_TM().mean(axis=0)
+        candidates = [sampling.draw_candidate(rng, p0, aim, ranges)[0]
+                      for _ in range(judged_pose.redraws + 1)]
+        np.testing.assert_allclose(candidates[-1], judged.X_TC_initial(), atol=1e-9)
+        np.testing.assert_allclose(candidates[0], model.X_TC_initial(), atol=1e-9)
+    assert found >= 1  # seed 21 has such trials (5 of its first 20)
+    with pytest.raises(ValueError, match="truths"):
+        trial_scenario(paper, seed, 0, ranges, ())
+
+
+def test_every_level_of_a_sweep_replays_the_same_poses_valid_at_every_level(paper):
+    """The poses of a sweep are drawn valid for the true camera of each of its levels
+    (sweeps.judging_truths) and are the same at every level; the dstar sweep, which moves
+    no true camera, replays the poses of a campaign without a sweep."""
+    levels = sweep_levels(paper, ["intrinsics", "dstar"])
+    rows = run_campaign(paper, trials=8, seed=21, controllers=["planned"], workers=1,
+                        simulate=_no_run, levels=levels)
+    plain = run_campaign(paper, trials=8, seed=21, controllers=["planned"], workers=1,
+                         simulate=_no_run)
+    poses = {}
+    for row in rows:
+        poses.setdefault((row["sweep"], row["trial"]), set()).add(
+            tuple(row[k] for k in POSE_COLUMNS))
+    assert all(len(pose) == 1 for pose in poses.values())
+    for row in plain:
+        assert poses["dstar", row["trial"]] == {tuple(row[k] for k in POSE_COLUMNS)}
+    from ivs_drake.campaign.sampling import with_pose
+
+    moved = 0
+    for trial in range(8):
+        (pose,) = poses["intrinsics", trial]
+        X_TC = with_pose(paper, _X_TC_from_columns(pose)).X_TC_initial()
+        for scale in (0.9, 0.95, 1.0, 1.05, 1.1):
+            assert _whole_in_image(paper, X_TC, scale).all(), (trial, scale)
+        for level in levels[5:9]:  # the principal point offsets: the true camera's view
+            view = TrueCamera(level.apply(with_pose(paper, X_TC))).view(X_TC)
+            assert (view.margin_px >= view.radius_px + 1.5).all(), (trial, level.label)
+        moved += poses["intrinsics", trial] != poses["dstar", trial]
+    assert moved >= 1  # some nominal poses are cut at some level and were redrawn
+
+
+def _X_TC_from_columns(pose) -> np.ndarray:
+    """X_TC (4, 4) from the POSE_COLUMNS values (p_TC, theta*u of R_TC)."""
+    from ivs_drake.core.rotation import rotation_from_thetau
+
+    X = np.eye(4)
+    X[:3, :3], X[:3, 3] = rotation_from_thetau(np.array(pose[3:])), pose[:3]
+    return X

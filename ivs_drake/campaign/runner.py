@@ -12,8 +12,9 @@ Success of a row: status "converged", every mark visible in every frame, no mark
 hidden, and (with an arm) every joint kept off its limits (min_joint_limit_margin_rad > 0).
 
 Sweeps (:mod:`.sweeps`): with ``levels``, every (trial, controller) runs once per level, on
-the scenario at that level; the rows' ``sweep`` and ``level`` columns name it (empty
-without sweeps).
+the scenario at that level, from a pose drawn valid for the true camera of every level of
+its sweep (:func:`.sweeps.judging_truths`); the rows' ``sweep`` and ``level`` columns name
+it (empty without sweeps).
 
 Nothing finished is lost: every row goes to ``on_row`` (in this process) as soon as it
 finishes, and ``skip`` leaves out rows already finished (:func:`row_key`), which is how
@@ -44,6 +45,7 @@ from pathlib import Path
 from .. import choices
 from ..scenario import Scenario
 from .sampling import PoseRanges, trial_noise_seed, trial_scenario
+from .sweeps import judging_truths
 
 #: The initial pose's columns (p_TC and theta*u of R_TC, in T).
 POSE_COLUMNS = ("p_TC_x_m", "p_TC_y_m", "p_TC_z_m", "thetau_TC_x_rad", "thetau_TC_y_rad",
@@ -73,7 +75,10 @@ class CampaignError(RuntimeError):
 class TrialTask:
     """One (trial, controller) of a campaign. simulate: None (run_drake) or a picklable
     callable(scenario, mode, controller, potentials) -> RunResult (a test hook). sweep,
-    level: the sweep level's names (None without sweeps; scenario is already at it)."""
+    level: the sweep level's names (None without sweeps; scenario is already at it).
+    truths: the true cameras (TruthConfig's) the drawn first image must show whole
+    (:func:`.sampling.draw_initial_pose`; None: scenario.truth; with sweeps, every level's
+    of the sweep, :func:`.sweeps.judging_truths`)."""
 
     scenario: Scenario
     seed: int
@@ -84,6 +89,7 @@ class TrialTask:
     simulate: Callable | None = None
     sweep: str | None = None
     level: str | None = None
+    truths: tuple | None = None
 
 
 def simulate_drake(scenario: Scenario, mode: str, controller: str, potentials):
@@ -99,7 +105,8 @@ def run_trial(task: TrialTask) -> dict:
     row = _base_row(task)
     row["success"] = False
     try:
-        scenario, pose = trial_scenario(task.scenario, task.seed, task.trial, task.ranges)
+        scenario, pose = trial_scenario(task.scenario, task.seed, task.trial, task.ranges,
+                                        task.truths)
         p, thetau = scenario.poses.X_TC_initial.translation_m, \
             scenario.poses.X_TC_initial.thetau_rad
         row.update(zip(POSE_COLUMNS, (*p, *thetau)))
@@ -176,9 +183,10 @@ def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ide
              for level, _ in at_levels]
     if not names or len(set(names)) != len(names):
         raise ValueError("levels: empty or repeated (sweep, label)")
+    truths = [None] if levels is None else judging_truths(scenario, levels)
     skip = set(skip)
-    tasks = [TrialTask(at, seed, trial, controller, mode, ranges, simulate, *name)
-             for name, (_, at) in zip(names, at_levels)
+    tasks = [TrialTask(at, seed, trial, controller, mode, ranges, simulate, *name, judged)
+             for name, (_, at), judged in zip(names, at_levels, truths, strict=True)
              for trial in range(trials) for controller in controllers]
     total = len(tasks)
     tasks = [task for task in tasks if task_key(task) not in skip]

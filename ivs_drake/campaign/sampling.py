@@ -14,14 +14,18 @@ optical axis), every range a field of PoseRanges (CLI: --radius-m, --tilt-deg, -
    +y, as close as possible to T's +y; in paper.yaml, where R_TD = I, the desired
    camera's), then rotated about its optical axis by roll uniform in [-roll_deg, roll_deg].
 
-A candidate the scenario loader refuses (a mark behind the camera or outside the image, a
-plate seen from its back), or whose first image the true camera does not show whole (a
-mark hidden by the target, or its disk cut by the image border:
-:func:`ivs_drake.true_camera.seen_whole`, judged like the loader's checks with the model
-camera, so that a sweep's levels replay the same poses; no method can start from such an
-image, and a rendered camera does not find the cut mark), is redrawn, up to max_attempts candidates per
-trial: accepted poses follow the distribution above conditioned on validity. The number of
-redraws is reported per trial.
+A candidate is redrawn, up to max_attempts candidates per trial, when the scenario loader
+refuses it (a mark behind the model camera or outside its image, a plate seen from its
+back), or when a TRUE camera it is judged with does not show every mark whole in its first
+image (a mark hidden by the target, or its disk cut by the image border:
+:func:`ivs_drake.true_camera.seen_whole`, without pixel noise). A trial is an experiment a
+lab could start: no method can start from such an image, and a rendered camera does not
+find the cut mark. The true cameras judged with (``truths``, :class:`TruthConfig`: focal
+scale, principal point, mount) are the scenario's own (scenario.truth) without a sweep, and
+with a sweep those of EVERY level of the sweep (:func:`.sweeps.judging_truths`): a sweep's
+levels then replay the same poses, each one a pose every level's camera can start from.
+Accepted poses follow the distribution above conditioned on validity. The number of redraws
+is reported per trial.
 
 Seeding (the same pose and noise whatever process runs trial i, in any order): the
 candidates of trial i of a campaign of seed S come from ``numpy.random.default_rng([S, i,
@@ -115,14 +119,17 @@ def draw_candidate(rng: np.random.Generator, p_TC0, p_T_aim, ranges: PoseRanges)
     return X_TC, offset_m, math.degrees(math.acos(min(1.0, cos_tilt))), roll_deg
 
 
-def draw_initial_pose(scenario: Scenario, rng: np.random.Generator,
-                      ranges: PoseRanges) -> tuple[Scenario, DrawnPose]:
-    """The scenario with a random initial pose the loader accepts, and that pose.
+def draw_initial_pose(scenario: Scenario, rng: np.random.Generator, ranges: PoseRanges,
+                      truths=None) -> tuple[Scenario, DrawnPose]:
+    """The scenario with a random initial pose the loader accepts and whose first image
+    every true camera of ``truths`` (TruthConfig's; None: (scenario.truth,)) shows whole,
+    and that pose (see the module docstring).
 
     Raises ValueError when max_attempts candidates were all refused (with the last reason).
     """
     p_TC0 = scenario.X_TC_initial()[:3, 3]
     aim = scenario.p_TM().mean(axis=0)
+    cameras = _judging_cameras(scenario, truths)
     reason = ""
     for attempt in range(ranges.max_attempts):
         try:
@@ -131,20 +138,19 @@ def draw_initial_pose(scenario: Scenario, rng: np.random.Generator,
         except ValueError as error:
             reason = str(error).splitlines()[0]
             continue
-        model = replace(drawn, truth=TruthConfig(), noise_px=0.0)  # as the loader: the model
-        cut = ~seen_whole(TrueCamera(model).view(model.X_TC_initial()))
-        if cut.any():
-            reason = f"marks {(np.flatnonzero(cut) + 1).tolist()} not seen whole"
+        reason = _first_image_refusal(cameras, scenario.mark_ids(), drawn.X_TC_initial())
+        if reason:
             continue
         return drawn, DrawnPose(drawn.X_TC_initial(), offset_m, tilt_deg, roll_deg, attempt)
     raise ValueError(f"no valid initial pose in {ranges.max_attempts} attempts "
                      f"(last refusal: {reason})")
 
 
-def trial_scenario(scenario: Scenario, seed: int, trial: int,
-                   ranges: PoseRanges) -> tuple[Scenario, DrawnPose]:
-    """Trial ``trial``'s scenario (drawn initial pose, its noise_seed) and the pose."""
-    drawn, pose = draw_initial_pose(scenario, trial_rng(seed, trial), ranges)
+def trial_scenario(scenario: Scenario, seed: int, trial: int, ranges: PoseRanges,
+                   truths=None) -> tuple[Scenario, DrawnPose]:
+    """Trial ``trial``'s scenario (drawn initial pose, its noise_seed) and the pose;
+    ``truths``: the true cameras its first image is judged with (:func:`draw_initial_pose`)."""
+    drawn, pose = draw_initial_pose(scenario, trial_rng(seed, trial), ranges, truths)
     return with_overrides(drawn, noise_seed=trial_noise_seed(seed, trial)), pose
 
 
@@ -156,6 +162,35 @@ def with_pose(scenario: Scenario, X_TC) -> Scenario:
     return with_overrides(scenario, **{
         "poses.X_TC_initial.translation_m": [float(x) for x in X_TC[:3, 3]],
         "poses.X_TC_initial.thetau_rad": [float(x) for x in thetau]})
+
+
+def _judging_cameras(scenario: Scenario, truths) -> list[tuple[TruthConfig, TrueCamera]]:
+    """(truth, its noiseless TrueCamera) per true camera of ``truths`` (None: the
+    scenario's own); ValueError when ``truths`` is empty or holds something else."""
+    truths = (scenario.truth,) if truths is None else tuple(truths)
+    if not truths or not all(isinstance(truth, TruthConfig) for truth in truths):
+        raise ValueError(f"truths: a non-empty sequence of TruthConfig, got {truths!r}")
+    return [(truth, TrueCamera(replace(scenario, truth=truth, noise_px=0.0)))
+            for truth in truths]
+
+
+def _first_image_refusal(cameras, mark_ids, X_TC) -> str:
+    """'' when every camera of ``cameras`` (:func:`_judging_cameras`) shows every mark
+    whole from the nominal camera pose X_TC (4, 4), else why not (the first that does not)."""
+    for truth, camera in cameras:
+        cut = ~seen_whole(camera.view(X_TC))
+        if cut.any():
+            return (f"marks {[mark_ids[j] for j in np.flatnonzero(cut)]} not seen whole by "
+                    f"the true camera {_truth_label(truth)}")
+    return ""
+
+
+def _truth_label(truth: TruthConfig) -> str:
+    """The fields of a TruthConfig that differ from the model camera, e.g. 'focal_scale
+    1.1', or 'of the model' for none."""
+    changed = [f"{name} {value}" for name, value in asdict(truth).items()
+               if value != asdict(TruthConfig())[name]]
+    return ", ".join(changed) or "of the model"
 
 
 def _perpendicular_basis(axis) -> tuple[np.ndarray, np.ndarray]:

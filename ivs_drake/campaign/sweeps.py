@@ -1,9 +1,15 @@
 """Robustness sweeps (issue 6 item 3): every trial of a campaign at several error levels.
 
 A level is a set of scenario overrides (:func:`ivs_drake.scenario.with_overrides`) applied
-to the campaign's scenario before the trials are drawn; the initial poses and the noise
-seeds do not depend on it (they are validated with the model camera), so every level
-replays the same seeded trials with every controller. The kinds (CLI ``--sweep KIND``):
+to the campaign's scenario before the trials are drawn. Fair denominators: a trial is an
+experiment a lab could start, every mark whole in the TRUE camera's first image at that
+level; and the levels of one sweep are compared on the same trials. So the initial poses of
+a sweep are drawn valid for the true camera of EVERY level of that sweep
+(:func:`judging_truths`, :mod:`.sampling`): trial i is the same pose and noise seed at every
+level of a sweep, with every controller. A sweep whose levels change no true camera (dstar,
+noise) replays the campaign's poses without a sweep; the intrinsics and mount sweeps may
+redraw some (a pose whose first image a longer focal length, a moved principal point or a
+mount error cuts is refused at every level of that sweep). The kinds (CLI ``--sweep KIND``):
 
 - ``intrinsics``: the true camera's focal lengths times truth.focal_scale in {0.9, 0.95,
   1.0, 1.05, 1.1} (principal point exact), then its principal point offset by
@@ -30,7 +36,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..scenario import Scenario, with_overrides
+from ..scenario import Scenario, TruthConfig, with_overrides
 
 #: The sweep kinds, in the order their tables are written.
 SWEEPS = ("intrinsics", "dstar", "noise", "mount")
@@ -78,6 +84,16 @@ def sweep_levels(scenario: Scenario, sweeps) -> list[Level]:
     for kind in check_sweeps(sweeps):
         levels += _LEVELS[kind](scenario)
     return levels
+
+
+def judging_truths(scenario: Scenario, levels) -> list[tuple[TruthConfig, ...]]:
+    """Per level of ``levels`` (:func:`sweep_levels`), the true cameras its trials' first
+    images are judged with: the truths (scenario.truth at each level, without repeats) of
+    every level of the same sweep (module docstring: fair denominators)."""
+    truths = {}
+    for level in levels:
+        truths.setdefault(level.sweep, {})[level.apply(scenario).truth] = None
+    return [tuple(truths[level.sweep]) for level in levels]
 
 
 def _intrinsics(scenario: Scenario) -> list[Level]:
