@@ -10,7 +10,10 @@ potential field (:mod:`.core.planner`); the global stage (:mod:`.core.global_pla
 searches when stage one stalls, diverges, times out, or returns a path that fails a
 constraint of :mod:`.core.path_constraints` or the caller's ``accept`` test (the arm's
 joint-path check). ``planner.method`` (or ``method=``) chooses: "auto" (both, in that
-order), "potential-field" (stage one alone), "global" (the global stage alone).
+order), "potential-field" (stage one alone), "global" (the global stage alone). The caller
+may also give the robot's reach test (``reachable``: in a Drake run, the arm's elbow reach
+at the d* estimate, :mod:`.drake.reach`): the global stage then searches only configurations
+the arm can reach (docs/method.md sec. 10.3).
 """
 
 from __future__ import annotations
@@ -74,7 +77,8 @@ def constraint_params(scenario: Scenario, potentials: str | None, guarded_pairs,
 
 def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = None, *,
               method: str | None = None,
-              accept: Callable[[np.ndarray], tuple[str, str] | None] | None = None
+              accept: Callable[[np.ndarray], tuple[str, str] | None] | None = None,
+              reachable: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
               ) -> PlannedTask:
     """Reconstruct (sec. 3.1), plan (sec. 3.2-3.5, two stages) and time (sec. 4).
 
@@ -91,6 +95,11 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
             makes "auto" try the global stage, and the global stage search again
             (scenario.planner.global_stage.restarts); the first weak path is the fallback;
             a plan that fails keeps the last refusal's status.
+        reachable: optional callable(Y (N, 6), Y_start (6,)) -> (N,) bool: the
+            configurations the robot can reach, the camera starting at Y_start (the
+            reconstruction's Y_i). The global stage's search keeps to them
+            (:class:`.core.path_constraints.PathConstraints`, "Reach"); stage one's path is
+            judged by ``accept`` alone.
     """
     method = check_option("method", scenario.planner.method if method is None else method,
                           PLANNERS)
@@ -114,7 +123,7 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
                              potentials)
     if method == "global" or (method == "auto" and not plan.ok):
         plan = _global_stage(scenario, recon, K, potentials, pairs, constraints, accept, plan,
-                             weak)
+                             weak, reachable)
     elif weak is not None:  # stage one alone: its path, followable at some d* scales only
         plan = weak
     trajectory = None
@@ -174,13 +183,16 @@ def _warnings(verdict) -> tuple:
 
 
 def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
-                  stage_one: Plan | None, weak: Plan | None = None) -> Plan:
+                  stage_one: Plan | None, weak: Plan | None = None, reachable=None) -> Plan:
     """Search with the global stage, restarting with new seeds when a path is refused or
-    weak; ``weak``: stage one's weak path, the fallback (else the first weak global one)."""
+    weak; ``weak``: stage one's weak path, the fallback (else the first weak global one);
+    ``reachable``: the robot's reach test (:func:`plan_task`), or None."""
     t0 = time.perf_counter()
     g = scenario.planner.global_stage
+    Y_start = Y_of(recon)
     search = PathConstraints(recon, K, constraint_params(
-        scenario, potentials, pairs, g.buffer_px, g.buffer_deg), Y_of(recon))
+        scenario, potentials, pairs, g.buffer_px, g.buffer_deg), Y_start,
+        reachable=None if reachable is None else lambda Y: reachable(Y, Y_start))
     iterations, reasons, status = 0, [], "unreachable"
     for restart in range(g.restarts + 1):
         result = rrt_connect(search, Y_of(recon), g, eps=scenario.planner.eps,

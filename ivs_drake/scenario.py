@@ -142,6 +142,10 @@ class RobotConfig:
     d_star_estimate_m: the joint-path check places the planned path at d* estimates over
     this range and refuses only a path that no scale in it lets the arm follow (warning
     when some scale does not); (1, 1) checks the estimate alone.
+    min_elbow_bend_rad: the global planning stage searches only configurations whose camera
+    pose, placed at the d* estimate, leaves the elbow bent by at least this (rad, in [0,
+    pi/2]; 0: up to straight, the edge of the arm's reach), or by what the start or the
+    goal does when less (:mod:`ivs_drake.drake.reach`, docs/method.md sec. 10.3).
     """
 
     X_WBase: Pose
@@ -162,6 +166,7 @@ class RobotConfig:
     d_star_uncertainty: tuple[float, float] = (0.5, 2.0)
     follow_tol_m: float = 0.005
     follow_tol_rad: float = 0.01
+    min_elbow_bend_rad: float = 0.2
 
     def __post_init__(self):
         check_positive(self, "damping", "sigma_threshold", "ik_tol_m", "ik_tol_rad", "ik_max_iters",
@@ -170,7 +175,8 @@ class RobotConfig:
         if self.joint_limit_margin_rad < 0:
             raise FieldError("joint_limit_margin_rad",
                              f"must be >= 0, got {self.joint_limit_margin_rad}")
-        for name, high in (("follow_tol_m", 0.05), ("follow_tol_rad", 0.1)):
+        for name, high in (("follow_tol_m", 0.05), ("follow_tol_rad", 0.1),
+                           ("min_elbow_bend_rad", math.pi / 2)):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 <= value <= high):
                 raise FieldError(name, f"must be in [0, {high:g}], got {value}")

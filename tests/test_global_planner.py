@@ -120,3 +120,24 @@ def test_other_form_is_the_same_rotation_and_resample_keeps_the_ends():
     dense = resample(path, 0.01)
     np.testing.assert_array_equal(dense[[0, -1]], path[[0, -1]])
     assert np.linalg.norm(np.diff(dense, axis=0), axis=1).max() <= 0.01 + 1e-12
+
+
+def test_the_global_stage_keeps_to_the_robots_reach(paper):
+    """A reach test given to plan_task (here: the camera never farther back than half the
+    unconstrained path's deepest retreat, t_z in d* units, -z of D) holds at every
+    configuration of the global path, and it is asked with the reconstruction's start."""
+    scenario, s_star, s_initial = _trial(paper, STALLED_TRIALS[0])
+    free = plan_task(scenario, s_star, s_initial, method="global").plan
+    bound = 0.5 * free.Y[:, 2].min()
+    assert free.ok and bound < -0.05  # the free path retreats: the test has work to do
+    starts = []
+
+    def reachable(Y, Y_start):
+        starts.append(Y_start)
+        return Y[:, 2] >= bound
+
+    plan = plan_task(scenario, s_star, s_initial, method="global", reachable=reachable).plan
+    assert plan.ok and plan.stage == "global", plan.message
+    assert plan.Y[:, 2].min() >= bound
+    np.testing.assert_allclose(starts[0][:3], plan.Y[0, :3], atol=1e-12)
+    _assert_safe_by_ground_truth(scenario, plan.Y)

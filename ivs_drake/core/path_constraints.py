@@ -26,6 +26,13 @@ two configurations, whichever form of theta*u either uses).
 
 Between configurations a path is checked densely: samples are inserted until no mark moves
 more than ``check_step_px`` between two consecutive ones (:meth:`PathConstraints.densify`).
+
+Reach. A search may also be given the robot's own test of which configurations it can reach
+(``reachable``; in a Drake run the arm's elbow reach at the d* estimate,
+:mod:`ivs_drake.drake.reach`, docs/method.md sec. 10.3): :meth:`PathConstraints.feasible`,
+and so every configuration and segment the global stage keeps, then meets it too. It is no
+image constraint: :meth:`PathConstraints.check_path` does not judge it (the arm's joint-path
+check judges the path).
 """
 
 from __future__ import annotations
@@ -189,10 +196,13 @@ class PathConstraints:
     Args:
         recon: the scaled reconstruction (its uv_star, n_star, kappa, rho_star).
         K: (3, 3) intrinsics A. params: ConstraintParams. Y_start: (6,) the start.
+        reachable: optional callable(Y (N, 6)) -> (N,) bool, the configurations the robot
+            can reach (module docstring, "Reach"); None: every one.
     """
 
-    def __init__(self, recon, K, params: ConstraintParams, Y_start):
+    def __init__(self, recon, K, params: ConstraintParams, Y_start, reachable=None):
         self.p, self.K = params, check_intrinsic_matrix(K)
+        self.reachable = reachable
         self.m_star_h = prediction_m_star(recon, self.K)
         self.n_star, self.kappa, self.rho_star = recon.n_star, recon.kappa, recon.rho_star
         self.n_marks = len(self.kappa)
@@ -296,11 +306,14 @@ class PathConstraints:
         return out
 
     def feasible(self, Y) -> np.ndarray:
-        """(N,) bool: every active constraint met at each configuration of Y (N, 6)."""
+        """(N,) bool: every active constraint met at each configuration of Y (N, 6), and
+        each one reachable (when a ``reachable`` test was given)."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         ok = np.ones(len(Y), dtype=bool)
         for s in self.slack(Y).values():
             ok &= (s > 0).all(axis=1)
+        if self.reachable is not None and ok.any():
+            ok[ok] = np.asarray(self.reachable(Y[ok]), dtype=bool)
         return ok
 
     # --- paths ----------------------------------------------------------------------

@@ -4,7 +4,8 @@
 teaching by showing (the desired image s*, as the TRUE camera sees it at the desired pose:
 rendered, or projected in ideal mode); the first image, taken at the initial pose; then,
 for the planned law, the plan from the two images (reconstruction, planning, timing law)
-with the joint-path check (phase b) as its acceptance test. The diagram is built after
+with the joint-path check (phase b) as its acceptance test and the arm's elbow reach
+(:mod:`.reach`) as the global stage's reach test. The diagram is built after
 this, with the plan (:func:`ivs_drake.drake.diagram.make_servo_diagram`).
 """
 
@@ -24,6 +25,7 @@ from ..true_camera import BORDER_TOUCH_PX, TrueCamera
 from .arm import ArmKinematics
 from .camera import SceneCamera, render_scene
 from .joint_path_check import ik_options, joint_path_verdict
+from .reach import reach_test
 
 #: The pixel noise of the taught image s* is drawn from default_rng([noise_seed, this]):
 #: a stream no video frame k (default_rng([noise_seed, k])) uses. (Beware:
@@ -98,7 +100,9 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
         setup.task = plan_task(
             scenario, s_star, s_initial, potentials, method=planner,
             accept=lambda Y: joint_path_verdict(kin, robot, scenario.d_star_estimate_m, Y,
-                                                X_WC_initial, q_initial))
+                                                X_WC_initial, q_initial),
+            reachable=reach_test(kin, q_initial, X_WC_initial, scenario.d_star_estimate_m,
+                                 robot.min_elbow_bend_rad))
     return setup
 
 

@@ -1,0 +1,71 @@
+"""The arm's elbow reach (ivs_drake.drake.reach), judged by the plant's own joints: the bend
+computed from a camera pose is the elbow joint's angle; the global stage's reach test refuses
+configurations whose camera pose, at the d* estimate, needs the elbow straighter."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+
+from ivs_drake.core.pose import invert_pose, make_pose
+from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
+from ivs_drake.drake.arm import ArmKinematics
+from ivs_drake.drake.reach import ElbowReach, reach_test
+from ivs_drake.scenario import load_scenario
+
+ELBOW = 2  # the elbow joint's index (UR5E_JOINTS order)
+D_STAR_M = 0.5
+Y_START = np.array([0.3, -0.2, 0.1, 0.2, -0.1, 0.4])
+
+
+@pytest.fixture(scope="module")
+def arm():
+    robot = load_scenario("paper").robot
+    return ArmKinematics(RigidTransform(robot.X_WBase.X())), np.array(robot.q_seed_rad)
+
+
+def _with_elbow(q, bend):
+    q = np.array(q, dtype=float)
+    q[ELBOW] = bend
+    return q
+
+
+def _Y_of(X_WC, X_WC_initial):
+    """The configuration Y = [p_DC / d*; theta*u of R_DC] whose camera pose, placed as the
+    reach test places it (X_WD = X_WC_initial X_DC(Y_START)^-1), is X_WC (written out)."""
+    X_DC_start = make_pose(rotation_from_thetau(Y_START[3:]), D_STAR_M * Y_START[:3])
+    X_DC = invert_pose(X_WC_initial @ invert_pose(X_DC_start)) @ X_WC
+    return np.concatenate([X_DC[:3, 3] / D_STAR_M, thetau_from_rotation(X_DC[:3, :3])])
+
+
+def test_the_bend_from_a_camera_pose_is_the_elbow_joint(arm):
+    kin, q_seed = arm
+    reach = ElbowReach(kin, q_seed)
+    rng = np.random.default_rng(3)
+    qs = q_seed + rng.uniform(-0.4, 0.4, size=(12, 6))  # the seed's branches
+    bends = reach.bend_rad(np.array([kin.camera_pose(q) for q in qs]))
+    np.testing.assert_allclose(bends, np.abs(qs[:, ELBOW]), atol=1e-7)
+    far = kin.camera_pose(q_seed)
+    far[:3, 3] += 2.0 * (far[:3, 3] - kin.body_origins(q_seed, ["upper_arm_link"])[0])
+    assert np.isnan(reach.bend_rad(far[None]))[0]  # out of reach: no bend
+
+
+def test_the_reach_test_refuses_a_straighter_elbow_than_asked(arm):
+    kin, q_seed = arm
+    X_WC_initial = kin.camera_pose(q_seed)
+    reachable = reach_test(kin, q_seed, X_WC_initial, D_STAR_M, min_elbow_bend_rad=0.2)
+    bends = (0.05, 0.15, 0.25, 0.6)
+    Y = np.array([_Y_of(kin.camera_pose(_with_elbow(q_seed, b)), X_WC_initial) for b in bends])
+    np.testing.assert_array_equal(reachable(Y, Y_START), [False, False, True, True])
+    assert reachable(Y_START[None], Y_START)[0]  # the start itself (bend 0.92 rad)
+    with pytest.raises(ValueError, match="min_elbow_bend_rad"):
+        reach_test(kin, q_seed, X_WC_initial, D_STAR_M, min_elbow_bend_rad=-0.1)
+
+
+def test_a_start_with_a_straighter_elbow_relaxes_the_bound_to_its_own(arm):
+    kin, q_seed = arm
+    q_start = _with_elbow(q_seed, 0.12)
+    X_WC_initial = kin.camera_pose(q_start)
+    reachable = reach_test(kin, q_start, X_WC_initial, D_STAR_M, min_elbow_bend_rad=0.2)
+    Y = np.array([_Y_of(kin.camera_pose(_with_elbow(q_seed, b)), X_WC_initial)
+                  for b in (0.08, 0.14)])
+    np.testing.assert_array_equal(reachable(Y, Y_START), [False, True])
