@@ -268,3 +268,30 @@ def _X_TC_from_columns(pose) -> np.ndarray:
     X = np.eye(4)
     X[:3, :3], X[:3, 3] = rotation_from_thetau(np.array(pose[3:])), pose[:3]
     return X
+
+
+@pytest.mark.parametrize("trial", [0, 3])
+def test_a_long_focal_length_keeps_the_true_image_on_the_planned_one(paper, trial):
+    """The plan is made from the TRUE camera's images (s_initial, the taught s*) and the
+    servo tracks it in the true image, so a focal length 10 % off does not magnify the
+    planned margins away: along an ideal run (the arm out of the question) of a large-roll
+    sweep trial at focal x1.1, the true image stays within the tracking error of the planned
+    one, and that error within the plan's 10 px border margin (not the focal error times a
+    mark's distance to the principal point, 20-40 px here): every mark stays inside the
+    true image (ground truth)."""
+    from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
+    from ivs_drake.campaign.sweeps import judging_truths
+
+    truths = judging_truths(paper, sweep_levels(paper, ["intrinsics"]))[0]
+    scenario, pose = trial_scenario(with_overrides(paper, **{"truth.focal_scale": 1.1}), 21,
+                                    trial, PoseRanges(), truths)
+    assert abs(pose.roll_deg) > 90
+    true_first = TrueCamera(scenario).view(scenario.X_TC_initial()).uv
+    run = run_ideal(scenario, "planned")
+    assert run.status == "converged", run.message
+    np.testing.assert_allclose(run.task.plan.s[0], true_first, atol=1.0)  # reprojection
+    # a mark's true margin differs from its planned one by at most its tracking error
+    tracking = np.linalg.norm(run.log["s"] - run.log["s_star"], axis=2)
+    assert np.isfinite(tracking).all()  # every mark found in every frame
+    assert tracking.max() < scenario.planner.constraints.border_margin_px
+    assert run.log["border_margin_px"].min() > 0
