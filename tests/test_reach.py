@@ -2,6 +2,9 @@
 computed from a camera pose is the elbow joint's angle; the global stage's reach test refuses
 configurations whose camera pose, at the d* estimate, needs the elbow straighter."""
 
+from dataclasses import replace
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
@@ -21,6 +24,11 @@ Y_START = np.array([0.3, -0.2, 0.1, 0.2, -0.1, 0.4])
 def arm():
     robot = load_scenario("paper").robot
     return ArmKinematics(RigidTransform(robot.X_WBase.X())), np.array(robot.q_seed_rad)
+
+
+def _robot(min_elbow_bend_rad):
+    """The paper's robot section with that min_elbow_bend_rad (checked by RobotConfig)."""
+    return replace(load_scenario("paper").robot, min_elbow_bend_rad=min_elbow_bend_rad)
 
 
 def _with_elbow(q, bend):
@@ -52,20 +60,20 @@ def test_the_bend_from_a_camera_pose_is_the_elbow_joint(arm):
 def test_the_reach_test_refuses_a_straighter_elbow_than_asked(arm):
     kin, q_seed = arm
     X_WC_initial = kin.camera_pose(q_seed)
-    reachable = reach_test(kin, q_seed, X_WC_initial, D_STAR_M, min_elbow_bend_rad=0.2)
+    reachable = reach_test(kin, _robot(0.2), D_STAR_M, X_WC_initial, q_seed)
     bends = (0.05, 0.15, 0.25, 0.6)
     Y = np.array([_Y_of(kin.camera_pose(_with_elbow(q_seed, b)), X_WC_initial) for b in bends])
     np.testing.assert_array_equal(reachable(Y, Y_START), [False, False, True, True])
     assert reachable(Y_START[None], Y_START)[0]  # the start itself (bend 0.92 rad)
     with pytest.raises(ValueError, match="min_elbow_bend_rad"):
-        reach_test(kin, q_seed, X_WC_initial, D_STAR_M, min_elbow_bend_rad=-0.1)
+        reach_test(kin, SimpleNamespace(min_elbow_bend_rad=-0.1), D_STAR_M, X_WC_initial, q_seed)
 
 
 def test_a_start_with_a_straighter_elbow_relaxes_the_bound_to_its_own(arm):
     kin, q_seed = arm
     q_start = _with_elbow(q_seed, 0.12)
     X_WC_initial = kin.camera_pose(q_start)
-    reachable = reach_test(kin, q_start, X_WC_initial, D_STAR_M, min_elbow_bend_rad=0.2)
+    reachable = reach_test(kin, _robot(0.2), D_STAR_M, X_WC_initial, q_start)
     Y = np.array([_Y_of(kin.camera_pose(_with_elbow(q_seed, b)), X_WC_initial)
                   for b in (0.08, 0.14)])
     np.testing.assert_array_equal(reachable(Y, Y_START), [False, True])

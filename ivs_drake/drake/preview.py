@@ -14,8 +14,9 @@ desired image       every mark found in the taught image (run: ``feature_lost``)
 initial image       the same for the first image (the start's safety)
 reconstruction      the scaled Euclidean reconstruction and its reprojection error
                     (run: ``reconstruction_failed``); WARN above REPROJECTION_WARN_PX
-plan                the two-stage plan with the run's joint-path ``accept`` test
-                    (:func:`ivs_drake.planning.plan_task`) and the run's expected length
+plan                the two-stage plan with the run's joint-path ``accept`` test and its
+                    reach test (:func:`ivs_drake.planning.plan_task`, :mod:`.reach`) and
+                    the run's expected length
 constraints         the plan's smallest margin per constraint (border, occlusion, depth,
                     facing); a constraint the potentials do not enforce is reported from
                     the predicted path (WARN when the path breaks it: the run will fail)
@@ -51,6 +52,7 @@ from ..scenario import Scenario
 from ..true_camera import TrueCamera
 from .arm import ArmKinematics
 from .joint_path_check import ik_options, joint_path_verdict
+from .reach import reach_test
 from .task_setup import true_camera_image
 
 PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
@@ -187,8 +189,10 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
             accepted.append((len(Y), verdict))
             return verdict
 
+        reachable = None if "initial" not in q else reach_test(
+            kin, scenario.robot, scenario.d_star_estimate_m, X_WC["initial"], q["initial"])
         task = plan_task(scenario, features["desired"], features["initial"], potentials,
-                         method=planner, accept=accept)
+                         method=planner, accept=accept, reachable=reachable)
     pairs = (list(task.plan.guarded_pairs) if task is not None and task.recon is not None
              else scenario.guarded_pair_indices())
     for which in ("desired", "initial"):

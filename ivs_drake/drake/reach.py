@@ -104,15 +104,16 @@ class ElbowReach:
         return np.linalg.norm(p5 - self.d5 * z4 - self.d4 * n - self.p1, axis=1)
 
 
-def reach_test(kin: ArmKinematics, q_initial, X_WC_initial, d_star_m: float,
-               min_elbow_bend_rad: float):
-    """The global stage's reach test (``reachable`` of :func:`ivs_drake.planning.plan_task`):
-    callable(Y (N, 6), Y_start (6,)) -> (N,) bool, each configuration's camera pose placed
-    with the distance d_star_m (the estimate) as in phase b (X_WD = X_WC_initial
-    X_DC(Y_start)^-1, X_DC(Y) = [R(theta u), d* t]) leaving the elbow bent by at least
-    min_elbow_bend_rad (rad), or by what the start or the goal does when less (they are
-    where the arm is and must go: relaxed as the image constraints are, sec. 10.1).
-    q_initial (6,): the arm's joints at X_WC_initial (4, 4), its branches."""
+def reach_test(kin: ArmKinematics, robot, d_star_est_m: float, X_WC_initial, q_initial):
+    """The global stage's reach test (``reachable`` of :func:`ivs_drake.planning.plan_task`;
+    the arguments of :func:`.joint_path_check.joint_path_verdict`): callable(Y (N, 6),
+    Y_start (6,)) -> (N,) bool, each configuration's camera pose placed with the distance
+    d_star_est_m as in phase b (X_WD = X_WC_initial X_DC(Y_start)^-1, X_DC(Y) = [R(theta u),
+    d* t]) leaving the elbow bent by at least robot.min_elbow_bend_rad, or by what the start
+    or the goal does when less (they are where the arm is and must go: relaxed as the image
+    constraints are, docs/method.md sec. 10.1). q_initial (6,): the arm's joints at
+    X_WC_initial (4, 4), whose branches it keeps."""
+    min_elbow_bend_rad = robot.min_elbow_bend_rad
     if not 0.0 <= min_elbow_bend_rad <= np.pi / 2:
         raise ValueError(f"min_elbow_bend_rad must be in [0, pi/2], got {min_elbow_bend_rad}")
     reach = ElbowReach(kin, q_initial)
@@ -122,7 +123,7 @@ def reach_test(kin: ArmKinematics, q_initial, X_WC_initial, d_star_m: float,
         Y = np.vstack([np.atleast_2d(Y), Y_start, np.zeros(6)])
         X_DC = np.zeros((len(Y), 4, 4))
         X_DC[:, :3, :3], X_DC[:, :3, 3], X_DC[:, 3, 3] = rodrigues_batch(Y[:, 3:]), \
-            d_star_m * Y[:, :3], 1.0
+            d_star_est_m * Y[:, :3], 1.0
         X_WC = X_WC_initial @ invert_pose(X_DC[-2]) @ X_DC
         bend = reach.bend_rad(X_WC)
         ends = bend[-2:]

@@ -101,8 +101,8 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
             scenario, s_star, s_initial, potentials, method=planner,
             accept=lambda Y: joint_path_verdict(kin, robot, scenario.d_star_estimate_m, Y,
                                                 X_WC_initial, q_initial),
-            reachable=reach_test(kin, q_initial, X_WC_initial, scenario.d_star_estimate_m,
-                                 robot.min_elbow_bend_rad))
+            reachable=reach_test(kin, robot, scenario.d_star_estimate_m, X_WC_initial,
+                                 q_initial))
     return setup
 
 
