@@ -13,6 +13,7 @@ import numpy as np
 from ..core.pose import invert_pose
 from ..servo.ideal_loop import planned_camera_poses
 from .arm import ArmKinematics
+from .kinematics import joint_paths
 
 
 def ik_options(robot) -> dict:
@@ -54,14 +55,14 @@ def joint_path_verdict(kin: ArmKinematics, robot, d_star_est_m: float, Y, X_WC_i
     the estimate but not at every scale; ("weak", warning) when it can at some scales but
     not at the estimate (the planner then looks for a better path first); (status, why) of
     the estimate's own check when it can at none. This is the ``accept`` test of
-    :func:`ivs_drake.servo.planning.plan_task` in a Drake run.
+    :func:`ivs_drake.servo.planning.plan_task` in a Drake run. The scales' joint paths are
+    solved together (:func:`~.kinematics.joint_paths`), each as alone.
     """
-    options = path_options(robot)
-    results = {}
-    for factor in d_star_scales(*robot.d_star_uncertainty):
-        X_WC = planned_world_poses(Y, X_WC_initial, factor * d_star_est_m)
-        _, status, message = kin.path(X_WC, q_initial, **options)
-        results[factor] = (status, message)
+    factors = d_star_scales(*robot.d_star_uncertainty)
+    X_WC = np.array([planned_world_poses(Y, X_WC_initial, f * d_star_est_m) for f in factors])
+    paths = joint_paths(kin.plant, kin.context, kin.frame_C, X_WC, q_initial,
+                        **path_options(robot))
+    results = {f: (status, message) for f, (_, status, message) in zip(factors, paths)}
     failing = [f for f, (status, _) in results.items() if status != "ok"]
     if not failing:
         return None

@@ -107,17 +107,28 @@ def _check_damping(damping, sigma_threshold) -> None:
 
 def _dls(J: np.ndarray, T: np.ndarray, damping: float, sigma_threshold: float):
     """:func:`damped_pseudoinverse_solve` unchecked (finite J (m, n), T (m,); damping,
-    sigma_threshold > 0): for the inner loops of the IK and the joint velocities."""
+    sigma_threshold > 0): the one-system case of :func:`_dls_stack`."""
+    x, sigma_min, mu = _dls_stack(J[None], T[None], damping, sigma_threshold)
+    return x[0], sigma_min[0], mu[0]
+
+
+def _dls_stack(J: np.ndarray, T: np.ndarray, damping: float, sigma_threshold: float):
+    """:func:`damped_pseudoinverse_solve` for M systems at once, unchecked: J (M, m, n), T
+    (M, m) finite. One SVD call for the stack (numpy runs LAPACK on each matrix: the same
+    factors as one by one), the products per matrix as for one system, the damping in
+    Python floats as before: each system's x bit for bit as solved alone.
+
+    Returns (x (M, n), sigma_min [M floats], mu [M floats]).
+    """
     U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
-    sigma_min = float(sigma[-1])  # LAPACK's singular values come sorted, largest first
-    mu2 = damping**2 * max(0.0, 1.0 - (sigma_min / sigma_threshold) ** 2)
+    sigma_min = sigma[:, -1].tolist()  # LAPACK's singular values come sorted, largest first
+    mu2 = [damping**2 * max(0.0, 1.0 - (s / sigma_threshold) ** 2) for s in sigma_min]
     # V diag(sigma / (sigma^2 + mu^2)) U^T == J^T (J J^T + mu^2 I)^-1, stable at sigma = 0.
-    denom = sigma**2 + mu2
-    if mu2 > 0.0 or sigma_min > 0.0:  # every denominator > 0
-        gain = sigma / denom
-    else:
-        gain = np.divide(sigma, denom, out=np.zeros_like(sigma), where=denom > 0)
-    return Vt.T @ (gain * (U.T @ T)), sigma_min, math.sqrt(mu2)
+    denom = sigma**2 + np.array(mu2)[:, None]
+    gain = np.divide(sigma, denom, out=np.zeros_like(sigma), where=denom > 0)
+    UtT = np.matmul(np.swapaxes(U, -1, -2), T[..., None])[..., 0]
+    x = np.matmul(np.swapaxes(Vt, -1, -2), (gain * UtT)[..., None])[..., 0]
+    return x, sigma_min, [math.sqrt(m) for m in mu2]
 
 
 def joint_velocities(J, T_c, q, *, damping, sigma_threshold, qdot_max, q_min, q_max,
@@ -210,15 +221,15 @@ def _pose_error_C(X_WC: RigidTransform, X_WCd: RigidTransform) -> np.ndarray:
 
 
 def _check_rigid(X: np.ndarray, name: str) -> None:
-    """ValueError naming ``name`` (or ``name[k]``) when a pose of the finite X (4, 4) or
-    (N, 4, 4) has a rotation block not orthonormal (R^T R = I within 1e-6) with det +1, or
+    """ValueError naming ``name`` (or ``name[k]``, ``name[j, k]``) when a pose of the finite
+    X (4, 4), (N, 4, 4) or (K, N, 4, 4) has a rotation block not orthonormal (R^T R = I within 1e-6) with det +1, or
     a last row not [0, 0, 0, 1]."""
     R = X[..., :3, :3]
     gram = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
     bad = (gram > 1e-6) | (np.linalg.det(R) <= 0) | np.any(X[..., 3, :] != [0.0, 0.0, 0.0, 1.0],
                                                            axis=-1)
     if np.any(bad):
-        which = name if X.ndim == 2 else f"{name}[{int(np.flatnonzero(bad)[0])}]"
+        which = name if X.ndim == 2 else f"{name}[{', '.join(map(str, np.argwhere(bad)[0]))}]"
         raise ValueError(f"{which} is not a rigid transform (rotation block not orthonormal "
                          "with det +1, or last row not [0, 0, 0, 1])")
 
@@ -255,7 +266,8 @@ def solve_ik(plant, plant_context, frame_C, X_WC_desired, q_seed, *, tol_m, tol_
     q = as_finite_array(q_seed, "q_seed", (plant.num_positions(),))
     lo, hi = _limits(plant, q_min, q_max)
     ik = _ik_options(tol_m, tol_rad, max_iters, damping, sigma_threshold, max_step_rad)
-    return _solve_ik(plant, plant_context, frame_C, X_d, q, lo, hi, **ik)
+    Q, ok, errors = _solve_ik(plant, plant_context, frame_C, [X_d], q[None], lo, hi, **ik)
+    return Q[0], ok[0], errors[0]
 
 
 def _ik_options(tol_m, tol_rad, max_iters, damping=IK_DAMPING,
@@ -273,28 +285,46 @@ def _ik_options(tol_m, tol_rad, max_iters, damping=IK_DAMPING,
             "max_step_rad": max_step_rad}
 
 
-def _solve_ik(plant, ctx, frame_C, X_d: RigidTransform, q, lo, hi, *, tol_m, tol_rad,
-              max_iters, damping, sigma_threshold, max_step_rad):
-    """:func:`solve_ik` unchecked: X_d a RigidTransform, q (n_q,) finite, lo < hi (n_q,)
-    (+-inf allowed), the options as :func:`_ik_options` checks them. The inner loop of
-    :func:`joint_path`: per iteration one forward kinematics, one Jacobian, one SVD."""
+def _solve_ik(plant, ctx, frame_C, targets, Q, lo, hi, *, tol_m, tol_rad, max_iters,
+              damping, sigma_threshold, max_step_rad):
+    """:func:`solve_ik` unchecked, for K problems in lockstep: targets K RigidTransform, Q
+    (K, n_q) finite seeds, lo < hi (n_q,) (+-inf allowed), the options as
+    :func:`_ik_options` checks them. Per iteration, each problem still moving gets its
+    forward kinematics and Jacobian from the plant, and they all share one damped
+    least-squares call (:func:`_dls_stack`): each problem's q, verdict and residual are bit
+    for bit those of solving it alone. The context is left at the last problem evaluated.
+
+    Returns (Q (K, n_q), ok [K bools], [K PoseError]).
+    """
     world = plant.world_frame()
-    q = np.minimum(np.maximum(q, lo), hi)
+    Q = np.minimum(np.maximum(Q, lo), hi)
+    ok, errors = [False] * len(targets), [None] * len(targets)
+    active = range(len(targets))
     for it in range(max_iters + 1):
-        plant.SetPositions(ctx, q)
-        e = _pose_error_C(plant.CalcRelativeTransform(ctx, world, frame_C), X_d)
-        p, w = e[:3], e[3:]
-        err_m, err_rad = math.sqrt(p.dot(p)), math.sqrt(w.dot(w))  # np.linalg.norm's sums
-        if err_m <= tol_m and err_rad <= tol_rad:
-            return q, True, PoseError(err_m, err_rad, it)
-        if it == max_iters:
+        E, J, moving = [], [], []
+        for j in active:
+            plant.SetPositions(ctx, Q[j])
+            e = _pose_error_C(plant.CalcRelativeTransform(ctx, world, frame_C), targets[j])
+            p, w = e[:3], e[3:]
+            err_m, err_rad = math.sqrt(p.dot(p)), math.sqrt(w.dot(w))  # np.linalg.norm's
+            if err_m <= tol_m and err_rad <= tol_rad:
+                ok[j], errors[j] = True, PoseError(err_m, err_rad, it)
+            elif it == max_iters:
+                errors[j] = PoseError(err_m, err_rad, max_iters)
+            else:
+                E.append(e)
+                J.append(_camera_jacobian(plant, ctx, frame_C, world))
+                moving.append(j)
+        if not moving:
             break
-        dq = _dls(_camera_jacobian(plant, ctx, frame_C, world), e, damping, sigma_threshold)[0]
-        biggest = max(map(abs, dq.tolist()))
-        if biggest > max_step_rad:
-            dq *= max_step_rad / biggest
-        q = np.minimum(np.maximum(q + dq, lo), hi)
-    return q, False, PoseError(err_m, err_rad, max_iters)
+        dQ = _dls_stack(np.array(J), np.array(E), damping, sigma_threshold)[0]
+        biggest = np.abs(dQ).max(axis=1)
+        capped = biggest > max_step_rad
+        if capped.any():
+            dQ[capped] *= (max_step_rad / biggest[capped])[:, None]
+        Q[moving] = np.minimum(np.maximum(Q[moving] + dQ, lo), hi)
+        active = moving
+    return Q, ok, errors
 
 
 def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_rad, max_iters,
@@ -320,34 +350,76 @@ def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_
     """
     X_path = as_finite_array(X_WC_path, "X_WC_path", (None, 4, 4))
     _check_rigid(X_path, "X_WC_path")
-    n = plant.num_positions()
+    return _joint_paths(plant, plant_context, frame_C, X_path[None], *_path_arguments(
+        plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, limit_margin_rad,
+        max_joint_step_rad, follow_tol_m, follow_tol_rad))[0]
+
+
+def joint_paths(plant, plant_context, frame_C, X_WC_paths, q_start, *, tol_m, tol_rad,
+                max_iters, limit_margin_rad, max_joint_step_rad, q_min=None, q_max=None,
+                follow_tol_m=0.0, follow_tol_rad=0.0) -> list:
+    """:func:`joint_path` for K paths of N poses each, X_WC_paths (K, N, 4, 4), all from
+    q_start (n_q,), with joint_path's options: a list of K (q_path, status, message), each
+    bit for bit what joint_path gives for its path. The paths advance pose by pose
+    together, their IK problems in lockstep (:func:`_solve_ik`: one damped least-squares
+    call per iteration for them all); a path drops out at its first failure. ValueError
+    naming a bad argument."""
+    X = as_finite_array(X_WC_paths, "X_WC_paths", (None, None, 4, 4))
+    _check_rigid(X, "X_WC_paths")
+    return _joint_paths(plant, plant_context, frame_C, X, *_path_arguments(
+        plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, limit_margin_rad,
+        max_joint_step_rad, follow_tol_m, follow_tol_rad))
+
+
+def _path_arguments(plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, limit_margin_rad,
+                    max_joint_step_rad, follow_tol_m, follow_tol_rad) -> tuple:
+    """joint_path's arguments checked: (q_start, lo, hi, ik options, limit_margin_rad,
+    max_joint_step_rad, (follow_m, follow_rad)), as :func:`_joint_paths` takes them."""
     lo, hi = _limits(plant, q_min, q_max)
-    q_prev = as_finite_array(q_start, "q_start", (n,))
+    q0 = as_finite_array(q_start, "q_start", (plant.num_positions(),))
     ik = _ik_options(tol_m, tol_rad, max_iters)
     if not limit_margin_rad >= 0 or not max_joint_step_rad > 0:
         raise ValueError(f"need limit_margin_rad >= 0 and max_joint_step_rad > 0, got "
                          f"{limit_margin_rad}, {max_joint_step_rad}")
     follow = (max(follow_tol_m, tol_m), max(follow_tol_rad, tol_rad))
-    q_path = []
-    for k, X_WC in enumerate(X_path):
-        status, message = _path_step(plant, plant_context, frame_C, RigidTransform(X_WC),
-                                     q_prev, lo, hi, ik, limit_margin_rad, max_joint_step_rad,
-                                     follow)
-        if status != "ok":
-            return np.array(q_path).reshape(-1, n), status, f"pose {k}: {message}"
-        q_path.append(message)
-        q_prev = message
-    return np.array(q_path), "ok", f"{len(q_path)} poses reached"
+    return q0, lo, hi, ik, limit_margin_rad, max_joint_step_rad, follow
 
 
-def _path_step(plant, ctx, frame_C, X_WC: RigidTransform, q_prev, lo, hi, ik,
+def _joint_paths(plant, ctx, frame_C, X, q0, lo, hi, ik, limit_margin_rad, max_joint_step_rad,
+                 follow) -> list:
+    """:func:`joint_paths` unchecked: X (K, N, 4, 4) rigid, the rest as _path_arguments
+    gives it."""
+    n = len(q0)
+    q_prev = np.repeat(q0[None], len(X), axis=0)
+    solved = [[] for _ in X]
+    outcome = [None] * len(X)
+    for k in range(X.shape[1]):
+        active = [j for j, done in enumerate(outcome) if done is None]
+        if not active:
+            break
+        targets = [RigidTransform(X[j, k]) for j in active]
+        Q, ok, errors = _solve_ik(plant, ctx, frame_C, targets, q_prev[active], lo, hi, **ik)
+        for i, j in enumerate(active):
+            status, message = _path_step(plant, ctx, frame_C, targets[i], Q[i], ok[i],
+                                         errors[i], q_prev[j], lo, hi, ik, limit_margin_rad,
+                                         max_joint_step_rad, follow)
+            if status != "ok":
+                outcome[j] = (np.array(solved[j]).reshape(-1, n), status, f"pose {k}: {message}")
+            else:
+                solved[j].append(message)
+                q_prev[j] = message
+    return [done if done is not None else (np.array(q_path), "ok", f"{len(q_path)} poses reached")
+            for done, q_path in zip(outcome, solved)]
+
+
+def _path_step(plant, ctx, frame_C, X_WC: RigidTransform, q, ok, err, q_prev, lo, hi, ik,
                limit_margin_rad, max_joint_step_rad, follow):
-    """One pose of joint_path: ("ok", q) or (status, reason)."""
-    q, ok, err = _solve_ik(plant, ctx, frame_C, X_WC, q_prev, lo, hi, **ik)
+    """The verdict on one pose of a joint path, solved at q (ok, err) from q_prev:
+    ("ok", q) or (status, reason)."""
     ok = ok or (err.position_m <= follow[0] and err.rotation_rad <= follow[1])
     if not ok:
         free = np.full(len(q_prev), np.inf)
-        if _solve_ik(plant, ctx, frame_C, X_WC, q_prev, -free, free, **ik)[1]:
+        if _solve_ik(plant, ctx, frame_C, [X_WC], q_prev[None], -free, free, **ik)[1][0]:
             return "joint_limit", "reachable only beyond the joint limits"
         return "unreachable", (f"not reached (error {err.position_m:.3g} m, "
                                f"{err.rotation_rad:.3g} rad after {err.iterations} iterations)")

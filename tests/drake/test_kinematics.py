@@ -19,6 +19,7 @@ from ivs_drake.drake.kinematics import (
     damped_pseudoinverse_solve,
     drake_to_paper_twist,
     joint_path,
+    joint_paths,
     joint_velocities,
     paper_to_drake_twist,
     solve_ik,
@@ -363,3 +364,24 @@ def test_ik_and_paths_refuse_bad_arguments(arm):
         joint_path(plant, ctx, frame_C, path, Q0, **PATH)
     with pytest.raises(ValueError, match="T must have shape"):
         damped_pseudoinverse_solve(np.eye(6), np.zeros(5), damping=0.1, sigma_threshold=0.1)
+
+
+def test_joint_paths_in_lockstep_are_each_path_alone(arm):
+    """Paths that succeed, leave the workspace, hit a tight limit margin or need a
+    branch switch, solved together: each bit for bit as joint_path gives it alone."""
+    plant, ctx, frame_C = arm
+    X = np.array([line_path(arm, Q0, delta, 16) for delta in
+                  ([0.1, -0.1, 0.05], [1.5, 0.0, 0.0], [0.0, 0.2, -0.1], [0.02, 0.0, 0.0])])
+    X[3, 8:, :3, 3] += [0.3, 0.0, 0.0]  # a jump: a large joint step
+    options = dict(PATH, follow_tol_m=1e-3, follow_tol_rad=1e-3, q_min=Q0 - 0.6,
+                   q_max=Q0 + 0.6)
+    together = joint_paths(plant, ctx, frame_C, X, Q0, **options)
+    alone = [joint_path(plant, ctx, frame_C, X_k, Q0, **options) for X_k in X]
+    assert len({status for _, status, _ in alone}) >= 2  # mixed outcomes
+    for (q_a, status_a, message_a), (q_b, status_b, message_b) in zip(together, alone):
+        assert (status_a, message_a) == (status_b, message_b)
+        assert np.array_equal(q_a, q_b)
+    with pytest.raises(ValueError, match=r"X_WC_paths\[1, 3\] is not a rigid"):
+        bad = X.copy()
+        bad[1, 3, 3, 0] = 1.0
+        joint_paths(plant, ctx, frame_C, bad, Q0, **options)
