@@ -216,18 +216,26 @@ class _Sampler:
         z = self.centroid - t
         z = z / np.linalg.norm(z) if np.linalg.norm(z) > 1e-9 else np.array([0.0, 0.0, 1.0])
         helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        x = np.cross(helper, z)
+        x = _cross(helper, z)
         x /= np.linalg.norm(x)
-        y = np.cross(z, x)
+        y = _cross(z, x)
         cos_tilt = rng.uniform(np.cos(np.radians(self.p.look_at_tilt_deg)), 1.0)
         azimuth, roll = rng.uniform(-np.pi, np.pi, size=2)
         sin_tilt = np.sqrt(1.0 - cos_tilt**2)
         axis = cos_tilt * z + sin_tilt * (np.cos(azimuth) * x + np.sin(azimuth) * y)
-        x = np.cross(helper if abs(axis @ helper) < 0.9 else z, axis)
+        x = _cross(helper if abs(axis @ helper) < 0.9 else z, axis)
         x /= np.linalg.norm(x)
-        y = np.cross(axis, x)
+        y = _cross(axis, x)
         c, s = np.cos(roll), np.sin(roll)
         return np.column_stack([c * x + s * y, -s * x + c * y, axis])
+
+
+def _cross(a, b) -> np.ndarray:
+    """a x b (3,) of two 3-vectors: np.cross's floating-point operations (one product and
+    one difference per component, bit for bit), on Python floats (the sampler's hot path:
+    np.cross's general machinery costs ten times more)."""
+    (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _random_thetau(rng) -> np.ndarray:

@@ -246,6 +246,7 @@ class PathConstraints:
         self._start = self.values(self.Y_start[None])
         self._goal = self.values(np.zeros((1, 6)))
         self._thresholds = {name: self._threshold_ends(name) for name in CONSTRAINTS}
+        self._check_order = sorted(params.active, key=_CHEAP_FIRST.index)
 
     def target_centroid(self) -> np.ndarray:
         """The centroid (3,) of the reconstructed marks X_j / d* = rho*_j m*_j, in D."""
@@ -324,22 +325,25 @@ class PathConstraints:
                 if values[name].shape[1]}
 
     def _threshold_ends(self, name: str) -> tuple:
-        """(sign, h, (relaxed_start, relaxed_goal)) of the constraint ``name``: sign -1 for
-        facing (an upper bound on the angle) else 1, h the signed nominal threshold, and the
-        signed thresholds (elements,) it is relaxed to at the start and at the goal."""
+        """(sign, h, (relaxed_start, relaxed_goal), low, low_finite) of the constraint
+        ``name``: sign -1 for facing (an upper bound on the angle) else 1, h the signed
+        nominal threshold, the signed thresholds (elements,) it is relaxed to at the start
+        and at the goal, their minimum (elements,) and where it is finite."""
         sign = -1.0 if name == "facing" else 1.0
         tol = (self.p.relax_tolerance_rad if name == "facing" else
                0.5 * self.p.min_depth_ratio if name == "depth"
                else self.p.relax_tolerance_px)
         h = sign * self.nominal[name]
-        return sign, h, tuple(np.minimum(h, sign * ends[name][0] - tol)
-                              for ends in (self._start, self._goal))
+        relaxed = tuple(np.minimum(h, sign * ends[name][0] - tol)
+                        for ends in (self._start, self._goal))
+        low = np.minimum(*relaxed)
+        return sign, h, relaxed, low, np.isfinite(low)
 
     def _slack_of(self, name: str, v, w_s, w_g) -> np.ndarray:
         """The slack (N, elements) of the constraint ``name`` from its raw values v and the
         ramps (w_s, w_g) (N,) of :meth:`_ramps` at the same configurations: sign v minus
         the threshold, min(h, r + (h - r) w) over the start's and the goal's relaxed r."""
-        sign, h, relaxed_ends = self._thresholds[name]
+        sign, h, relaxed_ends, _, _ = self._thresholds[name]
         threshold = np.full(v.shape, h)
         for relaxed, w in zip(relaxed_ends, (w_s, w_g)):
             threshold = np.minimum(threshold, relaxed + (h - relaxed) * w[:, None])
@@ -351,9 +355,9 @@ class PathConstraints:
         [0, 1], rounding monotone), so a row whose every element beats h is met, one with an
         element not beating the lowest is not, and only the others (open) need the ramps.
         Elements with a non-finite relaxed threshold are always open."""
-        sign, h, (r_start, r_goal) = self._thresholds[name]
-        signed, low = sign * v, np.minimum(r_start, r_goal)
-        met = ((signed - h > 0) & np.isfinite(low)).all(axis=1)
+        sign, h, _, low, low_finite = self._thresholds[name]
+        signed = sign * v
+        met = ((signed - h > 0) & low_finite).all(axis=1)
         failed = (signed - low <= 0).any(axis=1)
         return met, ~met & ~failed
 
@@ -370,7 +374,7 @@ class PathConstraints:
         ``.all()`` of the answer is wanted (the rows then are not all decided)."""
         ramps = None
         ok = np.ones(len(Y), dtype=bool)
-        for name in sorted(self.p.active, key=_CHEAP_FIRST.index):
+        for name in self._check_order:
             rows = None if ok.all() else np.flatnonzero(ok)
             if rows is not None and not len(rows):
                 break

@@ -120,3 +120,11 @@ def test_other_form_is_the_same_rotation_and_resample_keeps_the_ends():
     dense = resample(path, 0.01)
     np.testing.assert_array_equal(dense[[0, -1]], path[[0, -1]])
     assert np.linalg.norm(np.diff(dense, axis=0), axis=1).max() <= 0.01 + 1e-12
+
+
+def test_the_samplers_cross_product_is_numpys_bit_for_bit():
+    from ivs_drake.core.global_planner import _cross
+
+    rng = np.random.default_rng(4)
+    for a, b in rng.normal(scale=rng.uniform(1e-3, 1e3), size=(2000, 2, 3)):
+        assert np.array_equal(_cross(a, b), np.cross(a, b))
