@@ -15,6 +15,9 @@ Sweeps (:mod:`.sweeps`): with ``levels``, every (trial, controller) runs once pe
 the scenario at that level; the rows' ``sweep`` and ``level`` columns name it (empty
 without sweeps).
 
+Local processes get the planned law's tasks first (the long ones: the plan), the
+others after them, so that the short runs fill the last gaps of the pool.
+
 Nothing finished is lost: every row goes to ``on_row`` (in this process) as soon as it
 finishes, and ``skip`` leaves out rows already finished (:func:`row_key`), which is how
 ``ivs-drake campaign --resume`` continues a campaign (:mod:`.store`). Local processes
@@ -119,10 +122,11 @@ def run_trial(task: TrialTask) -> dict:
     return row
 
 
-#: trial_scenario, kept for the last few trials of this process: a trial's five controllers
-#: (run one after the other, or spread over the workers) draw the same pose. The key is the
-#: (frozen, hashable) scenario by value, so a task's unpickled copy finds it.
-_trial_scenario = lru_cache(maxsize=8)(trial_scenario)
+#: trial_scenario, kept for the trials this process ran last: a trial's controllers (run
+#: one after the other, or spread over the workers, the planned ones first) draw the same
+#: pose. The key is the (frozen, hashable) scenario by value, so that a task's unpickled
+#: copy finds it.
+_trial_scenario = lru_cache(maxsize=128)(trial_scenario)
 
 
 def row_figures(metrics: dict) -> dict:
@@ -206,7 +210,10 @@ def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ide
         for task in tasks:
             emit(run_trial(task))
     else:
-        _run_processes(tasks, min(workers or os.cpu_count(), len(tasks)), emit)
+        # The planned law's runs are the long ones (the plan): submitted first, the short
+        # runs then fill the workers' last gaps (longest first balances a pool best).
+        _run_processes(sorted(tasks, key=lambda task: task.controller != "planned"),
+                       min(workers or os.cpu_count(), len(tasks)), emit)
     return sorted(rows, key=lambda row: (names.index((row["sweep"], row["level"])),
                                          row["trial"], controllers.index(row["controller"])))
 
