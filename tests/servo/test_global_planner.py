@@ -141,3 +141,11 @@ def test_the_global_stage_keeps_to_the_robots_reach(paper):
     assert plan.Y[:, 2].min() >= bound
     np.testing.assert_allclose(starts[0][:3], plan.Y[0, :3], atol=1e-12)
     _assert_safe_by_ground_truth(scenario, plan.Y)
+
+
+def test_the_samplers_cross_product_is_numpys_bit_for_bit():
+    from ivs_drake.core.global_planner import _cross
+
+    rng = np.random.default_rng(4)
+    for a, b in rng.normal(scale=rng.uniform(1e-3, 1e3), size=(2000, 2, 3)):
+        assert np.array_equal(_cross(a, b), np.cross(a, b))
