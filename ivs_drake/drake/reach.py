@@ -28,8 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.pose import invert_pose
-from ..core.rotation import rotation_from_thetau_unchecked
 from .arm import ArmKinematics
+from .joint_path_check import planned_world_poses
 
 #: The bodies whose frames give the geometry (URDF joint i's child link: its origin on, and
 #: its z along, joint i's axis): shoulder, upper arm, forearm, wrist 1, 2 and 3.
@@ -120,15 +120,12 @@ def reach_test(kin: ArmKinematics, robot, d_star_est_m: float, X_WC_initial, q_i
     X_WC_initial = np.asarray(X_WC_initial, dtype=float)
 
     def reachable(Y, Y_start) -> np.ndarray:
-        Y = np.vstack([np.atleast_2d(Y), Y_start, np.zeros(6)])
-        X_DC = np.zeros((len(Y), 4, 4))
-        X_DC[:, :3, :3] = rotation_from_thetau_unchecked(Y[:, 3:])
-        X_DC[:, :3, 3], X_DC[:, 3, 3] = d_star_est_m * Y[:, :3], 1.0
-        X_WC = X_WC_initial @ invert_pose(X_DC[-2]) @ X_DC
-        bend = reach.bend_rad(X_WC)
-        ends = bend[-2:]
+        # Rows: the start (placed at X_WC_initial), the configurations, the goal (Y = 0).
+        Y = np.vstack([Y_start, np.atleast_2d(Y), np.zeros(6)])
+        bend = reach.bend_rad(planned_world_poses(Y, X_WC_initial, d_star_est_m))
+        ends = bend[[0, -1]]
         needed = min(min_elbow_bend_rad, *np.where(np.isfinite(ends), ends, 0.0))
-        return np.isfinite(bend[:-2]) & (bend[:-2] >= needed)
+        return np.isfinite(bend[1:-1]) & (bend[1:-1] >= needed)
 
     return reachable
 
