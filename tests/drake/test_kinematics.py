@@ -385,3 +385,29 @@ def test_joint_paths_in_lockstep_are_each_path_alone(arm):
         bad = X.copy()
         bad[1, 3, 3, 0] = 1.0
         joint_paths(plant, ctx, frame_C, bad, Q0, **options)
+
+
+def test_damped_least_squares_stack_is_each_system_alone():
+    """One call for a stack of systems (the lockstep IK) against the formula written for
+    one system: the same x, sigma_min and mu bit for bit, damped or not, any shape."""
+    from ivs_drake.drake.kinematics import _dls_stack
+
+    def alone(J, T, damping, sigma_threshold):
+        U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
+        s_min = float(sigma.min())
+        mu2 = damping**2 * max(0.0, 1.0 - (s_min / sigma_threshold) ** 2)
+        denom = sigma**2 + mu2
+        gain = np.divide(sigma, denom, out=np.zeros_like(sigma), where=denom > 0)
+        return Vt.T @ (gain * (U.T @ T)), s_min, float(np.sqrt(mu2))
+
+    rng = np.random.default_rng(9)
+    for shape in ((6, 6), (6, 4), (6, 1), (3, 5)):
+        J = rng.normal(size=(7, *shape))
+        J[0] *= 1e-3  # damped: sigma_min below the threshold
+        J[1, :, -1] = 0.0  # singular
+        T = rng.normal(size=(7, shape[0]))
+        x, s_min, mu = _dls_stack(J, T, 0.05, 0.05)
+        for k in range(len(J)):
+            x_k, s_k, mu_k = alone(J[k], T[k], 0.05, 0.05)
+            assert np.array_equal(x[k], x_k) and s_min[k] == s_k and mu[k] == mu_k
+        assert mu[0] > 0
