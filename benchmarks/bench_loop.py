@@ -57,7 +57,8 @@ def _rate(run) -> tuple[int, float, float]:
 
 
 def peak_memory_mb() -> float:
-    """Maximum resident set (MB) of a rendered paper run in a child process."""
+    """Maximum resident set (MB) of a rendered paper run in a child process (measured
+    before this process grows: a forked child's peak counts the pages it inherits)."""
     subprocess.run([sys.executable, "-c", MEMORY_RUN], check=True, capture_output=True)
     return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0  # kB on Linux
 
@@ -73,6 +74,9 @@ def main() -> None:
     args = parser.parse_args()
     if args.frames < 1:
         parser.error("--frames must be >= 1")
+    if args.memory:  # first: a forked child starts with this process's resident pages
+        print(f"peak memory of a rendered paper run: {peak_memory_mb():.0f} MB  "
+              "(target <= 350 MB)")
     scenario = load_scenario("paper")
 
     rendered = run_drake(scenario, mode="rendered")  # the closed loop, Fig. 7 settings
@@ -145,9 +149,6 @@ def main() -> None:
             print(f"rendered Fig. 7, {name} arm: {run.status}, {frames} frames, largest "
                   f"tracking error {run.max_tracking_error_px:.2f} px, final error "
                   f"{run.final_error_px:.3f} px, real-time factor {rtf:.2f} without set-up")
-    if args.memory:
-        print(f"peak memory of a rendered paper run: {peak_memory_mb():.0f} MB  "
-              "(target <= 350 MB)")
 
 
 if __name__ == "__main__":
