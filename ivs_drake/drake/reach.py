@@ -111,8 +111,11 @@ def reach_test(kin: ArmKinematics, robot, d_star_est_m: float, X_WC_initial, q_i
     d_star_est_m as in phase b (X_WD = X_WC_initial X_DC(Y_start)^-1, X_DC(Y) = [R(theta u),
     d* t]) leaving the elbow bent by at least robot.min_elbow_bend_rad, or by what the start
     or the goal does when less (they are where the arm is and must go: relaxed as the image
-    constraints are, docs/method.md sec. 10.1). q_initial (6,): the arm's joints at
-    X_WC_initial (4, 4), whose branches it keeps."""
+    constraints are, docs/method.md sec. 10.1). When the estimate places the goal (the pose
+    the arm was taught at, so reachable) out of reach, the estimate is too far off for the
+    test to say anything and it accepts every configuration (the joint-path check's d*
+    scales judge the path, as without it). q_initial (6,): the arm's joints at X_WC_initial
+    (4, 4), whose branches it keeps."""
     min_elbow_bend_rad = robot.min_elbow_bend_rad
     if not 0.0 <= min_elbow_bend_rad <= np.pi / 2:
         raise ValueError(f"min_elbow_bend_rad must be in [0, pi/2], got {min_elbow_bend_rad}")
@@ -124,7 +127,9 @@ def reach_test(kin: ArmKinematics, robot, d_star_est_m: float, X_WC_initial, q_i
         Y = np.vstack([Y_start, np.atleast_2d(Y), np.zeros(6)])
         bend = reach.bend_rad(planned_world_poses(Y, X_WC_initial, d_star_est_m))
         ends = bend[[0, -1]]
-        needed = min(min_elbow_bend_rad, *np.where(np.isfinite(ends), ends, 0.0))
+        if not np.isfinite(ends).all():  # the estimate puts the start or goal out of reach
+            return np.ones(len(Y) - 2, dtype=bool)
+        needed = min(min_elbow_bend_rad, *ends)
         return np.isfinite(bend[1:-1]) & (bend[1:-1] >= needed)
 
     return reachable

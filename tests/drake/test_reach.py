@@ -77,3 +77,16 @@ def test_a_start_with_a_straighter_elbow_relaxes_the_bound_to_its_own(arm):
     Y = np.array([_Y_of(kin.camera_pose(_with_elbow(q_seed, b)), X_WC_initial)
                   for b in (0.08, 0.14)])
     np.testing.assert_array_equal(reachable(Y, Y_START), [False, True])
+
+
+def test_an_estimate_that_puts_the_goal_out_of_reach_leaves_every_configuration(arm):
+    """With the d* estimate far off (the taught goal, which the arm reached, placed out of
+    reach), the test cannot tell and refuses nothing, not even a straight elbow."""
+    kin, q_seed = arm
+    X_WC_initial = kin.camera_pose(q_seed)
+    straight = _Y_of(kin.camera_pose(_with_elbow(q_seed, 0.02)), X_WC_initial)
+    far_start = np.array([0.0, 0.0, 4.0, 0.0, 0.0, 0.0])  # the goal 4 d* = 2 m ahead
+    reachable = reach_test(kin, _robot(0.2), D_STAR_M, X_WC_initial, q_seed)
+    goal = reachable(np.zeros((1, 6)), Y_START)  # the goal at Y_START's placement: reached
+    assert goal[0] and not reachable(straight[None], Y_START)[0]
+    assert reachable(np.array([straight, np.zeros(6)]), far_start).all()
