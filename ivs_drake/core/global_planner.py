@@ -48,7 +48,10 @@ class GlobalParams:
         box_margin: the sampled t box is the start's and goal's t grown by this (d* units),
             and by box_back more backwards (-z of D: the camera retreating sees more).
         box_back: see box_margin.
-        max_iterations, max_time_s: budget of one RRT-Connect search.
+        max_iterations: budget of one RRT-Connect search (the same seed, the same outcome
+            on any machine and under any load).
+        max_time_s: an optional wall-clock limit of one search as well (None: none, the
+            default; with one, the outcome depends on the machine's speed and load).
         shortcut_attempts: random shortcuts tried on the found path.
         smoothing_passes: smoothing passes on the resampled path.
         look_at_fraction, look_at_tilt_deg: the share of samples pointed at the target,
@@ -59,8 +62,8 @@ class GlobalParams:
     goal_bias: float = 0.1
     box_margin: float = 0.5
     box_back: float = 0.5
-    max_iterations: int = 4000
-    max_time_s: float = 5.0
+    max_iterations: int = 3000
+    max_time_s: float | None = None
     shortcut_attempts: int = 40
     smoothing_passes: int = 30
     look_at_fraction: float = 0.8
@@ -68,8 +71,10 @@ class GlobalParams:
 
     def __post_init__(self):
         for name in ("step", "max_time_s"):
-            value = float(getattr(self, name))
-            if not (np.isfinite(value) and value > 0):
+            value = getattr(self, name)
+            if name == "max_time_s" and value is None:
+                continue
+            if not (np.isfinite(float(value)) and float(value) > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
         if not 0 <= self.goal_bias < 1:
             raise ValueError(f"goal_bias must be in [0, 1), got {self.goal_bias}")
@@ -169,7 +174,7 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
     start, goal = _Tree(roots), _Tree([np.zeros(6)])
     trees = [start, goal]
     for iteration in range(1, p.max_iterations + 1):
-        if time.perf_counter() - t0 > p.max_time_s:
+        if p.max_time_s is not None and time.perf_counter() - t0 > p.max_time_s:
             return GlobalResult(None, iteration, start.n + goal.n, time.perf_counter() - t0,
                                 f"no path within {p.max_time_s:g} s ({iteration} iterations)")
         a, b = trees

@@ -80,7 +80,8 @@ class GlobalStageConfig(GlobalParams):
     def __post_init__(self):
         super().__post_init__()
         _check_range(self, "max_iterations", 1, 10**7)
-        _check_range(self, "max_time_s", 0.0, 3600.0, low_open=True)
+        if self.max_time_s is not None:
+            _check_range(self, "max_time_s", 0.0, 3600.0, low_open=True)
         _check_range(self, "buffer_px", 0.0, 100.0)
         _check_range(self, "buffer_deg", 0.0, 45.0)
         _check_range(self, "restarts", 0, 100)

@@ -149,3 +149,21 @@ def test_the_samplers_cross_product_is_numpys_bit_for_bit():
     rng = np.random.default_rng(4)
     for a, b in rng.normal(scale=rng.uniform(1e-3, 1e3), size=(2000, 2, 3)):
         assert np.array_equal(_cross(a, b), np.cross(a, b))
+
+
+def test_the_search_budget_is_iterations_unless_a_time_limit_is_set(paper):
+    """The default budget counts iterations, so a campaign's outcomes do not depend on the
+    machine's load; a wall-clock limit is opt-in and named in the failure."""
+    scenario, s_star, s_initial = _trial(paper, STALLED_TRIALS[0])
+    assert scenario.planner.global_stage.max_time_s is None
+    few = with_overrides(scenario, **{"planner.global_stage.max_iterations": 2,
+                                      "planner.global_stage.restarts": 0})
+    plan = plan_task(few, s_star, s_initial, method="global").plan
+    assert not plan.ok and "no path in 2 iterations" in plan.message, plan.message
+    assert plan.global_stage["iterations"] == 2
+    timed = with_overrides(scenario, **{"planner.global_stage.max_time_s": 1e-9,
+                                        "planner.global_stage.restarts": 0})
+    plan = plan_task(timed, s_star, s_initial, method="global").plan
+    assert not plan.ok and "no path within 1e-09 s" in plan.message, plan.message
+    with pytest.raises(ValueError, match="max_time_s"):
+        with_overrides(scenario, **{"planner.global_stage.max_time_s": -1.0})
