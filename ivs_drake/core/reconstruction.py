@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.special import gammaincinv
 
 from ._checks import as_finite_array
 from .camera import check_intrinsic_matrix, homogeneous, pixels_to_normalized
@@ -297,10 +298,16 @@ class ReconstructionQuality:
     rho_star_error: np.ndarray
 
 
+def chi2_quantile(q: float, dof: int) -> float:
+    """The q-quantile of the chi-square law with dof degrees of freedom: its CDF is the
+    regularized lower incomplete gamma P(dof / 2, x / 2), so x = 2 P^-1(dof / 2, q)
+    (scipy.special, which scipy.optimize loads anyway; scipy.stats would cost a rendered
+    run about 20 MB of memory more)."""
+    return 2.0 * float(gammaincinv(0.5 * dof, q))
+
+
 def reconstruction_quality(recon: Reconstruction, K, sigma_px: float) -> ReconstructionQuality:
     """The :class:`ReconstructionQuality` of ``recon`` at the centroid noise sigma_px (> 0)."""
-    from scipy.stats import chi2
-
     K = check_intrinsic_matrix(K)
     sigma_px = float(sigma_px)
     if not (np.isfinite(sigma_px) and sigma_px > 0):
@@ -310,7 +317,7 @@ def reconstruction_quality(recon: Reconstruction, K, sigma_px: float) -> Reconst
     m_star = homogeneous(pixels_to_normalized(recon.uv_star, K))
     x0, _, jacobian = _bundle((recon.R_DC, recon.t, recon.n_star, recon.kappa, m_star), off, K)
     dof = 2 * n - 8 - off.size
-    max_rms = (sigma_px * float(np.sqrt(chi2.ppf(REPROJECTION_CONFIDENCE, dof) / (2 * n)))
+    max_rms = (sigma_px * float(np.sqrt(chi2_quantile(REPROJECTION_CONFIDENCE, dof) / (2 * n)))
                if dof > 0 else np.inf)
     J = jacobian(x0)
     # d rho*_j / dx with rho*_j = 1 / (n*^T m*_j - k_j) (unknowns of _bundle, dn at 0):

@@ -7,7 +7,7 @@ import pytest
 from synthetic import K_SKEW, K_SQUARE, paper_scene, random_scene, rotation_angle_deg
 
 from ivs_drake.core.prediction import Y_of, predict_image
-from ivs_drake.core.reconstruction import Reconstruction, reconstruct
+from ivs_drake.core.reconstruction import Reconstruction, chi2_quantile, reconstruct
 from ivs_drake.core.rotation import rotation_from_thetau
 
 
@@ -124,3 +124,18 @@ def test_bad_input():
         reconstruct(scene.uv_star, scene.uv[:9], scene.K, scene.plane_idx)
     with pytest.raises(ValueError, match="K is singular"):
         reconstruct(scene.uv_star, scene.uv, np.diag([800.0, 0.0, 1.0]), scene.plane_idx)
+
+
+@pytest.mark.parametrize("dof", [1, 2, 3, 7, 13])
+@pytest.mark.parametrize("q", [0.5, 0.99, 0.999])
+def test_chi2_quantile_inverts_the_chi2_cdf(dof, q):
+    """Ground truth: the chi-square CDF integrated numerically from its density."""
+    from math import gamma
+
+    x = chi2_quantile(q, dof)
+    t = np.linspace(0.0, x, 200001)[1:]
+    density = t ** (dof / 2 - 1) * np.exp(-t / 2) / (2 ** (dof / 2) * gamma(dof / 2))
+    # the density is integrable at 0 for dof = 1: add the part below t[0] analytically
+    head = (t[0] / 2) ** (dof / 2) / gamma(dof / 2 + 1)
+    cdf = head + np.trapezoid(density, t)
+    assert abs(cdf - q) < 2e-4
