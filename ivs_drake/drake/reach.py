@@ -29,7 +29,7 @@ import numpy as np
 
 from ..core.pose import invert_pose
 from .arm import ArmKinematics
-from .joint_path_check import planned_world_poses
+from .joint_path_check import d_star_scales, planned_world_poses
 
 #: The bodies whose frames give the geometry (URDF joint i's child link: its origin on, and
 #: its z along, joint i's axis): shoulder, upper arm, forearm, wrist 1, 2 and 3.
@@ -107,30 +107,50 @@ class ElbowReach:
 def reach_test(kin: ArmKinematics, robot, d_star_est_m: float, X_WC_initial, q_initial):
     """The global stage's reach test (``reachable`` of :func:`ivs_drake.servo.planning.plan_task`;
     the arguments of :func:`.joint_path_check.joint_path_verdict`): callable(Y (N, 6),
-    Y_start (6,)) -> (N,) bool, each configuration's camera pose placed with the distance
-    d_star_est_m as in phase b (X_WD = X_WC_initial X_DC(Y_start)^-1, X_DC(Y) = [R(theta u),
-    d* t]) leaving the elbow bent by at least robot.min_elbow_bend_rad, or by what the start
-    or the goal does when less (they are where the arm is and must go: relaxed as the image
-    constraints are, docs/method.md sec. 10.1). When the estimate places the goal (the pose
-    the arm was taught at, so reachable) out of reach, the estimate is too far off for the
-    test to say anything and it accepts every configuration (the joint-path check's d*
-    scales judge the path, as without it). q_initial (6,): the arm's joints at X_WC_initial
-    (4, 4), whose branches it keeps."""
+    Y_start (6,)) -> (N,) bool, each configuration's camera pose placed with a distance d*
+    as in phase b (X_WD = X_WC_initial X_DC(Y_start)^-1, X_DC(Y) = [R(theta u), d* t])
+    leaving the elbow bent by at least robot.min_elbow_bend_rad, or by what the start or
+    the goal does when less (they are where the arm is and must go: relaxed as the image
+    constraints are, docs/method.md sec. 10.1). q_initial (6,): the arm's joints at
+    X_WC_initial (4, 4), whose branches it keeps.
+
+    The distance is the estimate d_star_est_m unless it places the start or the goal out
+    of the arm's reach: the goal is the pose the arm was taught at, so such an estimate is
+    known to be off, and the test uses the d* of the joint-path check's scales
+    (:func:`.joint_path_check.d_star_scales` over robot.d_star_uncertainty) nearest to the
+    estimate (in ratio; the smaller of two as near) that places both in reach. When none
+    does, the test cannot tell and accepts every configuration (the joint-path check's
+    scales judge the path, as without it)."""
     min_elbow_bend_rad = robot.min_elbow_bend_rad
     if not 0.0 <= min_elbow_bend_rad <= np.pi / 2:
         raise ValueError(f"min_elbow_bend_rad must be in [0, pi/2], got {min_elbow_bend_rad}")
     reach = ElbowReach(kin, q_initial)
     X_WC_initial = np.asarray(X_WC_initial, dtype=float)
+    factors = sorted(d_star_scales(*robot.d_star_uncertainty),
+                     key=lambda f: (abs(np.log(f)), f))
+    placements = {}  # Y_start's bytes -> (d* (m) or None, the start's and goal's bends)
+
+    def placement(Y_start):
+        key = np.asarray(Y_start, dtype=float).tobytes()
+        if key not in placements:
+            ends = np.vstack([Y_start, np.zeros(6)])
+            placements[key] = (None, None)
+            for f in factors:
+                bend = reach.bend_rad(planned_world_poses(ends, X_WC_initial, f * d_star_est_m))
+                if np.isfinite(bend).all():
+                    placements[key] = (f * d_star_est_m, bend)
+                    break
+        return placements[key]
 
     def reachable(Y, Y_start) -> np.ndarray:
-        # Rows: the start (placed at X_WC_initial), the configurations, the goal (Y = 0).
-        Y = np.vstack([Y_start, np.atleast_2d(Y), np.zeros(6)])
-        bend = reach.bend_rad(planned_world_poses(Y, X_WC_initial, d_star_est_m))
-        ends = bend[[0, -1]]
-        if not np.isfinite(ends).all():  # the estimate puts the start or goal out of reach
-            return np.ones(len(Y) - 2, dtype=bool)
+        Y = np.atleast_2d(Y)
+        d_star_m, ends = placement(Y_start)
+        if d_star_m is None:  # no d* of the range places both the start and the goal in reach
+            return np.ones(len(Y), dtype=bool)
+        bend = reach.bend_rad(planned_world_poses(np.vstack([Y_start, Y]), X_WC_initial,
+                                                  d_star_m))[1:]
         needed = min(min_elbow_bend_rad, *ends)
-        return np.isfinite(bend[1:-1]) & (bend[1:-1] >= needed)
+        return np.isfinite(bend) & (bend >= needed)
 
     return reachable
 

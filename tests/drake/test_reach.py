@@ -12,6 +12,7 @@ from pydrake.math import RigidTransform
 from ivs_drake.core.pose import invert_pose, make_pose
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 from ivs_drake.drake.arm import ArmKinematics
+from ivs_drake.drake.joint_path_check import planned_world_poses
 from ivs_drake.drake.reach import ElbowReach, reach_test
 from ivs_drake.scenario import load_scenario
 
@@ -90,3 +91,27 @@ def test_an_estimate_that_puts_the_goal_out_of_reach_leaves_every_configuration(
     goal = reachable(np.zeros((1, 6)), Y_START)  # the goal at Y_START's placement: reached
     assert goal[0] and not reachable(straight[None], Y_START)[0]
     assert reachable(np.array([straight, np.zeros(6)]), far_start).all()
+
+
+def test_an_estimate_that_puts_the_goal_out_of_reach_judges_at_a_scale_that_does_not(arm):
+    """d* estimated x2 the truth: placed at the estimate the taught goal (elbow bent 0.6
+    rad, reached by the arm) is out of reach, so the test places the path at the range's
+    nearest scale that reaches it, x0.5 here (the truth): a configuration needing the elbow
+    straighter than asked is refused there, one bent enough is kept (ground truth: the
+    bends are the joints the poses were made from)."""
+    kin, q_seed = arm
+    X_WC_initial, X_WD = kin.camera_pose(q_seed), kin.camera_pose(_with_elbow(q_seed, 0.6))
+
+    def Y_of(X_WC):  # Y at the TRUE distance D_STAR_M, the goal frame D at X_WD
+        X_DC = invert_pose(X_WD) @ X_WC
+        return np.concatenate([X_DC[:3, 3] / D_STAR_M, thetau_from_rotation(X_DC[:3, :3])])
+
+    Y_start = Y_of(X_WC_initial)
+    reach = ElbowReach(kin, q_seed)
+    goal_at_estimate = planned_world_poses(np.array([Y_start, np.zeros(6)]), X_WC_initial,
+                                           2 * D_STAR_M)[1]
+    assert np.isnan(reach.bend_rad(goal_at_estimate[None]))[0]  # the premise
+    reachable = reach_test(kin, _robot(0.2), 2 * D_STAR_M, X_WC_initial, q_seed)
+    Y = np.array([Y_of(kin.camera_pose(_with_elbow(q_seed, b))) for b in (0.1, 0.3)])
+    np.testing.assert_array_equal(reachable(Y, Y_start), [False, True])
+    assert reachable(np.zeros((1, 6)), Y_start)[0]  # the goal itself
