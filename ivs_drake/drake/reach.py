@@ -8,7 +8,8 @@ global stage's paths retreat farther and meet that edge at the estimate in every
 So the global stage's search is given this test (:func:`reach_test`, the ``reachable``
 option of :func:`ivs_drake.servo.planning.plan_task`) and keeps to configurations whose camera
 pose, placed at the d* estimate, leaves the elbow bent by at least
-``robot.min_elbow_bend_rad``.
+``robot.min_elbow_bend_rad`` (at the nearest d* of the joint-path check's range that places
+the taught goal in reach when the estimate does not: :func:`reach_test`).
 
 The arm is UR-type (models/ur5e.urdf): a vertical shoulder-pan axis z0; the shoulder-lift,
 elbow and wrist-1 axes parallel (n), the links a2 (shoulder to elbow) and a3 (elbow to
