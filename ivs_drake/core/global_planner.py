@@ -70,11 +70,9 @@ class GlobalParams:
     look_at_tilt_deg: float = 12.0
 
     def __post_init__(self):
-        for name in ("step", "max_time_s"):
-            value = getattr(self, name)
-            if name == "max_time_s" and value is None:
-                continue
-            if not (np.isfinite(float(value)) and float(value) > 0):
+        limits = {"step": self.step, "max_time_s": self.max_time_s}
+        for name, value in limits.items():
+            if value is not None and not (np.isfinite(float(value)) and float(value) > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
         if not 0 <= self.goal_bias < 1:
             raise ValueError(f"goal_bias must be in [0, 1), got {self.goal_bias}")
