@@ -3,8 +3,9 @@
 Prints, from one run each, the figures issue 11 sets targets for (2-core machine):
 
 - rendered loop: the loop's wall time per frame against the rendering alone of the same
-  camera poses (colour + label image, the same diagram's RgbdSensor), target <= 1.15;
-  its real-time factor at 25 Hz, 640x480, target >= 1.5;
+  camera poses (the same diagram's RgbdSensor: the colour image, which is all a default run
+  renders, and colour + label for a run with truth.label_image), target <= 1.15; its
+  real-time factor at 25 Hz, 640x480, target >= 1.5, with and without the label image;
 - ideal mode through the Drake diagram: the loop's real-time factor, target >= 100;
 - the no-Drake ideal loop's real-time factor, target >= 300
   (benchmarks/bench_ideal_loop.py breaks it down);
@@ -80,6 +81,8 @@ def main() -> None:
     scenario = load_scenario("paper")
 
     rendered = run_drake(scenario, mode="rendered")  # the closed loop, Fig. 7 settings
+    labelled = run_drake(with_overrides(scenario, **{"truth.label_image": True}),
+                         mode="rendered")  # the same, with the label image every frame
     ideal = run_drake(scenario, mode="ideal")
     no_drake = run_ideal(scenario)
 
@@ -123,18 +126,20 @@ def main() -> None:
         features_port.FixValue(controller_context, initial.uv.ravel() + 1e-3 * (k + 1)),
         qdot.Eval(controller_context)), args.frames)
 
-    frames, sim_s, rtf = _rate(rendered)
-    loop_ms = 1e3 * rendered.loop_time_s / frames
     print(f"rendering, colour 640x480:           {render_ms:6.1f} ms/frame")
     print(f"rendering, colour + label:           {both_ms:6.1f} ms/frame")
     print(f"feature extraction (OpenCV + match): {extract_ms:6.2f} ms/frame")
     print(f"controller (law + joint velocities): {control_ms:6.2f} ms/frame")
-    print(f"rendered loop, Fig. 7 ({rendered.status}, {frames} frames, {sim_s:.1f} s "
-          f"simulated): {loop_ms:.1f} ms/frame; set-up (IK, teaching, first image, plan, "
-          f"joint path) {rendered.wall_time_s - rendered.loop_time_s:.2f} s")
-    print(f"  loop / (colour + label rendering) = {loop_ms / both_ms:.2f}  (target <= 1.15)")
-    print(f"  real-time factor {rtf:.2f} without set-up, "
-          f"{sim_s / rendered.wall_time_s:.2f} with it  (target >= 1.5)")
+    for name, run, images, render in (("default", rendered, "colour", render_ms),
+                                      ("label image", labelled, "colour + label", both_ms)):
+        frames, sim_s, rtf = _rate(run)
+        loop_ms = 1e3 * run.loop_time_s / frames
+        print(f"rendered loop, Fig. 7, {name} ({run.status}, {frames} frames, {sim_s:.1f} s "
+              f"simulated): {loop_ms:.1f} ms/frame; set-up (IK, teaching, first image, plan, "
+              f"joint path) {run.wall_time_s - run.loop_time_s:.2f} s")
+        print(f"  loop / ({images} rendering) = {loop_ms / render:.2f}  (target <= 1.15)")
+        print(f"  real-time factor {rtf:.2f} without set-up, "
+              f"{sim_s / run.wall_time_s:.2f} with it  (target >= 1.5)")
     frames, sim_s, rtf = _rate(ideal)
     print(f"ideal mode, Drake diagram ({ideal.status}, {frames} frames): loop "
           f"{1e3 * ideal.loop_time_s:.0f} ms, real-time factor {rtf:.0f}  (target >= 100); "

@@ -77,6 +77,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--video", action="store_true",
                      help="write camera.mp4 (camera.gif where no encoder works): the rendered "
                           "frames with the tracked features, s*(t) and s* (--mode rendered)")
+    run.add_argument("--label-image", action="store_true",
+                     help="also render the label image every frame: the pixel-exact ground "
+                          "truth of occlusion (truth.label_image; about a fifth slower; "
+                          "--mode rendered)")
     _add_campaign(commands)
     _add_preview(commands)
     commands.add_parser("scenarios", help="list the built-in scenarios")
@@ -236,8 +240,13 @@ def _run(args) -> int:
         else None
     if not 1 <= args.dpi <= MAX_DPI:
         raise _UsageError(f"--dpi must be in [1, {MAX_DPI}], got {args.dpi}")
-    if args.video and args.mode != "rendered":
-        raise _UsageError("--video needs --mode rendered (an ideal run renders no image)")
+    for flag, value in (("--video", args.video), ("--label-image", args.label_image)):
+        if value and args.mode != "rendered":
+            raise _UsageError(f"{flag} needs --mode rendered (an ideal run renders no image)")
+    if args.label_image:
+        from .scenario import with_overrides
+
+        scenario = with_overrides(scenario, **{"truth.label_image": True})
     out = _make_folder(args.out or Path("out") / "-".join(
         part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part))
 

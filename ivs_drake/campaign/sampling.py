@@ -186,10 +186,10 @@ def _first_image_refusal(cameras, mark_ids, X_TC) -> str:
 
 
 def _truth_label(truth: TruthConfig) -> str:
-    """The fields of a TruthConfig that differ from the model camera, e.g. 'focal_scale
-    1.1', or 'of the model' for none."""
+    """The fields of a TruthConfig by which the true camera differs from the model, e.g.
+    'focal_scale 1.1', or 'of the model' for none (label_image is not the camera's)."""
     changed = [f"{name} {value}" for name, value in asdict(truth).items()
-               if value != asdict(TruthConfig())[name]]
+               if value != asdict(TruthConfig())[name] and name != "label_image"]
     return ", ".join(changed) or "of the model"
 
 

@@ -205,6 +205,14 @@ class MarkTracker:
         self._uv = np.full((n, 2), np.nan)
         self._found = np.zeros(n, dtype=bool)
 
+    def copy(self) -> MarkTracker:
+        """An independent tracker in the same state (its arrays copied)."""
+        twin = object.__new__(MarkTracker)
+        twin.gate_px = self.gate_px
+        twin._predicted, twin._velocity = self._predicted.copy(), self._velocity.copy()
+        twin._uv, twin._found = self._uv.copy(), self._found.copy()
+        return twin
+
     @property
     def predicted_uv(self) -> np.ndarray:
         """(n, 2) expected positions used by the next :meth:`update`, pixels."""

@@ -3,7 +3,7 @@
     q ──> MultibodyPositionToGeometryPose ──> SceneGraph ──> RgbdSensor ──> FeatureExtractor
     ^                                                     label │                  │
     │     IdealCamera (ground truth; features in ideal mode) <── q                 │
-    │          │ view ──> LabelVisibility <── label (rendered)                     v
+    │          │ view ──> LabelVisibility <── label (truth.label_image)            v
     Integrator <── qdot_held ── IbvsController (sampled at T) <── features, found
                                               ^
                                    ImageTrajectorySource (s*(t), ds*/dt, rho*(t))
@@ -33,7 +33,7 @@ the IdealCamera's features replace rendering plus extraction (no renderer is add
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
@@ -195,7 +195,7 @@ class ServoDiagram:
 
     loggers: the per-frame records, by exported port name: Drake's VectorLogSink for the
     vector ports (``features``, ``found``, ``s_star``, ``T_c``, ``qdot``, ``q``, and
-    ``visible_fraction`` when rendered), :class:`~.loggers.AbstractLogger` for ``view``
+    ``visible_fraction`` with the label image), :class:`~.loggers.AbstractLogger` for ``view``
     and ``X_WC``; all sample at the video rate from t = 0.
     """
 
@@ -209,6 +209,7 @@ class ServoDiagram:
     controller: IbvsController
     visualizer: MeshcatVisualizer | None
     loggers: dict
+    _ports: dict = field(default_factory=dict, repr=False)
 
     def set_initial_positions(self, root_context, q) -> None:
         """Start the arm (and its command) at the joint positions q."""
@@ -216,7 +217,9 @@ class ServoDiagram:
 
     def port(self, name: str, root_context):
         """The value of the diagram's exported output port ``name`` (module docstring)."""
-        return self.diagram.GetOutputPort(name).Eval(root_context)
+        if name not in self._ports:  # looked up by name once
+            self._ports[name] = self.diagram.GetOutputPort(name)
+        return self._ports[name].Eval(root_context)
 
     def log(self, name: str, root_context) -> tuple[np.ndarray, object]:
         """(times (F,), values) recorded from the port ``name``: (size, F) for a vector
@@ -252,8 +255,10 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
     camera frame), ``view`` (abstract View: the ground truth), ``depth`` (n, m),
     ``features`` (2n px, NaN missing), ``found`` (n), ``s_star``, ``s_star_dot`` (2n),
     ``rho_star`` (n), ``T_c`` (6, [v; w] in C), ``qdot`` (6, rad/s), ``failure``
-    (abstract str), ``joint_limit`` (6); rendered: ``color_image``, ``label_image`` and
-    ``visible_fraction`` (n); dynamic arm: ``tau`` (6, N m).
+    (abstract str), ``joint_limit`` (6); rendered: ``color_image`` and ``label_image``
+    (each renders when evaluated), and with scenario.truth.label_image
+    ``visible_fraction`` (n; a LabelVisibility, which renders the label image every
+    frame); dynamic arm: ``tau`` (6, N m).
     """
     check_option("mode", mode, MODES)
     builder = DiagramBuilder()
@@ -285,12 +290,13 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
             gate_px=vision.gate_px, noise_px=scenario.noise_px, noise_seed=scenario.noise_seed))
         builder.Connect(sensor.color_image_output_port(), extractor.color_image_input_port())
         features = extractor
-        visibility = builder.AddSystem(LabelVisibility(len(law.s_goal)))
-        builder.Connect(sensor.label_image_output_port(), visibility.GetInputPort("label_image"))
-        builder.Connect(ideal.GetOutputPort("view"), visibility.GetInputPort("view"))
         exported["color_image"] = sensor.color_image_output_port()
         exported["label_image"] = sensor.label_image_output_port()
-        exported["visible_fraction"] = visibility.get_output_port()
+        if scenario.truth.label_image:  # the label image rendered every frame
+            visibility = builder.AddSystem(LabelVisibility(len(law.s_goal)))
+            builder.Connect(exported["label_image"], visibility.GetInputPort("label_image"))
+            builder.Connect(ideal.GetOutputPort("view"), visibility.GetInputPort("view"))
+            exported["visible_fraction"] = visibility.get_output_port()
 
     source = builder.AddSystem(ImageTrajectorySource(law.s_goal, trajectory))
     for name in ("features", "found"):

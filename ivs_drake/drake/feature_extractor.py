@@ -32,7 +32,6 @@ blob within the gate is reported missing (NaN, found = 0), never guessed.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +50,11 @@ class ExtractorState:
     tracker: MarkTracker
     blobs: Blobs | None
     time_s: float
+
+    def __deepcopy__(self, memo) -> ExtractorState:
+        # Immutable by contract: Drake's copies of the state and the cached output (Value
+        # of a Python object clones by deepcopy) can share it.
+        return self
 
 
 def _check_scalar(value, name: str, low: float, high: float = np.inf, *,
@@ -165,7 +169,7 @@ class FeatureExtractor(LeafSystem):
         if self._noise_px > 0 and len(uv):
             rng = np.random.default_rng([self._noise_seed, round(t / self._period_s)])
             uv = uv + rng.normal(scale=self._noise_px, size=uv.shape)
-        tracker = copy.deepcopy(previous.tracker)
+        tracker = previous.tracker.copy()
         tracker.update(uv)
         output.set_value(ExtractorState(tracker, blobs, float(context.get_time())))
 

@@ -7,7 +7,8 @@ the first image, the plan and its joint-path check); the diagram is built with t
 runs it, and the simulator's monitor asks the :class:`~ivs_drake.servo.supervisor.Supervisor`
 at every video frame, ending the run with its status. The per-frame record comes from the
 diagram's loggers. Ground truth for the status and the log: the IdealCamera (projection,
-ray casting) and, in rendered mode, the label image (:mod:`.ground_truth`).
+ray casting) and, in a rendered run with scenario.truth.label_image, the label image
+(:mod:`.ground_truth`).
 """
 
 from __future__ import annotations
@@ -166,7 +167,7 @@ def _simulate(scenario, system: ServoDiagram, simulator, setup: RunSetup, record
     if rendered:
         recorder.images = {**(recorder.images or {}),
                            "last": system.port("color_image", context).data.copy()}
-    _record(system, context, X_TW, recorder.log, rendered)
+    _record(system, context, X_TW, recorder.log)
     if meshcat is not None:
         _replay(meshcat, scenario, system, recorder.log)
     return outcome[0]
@@ -175,7 +176,8 @@ def _simulate(scenario, system: ServoDiagram, simulator, setup: RunSetup, record
 def _frame_status(system: ServoDiagram, context, watch, X_TW, t, frame):
     """The supervisor's (status, message) of the frame at t, from the exported ports."""
     view = system.port("view", context)
-    visible = system.port("visible_fraction", context) if system.sensor is not None else None
+    visible = (system.port("visible_fraction", context) if "visible_fraction" in system.loggers
+               else None)
     truth = frame_truth(view, visible)
     s = system.port("features", context).reshape(-1, 2)
     found = system.port("found", context).astype(bool)
@@ -191,21 +193,22 @@ def _frame_status(system: ServoDiagram, context, watch, X_TW, t, frame):
     return status, message
 
 
-def _record(system: ServoDiagram, context, X_TW, log, rendered: bool) -> None:
+def _record(system: ServoDiagram, context, X_TW, log) -> None:
     """Fill the run's log from the diagram's loggers (one sample per frame)."""
     times, views = system.log("view", context)
     _, poses = system.log("X_WC", context)
+    labelled = "visible_fraction" in system.loggers  # scenario.truth.label_image
     vectors = {name: system.log(name, context)[1].T for name in (
-        "features", "s_star", "T_c", "qdot", "q") + (("visible_fraction",) if rendered else ())}
+        "features", "s_star", "T_c", "qdot", "q") + (("visible_fraction",) if labelled else ())}
     for k, (t, view) in enumerate(zip(times, views)):
-        visible = vectors["visible_fraction"][k] if rendered else None
+        visible = vectors["visible_fraction"][k] if labelled else None
         log.add_frame(float(t), vectors["features"][k].reshape(-1, 2),
                       vectors["s_star"][k].reshape(-1, 2), X_TW @ poses[k].GetAsMatrix4(),
                       frame_truth(view, visible).hidden, view)
         log.T_c.append(vectors["T_c"][k])
         log.qdot.append(vectors["qdot"][k])
         log.q.append(vectors["q"][k])
-        if rendered:
+        if labelled:
             log.visible_fraction.append(visible)
 
 

@@ -248,14 +248,25 @@ class TruthConfig:
     hand-eye calibration error. The default is no error. Bounds: focal_scale within
     FOCAL_SCALE_RANGE (0.5 to 2), |mount_offset_m| <= 1 m, the principal point offset
     within half the image (checked by :class:`Scenario`).
+
+    label_image: how a rendered run knows which marks are hidden (the ground truth the
+    supervisor and the log use, never the method). False (the default): by ray casting each
+    mark's centre against the target's plates, as in ideal mode. True: from the label image
+    rendered beside the colour one at every frame, pixel-exact (each mark's visible fraction
+    of its expected area, logged as ``visible_fraction``; a mark is hidden below half of
+    it); it costs a second render pass, about a fifth of a rendered frame
+    (README "Benchmarks").
     """
 
     focal_scale: float = 1.0
     principal_point_offset_px: tuple[float, float] = (0.0, 0.0)
     mount_offset_m: Vec3 = (0.0, 0.0, 0.0)
     mount_thetau_rad: Vec3 = (0.0, 0.0, 0.0)
+    label_image: bool = False
 
     def __post_init__(self):
+        if not isinstance(self.label_image, bool):
+            raise FieldError("label_image", f"must be a bool, got {short(self.label_image)}")
         low, high = FOCAL_SCALE_RANGE
         if not (isinstance(self.focal_scale, (int, float)) and math.isfinite(self.focal_scale)
                 and low <= self.focal_scale <= high):

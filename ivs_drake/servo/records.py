@@ -21,7 +21,8 @@ class RunLog:
     moves: at the desired pose X_TC = X_TD); hidden (F, n) ground-truth occlusion; border_margin_px (F,);
     occlusion_distance_px (F, P) true image distance of each guarded mark to its part;
     q (F, 6), qdot (F, 6) the arm's joints in a Drake run (empty otherwise);
-    visible_fraction (F, n) label pixels of each mark over its expected area (rendered);
+    visible_fraction (F, n) label pixels of each mark over its expected area (rendered
+    with scenario.truth.label_image; empty otherwise);
     view_angle_deg (F,) the largest angle between a mark's plate normal and the direction
     from the mark to the camera (90 degrees: seen edge-on, beyond: from behind).
     """

@@ -105,6 +105,10 @@ def test_bad_usage_exits_2():
     for args in (("run", "--mode", "dreamt"), ("fly",), ("run", "--controller", "magic")):
         out = ivs_drake(*args)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    for flag in ("--video", "--label-image"):  # an ideal run renders no image
+        out = ivs_drake("run", "--mode", "ideal", flag)
+        assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+        assert f"{flag} needs --mode rendered" in out.stderr
 
 
 @pytest.mark.parametrize("write, words", [

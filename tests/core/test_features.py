@@ -222,6 +222,25 @@ def test_tracker_reports_a_hidden_mark_and_finds_it_again_near_its_prediction():
     assert found.tolist() == [True, False, True]
 
 
+def test_a_tracker_copy_goes_on_alone():
+    track = accelerating_track(6)
+    tracker = MarkTracker(track[0], gate_px=4.0)
+    for frame in track[:3]:
+        tracker.update(frame)
+    twin = tracker.copy()
+    before = tracker.predicted_uv, tracker.uv, tracker.found
+    for frame in track[3:]:  # the copy keeps following the marks with the same prediction
+        uv, found = twin.update(frame)
+        assert found.all()
+        np.testing.assert_allclose(uv, frame)
+    for kept, now in zip(before, (tracker.predicted_uv, tracker.uv, tracker.found)):
+        np.testing.assert_array_equal(kept, now)  # the original did not move
+    # The original, updated with the same frames, ends where the copy did.
+    for frame in track[3:]:
+        tracker.update(frame)
+    np.testing.assert_array_equal(tracker.predicted_uv, twin.predicted_uv)
+
+
 def test_timing_640x480(capsys):
     """Measurement only (no timed assertion): extract_blobs + match_marks on a 640x480 frame."""
     rng = np.random.default_rng(7)

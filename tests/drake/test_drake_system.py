@@ -13,7 +13,9 @@ MARK_7 = 6
 
 @pytest.fixture(scope="module")
 def fig7(paper):
-    return run_drake(paper, mode="rendered", controller="planned", potentials="both")
+    # With the label image: the pixel-exact ground truth of occlusion is logged.
+    labelled = with_overrides(paper, **{"truth.label_image": True})
+    return run_drake(labelled, mode="rendered", controller="planned", potentials="both")
 
 
 def test_fig7_rendered_converges(fig7):
@@ -60,11 +62,19 @@ def test_fig5_plan_stops_with_field_of_view_status(paper):
     np.testing.assert_array_equal(run.log["qdot"][-1], 0.0)
 
 
-def test_fig6_plan_stops_when_plane1_hides_mark7(paper):
-    run = run_drake(paper, mode="rendered", controller="planned", potentials="visibility")
+@pytest.mark.parametrize("label_image", [False, True])
+def test_fig6_plan_stops_when_plane1_hides_mark7(paper, label_image):
+    # Either ground truth sees plane 1 hide mark 7: the ray cast of its centre (default)
+    # or the label image (less than half of its area shows).
+    scenario = with_overrides(paper, **{"truth.label_image": label_image})
+    run = run_drake(scenario, mode="rendered", controller="planned", potentials="visibility")
     assert run.status == "occluded", run.message
     assert "[7]" in run.message
-    assert run.log["visible_fraction"][-1, MARK_7] < 0.9
+    assert run.log["hidden"][-1, MARK_7]
+    if label_image:
+        assert run.log["visible_fraction"][-1, MARK_7] < 0.5
+    else:
+        assert run.log["visible_fraction"].size == 0  # no label image was rendered
 
 
 def test_ideal_mode_matches_the_ideal_loop(paper):
