@@ -122,6 +122,10 @@ def test_overrides_and_replace(paper):
         dataclasses.replace(paper.planner, gamma=0.0)
     new = dataclasses.replace(paper, planner=dataclasses.replace(paper.planner, chi=300.0))
     assert new.planner.chi == 300.0
+    assert not paper.truth.label_image  # occlusion ray-cast unless the label image is asked
+    assert with_overrides(paper, **{"truth.label_image": True}).truth.label_image
+    with pytest.raises(ValueError, match="label_image: must be a bool, got 1"):
+        dataclasses.replace(paper.truth, label_image=1)
 
 
 # ---------------------------------------------------------------- bad input
@@ -193,6 +197,7 @@ BAD = [
     ("robot.joint_kd_per_s", 300, (r"robot\.joint_kp_per_s2: with joint_kd_per_s 300 and "
                                    r"plant_time_step_s 0\.004: kp dt\^2 \+ 2 kd dt must be <= 2")),
     ("robot.gravity_compensation", 1, r"robot\.gravity_compensation: must be a bool"),
+    ("truth.label_image", "yes", r"truth\.label_image: must be a bool"),
     ("robot.arm_model", "hydraulic", r"robot\.arm_model: must be one of"),
     ("planner.gamma", 10**400, r"planner\.gamma: must be finite"),
     ("planner.gamma", "x" * 100000, r"planner\.gamma: must be a number, got str 'x+\.\.\.x+'$"),
