@@ -70,7 +70,8 @@ cannot reach it: then every quantity of the log is null, and ``hidden_mark_frame
 - ``frames_all_marks_visible``: frames where every mark is found, none is hidden (ground
   truth) and every true projection is inside the image.
 - ``hidden_mark_frames``: mark id (str) -> number of frames it was hidden (ground truth:
-  ray casting, or the label image in rendered runs); only marks hidden at least once.
+  ray casting, or the label image in rendered runs with truth.label_image); only marks
+  hidden at least once.
 - ``camera_path_length_m``: sum over frames of |p_TC(k+1) - p_TC(k)| (camera centre in
   the target frame); ``straight_line_length_m``: |p_TD - p_TC_initial| from the scenario.
 - ``sim_time_s``: simulated time of the last frame; ``wall_time_s``: wall time of the
