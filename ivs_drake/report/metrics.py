@@ -11,6 +11,10 @@ Top level:
 - ``scenario``: the scenario's name; ``mode``, ``potentials``, ``controller``: labels of
   how the run was made, as given by the caller (e.g. "ideal-loop", "drake-ideal",
   "drake-rendered"; "both" | "visibility" | "none" | null; "planned" | "ibvs-...").
+- ``occlusion_truth``: how the ground truth judged which marks were hidden: "label_image"
+  (a rendered run with truth.label_image: under half of a mark's expected area shows in the
+  label image) or "ray_cast" (the segment from the camera to the mark's centre meets a
+  plate).
 - ``statuses``: the documented run statuses (``supervisor.RUN_STATUSES``; "converged" is
   success, any other a failure); ``plan_statuses``: those of a plan
   (``core.planner.PLAN_STATUSES``).
@@ -123,6 +127,7 @@ def run_metrics(run: RunResult, scenario: Scenario, *, mode: str, potentials: st
         "mode": mode,
         "potentials": potentials,
         "controller": controller,
+        "occlusion_truth": "label_image" if len(run.log["visible_fraction"]) else "ray_cast",
         "statuses": list(RUN_STATUSES),
         "plan_statuses": list(PLAN_STATUSES),
         "plan": plan_metrics(run, scenario),

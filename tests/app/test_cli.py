@@ -35,6 +35,7 @@ def test_run_writes_results_and_exits_0_on_success(tmp_path):
     assert metrics["run"]["status"] == "converged"
     assert metrics["plan"]["status"] == "converged" and metrics["plan"]["hidden_marks"] == []
     assert metrics["potentials"] == "both" and metrics["controller"] == "planned"
+    assert metrics["occlusion_truth"] == "ray_cast"
     files = {p.name for p in (tmp_path / "fig7").iterdir()}
     assert {"replay.html", "planned_image_trajectories.png", "tracking_error.png"} <= files
 

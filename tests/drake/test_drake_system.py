@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from ivs_drake.drake.run import run_drake
+from ivs_drake.report.metrics import run_metrics
 from ivs_drake.scenario import with_overrides
 
 pytestmark = pytest.mark.slow  # rendered closed-loop runs
@@ -24,13 +25,15 @@ def test_fig7_rendered_converges(fig7):
     assert fig7.max_tracking_error_px < 5.0
 
 
-def test_fig7_every_mark_found_and_mark7_never_hidden(fig7):
+def test_fig7_every_mark_found_and_mark7_never_hidden(paper, fig7):
     log = fig7.log
     assert np.all(np.isfinite(log["s"]))  # every mark found in every frame
     assert not log["hidden"].any()
     # The label image shows every mark (mark 7 included) at >= 90 % of its expected area.
     assert log["visible_fraction"][:, MARK_7].min() > 0.9
     assert log["visible_fraction"].min() > 0.9
+    metrics = run_metrics(fig7, paper, mode="rendered", potentials="both", controller="planned")
+    assert metrics["occlusion_truth"] == "label_image"
 
 
 def test_fig7_joint_and_velocity_limits_kept(paper, fig7):
