@@ -13,7 +13,10 @@ Prints, from one run each, the figures issue 11 sets targets for (2-core machine
   `/usr/bin/time -v` reports it, target <= 350 MB (--memory);
 - the rendered Fig. 7 on the dynamic arm beside the kinematic one: status, largest
   tracking error, real-time factor (--dynamic);
-- and the parts of a rendered frame: feature extraction, the controller alone.
+- and the parts of a rendered frame: feature extraction, the controller alone; and, from
+  one more default run with its extractor timed, the frame split in the loop itself (the
+  same frames, so the machine's drift between measurements cancels): the render (the
+  extractor's image evaluation), the extraction, and everything else.
 
     python benchmarks/bench_loop.py [--frames N] [--memory] [--dynamic]
 """
@@ -30,6 +33,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from ivs_drake.core.features import extract_blobs, match_marks
+from ivs_drake.drake import feature_extractor
 from ivs_drake.drake.diagram import make_servo_diagram
 from ivs_drake.drake.run import run_drake
 from ivs_drake.scenario import load_scenario, with_overrides
@@ -55,6 +59,33 @@ def _rate(run) -> tuple[int, float, float]:
     """(frames, simulated s, loop real-time factor) of a run."""
     frames, sim_s = len(run.log["t_s"]), float(run.log["t_s"][-1])
     return frames, sim_s, sim_s / run.loop_time_s
+
+
+def in_loop_split(scenario) -> tuple[object, float, float]:
+    """A default rendered run with the FeatureExtractor's frame timed: (run, render ms,
+    extraction ms per frame). The render is the extractor's output computation less its
+    extract_blobs call (the tracker's update, about 0.1 ms, counts as render)."""
+    seconds = {"calc": 0.0, "extract": 0.0}
+    calc, extract = feature_extractor.FeatureExtractor._calc_measurement, feature_extractor.extract_blobs
+
+    def timed(key, function):
+        def wrapper(*args, **kwargs):
+            start = time.perf_counter()
+            result = function(*args, **kwargs)
+            seconds[key] += time.perf_counter() - start
+            return result
+        return wrapper
+
+    feature_extractor.FeatureExtractor._calc_measurement = timed("calc", calc)
+    feature_extractor.extract_blobs = timed("extract", extract)
+    try:
+        run = run_drake(scenario, mode="rendered")
+    finally:
+        feature_extractor.FeatureExtractor._calc_measurement = calc
+        feature_extractor.extract_blobs = extract
+    frames = len(run.log["t_s"])
+    return (run, 1e3 * (seconds["calc"] - seconds["extract"]) / frames,
+            1e3 * seconds["extract"] / frames)
 
 
 def peak_memory_mb() -> float:
@@ -130,6 +161,12 @@ def main() -> None:
     print(f"rendering, colour + label:           {both_ms:6.1f} ms/frame")
     print(f"feature extraction (OpenCV + match): {extract_ms:6.2f} ms/frame")
     print(f"controller (law + joint velocities): {control_ms:6.2f} ms/frame")
+    split_run, render_in_loop_ms, extract_in_loop_ms = in_loop_split(scenario)
+    split_ms = 1e3 * split_run.loop_time_s / len(split_run.log["t_s"])
+    print(f"in the loop (one more default run, extractor timed): {split_ms:.1f} ms/frame = "
+          f"render {render_in_loop_ms:.1f} + extraction {extract_in_loop_ms:.2f} + the rest "
+          f"{split_ms - render_in_loop_ms - extract_in_loop_ms:.2f}; loop / its own render = "
+          f"{split_ms / render_in_loop_ms:.2f}")
     for name, run, images, render in (("default", rendered, "colour", render_ms),
                                       ("label image", labelled, "colour + label", both_ms)):
         frames, sim_s, rtf = _rate(run)
