@@ -1,9 +1,10 @@
 """The ground truth of a frame, which the method never sees (issue: honest records).
 
 It is the true camera's View (projection, ray casting of the marks' centres). In a
-rendered run with scenario.truth.label_image the label image says which marks are hidden: :class:`LabelVisibility` counts each mark's
-label pixels against its expected area, and :func:`frame_truth` turns that into the
-supervisor's inputs (:meth:`ivs_drake.servo.supervisor.Supervisor.check`).
+rendered run with scenario.truth.label_image the label image says which marks are hidden:
+:class:`LabelVisibility` counts each mark's label pixels against its expected area, and
+:func:`frame_truth` turns that into the supervisor's inputs
+(:meth:`ivs_drake.servo.supervisor.Supervisor.check`).
 """
 
 from __future__ import annotations
