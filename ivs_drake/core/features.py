@@ -131,8 +131,8 @@ def extract_blobs(image, *, threshold: float, min_area_px: float, max_area_px: f
         count = cv2.countNonZero(region)
         if not min_area_px <= count <= max_area_px:
             continue
-        uv.append(_weighted_centroid(gray[rows, cols], mask[rows, cols], region))
-        uv[-1] += (cols.start, rows.start)
+        u, v = _weighted_centroid(gray[rows, cols], mask[rows, cols], region)
+        uv.append((u + cols.start, v + rows.start))
         area.append(count)
         touches.append(x0 == 0 or y0 == 0 or x0 + w == width or y0 + h == height)
     return Blobs(
@@ -239,7 +239,7 @@ class MarkTracker:
         return uv.copy(), found.copy()
 
 
-def _weighted_centroid(gray, mask, region) -> np.ndarray:
+def _weighted_centroid(gray, mask, region) -> tuple[float, float]:
     """Centroid (u, v) of one region in its window, weighted by grey level above background.
 
     ``gray`` (h, w) uint8 window, ``mask`` its thresholded pixels (1), ``region`` (h, w) uint8
@@ -255,7 +255,8 @@ def _weighted_centroid(gray, mask, region) -> np.ndarray:
     cv2.subtract(gray, background, dst=weight, mask=grown, dtype=cv2.CV_32F)
     cv2.threshold(weight, 0.0, 0.0, cv2.THRESH_TOZERO, dst=weight)
     moments = cv2.moments(weight)
-    return np.array([moments["m10"], moments["m01"]]) / moments["m00"] + 0.5
+    m00 = moments["m00"]
+    return moments["m10"] / m00 + 0.5, moments["m01"] / m00 + 0.5
 
 
 def _finite_scalar(value, name: str) -> float:

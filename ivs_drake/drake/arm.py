@@ -28,7 +28,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 
-from .kinematics import camera_jacobian, camera_pose, joint_path, solve_ik
+from .kinematics import as_rigid_transform, camera_jacobian, camera_pose, joint_path, solve_ik
 
 #: The arm's URDF: the resource ur5e.urdf of the package ivs_drake.models (the repository's
 #: models/ folder); a pathlib.Path for an installed or editable package.
@@ -49,12 +49,13 @@ TOOL_FRAME = "tool0"
 CAMERA_FRAME = "camera_link"
 
 
-def add_arm(plant, X_WBase: RigidTransform | None = None) -> ModelInstanceIndex:
+def add_arm(plant, X_WBase: RigidTransform | np.ndarray | None = None) -> ModelInstanceIndex:
     """Parse the UR5e into ``plant`` (not yet finalized) and weld base_link to the world.
 
     Args:
         plant: a MultibodyPlant before Finalize().
-        X_WBase: pose of base_link (DH frame 0) in the world W; identity if None.
+        X_WBase: pose of base_link (DH frame 0) in the world W, a RigidTransform or a
+            (4, 4) array (ValueError if it is not a rigid transform); identity if None.
 
     Returns:
         The arm's model instance.
@@ -63,8 +64,7 @@ def add_arm(plant, X_WBase: RigidTransform | None = None) -> ModelInstanceIndex:
         raise ValueError("plant must not be finalized before add_arm")
     if not UR5E_URDF.is_file():
         raise FileNotFoundError(f"arm model not found: {UR5E_URDF}")
-    if X_WBase is None:
-        X_WBase = RigidTransform()
+    X_WBase = RigidTransform() if X_WBase is None else as_rigid_transform(X_WBase, "X_WBase")
     with as_file(UR5E_URDF) as path:
         (arm,) = Parser(plant).AddModels(str(path))
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_FRAME, arm), X_WBase)

@@ -89,6 +89,15 @@ def test_forward_kinematics_matches_standard_dh():
         np.testing.assert_allclose(got, expected, atol=1e-9)
         np.testing.assert_allclose(got_camera, expected @ T_BaseC, atol=1e-9)
     print(f"\nFK vs DH, 50 configurations: max |difference| {worst:.2e}")
+    # The base pose as a (4, 4) array places the arm the same; a non-rigid one is named.
+    array_plant, array_arm = make_arm_plant(X_WBase.GetAsMatrix4())
+    array_context = array_plant.CreateDefaultContext()
+    array_plant.SetPositions(array_context, array_arm, q)
+    np.testing.assert_allclose(
+        tool_frame(array_plant, array_arm).CalcPoseInWorld(array_context).GetAsMatrix4(),
+        expected, atol=1e-12)
+    with pytest.raises(ValueError, match="X_WBase is not a rigid transform"):
+        make_arm_plant(2.0 * np.eye(4))
 
 
 def urdf_limits():
