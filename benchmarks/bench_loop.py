@@ -3,8 +3,9 @@
 Prints, from one run each, the figures issue 11 sets targets for (2-core machine):
 
 - rendered loop: the loop's wall time per frame against the rendering alone of the same
-  camera poses (the same diagram's RgbdSensor: the colour image, which is all a default run
-  renders, and colour + label for a run with truth.label_image), target <= 1.15; its
+  camera poses (the same diagram's RgbdSensor at every joint position of the run, the mean
+  per frame: the colour image, which is all a default run renders, and colour + label for
+  a run with truth.label_image), target <= 1.15; its
   real-time factor at 25 Hz, 640x480, target >= 1.5, with and without the label image;
 - ideal mode through the Drake diagram: the loop's real-time factor, target >= 100;
 - the no-Drake ideal loop's real-time factor, target >= 300
@@ -55,6 +56,14 @@ def _median_ms(fn, repeat: int) -> float:
     return 1e3 * float(np.median(times))
 
 
+def _mean_ms(fn, count: int) -> float:
+    """Mean wall time (ms) of fn(k) for k = 0 .. count - 1."""
+    start = time.perf_counter()
+    for k in range(count):
+        fn(k)
+    return 1e3 * (time.perf_counter() - start) / count
+
+
 def _rate(run) -> tuple[int, float, float]:
     """(frames, simulated s, loop real-time factor) of a run."""
     frames, sim_s = len(run.log["t_s"]), float(run.log["t_s"][-1])
@@ -98,7 +107,7 @@ def peak_memory_mb() -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=100,
-                        help="frames per measurement of rendering, extraction, control")
+                        help="repeats per measurement of extraction and of the controller")
     parser.add_argument("--memory", action="store_true",
                         help="also measure the peak memory of a rendered run (a child process)")
     parser.add_argument("--dynamic", action="store_true",
@@ -130,14 +139,15 @@ def main() -> None:
     color, label = system.sensor.color_image_output_port(), system.sensor.label_image_output_port()
 
     def replay(k):  # the camera at the run's k-th pose
-        system.set_initial_positions(context, poses[k % len(poses)])
+        system.set_initial_positions(context, poses[k])
         context.SetTime(1e-3 * (k + 1))
 
     color.Eval(sensor_context)  # warm up the renderer
-    frames_n = min(args.frames, len(poses))
-    render_ms = _median_ms(lambda k: (replay(k), color.Eval(sensor_context)), frames_n)
-    both_ms = _median_ms(lambda k: (replay(k), color.Eval(sensor_context),
-                                    label.Eval(sensor_context)), frames_n)
+    # Every pose of the run, and the mean, as the loop's per-frame figure is (the marks'
+    # image size, so the cost of a frame, changes along the path).
+    render_ms = _mean_ms(lambda k: (replay(k), color.Eval(sensor_context)), len(poses))
+    both_ms = _mean_ms(lambda k: (replay(k), color.Eval(sensor_context),
+                                  label.Eval(sensor_context)), len(poses))
     rgba = color.Eval(sensor_context).data
     v = scenario.vision
     extract_ms = _median_ms(lambda k: match_marks(
@@ -157,8 +167,8 @@ def main() -> None:
         features_port.FixValue(controller_context, initial.uv.ravel() + 1e-3 * (k + 1)),
         qdot.Eval(controller_context)), args.frames)
 
-    print(f"rendering, colour 640x480:           {render_ms:6.1f} ms/frame")
-    print(f"rendering, colour + label:           {both_ms:6.1f} ms/frame")
+    print(f"rendering the run's {len(poses)} poses, colour 640x480: {render_ms:6.1f} ms/frame (mean)")
+    print(f"rendering the run's poses, colour + label:      {both_ms:6.1f} ms/frame (mean)")
     print(f"feature extraction (OpenCV + match): {extract_ms:6.2f} ms/frame")
     print(f"controller (law + joint velocities): {control_ms:6.2f} ms/frame")
     split_run, render_in_loop_ms, extract_in_loop_ms = in_loop_split(scenario)

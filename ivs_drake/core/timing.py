@@ -173,8 +173,16 @@ class ImageTrajectory:
         return self.rho_spline(float(self.scaling.u(t)))
 
     def reference(self, t: float) -> Reference:
-        """s*(t), ds*/dt and rho*(t) together: what the tracking law follows at t."""
-        return Reference(self.s_star(t), self.s_star_dot(t), self.rho_star(t))
+        """s*(t), ds*/dt and rho*(t) together: what the tracking law follows at t (the
+        values of :meth:`s_star`, :meth:`s_star_dot`, :meth:`rho_star`, the time scaling
+        evaluated once)."""
+        u = float(self.scaling.u(t))
+        s_star = self.s_spline(u).reshape(-1, 2)
+        if t < 0.0 or t > self.duration_s:
+            s_star_dot = np.zeros_like(s_star)
+        else:
+            s_star_dot = (self.s_spline(u, 1) * float(self.scaling.u(t, 1))).reshape(-1, 2)
+        return Reference(s_star, s_star_dot, self.rho_spline(u))
 
 
 def knot_times(Y, period_s: float) -> np.ndarray:

@@ -23,7 +23,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from ..core.servo import Reference, ServoLaw
-from .kinematics import camera_jacobian, joint_velocities
+from .kinematics import camera_jacobian, check_joint_velocity_limits, joint_velocities_unchecked
 
 
 @dataclass(frozen=True)
@@ -78,8 +78,12 @@ class IbvsController(LeafSystem):
         self._law, self._params = law, params
         self._plant, self._frame_C = plant, frame_C
         self._plant_context = plant.CreateDefaultContext()
-        self._qdot_max = plant.GetVelocityUpperLimits()
-        self._q_min, self._q_max = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+        limits = {"damping": params.damping, "sigma_threshold": params.sigma_threshold,
+                  "limit_margin_rad": params.joint_limit_margin_rad, "dt_s": params.period_s}
+        qdot_max, q_min, q_max = check_joint_velocity_limits(  # once: constant
+            plant.num_positions(), qdot_max=plant.GetVelocityUpperLimits(),
+            q_min=plant.GetPositionLowerLimits(), q_max=plant.GetPositionUpperLimits(), **limits)
+        self._limits = dict(limits, qdot_max=qdot_max, q_min=q_min, q_max=q_max)
         n_q = plant.num_positions()
         self._inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in (
             ("features", 2 * n), ("found", n), ("s_star", 2 * n), ("s_star_dot", 2 * n),
@@ -138,10 +142,8 @@ class IbvsController(LeafSystem):
         q = self._read(context, "q")
         self._plant.SetPositions(self._plant_context, q)
         J = camera_jacobian(self._plant, self._plant_context, self._frame_C)
-        p = self._params
-        qdot, info = joint_velocities(
-            J, T_c, q, damping=p.damping, sigma_threshold=p.sigma_threshold,
-            qdot_max=self._qdot_max, q_min=self._q_min, q_max=self._q_max,
-            limit_margin_rad=p.joint_limit_margin_rad, dt_s=p.period_s)
+        if not (np.isfinite(T_c).all() and np.isfinite(J).all()):
+            raise ValueError(f"the camera twist T_c {T_c} or the camera Jacobian is not finite")
+        qdot, info = joint_velocities_unchecked(J, T_c, q, **self._limits)
         output.set_value((np.asarray(qdot, dtype=float),
                           np.asarray(info["limit_hit"], dtype=bool).copy()))

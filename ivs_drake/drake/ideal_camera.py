@@ -76,7 +76,7 @@ class IdealCamera(LeafSystem):
 
     def _calc_view(self, context, output):
         X_WC = self._pose.Eval(context).GetAsMatrix4()
-        output.set_value(self._truth.view(self._X_TW @ X_WC))
+        output.set_value(self._truth.view_unchecked(self._X_TW @ X_WC))  # a rigid transform
 
     def _calc_features(self, context, output: BasicVector):
         view = self._view.Eval(context)

@@ -154,6 +154,19 @@ def joint_velocities(J, T_c, q, *, damping, sigma_threshold, qdot_max, q_min, q_
     n = J.shape[1]
     T_c = as_finite_array(T_c, "T_c", (6,))
     q = as_finite_array(q, "q", (n,))
+    qdot_max, q_min, q_max = check_joint_velocity_limits(
+        n, damping=damping, sigma_threshold=sigma_threshold, qdot_max=qdot_max, q_min=q_min,
+        q_max=q_max, limit_margin_rad=limit_margin_rad, dt_s=dt_s)
+    return joint_velocities_unchecked(
+        J, T_c, q, damping=damping, sigma_threshold=sigma_threshold, qdot_max=qdot_max,
+        q_min=q_min, q_max=q_max, limit_margin_rad=limit_margin_rad, dt_s=dt_s)
+
+
+def check_joint_velocity_limits(n: int, *, damping, sigma_threshold, qdot_max, q_min, q_max,
+                                limit_margin_rad, dt_s) -> tuple:
+    """:func:`joint_velocities`' parameters for n joints checked (ValueError naming a bad
+    one): (qdot_max, q_min, q_max) as finite (n,) arrays, for
+    :func:`joint_velocities_unchecked` (e.g. a controller checks them once)."""
     qdot_max = as_finite_array(qdot_max, "qdot_max", (n,))
     q_min, q_max = as_finite_array(q_min, "q_min", (n,)), as_finite_array(q_max, "q_max", (n,))
     if np.any(qdot_max <= 0):
@@ -164,6 +177,14 @@ def joint_velocities(J, T_c, q, *, damping, sigma_threshold, qdot_max, q_min, q_
         raise ValueError(f"need limit_margin_rad >= 0 and dt_s > 0, got {limit_margin_rad}, "
                          f"{dt_s}")
     _check_damping(damping, sigma_threshold)
+    return qdot_max, q_min, q_max
+
+
+def joint_velocities_unchecked(J, T_c, q, *, damping, sigma_threshold, qdot_max, q_min, q_max,
+                               limit_margin_rad, dt_s):
+    """:func:`joint_velocities` unchecked: J (6, n), T_c (6,), q (n,) finite arrays, the
+    other parameters as :func:`check_joint_velocity_limits` returns and accepts them."""
+    n = J.shape[1]
     stopped = np.zeros(n, dtype=bool)
     qdot, sigma_min, mu = _dls(J, T_c, damping, sigma_threshold)
     low, high = q <= q_min + limit_margin_rad, q >= q_max - limit_margin_rad

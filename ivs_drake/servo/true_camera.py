@@ -112,6 +112,11 @@ class TrueCamera:
         """
         X_TC = as_finite_array(X_TC, "X_TC", (4, 4))
         check_rotation(X_TC[:3, :3], "X_TC rotation")
+        return self.view_unchecked(X_TC)
+
+    def view_unchecked(self, X_TC) -> View:
+        """:meth:`view` of a pose known to be valid (a finite (4, 4) array with a rotation
+        block, e.g. from a Drake RigidTransform): unchecked, for every video frame."""
         X_TC = X_TC @ self.X_CC_true
         R_TC, p_TC = X_TC[:3, :3], X_TC[:3, 3]
         p_CM = (self.p_TM - p_TC) @ R_TC  # the marks in the true camera frame

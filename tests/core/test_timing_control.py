@@ -96,6 +96,18 @@ def test_time_scaling_starts_and_ends_at_rest_and_is_c2(n_steps):
                                    rtol=1e-4, atol=1e-1)
 
 
+@pytest.mark.parametrize("ramp", [1.0, 0.0])
+def test_reference_is_s_star_its_rate_and_rho_star_at_once(ramp):
+    Y, s, rho = _random_plan(np.random.default_rng(3), N=30)
+    traj = timing_law(Y, s, rho, 0.04, ramp_s=ramp)
+    D = traj.duration_s
+    for t in np.concatenate([np.linspace(-0.3, D + 0.3, 97), [0.0, ramp, D - ramp, D]]):
+        reference = traj.reference(float(t))  # bit for bit the three evaluations
+        np.testing.assert_array_equal(reference.s_star, traj.s_star(t))
+        np.testing.assert_array_equal(reference.s_star_dot, traj.s_star_dot(t))
+        np.testing.assert_array_equal(reference.rho_star, traj.rho_star(t))
+
+
 @pytest.mark.parametrize(("U", "ramp"), [(7.3, 1.0), (0.6, 1.0), (2.0, 0.0), (0.0, 1.0)])
 def test_time_scaling_one_time_is_the_array_at_that_time(U, ramp):
     """u(t) for one t (scalar arithmetic, the loops' case) is u of an array at that t."""
