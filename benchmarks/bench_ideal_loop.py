@@ -32,9 +32,7 @@ TARGET_REAL_TIME_FACTOR = 300.0
 PARTS = (
     ("true camera view", TrueCamera, "view"),
     ("control law", ServoLaw, "twist"),
-    ("reference s*(t)", ImageTrajectory, "s_star"),
-    ("reference s*(t)", ImageTrajectory, "s_star_dot"),
-    ("reference s*(t)", ImageTrajectory, "rho_star"),
+    ("reference s*(t)", ImageTrajectory, "reference"),
     ("supervisor", Supervisor, "check"),
     ("log", RunLog, "add_frame"),
 )
