@@ -79,7 +79,7 @@ def _parser() -> argparse.ArgumentParser:
                           "frames with the tracked features, s*(t) and s* (--mode rendered)")
     run.add_argument("--label-image", action="store_true",
                      help="also render the label image every frame: the pixel-exact ground "
-                          "truth of occlusion (truth.label_image; about a fifth slower; "
+                          "truth of occlusion (truth.label_image; 20-30 %% slower; "
                           "--mode rendered)")
     _add_campaign(commands)
     _add_preview(commands)

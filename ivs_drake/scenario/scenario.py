@@ -254,7 +254,7 @@ class TruthConfig:
     mark's centre against the target's plates, as in ideal mode. True: from the label image
     rendered beside the colour one at every frame, pixel-exact (each mark's visible fraction
     of its expected area, logged as ``visible_fraction``; a mark is hidden below half of
-    it); it costs a second render pass, about a fifth of a rendered frame
+    it); it costs a second render pass, a fifth to a third of a rendered frame
     (README "Benchmarks").
     """
 
