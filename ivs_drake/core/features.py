@@ -39,6 +39,7 @@ frame to frame. A mark not found within the gate is reported missing, never gues
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import cv2
@@ -207,8 +208,7 @@ class MarkTracker:
 
     def copy(self) -> MarkTracker:
         """An independent tracker in the same state (its arrays copied)."""
-        twin = object.__new__(MarkTracker)
-        twin.gate_px = self.gate_px
+        twin = copy.copy(self)  # then its own arrays
         twin._predicted, twin._velocity = self._predicted.copy(), self._velocity.copy()
         twin._uv, twin._found = self._uv.copy(), self._found.copy()
         return twin
