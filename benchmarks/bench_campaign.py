@@ -27,6 +27,8 @@ import resource
 import time
 from collections import defaultdict
 
+from timing import timed  # benchmarks/timing.py, beside this script
+
 from ivs_drake.campaign import PoseRanges, run_campaign, runner
 from ivs_drake.campaign.runner import TrialTask, check_controllers, run_trial
 from ivs_drake.drake import run as drake_run
@@ -55,18 +57,9 @@ def timed_parts(seconds: dict):
     originals = [(module, name, getattr(module, name))
                  for (_, module, _), name in zip(PARTS, names)]
 
-    def timer(label, function):
-        def wrapper(*args, **kwargs):
-            start = time.perf_counter()
-            try:
-                return function(*args, **kwargs)
-            finally:
-                seconds[label] += time.perf_counter() - start
-        return wrapper
-
     try:
         for (label, _, _), (module, name, function) in zip(PARTS, originals):
-            setattr(module, name, timer(label, function))
+            setattr(module, name, timed(seconds, label, function))
         yield seconds
     finally:
         for module, name, function in originals:

@@ -15,8 +15,9 @@ more run with every part timed (the timers add a little, shown as that run's tot
 from __future__ import annotations
 
 import argparse
-import time
 from collections import defaultdict
+
+from timing import timed  # benchmarks/timing.py, beside this script
 
 from ivs_drake.core.servo import ServoLaw
 from ivs_drake.core.timing import ImageTrajectory
@@ -45,21 +46,13 @@ def _instrumented_run(scenario) -> tuple[object, dict]:
     originals = [(owner, name, getattr(owner, name)) for _, owner, name in PARTS]
     original_loop_starts = RunRecorder.loop_starts
 
-    def timed(label, function):
-        def wrapper(*args, **kwargs):
-            start = time.perf_counter()
-            result = function(*args, **kwargs)
-            seconds[label] += time.perf_counter() - start
-            return result
-        return wrapper
-
     def loop_starts(recorder):
         seconds.clear()  # the views of the first images and the planning do not count
         original_loop_starts(recorder)
 
     try:
         for (label, owner, name), (_, _, function) in zip(PARTS, originals):
-            setattr(owner, name, timed(label, function))
+            setattr(owner, name, timed(seconds, label, function))
         RunRecorder.loop_starts = loop_starts
         result = ideal_loop.run_ideal(scenario)
     finally:

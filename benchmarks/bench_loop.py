@@ -32,6 +32,7 @@ import time
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
+from timing import timed  # benchmarks/timing.py, beside this script
 
 from ivs_drake.core.features import extract_blobs, match_marks
 from ivs_drake.drake import feature_extractor
@@ -77,16 +78,8 @@ def in_loop_split(scenario) -> tuple[object, float, float]:
     seconds = {"calc": 0.0, "extract": 0.0}
     calc, extract = feature_extractor.FeatureExtractor._calc_measurement, feature_extractor.extract_blobs
 
-    def timed(key, function):
-        def wrapper(*args, **kwargs):
-            start = time.perf_counter()
-            result = function(*args, **kwargs)
-            seconds[key] += time.perf_counter() - start
-            return result
-        return wrapper
-
-    feature_extractor.FeatureExtractor._calc_measurement = timed("calc", calc)
-    feature_extractor.extract_blobs = timed("extract", extract)
+    feature_extractor.FeatureExtractor._calc_measurement = timed(seconds, "calc", calc)
+    feature_extractor.extract_blobs = timed(seconds, "extract", extract)
     try:
         run = run_drake(scenario, mode="rendered")
     finally:
