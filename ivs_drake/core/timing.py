@@ -156,10 +156,13 @@ class ImageTrajectory:
     def s_star_dot(self, t: float) -> np.ndarray:
         """ds*/dt (n, 2), pixels/s; zero at both ends, after the end of the path and
         before 0."""
+        return self._s_star_dot_at(t, float(self.scaling.u(t)))
+
+    def _s_star_dot_at(self, t: float, u: float) -> np.ndarray:
+        """:meth:`s_star_dot` at t, given u = u(t)."""
         if t < 0.0 or t > self.duration_s:
-            return np.zeros_like(self.s_star(0.0))
-        return (self.s_spline(float(self.scaling.u(t)), 1)
-                * float(self.scaling.u(t, 1))).reshape(-1, 2)
+            return np.zeros((self.s_spline.c.shape[-1] // 2, 2))
+        return (self.s_spline(u, 1) * float(self.scaling.u(t, 1))).reshape(-1, 2)
 
     def s_star_ddot(self, t: float) -> np.ndarray:
         """d2s*/dt2 (n, 2), pixels/s^2 = S''(u) u'^2 + S'(u) u''; zero at both ends."""
@@ -177,12 +180,8 @@ class ImageTrajectory:
         values of :meth:`s_star`, :meth:`s_star_dot`, :meth:`rho_star`, the time scaling
         evaluated once)."""
         u = float(self.scaling.u(t))
-        s_star = self.s_spline(u).reshape(-1, 2)
-        if t < 0.0 or t > self.duration_s:
-            s_star_dot = np.zeros_like(s_star)
-        else:
-            s_star_dot = (self.s_spline(u, 1) * float(self.scaling.u(t, 1))).reshape(-1, 2)
-        return Reference(s_star, s_star_dot, self.rho_spline(u))
+        return Reference(self.s_spline(u).reshape(-1, 2), self._s_star_dot_at(t, u),
+                         self.rho_spline(u))
 
 
 def knot_times(Y, period_s: float) -> np.ndarray:

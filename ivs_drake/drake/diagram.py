@@ -211,6 +211,12 @@ class ServoDiagram:
     loggers: dict
     _ports: dict = field(default_factory=dict, repr=False)
 
+    @property
+    def label_image(self) -> bool:
+        """Whether the label image is rendered every frame (scenario.truth.label_image:
+        the ``visible_fraction`` port and its logger exist)."""
+        return "visible_fraction" in self.loggers
+
     def set_initial_positions(self, root_context, q) -> None:
         """Start the arm (and its command) at the joint positions q."""
         set_arm_positions(self.station, self.drive, root_context, q)

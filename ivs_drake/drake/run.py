@@ -176,8 +176,7 @@ def _simulate(scenario, system: ServoDiagram, simulator, setup: RunSetup, record
 def _frame_status(system: ServoDiagram, context, watch, X_TW, t, frame):
     """The supervisor's (status, message) of the frame at t, from the exported ports."""
     view = system.port("view", context)
-    visible = (system.port("visible_fraction", context) if "visible_fraction" in system.loggers
-               else None)
+    visible = system.port("visible_fraction", context) if system.label_image else None
     truth = frame_truth(view, visible)
     s = system.port("features", context).reshape(-1, 2)
     found = system.port("found", context).astype(bool)
@@ -197,7 +196,7 @@ def _record(system: ServoDiagram, context, X_TW, log) -> None:
     """Fill the run's log from the diagram's loggers (one sample per frame)."""
     times, views = system.log("view", context)
     _, poses = system.log("X_WC", context)
-    labelled = "visible_fraction" in system.loggers  # scenario.truth.label_image
+    labelled = system.label_image
     vectors = {name: system.log(name, context)[1].T for name in (
         "features", "s_star", "T_c", "qdot", "q") + (("visible_fraction",) if labelled else ())}
     for k, (t, view) in enumerate(zip(times, views)):
