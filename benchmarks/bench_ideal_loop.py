@@ -20,7 +20,7 @@ from collections import defaultdict
 from timing import timed  # benchmarks/timing.py, beside this script
 
 from ivs_drake.core.servo import ServoLaw
-from ivs_drake.core.timing import ImageTrajectory
+from ivs_drake.core.timing import SampledReference
 from ivs_drake.scenario import load_scenario
 from ivs_drake.servo import ideal_loop
 from ivs_drake.servo.records import RunLog, RunRecorder
@@ -33,7 +33,7 @@ TARGET_REAL_TIME_FACTOR = 300.0
 PARTS = (
     ("true camera view", TrueCamera, "view"),
     ("control law", ServoLaw, "twist"),
-    ("reference s*(t)", ImageTrajectory, "reference"),
+    ("reference s*(t)", SampledReference, "reference"),
     ("supervisor", Supervisor, "check"),
     ("log", RunLog, "add_frame"),
 )

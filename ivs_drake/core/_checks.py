@@ -54,6 +54,15 @@ def same_count(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
         )
 
 
+def check_positive_depths(Z: np.ndarray, name: str = "Z") -> np.ndarray:
+    """Return the depths ``Z`` (an array), raising if any is not > 0 (a point on or
+    behind the camera's plane has no image)."""
+    if (Z <= 0).any():
+        raise ValueError(f"depths {name} must be > 0, got points "
+                         f"{np.flatnonzero(Z <= 0).tolist()}")
+    return Z
+
+
 def check_rotation(R, name: str = "R", tol: float = 1e-6) -> np.ndarray:
     """Return ``R`` as a (3, 3) array, checking that it is a proper rotation.
 

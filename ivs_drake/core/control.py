@@ -10,8 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import as_finite_array, as_points, check_rotation, same_count
-from .interaction import interaction_matrix_pixels, interaction_matrix_rho
+from ._checks import (
+    as_finite_array,
+    as_points,
+    check_positive_depths,
+    check_rotation,
+    same_count,
+)
+from .camera import check_intrinsic_matrix
+from .interaction import interaction_matrix_pixels_unchecked
 from .reconstruction import Reconstruction, reconstruct
 from .rotation import thetau_from_rotation
 
@@ -28,12 +35,25 @@ def tracking_law(s, s_star, s_star_dot, rho_star, d_star_est_m, K, lambda_per_s)
     Args:
         s, s_star, s_star_dot: (n, 2) current features, desired features (pixels) and
             their time derivative (pixels/s).
-        rho_star: (n,) desired depth ratios Z_j / d*; d_star_est_m the estimate of d*.
+        rho_star: (n,) desired depth ratios Z_j / d* (> 0); d_star_est_m the estimate of
+            d* (m, > 0).
         K: (3, 3) intrinsics; lambda_per_s the gain (1/s, > 0).
     """
     s, s_star, s_star_dot = _features(s=s, s_star=s_star, s_star_dot=s_star_dot)
-    L = interaction_matrix_rho(s_star, rho_star, d_star_est_m, K)
-    return _pinv_times(L, -_gain(lambda_per_s) * (s - s_star).ravel() + s_star_dot.ravel())
+    rho_star = as_finite_array(rho_star, "rho_star", (s.shape[0],))
+    if not (np.isfinite(d_star_est_m) and d_star_est_m > 0):
+        raise ValueError(f"d_star_est_m must be a finite distance > 0, got {d_star_est_m}")
+    check_positive_depths(rho_star * d_star_est_m, "Z = rho_star d*")
+    return tracking_law_unchecked(s, s_star, s_star_dot, rho_star, float(d_star_est_m),
+                                  check_intrinsic_matrix(K), _gain(lambda_per_s))
+
+
+def tracking_law_unchecked(s, s_star, s_star_dot, rho_star, d_star_est_m: float,
+                           K: np.ndarray, lambda_per_s: float) -> np.ndarray:
+    """:func:`tracking_law` of validated arrays (rho_star > 0, d_star_est_m > 0 and
+    lambda_per_s > 0 floats, K checked): for the loops, at every video frame."""
+    L = interaction_matrix_pixels_unchecked(s_star, rho_star * d_star_est_m, K)
+    return _pinv_times(L, -lambda_per_s * (s - s_star).ravel() + s_star_dot.ravel())
 
 
 def ibvs_law(s, s_star, Z, Z_star, K, lambda_per_s, law: str = "current") -> np.ndarray:
@@ -43,13 +63,25 @@ def ibvs_law(s, s_star, Z, Z_star, K, lambda_per_s, law: str = "current") -> np.
     s, s_star = _features(s=s, s_star=s_star)
     if law not in IBVS_LAWS:
         raise ValueError(f"law must be one of {IBVS_LAWS}, got {law!r}")
+    for name, depths in (("Z", Z), ("Z_star", Z_star)):
+        check_positive_depths(as_finite_array(depths, name, (s.shape[0],)), name)
+    return ibvs_law_unchecked(s, s_star, np.asarray(Z, dtype=float),
+                              np.asarray(Z_star, dtype=float), check_intrinsic_matrix(K),
+                              _gain(lambda_per_s), law)
+
+
+def ibvs_law_unchecked(s, s_star, Z, Z_star, K: np.ndarray, lambda_per_s: float,
+                       law: str) -> np.ndarray:
+    """:func:`ibvs_law` of validated arrays (depths > 0, a lambda_per_s > 0 float, K
+    checked, law one of IBVS_LAWS): for the loops, at every video frame."""
     if law == "current":
-        L = interaction_matrix_pixels(s, Z, K)
+        L = interaction_matrix_pixels_unchecked(s, Z, K)
     elif law == "desired":
-        L = interaction_matrix_pixels(s_star, Z_star, K)
+        L = interaction_matrix_pixels_unchecked(s_star, Z_star, K)
     else:
-        L = 0.5 * (interaction_matrix_pixels(s, Z, K) + interaction_matrix_pixels(s_star, Z_star, K))
-    return -_gain(lambda_per_s) * _pinv_times(L, (s - s_star).ravel())
+        L = 0.5 * (interaction_matrix_pixels_unchecked(s, Z, K)
+                   + interaction_matrix_pixels_unchecked(s_star, Z_star, K))
+    return -lambda_per_s * _pinv_times(L, (s - s_star).ravel())
 
 
 def pbvs_law(R_DC, t, d_star_est_m, lambda_per_s) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import as_finite_array, as_points, same_count
+from ._checks import as_finite_array, as_points, check_positive_depths, same_count
 from .camera import check_intrinsic_matrix, pixels_to_normalized_unchecked
 
 
@@ -82,6 +82,4 @@ def _points_and_depths(points, name: str, Z) -> tuple[np.ndarray, np.ndarray]:
     points = as_points(points, name)
     Z = as_finite_array(Z, "Z", (None,))
     same_count(name, points, "Z", Z)
-    if (Z <= 0).any():
-        raise ValueError(f"depths Z must be > 0, got points {np.flatnonzero(Z <= 0).tolist()}")
-    return points, Z
+    return points, check_positive_depths(Z)

@@ -21,7 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import IBVS_LAWS, ibvs_law, pbvs_from_images, tracking_law
+from ._checks import as_finite_array, as_points, check_positive_depths, same_count
+from .camera import check_intrinsic_matrix
+from .control import (
+    IBVS_LAWS,
+    ibvs_law_unchecked,
+    pbvs_from_images,
+    tracking_law_unchecked,
+)
 
 
 @dataclass(frozen=True)
@@ -69,6 +76,19 @@ class ServoLaw:
         if self.law not in laws:
             raise ValueError(f"law must be one of {', '.join(map(repr, laws))}, "
                              f"got {self.law!r}")
+        # Validated once: twist() runs the laws' unchecked kernels at every frame.
+        for name in ("lambda_per_s", "d_star_est_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+            object.__setattr__(self, name, float(value))
+        object.__setattr__(self, "K", check_intrinsic_matrix(self.K))
+        s_goal = as_points(self.s_goal, "s_goal")
+        Z_goal = check_positive_depths(as_finite_array(self.Z_goal, "Z_goal", (None,)),
+                                       "Z_goal")
+        same_count("s_goal", s_goal, "Z_goal", Z_goal)
+        object.__setattr__(self, "s_goal", s_goal)
+        object.__setattr__(self, "Z_goal", Z_goal)
 
     def twist(self, s, found, reference: Reference, Z=None) -> tuple[np.ndarray, str]:
         """(T_c (6,) = [v; w] in C, m/s and rad/s; failure) of one frame.
@@ -80,12 +100,17 @@ class ServoLaw:
 
         failure is "" or why no twist could be computed (pbvs: the reconstruction
         failed); T_c is then zero, as on a frame with a mark missing.
+
+        The laws run unchecked (the parameters were validated when the law was made);
+        ValueError when the twist is not finite: a NaN or inf in s, the reference or Z
+        for a mark said to be found.
         """
         if not np.all(found):
             return np.zeros(6), ""  # safe stop
         if self.law == "planned":
-            T_c = tracking_law(s, reference.s_star, reference.s_star_dot, reference.rho_star,
-                               self.d_star_est_m, self.K, self.lambda_per_s)
+            T_c = tracking_law_unchecked(s, reference.s_star, reference.s_star_dot,
+                                         reference.rho_star, self.d_star_est_m, self.K,
+                                         self.lambda_per_s)
         elif self.law == "pbvs":
             try:
                 T_c, _ = pbvs_from_images(s, self.s_goal, self.K, self.reference_indices,
@@ -93,6 +118,11 @@ class ServoLaw:
             except ValueError as error:
                 return np.zeros(6), f"reconstruction: {error}"
         else:
-            T_c = ibvs_law(s, self.s_goal, Z, self.Z_goal, self.K, self.lambda_per_s,
-                           self.law.removeprefix("ibvs-"))
-        return np.asarray(T_c, dtype=float), ""
+            if Z is None:
+                raise ValueError(f"the {self.law} law needs the frame's depths Z")
+            T_c = ibvs_law_unchecked(s, self.s_goal, Z, self.Z_goal, self.K,
+                                     self.lambda_per_s, self.law.removeprefix("ibvs-"))
+        if not np.isfinite(T_c).all():
+            raise ValueError(f"the {self.law} law gave a non-finite twist {T_c}: the "
+                             f"features s, the reference or the depths Z hold NaN or inf")
+        return T_c, ""

@@ -184,6 +184,46 @@ class ImageTrajectory:
                          self.rho_spline(u))
 
 
+class SampledReference:
+    """An :class:`ImageTrajectory`'s reference at the video times t_k = k T, evaluated once
+    (a run's loop asks for it at every frame; both loops hold the camera's command over
+    T, so these are the only times they ask).
+
+    :meth:`reference` returns the value ImageTrajectory.reference(t) returns, bit for bit:
+    from the table when t is a video time k T (k an integer, t = k * T exactly, as the
+    loops compute it), the final hold after the end of the path, the trajectory's own
+    evaluation at any other time.
+
+    Args:
+        trajectory: the timed plan.
+        period_s: the video period T (s, > 0).
+    """
+
+    def __init__(self, trajectory: ImageTrajectory, period_s: float):
+        if not (np.isfinite(period_s) and period_s > 0):
+            raise ValueError(f"period_s must be finite and > 0, got {period_s}")
+        self.trajectory, self.period_s = trajectory, float(period_s)
+        times = [k * self.period_s
+                 for k in range(int(trajectory.duration_s // self.period_s) + 1)]
+        # The scalar time scaling, as ImageTrajectory.reference evaluates it.
+        u = np.array([float(trajectory.scaling.u(t)) for t in times])
+        du = np.array([float(trajectory.scaling.u(t, 1)) for t in times])
+        s_star = trajectory.s_spline(u).reshape(len(times), -1, 2)
+        s_star_dot = (trajectory.s_spline(u, 1) * du[:, None]).reshape(s_star.shape)
+        rho_star = trajectory.rho_spline(u)
+        for table in (s_star, s_star_dot, rho_star):
+            table.flags.writeable = False  # the Reference entries share them
+        self._table = [Reference(*rows) for rows in zip(s_star, s_star_dot, rho_star)]
+        self._end = trajectory.reference(np.nextafter(trajectory.duration_s, np.inf))
+
+    def reference(self, t: float) -> Reference:
+        """The reference at t (s): ImageTrajectory.reference(t)."""
+        k = round(t / self.period_s)
+        if 0 <= k < len(self._table) and k * self.period_s == t:
+            return self._table[k]
+        return self._end if t > self.trajectory.duration_s else self.trajectory.reference(t)
+
+
 def knot_times(Y, period_s: float) -> np.ndarray:
     """Times t_k (N,) of the configurations Y (N, 6) by the timing law of sec. 4.
 

@@ -304,7 +304,8 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
             builder.Connect(ideal.GetOutputPort("view"), visibility.GetInputPort("view"))
             exported["visible_fraction"] = visibility.get_output_port()
 
-    source = builder.AddSystem(ImageTrajectorySource(law.s_goal, trajectory))
+    source = builder.AddSystem(ImageTrajectorySource(law.s_goal, trajectory,
+                                                      period_s=period_s))
     for name in ("features", "found"):
         exported[name] = features.GetOutputPort(name)
         builder.Connect(exported[name], ibvs.GetInputPort(name))

@@ -13,7 +13,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.servo import Reference
-from ..core.timing import ImageTrajectory
+from ..core.timing import ImageTrajectory, SampledReference
 
 
 class ImageTrajectorySource(LeafSystem):
@@ -33,9 +33,14 @@ class ImageTrajectorySource(LeafSystem):
             run with no trajectory, and the shape every trajectory must have.
         trajectory: the timed plan (:class:`ivs_drake.core.timing.ImageTrajectory`), or
             None to hold s_goal (the classic laws).
+        period_s: the video period T (s), or None: with a period, the reference at the
+            video times k T is evaluated once, when the system is built
+            (:class:`ivs_drake.core.timing.SampledReference`), and the spline is
+            evaluated only at other times; the outputs are the same bit for bit.
     """
 
-    def __init__(self, s_goal, trajectory: ImageTrajectory | None = None):
+    def __init__(self, s_goal, trajectory: ImageTrajectory | None = None, *,
+                 period_s: float | None = None):
         super().__init__()
         s_goal = np.asarray(s_goal, dtype=float)
         n = len(s_goal)
@@ -45,6 +50,8 @@ class ImageTrajectorySource(LeafSystem):
             raise ValueError(f"the trajectory has {trajectory.s_star(0.0).shape[0]} marks, "
                              f"s_goal {n}")
         self._hold, self._trajectory = Reference.hold(s_goal), trajectory
+        self._sampled = (SampledReference(trajectory, period_s)
+                         if trajectory is not None and period_s is not None else None)
         # The three vectors are evaluated together, once per time (Drake's output cache).
         self._reference = self.DeclareAbstractOutputPort(
             "reference", lambda: AbstractValue.Make(self._hold),
@@ -60,7 +67,9 @@ class ImageTrajectorySource(LeafSystem):
 
     def reference(self, t_s: float) -> Reference:
         """The reference at time t_s (s)."""
-        return self._trajectory.reference(t_s) if self._trajectory else self._hold
+        if self._trajectory is None:
+            return self._hold
+        return (self._sampled or self._trajectory).reference(t_s)
 
     def _calc_s_star(self, context, output: BasicVector):
         output.SetFromVector(self._reference.Eval(context).s_star.ravel())

@@ -21,6 +21,7 @@ from ..core.pose import twist_displacement
 from ..core.raycast import RayCaster
 from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.servo import Reference
+from ..core.timing import SampledReference
 from ..scenario import Scenario
 from ..scenario.choices import CONTROLLERS, check_option
 from .planning import plan_task
@@ -108,11 +109,13 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
     law = servo_law(scenario, controller, s_star, Z_star)
     duration = task.trajectory.duration_s if task else 0.0
     watch = supervisor(scenario, s_star, duration, np.linalg.norm(X_TC[:3, 3]))
+    hold = Reference.hold(s_star)
+    reference_at = SampledReference(task.trajectory, T).reference if task else lambda t: hold
     for frame in range(watch.frame_budget):
         t = frame * T
         view = camera.view(X_TC)
         s = np.where(view.found[:, None], view.uv, np.nan)  # as Drake's
-        reference = task.trajectory.reference(t) if task else Reference.hold(s_star)
+        reference = reference_at(t)
         log.add_frame(t, s, reference.s_star, X_TC, view.hidden, view)
         # A mark behind the camera is outside the image (margin -inf): fov_exit, as in Drake.
         status, message = watch.check(t, s, view.found, view.margin_px < 0, view.hidden,

@@ -65,12 +65,12 @@ class Supervisor:
         status, message = lost_status(
             found, outside, hidden, touching=touching, partly_hidden=partly_hidden, view=view,
             image_size_px=self.image_size_px, part_names=self.part_names)
-        where = self._when(t_s)
         if status is not None:
-            return status, f"{where}: {message}"
+            return status, f"{self._when(t_s)}: {message}"
         if distance_m > self.divergence_distance_m:
-            return "diverged", (f"{where}: the camera ran away ({distance_m:.2f} m from the "
-                                f"target, the limit {self.divergence_distance_m:.2f} m)")
+            return "diverged", (f"{self._when(t_s)}: the camera ran away ({distance_m:.2f} m "
+                                f"from the target, the limit "
+                                f"{self.divergence_distance_m:.2f} m)")
         error = rms_error_px(s, self.s_star)
         if t_s >= self.path_duration_s and error < self.converged_error_px:
             self._held_s += self.period_s
@@ -79,7 +79,7 @@ class Supervisor:
         else:
             self._held_s = 0.0
         if t_s > self.path_duration_s + self.timeout_s:
-            return "timeout", (f"{where}: error {error:.2f} px RMS, not converged "
+            return "timeout", (f"{self._when(t_s)}: error {error:.2f} px RMS, not converged "
                                f"{self.timeout_s} s after the end of the path")
         return None, ""
 
@@ -123,10 +123,10 @@ def lost_status(found, outside, hidden, *, touching=None, partly_hidden=None, vi
     """
     lost = ~np.asarray(found, dtype=bool)
     outside, hidden = np.asarray(outside, dtype=bool), np.asarray(hidden, dtype=bool)
-    touching = outside if touching is None else np.asarray(touching, dtype=bool) | outside
-    partly = hidden if partly_hidden is None else np.asarray(partly_hidden, dtype=bool) | hidden
     if not (lost.any() or outside.any() or hidden.any()):
         return None, ""
+    touching = outside if touching is None else np.asarray(touching, dtype=bool) | outside
+    partly = hidden if partly_hidden is None else np.asarray(partly_hidden, dtype=bool) | hidden
     at_border = outside | (touching & lost)
     if at_border.any():
         return "fov_exit", (f"marks {_ids(at_border)} left the image"

@@ -100,6 +100,9 @@ class TrueCamera:
         self.rng = np.random.default_rng(scenario.noise_seed) if rng is None else rng
         self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
         self.radius_m = scenario.target.mark_radius_m
+        self._f_radius = self.K[0, 0] * self.radius_m  # a mark's image radius is this / Z
+        # The mount X_CC', None when it is the identity (no product to make per frame).
+        self._mount = None if np.array_equal(self.X_CC_true, np.eye(4)) else self.X_CC_true
         self.area_range_px = (scenario.vision.min_area_px, scenario.vision.max_area_px)
         self._guarded = GuardedPairs(self.pairs, self.parts, len(self.p_TM)) if self.pairs \
             else None
@@ -117,24 +120,33 @@ class TrueCamera:
     def view_unchecked(self, X_TC) -> View:
         """:meth:`view` of a pose known to be valid (a finite (4, 4) array with a rotation
         block, e.g. from a Drake RigidTransform): unchecked, for every video frame."""
-        X_TC = X_TC @ self.X_CC_true
+        if self._mount is not None:
+            X_TC = X_TC @ self._mount
         R_TC, p_TC = X_TC[:3, :3], X_TC[:3, 3]
-        p_CM = (self.p_TM - p_TC) @ R_TC  # the marks in the true camera frame
+        segment = self.p_TM - p_TC  # camera to mark, in T
+        p_CM = segment @ R_TC  # the marks in the true camera frame
         hidden, hidden_by = self._ray_caster.hidden(p_TC)
         depth = p_CM[:, 2]
         front = depth > 0
-        xy = np.divide(p_CM[:, :2], depth[:, None], out=np.full((len(depth), 2), np.nan),
-                       where=front[:, None])  # NaN behind the camera
+        all_front = bool(front.all())
+        xy = p_CM[:, :2] / depth[:, None]
+        if not all_front:
+            xy[~front] = np.nan  # behind the camera
         uv = normalized_to_pixels_unchecked(xy, self.K)
         if self.noise_px > 0:
             uv[front] += self.rng.normal(scale=self.noise_px, size=(int(front.sum()), 2))
-        margin = np.where(front, border_margin_unchecked(uv, *self.size), -np.inf)
-        ray = p_TC - self.p_TM
+        margin = border_margin_unchecked(uv, *self.size)
+        # The cosine of the angle between each mark's plate normal and its ray to the camera.
+        ray = -segment
         cos = (np.einsum("ij,ij->i", ray, self.mark_normals)
                / np.sqrt(np.einsum("ij,ij->i", ray, ray)))
-        occlusion = (self._guarded.distances(uv) if self._guarded is not None and front.all()
-                     else np.full(len(self.pairs), np.nan))
-        radius = np.where(front, self.K[0, 0] * self.radius_m / np.abs(depth), 0.0)
+        radius = self._f_radius / depth
+        if all_front:
+            occlusion = (self._guarded.distances(uv) if self._guarded is not None
+                         else np.full(0, np.nan))
+        else:
+            margin[~front], radius[~front] = -np.inf, 0.0
+            occlusion = np.full(len(self.pairs), np.nan)
         area = np.pi * radius**2 * np.minimum(np.maximum(cos, 0.0), 1.0)
         low, high = self.area_range_px
         found = front & (margin >= 0) & ~hidden & (area >= low) & (area <= high)

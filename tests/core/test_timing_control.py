@@ -1,5 +1,7 @@
 """Timing law (sec. 4) and control laws (sec. 5) against analytic cases."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -7,7 +9,8 @@ from ivs_drake.core.camera import project
 from ivs_drake.core.control import _pinv_times, ibvs_law, tracking_law
 from ivs_drake.core.interaction import interaction_matrix_pixels
 from ivs_drake.core.pose import invert_pose, transform_points, twist_displacement
-from ivs_drake.core.timing import TimeScaling, knot_times, timing_law
+from ivs_drake.core.servo import Reference, ServoLaw
+from ivs_drake.core.timing import SampledReference, TimeScaling, knot_times, timing_law
 
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
 
@@ -108,6 +111,24 @@ def test_reference_is_s_star_its_rate_and_rho_star_at_once(ramp):
         np.testing.assert_array_equal(reference.rho_star, traj.rho_star(t))
 
 
+@pytest.mark.parametrize(("ramp", "period"), [(1.0, 0.04), (0.0, 0.04), (1.0, 0.033)])
+def test_sampled_reference_is_the_trajectory_reference_bit_for_bit(ramp, period):
+    """The table of the video times, the hold after the end and every other time give
+    ImageTrajectory.reference's values exactly."""
+    Y, s, rho = _random_plan(np.random.default_rng(4), N=30)
+    traj = timing_law(Y, s, rho, 0.04, ramp_s=ramp)
+    sampled, D = SampledReference(traj, period), traj.duration_s
+    video_times = [k * period for k in range(int((D + 1.0) / period))]  # past the end too
+    others = np.concatenate([np.linspace(-0.3, D + 0.3, 41), [D, 0.5 * period]])
+    for t in (*video_times, *others.tolist()):
+        got, expected = sampled.reference(t), traj.reference(t)
+        for name in ("s_star", "s_star_dot", "rho_star"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(expected, name),
+                                          err_msg=f"{name} at t = {t}")
+    assert not sampled.reference(period).s_star.flags.writeable  # the table is shared
+    with pytest.raises(ValueError, match="period_s"):
+        SampledReference(traj, 0.0)
+
 @pytest.mark.parametrize(("U", "ramp"), [(7.3, 1.0), (0.6, 1.0), (2.0, 0.0), (0.0, 1.0)])
 def test_time_scaling_one_time_is_the_array_at_that_time(U, ramp):
     """u(t) for one t (scalar arithmetic, the loops' case) is u of an array at that t."""
@@ -165,6 +186,43 @@ def test_ibvs_law_decreases_the_error_exponentially():
         # d|e|^2/dt < 0: the error decreases (exactly -2 lambda |e|^2 when e is in range(L)).
         assert np.dot(e, (e_next - e) / dt) < 0
 
+
+def _servo_case(law, rng):
+    """A ServoLaw and one frame (s, reference, Z) of a random scene."""
+    p_C, p_C_goal = _scene(rng, 11), _scene(rng, 11)
+    s_goal, d_star = project(p_C_goal, K), 0.6
+    reference = Reference(project(p_C, K) + 3.0, rng.normal(size=(11, 2)),
+                          p_C[:, 2] / d_star)
+    servo = ServoLaw(law, K, 2.0, d_star, s_goal, p_C_goal[:, 2])
+    return servo, project(p_C, K), reference, p_C[:, 2]
+
+
+@pytest.mark.parametrize("law", ["planned", "ibvs-current", "ibvs-desired", "ibvs-mean"])
+def test_servo_law_twist_is_the_checked_law_bit_for_bit(law):
+    """ServoLaw.twist runs the unchecked kernels: the same twist as the public laws."""
+    servo, s, reference, Z = _servo_case(law, np.random.default_rng(5))
+    T_c, failure = servo.twist(s, np.ones(11, bool), reference, Z)
+    expected = (tracking_law(s, reference.s_star, reference.s_star_dot, reference.rho_star,
+                             servo.d_star_est_m, K, 2.0) if law == "planned" else
+                ibvs_law(s, servo.s_goal, Z, servo.Z_goal, K, 2.0, law.removeprefix("ibvs-")))
+    assert failure == ""
+    np.testing.assert_array_equal(T_c, expected)
+
+
+def test_servo_law_refuses_bad_parameters_and_a_non_finite_frame():
+    servo, s, reference, Z = _servo_case("planned", np.random.default_rng(6))
+    for change, match in (({"lambda_per_s": 0.0}, "lambda_per_s"),
+                          ({"d_star_est_m": np.nan}, "d_star_est_m"),
+                          ({"Z_goal": -servo.Z_goal}, "Z_goal"),
+                          ({"s_goal": servo.s_goal[:5]}, "same number"),
+                          ({"K": np.eye(2)}, "K|intrinsic")):
+        with pytest.raises(ValueError, match=match):
+            dataclasses.replace(servo, **change)
+    s[3] = np.nan  # a mark said to be found with no position
+    with pytest.raises(ValueError, match="non-finite twist"):
+        servo.twist(s, np.ones(11, bool), reference, Z)
+    with pytest.raises(ValueError, match="depths Z"):
+        dataclasses.replace(servo, law="ibvs-current").twist(s, np.ones(11, bool), reference)
 
 def test_pinv_times_is_the_pseudo_inverse_times_the_error():
     """L^+ e by one SVD equals np.linalg.pinv(L) @ e, also for a rank-deficient L."""
