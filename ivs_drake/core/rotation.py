@@ -78,6 +78,8 @@ def _coefficients(x, y, z):
         return _closed_forms(theta, math.sin(theta), math.sin(0.5 * theta))
     theta = np.sqrt(x * x + y * y + z * z)
     small = theta < _SERIES_BELOW_RAD
+    if not small.any():  # the usual batch: the closed forms alone
+        return _closed_forms(theta, np.sin(theta), np.sin(0.5 * theta))
     safe = np.where(small, 1.0, theta)
     closed = _closed_forms(safe, np.sin(safe), np.sin(0.5 * safe))
     return tuple(np.where(small, series, value)
@@ -88,10 +90,16 @@ def _identity_plus(x, y, z, p, q) -> np.ndarray:
     """I + p W + q W^2 (3, 3), W = [(x, y, z)]_x (W^2 = w w^T - |w|^2 I); (..., 3, 3) for
     arrays."""
     xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
-    M = np.array([[1.0 - q * (yy + zz), q * xy - p * z, q * xz + p * y],
-                  [q * xy + p * z, 1.0 - q * (xx + zz), q * yz - p * x],
-                  [q * xz - p * y, q * yz + p * x, 1.0 - q * (xx + yy)]])
-    return M if M.ndim == 2 else np.ascontiguousarray(np.moveaxis(M, (0, 1), (-2, -1)))
+    rows = ((1.0 - q * (yy + zz), q * xy - p * z, q * xz + p * y),
+            (q * xy + p * z, 1.0 - q * (xx + zz), q * yz - p * x),
+            (q * xz - p * y, q * yz + p * x, 1.0 - q * (xx + yy)))
+    if isinstance(x, float):
+        return np.array(rows)
+    M = np.empty(np.shape(x) + (3, 3))
+    for i, row in enumerate(rows):
+        for j, entry in enumerate(row):
+            M[..., i, j] = entry
+    return M
 
 
 def rotation_from_thetau_unchecked(thetau) -> np.ndarray:
