@@ -1,0 +1,103 @@
+"""Instructions per video frame of the ideal loops, counted by callgrind (issue: one servo
+loop, and faster).
+
+Wall times on these shared 2-core machines drift by a factor of two from one minute to the
+next; the number of instructions a loop executes does not. This script counts them, so
+that two versions of the code compare without the machine's noise: ``--against DIR`` (a
+checkout of another version, e.g. ``git worktree add --detach DIR HEAD~3``) counts that
+one too and prints the ratio. It prints, for the built-in `paper` scenario's Fig. 7 run
+(planned law), instructions per frame of:
+
+- the no-Drake ideal loop (:func:`ivs_drake.servo.ideal_loop.run_ideal`);
+- the Drake diagram in ideal mode (:func:`ivs_drake.drake.run.run_drake`, mode "ideal").
+
+Each loop is counted as the difference between a child process that runs it whole and one
+that stops where the loop would start (same imports, set-up and plan), both after one
+warm-up run, under ``valgrind --tool=callgrind`` (about a minute each; the pairs run side
+by side). Needs valgrind (``apt-get install valgrind``); instructions are those of the
+user-space code: Python, numpy, Drake.
+
+    python benchmarks/bench_instructions.py [--against DIR] [--runs N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+#: The children: the loop named by argv[1] run argv[2] times after a warm-up; with
+#: argv[3] == "setup" it stops where the video-rate loop would start.
+CHILD = """
+import sys
+from ivs_drake.scenario import load_scenario
+loop, runs, part = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+scenario = load_scenario("paper")
+if loop == "no-drake":
+    from ivs_drake.servo import ideal_loop as module
+    run, stop = (lambda: module.run_ideal(scenario)), "_servo"
+else:
+    from ivs_drake.drake import run as module
+    run, stop = (lambda: module.run_drake(scenario, mode="ideal")), "_simulate"
+frames = len(run().log["t_s"])  # the warm-up run
+if part == "setup":
+    setattr(module, stop, lambda *args, **kwargs: ("converged", "set-up only"))
+for _ in range(runs):
+    run()
+print("frames", frames)
+"""
+LOOPS = {"no-drake": "no-Drake ideal loop", "drake": "Drake diagram, ideal mode"}
+
+
+def count(checkout: Path, loop: str, runs: int, part: str) -> tuple[int, int]:
+    """(instructions, frames per run) of one child under callgrind."""
+    env = dict(os.environ, PYTHONPATH=str(checkout))
+    done = subprocess.run(
+        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
+         "-c", CHILD, loop, str(runs), part], env=env, capture_output=True, text=True,
+        check=False)
+    collected = re.search(r"Collected : (\d+)", done.stderr)
+    frames = re.search(r"frames (\d+)", done.stdout)
+    if done.returncode != 0 or collected is None or frames is None:
+        raise SystemExit(f"the {part} child of the {loop} loop failed: "
+                         f"{(done.stderr.strip().splitlines() or ['no output'])[-1]}")
+    return int(collected.group(1)), int(frames.group(1))
+
+
+def per_frame(checkout: Path, loop: str, runs: int, pool) -> tuple[float, int]:
+    """(instructions per frame of ``loop`` in ``checkout``, frames a run)."""
+    full, setup = pool.map(lambda part: count(checkout, loop, runs, part), ("full", "setup"))
+    return (full[0] - setup[0]) / (runs * full[1]), full[1]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--against", type=Path, default=None,
+                        help="another checkout to count too, and compare with")
+    parser.add_argument("--runs", type=int, default=2, help="runs counted per child")
+    args = parser.parse_args()
+    here = Path(__file__).resolve().parents[1]
+    if args.runs < 1:
+        parser.error("--runs must be >= 1")
+    if args.against is not None and not (args.against / "ivs_drake").is_dir():
+        parser.error(f"--against {args.against} holds no ivs_drake package")
+    if shutil.which("valgrind") is None:
+        parser.error("valgrind is not installed (apt-get install valgrind)")
+    print(f"instructions per frame (callgrind, {args.runs} runs a child), {here}"
+          + (f" against {args.against}" if args.against else ""))
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for loop, label in LOOPS.items():
+            mine, frames = per_frame(here, loop, args.runs, pool)
+            line = f"  {label} ({frames} frames a run): {mine / 1e6:.3f} million"
+            if args.against is not None:
+                theirs, _ = per_frame(args.against, loop, args.runs, pool)
+                line += f", against {theirs / 1e6:.3f}: ratio {mine / theirs:.3f}"
+            print(line)
+
+if __name__ == "__main__":
+    main()
