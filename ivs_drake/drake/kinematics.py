@@ -188,7 +188,7 @@ def joint_velocities_unchecked(J, T_c, q, *, damping, sigma_threshold, qdot_max,
     stopped = np.zeros(n, dtype=bool)
     qdot, sigma_min, mu = _dls(J, T_c, damping, sigma_threshold)
     low, high = q <= q_min + limit_margin_rad, q >= q_max - limit_margin_rad
-    for _ in range(n):
+    for _ in range(n if low.any() or high.any() else 0):
         blocked = ~stopped & ((low & (qdot < 0)) | (high & (qdot > 0)))
         if not blocked.any():
             break
@@ -197,17 +197,19 @@ def joint_velocities_unchecked(J, T_c, q, *, damping, sigma_threshold, qdot_max,
         if not stopped.all():
             free = ~stopped
             qdot[free], _, mu = _dls(J[:, free], T_c, damping, sigma_threshold)
-    speed = np.abs(qdot)
-    s_v = float(min(1.0, np.min(np.divide(qdot_max, speed, out=np.full(n, np.inf),
-                                          where=speed > 0))))
-    qdot = s_v * qdot
-    step = qdot * dt_s
-    room = np.where(step > 0, q_max - q, q_min - q)  # signed room toward the motion
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(step != 0, np.maximum(room / step, 0.0), np.inf)
-    s_q = float(min(1.0, ratio.min()))
-    qdot = s_q * qdot
-    limit_hit = stopped | ((ratio <= s_q) & (s_q < 1.0))
+    # Steps 3 and 4 on the n joints in Python floats (a few numbers: faster than numpy).
+    rates = qdot.tolist()
+    s_v = min([1.0, *(top / abs(rate) for top, rate in zip(qdot_max.tolist(), rates)
+                      if rate != 0.0)])
+    rates = [s_v * rate for rate in rates]
+    ratios = []
+    for rate, q_i, lo, hi in zip(rates, q.tolist(), q_min.tolist(), q_max.tolist()):
+        step = rate * dt_s
+        room = hi - q_i if step > 0 else lo - q_i  # signed room toward the motion
+        ratios.append(max(room / step, 0.0) if step != 0 else math.inf)
+    s_q = min(1.0, min(ratios))
+    qdot = np.array([s_q * rate for rate in rates])
+    limit_hit = stopped | ((np.array(ratios) <= s_q) & (s_q < 1.0))
     info = {"scale": s_v * s_q, "velocity_scale": s_v, "step_scale": s_q,
             "sigma_min": sigma_min, "damping": mu, "limit_hit": limit_hit, "stopped": stopped}
     return qdot, info
