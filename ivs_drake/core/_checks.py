@@ -54,6 +54,16 @@ def same_count(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
         )
 
 
+def check_positive_scalar(value, name: str, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float, raising if it is not finite and > 0 (>= 0 with
+    allow_zero)."""
+    value = float(value)
+    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be finite and {bound}, got {value}")
+    return value
+
+
 def check_positive_depths(Z: np.ndarray, name: str = "Z") -> np.ndarray:
     """Return the depths ``Z`` (an array), raising if any is not > 0 (a point on or
     behind the camera's plane has no image)."""

@@ -14,6 +14,7 @@ from ._checks import (
     as_finite_array,
     as_points,
     check_positive_depths,
+    check_positive_scalar,
     check_rotation,
     same_count,
 )
@@ -41,11 +42,11 @@ def tracking_law(s, s_star, s_star_dot, rho_star, d_star_est_m, K, lambda_per_s)
     """
     s, s_star, s_star_dot = _features(s=s, s_star=s_star, s_star_dot=s_star_dot)
     rho_star = as_finite_array(rho_star, "rho_star", (s.shape[0],))
-    if not (np.isfinite(d_star_est_m) and d_star_est_m > 0):
-        raise ValueError(f"d_star_est_m must be a finite distance > 0, got {d_star_est_m}")
+    d_star_est_m = check_positive_scalar(d_star_est_m, "d_star_est_m")
     check_positive_depths(rho_star * d_star_est_m, "Z = rho_star d*")
-    return tracking_law_unchecked(s, s_star, s_star_dot, rho_star, float(d_star_est_m),
-                                  check_intrinsic_matrix(K), _gain(lambda_per_s))
+    return tracking_law_unchecked(s, s_star, s_star_dot, rho_star, d_star_est_m,
+                                  check_intrinsic_matrix(K),
+                                  check_positive_scalar(lambda_per_s, "lambda_per_s"))
 
 
 def tracking_law_unchecked(s, s_star, s_star_dot, rho_star, d_star_est_m: float,
@@ -67,7 +68,7 @@ def ibvs_law(s, s_star, Z, Z_star, K, lambda_per_s, law: str = "current") -> np.
         check_positive_depths(as_finite_array(depths, name, (s.shape[0],)), name)
     return ibvs_law_unchecked(s, s_star, np.asarray(Z, dtype=float),
                               np.asarray(Z_star, dtype=float), check_intrinsic_matrix(K),
-                              _gain(lambda_per_s), law)
+                              check_positive_scalar(lambda_per_s, "lambda_per_s"), law)
 
 
 def ibvs_law_unchecked(s, s_star, Z, Z_star, K: np.ndarray, lambda_per_s: float,
@@ -113,9 +114,8 @@ def pbvs_law(R_DC, t, d_star_est_m, lambda_per_s) -> np.ndarray:
     """
     R_DC = check_rotation(R_DC, "R_DC")
     t = as_finite_array(t, "t", (3,))
-    if not (np.isfinite(d_star_est_m) and d_star_est_m > 0):
-        raise ValueError(f"d_star_est_m must be a finite distance > 0, got {d_star_est_m}")
-    gain = _gain(lambda_per_s)
+    d_star_est_m = check_positive_scalar(d_star_est_m, "d_star_est_m")
+    gain = check_positive_scalar(lambda_per_s, "lambda_per_s")
     return np.concatenate([-gain * d_star_est_m * (R_DC.T @ t),
                            -gain * thetau_from_rotation(R_DC)])
 
@@ -161,8 +161,3 @@ def _pinv_times(L: np.ndarray, e: np.ndarray) -> np.ndarray:
     inverse = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 1e-15 * sigma[0])
     return Vt.T @ (inverse * (U.T @ e))
 
-
-def _gain(lambda_per_s: float) -> float:
-    if not (np.isfinite(lambda_per_s) and lambda_per_s > 0):
-        raise ValueError(f"lambda_per_s must be a finite gain > 0, got {lambda_per_s}")
-    return float(lambda_per_s)

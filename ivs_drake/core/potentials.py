@@ -25,21 +25,13 @@ import operator
 
 import numpy as np
 
-from ._checks import as_finite_array, as_points
+from ._checks import as_finite_array, as_points, check_positive_scalar
 from .polygon import hull_edges, hull_of_list, nearest_edges
 
 # Distances of a point (u, v) to the borders u = 0, u = width, v = 0, v = height.
 _BORDER_COLUMNS = np.array([0, 0, 1, 1])
 _BORDER_SIGNS = np.array([1.0, -1.0, 1.0, -1.0])
 _BORDER_JACOBIAN = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-
-
-def _check_positive(value, name: str, allow_zero: bool = False) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be finite and {bound}, got {value}")
-    return value
 
 
 def _barrier(delta: np.ndarray, margin: float):
@@ -70,7 +62,7 @@ def barrier(delta, margin):
     >>> [round(float(v), 6) for v in barrier([50.0, 20.0], 40.0)[0]]
     [0.0, 0.173287]
     """
-    margin = _check_positive(margin, "margin")
+    margin = check_positive_scalar(margin, "margin")
     delta = as_finite_array(delta, "delta")
     delta_1d = np.atleast_1d(delta)
     outside = delta_1d <= 0.0
@@ -99,9 +91,9 @@ def visibility_potential(uv, width_px: float, height_px: float, alpha_px: float)
         outside the border.
     """
     uv = as_points(uv, "uv")
-    width_px = _check_positive(width_px, "width_px")
-    height_px = _check_positive(height_px, "height_px")
-    alpha_px = _check_positive(alpha_px, "alpha_px")
+    width_px = check_positive_scalar(width_px, "width_px")
+    height_px = check_positive_scalar(height_px, "height_px")
+    alpha_px = check_positive_scalar(alpha_px, "alpha_px")
     return visibility_kernel(uv, width_px, height_px, alpha_px)
 
 
@@ -226,8 +218,8 @@ class GuardedPairs:
         (the planner relaxes them to what the start and goal images allow).
         """
         if np.ndim(xi_px) == 0:
-            xi_px = _check_positive(xi_px, "xi_px", allow_zero=True)
-            l_px = _check_positive(l_px, "l_px")
+            xi_px = check_positive_scalar(xi_px, "xi_px", allow_zero=True)
+            l_px = check_positive_scalar(l_px, "l_px")
         uv, records = self._records(uv)
         delta = np.array([record[0] for _, _, record in records])
         if self.count == 0 or np.all(delta >= xi_px + l_px):

@@ -21,7 +21,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import as_finite_array, as_points, check_positive_depths, same_count
+from ._checks import (
+    as_finite_array,
+    as_points,
+    check_positive_depths,
+    check_positive_scalar,
+    same_count,
+)
 from .camera import check_intrinsic_matrix
 from .control import (
     IBVS_LAWS,
@@ -78,10 +84,7 @@ class ServoLaw:
                              f"got {self.law!r}")
         # Validated once: twist() runs the laws' unchecked kernels at every frame.
         for name in ("lambda_per_s", "d_star_est_m"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {value}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, check_positive_scalar(getattr(self, name), name))
         object.__setattr__(self, "K", check_intrinsic_matrix(self.K))
         s_goal = as_points(self.s_goal, "s_goal")
         Z_goal = check_positive_depths(as_finite_array(self.Z_goal, "Z_goal", (None,)),

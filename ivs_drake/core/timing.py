@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ._checks import as_finite_array
+from ._checks import as_finite_array, check_positive_scalar
 from .servo import Reference
 
 #: Default duration of the time scaling's start and end ramps (seconds): the camera starts
@@ -200,9 +200,8 @@ class SampledReference:
     """
 
     def __init__(self, trajectory: ImageTrajectory, period_s: float):
-        if not (np.isfinite(period_s) and period_s > 0):
-            raise ValueError(f"period_s must be finite and > 0, got {period_s}")
-        self.trajectory, self.period_s = trajectory, float(period_s)
+        self.trajectory = trajectory
+        self.period_s = check_positive_scalar(period_s, "period_s")
         times = [k * self.period_s
                  for k in range(int(trajectory.duration_s // self.period_s) + 1)]
         # The scalar time scaling, as ImageTrajectory.reference evaluates it.

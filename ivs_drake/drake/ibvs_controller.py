@@ -142,8 +142,8 @@ class IbvsController(LeafSystem):
         q = self._read(context, "q")
         self._plant.SetPositions(self._plant_context, q)
         J = camera_jacobian(self._plant, self._plant_context, self._frame_C)
-        if not (np.isfinite(T_c).all() and np.isfinite(J).all()):
-            raise ValueError(f"the camera twist T_c {T_c} or the camera Jacobian is not finite")
+        if not np.isfinite(J).all():  # T_c is: ServoLaw.twist refuses a non-finite one
+            raise ValueError(f"the camera Jacobian is not finite at q = {q}")
         qdot, info = joint_velocities_unchecked(J, T_c, q, **self._limits)
         output.set_value((np.asarray(qdot, dtype=float),
                           np.asarray(info["limit_hit"], dtype=bool).copy()))

@@ -188,7 +188,7 @@ def joint_velocities_unchecked(J, T_c, q, *, damping, sigma_threshold, qdot_max,
     stopped = np.zeros(n, dtype=bool)
     qdot, sigma_min, mu = _dls(J, T_c, damping, sigma_threshold)
     low, high = q <= q_min + limit_margin_rad, q >= q_max - limit_margin_rad
-    for _ in range(n if low.any() or high.any() else 0):
+    for _ in range(n):
         blocked = ~stopped & ((low & (qdot < 0)) | (high & (qdot > 0)))
         if not blocked.any():
             break
