@@ -57,7 +57,10 @@ def same_count(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
 def check_positive_scalar(value, name: str, allow_zero: bool = False) -> float:
     """Return ``value`` as a float, raising if it is not finite and > 0 (>= 0 with
     allow_zero)."""
-    value = float(value)
+    try:
+        value = float(value)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be a number, got {value!r}") from error
     if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{name} must be finite and {bound}, got {value}")

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._checks import check_positive_scalar
 from .path_constraints import PathConstraints
 from .rotation import thetau_from_rotation
 
@@ -70,10 +71,9 @@ class GlobalParams:
     look_at_tilt_deg: float = 12.0
 
     def __post_init__(self):
-        limits = {"step": self.step, "max_time_s": self.max_time_s}
-        for name, value in limits.items():
-            if value is not None and not (np.isfinite(float(value)) and float(value) > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        check_positive_scalar(self.step, "step")
+        if self.max_time_s is not None:
+            check_positive_scalar(self.max_time_s, "max_time_s")
         if not 0 <= self.goal_bias < 1:
             raise ValueError(f"goal_bias must be in [0, 1), got {self.goal_bias}")
         if not 0 <= self.look_at_fraction <= 1:
@@ -153,8 +153,7 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
     """
     t0 = time.perf_counter()
     p = params
-    if not (np.isfinite(eps) and eps > 0):
-        raise ValueError(f"eps must be finite and > 0, got {eps}")
+    check_positive_scalar(eps, "eps")
     rng = np.random.default_rng(seed)
     Y_start = np.asarray(Y_start, dtype=float)
     roots = [Y_start] + ([other_form(Y_start)] if np.linalg.norm(Y_start[3:]) > 1e-6 else [])

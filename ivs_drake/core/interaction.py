@@ -13,7 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import as_finite_array, as_points, check_positive_depths, same_count
+from ._checks import (
+    as_finite_array,
+    as_points,
+    check_positive_depths,
+    check_positive_scalar,
+    same_count,
+)
 from .camera import check_intrinsic_matrix, pixels_to_normalized_unchecked
 
 
@@ -48,9 +54,7 @@ def interaction_matrix_rho(uv, rho, d_star, K) -> np.ndarray:
     part of :func:`interaction_matrix`. Equal to ``interaction_matrix_pixels(uv,
     rho * d_star, K)``.
     """
-    d_star = float(d_star)
-    if not np.isfinite(d_star) or d_star <= 0:
-        raise ValueError(f"d_star must be a finite distance > 0, got {d_star}")
+    d_star = check_positive_scalar(d_star, "d_star")
     rho = as_finite_array(rho, "rho", (None,))
     return interaction_matrix_pixels(uv, rho * d_star, K)
 

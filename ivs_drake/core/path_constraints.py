@@ -42,6 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._checks import check_positive_scalar
 from .camera import check_intrinsic_matrix
 from .polygon import signed_distances_batch
 from .prediction import predict_unchecked, prediction_m_star
@@ -94,13 +95,9 @@ class ConstraintParams:
     def __post_init__(self):
         for name in ("width_px", "height_px", "min_depth_ratio", "max_view_angle_rad",
                      "relax_distance", "check_step_px"):
-            value = float(getattr(self, name))
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {value}")
+            check_positive_scalar(getattr(self, name), name)
         for name in ("border_margin_px", "xi_px", "relax_tolerance_px", "relax_tolerance_rad"):
-            value = float(getattr(self, name))
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+            check_positive_scalar(getattr(self, name), name, allow_zero=True)
         if not self.max_view_angle_rad <= np.pi / 2:
             raise ValueError("max_view_angle_rad must be <= pi/2 (a plate seen from its front)")
         unknown = set(self.active) - set(CONSTRAINTS)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import as_finite_array
+from ._checks import as_finite_array, check_positive_scalar
 from .camera import (
     check_intrinsic_matrix,
     homogeneous,
@@ -97,9 +97,7 @@ def M_matrix(Y, d_star) -> np.ndarray:
     and w = L_w^-1 d(theta*u)/dt, for dR_DC/dt = R_DC [w]_x.
     """
     Y = as_finite_array(Y, "Y", (6,))
-    d_star = float(d_star)
-    if not np.isfinite(d_star) or d_star <= 0:
-        raise ValueError(f"d_star must be a finite distance > 0, got {d_star}")
+    d_star = check_positive_scalar(d_star, "d_star")
     return _M_unchecked(Y, d_star)
 
 

@@ -10,13 +10,14 @@ refines everything on the pixel reprojection error of eq. 15 in both images (sec
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import leastsq
 from scipy.special import gammaincinv
 
-from ._checks import as_finite_array
+from ._checks import as_finite_array, check_positive_scalar
 from .camera import check_intrinsic_matrix, homogeneous, pixels_to_normalized
 from .decomposition import decompose_homography
 from .homography import estimate_homography
@@ -195,9 +196,9 @@ def _refine(model0, uv_star, uv, off, K, max_nfev):
     """Bundle adjustment in the scaled space on the pixel residuals of eq. 15 (unknowns:
     :func:`_bundle`)."""
     x0, unpack, jacobian = _bundle(model0, off, K)
-    result = least_squares(lambda x: _residuals(unpack(x), uv_star, uv, K), x0, jac=jacobian,
-                           method="lm", x_scale="jac", max_nfev=max_nfev)
-    return unpack(result.x)
+    x = leastsq(lambda x: _residuals(unpack(x), uv_star, uv, K), x0, Dfun=jacobian,
+                ftol=1e-8, xtol=1e-8, gtol=1e-8, maxfev=max_nfev, full_output=True)[0]
+    return unpack(x)
 
 
 def _bundle(model0, off, K):
@@ -208,22 +209,42 @@ def _bundle(model0, off, K):
     Current mark: P_j = R_DC^T (m*_j - c_j t), c_j = n*^T m*_j - k_j = 1 / rho*_j.
     unpack(x) is the model (R_DC, t, n*, kappa, m*_h); jacobian(x) (4n, len(x)) that of
     :func:`_residuals` (desired image, then current image, pixels).
+
+    The solver evaluates the residuals, then the Jacobian, at the same x: unpack keeps its
+    last model (and |n0 + E dn|) for the Jacobian to reuse, and the desired-image block of
+    the Jacobian (A2 on each m*_j, constant) is filled once.
     """
     R0, t0, n0, kappa0, m_star0 = model0
     n, n_off = m_star0.shape[0], off.size
     E = np.linalg.svd(n0[None, :])[2][1:].T  # (3, 2) tangent basis at n0
     A2 = K[:2, :2]
+    eye3 = np.eye(3)
 
     cols = 8 + n_off + 2 * np.arange(n)  # column of x*_j (y*_j: + 1)
     rows = np.arange(n)
+    n_x = 8 + n_off + 2 * n
+    J_desired = np.zeros((2 * n, 2, n_x))  # the residuals' Jacobian, desired image filled
+    J_desired[rows, :, cols], J_desired[rows, :, cols + 1] = A2[:, 0], A2[:, 1]
+    # flat indices in J of d(uv_j)/dk_j (n_off, 2) and of d(uv_j)/d(x*_j, y*_j) (n, 2, 2)
+    at_kappa = ((n + off[:, None]) * 2 + np.arange(2)) * n_x + 8 + np.arange(n_off)[:, None]
+    at_m_star = (((n + rows[:, None, None]) * 2 + np.arange(2)[:, None]) * n_x
+                 + cols[:, None, None] + np.arange(2))
+    last = {"x": None}
 
     def unpack(x):
+        if last["x"] is not None and np.array_equal(x, last["x"]):
+            return last["model"]
+        x = x.copy()  # the model keeps views of it (the solver may reuse its buffer)
         kappa = np.zeros(n)
         kappa[off] = x[8:8 + n_off]
         n_raw = n0 + E @ x[6:8]
+        n_norm = math.sqrt(n_raw.dot(n_raw))  # np.linalg.norm's, bit for bit
         m_star = np.ones((n, 3))
         m_star[:, :2] = x[8 + n_off:].reshape(n, 2)
-        return (R0 @ rotation_from_thetau_unchecked(x[:3]), x[3:6], n_raw / np.linalg.norm(n_raw), kappa, m_star)
+        model = (R0 @ rotation_from_thetau_unchecked(x[:3]), x[3:6], n_raw / n_norm, kappa,
+                 m_star)
+        last.update(x=x, model=model, n_norm=n_norm)
+        return model
 
     def jacobian(x):
         R, t, n_star, kappa, m_star = unpack(x)
@@ -233,21 +254,19 @@ def _bundle(model0, off, K):
         proj = np.zeros((n, 2, 3))  # d uv_j / d P_j = A2 d(x/z, y/z)/dP
         proj[:, :, :2] = A2 * inv_z[:, None, None]
         proj[:, :, 2] = -(P[:, :2] * inv_z[:, None] ** 2) @ A2.T
-        dn = (np.eye(3) - np.outer(n_star, n_star)) @ E / np.linalg.norm(n0 + E @ x[6:8])
+        dn = (eye3 - np.outer(n_star, n_star)) @ E / last["n_norm"]
         Rt_t = R.T @ t
         cross_P = np.zeros((n, 3, 3))  # [P_j]_x
         cross_P[:, 0, 1], cross_P[:, 0, 2], cross_P[:, 1, 2] = -P[:, 2], P[:, 1], -P[:, 0]
         cross_P -= cross_P.transpose(0, 2, 1)
-        J = np.zeros((2 * n, 2, x.size))
+        J = J_desired.copy()
         J[n:, :, :3] = proj @ cross_P @ L_w_inv_unchecked(x[:3])  # dP_j/dr = [P_j]_x J_r(dr)
         J[n:, :, 3:6] = -c[:, None, None] * (proj @ R.T)  # dP_j/dt = -c_j R^T
         J[n:, :, 6:8] = -(proj @ Rt_t)[:, :, None] * (m_star @ dn)[:, None, :]
-        J[n + off, :, 8 + np.arange(n_off)] = (proj[off] @ Rt_t)  # dP_j/dk_j = R^T t
-        dP_dm = R.T @ (np.eye(3) - np.outer(t, n_star))[:, :2]  # dP_j/d(x*_j, y*_j)
-        dm = proj @ dP_dm  # (n, 2, 2)
-        J[n + rows, :, cols], J[n + rows, :, cols + 1] = dm[:, :, 0], dm[:, :, 1]
-        J[rows, :, cols], J[rows, :, cols + 1] = A2[:, 0], A2[:, 1]
-        return J.reshape(4 * n, x.size)
+        np.put(J, at_kappa, proj[off] @ Rt_t)  # dP_j/dk_j = R^T t
+        dP_dm = R.T @ (eye3 - np.outer(t, n_star))[:, :2]  # dP_j/d(x*_j, y*_j)
+        np.put(J, at_m_star, proj @ dP_dm)  # (n, 2, 2)
+        return J.reshape(4 * n, n_x)
 
     x0 = np.concatenate([np.zeros(3), t0, np.zeros(2), kappa0[off], m_star0[:, :2].ravel()])
     return x0, unpack, jacobian
@@ -309,9 +328,7 @@ def chi2_quantile(q: float, dof: int) -> float:
 def reconstruction_quality(recon: Reconstruction, K, sigma_px: float) -> ReconstructionQuality:
     """The :class:`ReconstructionQuality` of ``recon`` at the centroid noise sigma_px (> 0)."""
     K = check_intrinsic_matrix(K)
-    sigma_px = float(sigma_px)
-    if not (np.isfinite(sigma_px) and sigma_px > 0):
-        raise ValueError(f"sigma_px must be finite and > 0, got {sigma_px}")
+    sigma_px = check_positive_scalar(sigma_px, "sigma_px")
     n = len(recon.kappa)
     off = np.setdiff1d(np.arange(n), recon.plane_idx)
     m_star = homogeneous(pixels_to_normalized(recon.uv_star, K))
@@ -353,8 +370,7 @@ def check_reconstruction(recon: Reconstruction, K, *, sigma_px: float,
     Returns the quality when both pass. Raises ValueError naming the test, the figure and
     its threshold.
     """
-    if not (np.isfinite(max_rho_star_error) and max_rho_star_error > 0):
-        raise ValueError(f"max_rho_star_error must be finite and > 0, got {max_rho_star_error}")
+    check_positive_scalar(max_rho_star_error, "max_rho_star_error")
     quality = reconstruction_quality(recon, K, sigma_px)
     if quality.rms_reprojection_px > quality.max_rms_px:
         raise ValueError(

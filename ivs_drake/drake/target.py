@@ -31,6 +31,7 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform, RotationMatrix
 
+from ..core._checks import check_positive_scalar
 from ..scenario import Scenario
 from .kinematics import as_rigid_transform
 
@@ -122,8 +123,7 @@ def add_target(
                          f"of [0, {max_label})")
     for name, value in (("mark_thickness_m", mark_thickness_m), ("mark_proud_m", mark_proud_m),
                         ("plate_thickness_m", plate_thickness_m)):
-        if not np.isfinite(value) or value <= 0:
-            raise ValueError(f"{name} must be finite and > 0, got {value}")
+        check_positive_scalar(value, name)
     if mark_proud_m >= mark_thickness_m:
         raise ValueError("mark_proud_m must be < mark_thickness_m (the disk goes into the plate)")
     world = plant.world_body()

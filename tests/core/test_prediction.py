@@ -132,9 +132,9 @@ def test_M_matrix_maps_dY_dt_to_the_camera_twist():
 
 
 def test_M_matrix_bad_input():
-    with pytest.raises(ValueError, match="d_star must be a finite distance > 0"):
+    with pytest.raises(ValueError, match="d_star must be finite and > 0"):
         M_matrix(np.zeros(6), 0.0)
-    with pytest.raises(ValueError, match="d_star must be a finite distance > 0"):
+    with pytest.raises(ValueError, match="d_star must be finite and > 0"):
         M_matrix(np.zeros(6), np.nan)
     with pytest.raises(ValueError, match=r"Y must have shape \(6\)"):
         M_matrix(np.zeros(3), 1.0)

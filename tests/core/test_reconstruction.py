@@ -7,7 +7,13 @@ import pytest
 from synthetic import K_SKEW, K_SQUARE, paper_scene, random_scene, rotation_angle_deg
 
 from ivs_drake.core.prediction import Y_of, predict_image
-from ivs_drake.core.reconstruction import Reconstruction, chi2_quantile, reconstruct
+from ivs_drake.core.reconstruction import (
+    Reconstruction,
+    _bundle,
+    _residuals,
+    chi2_quantile,
+    reconstruct,
+)
 from ivs_drake.core.rotation import rotation_from_thetau
 
 
@@ -110,6 +116,36 @@ def test_noisy_marks_with_and_without_refinement():
     assert rotation_deg <= 1.0
     assert image_px <= 2.0
     assert np.median(figures[False][0]) > rotation_deg  # the refinement helps
+
+
+def test_refinement_jacobian_matches_finite_differences():
+    """The bundle adjustment's analytic Jacobian against central differences of its
+    residuals, at points away from the start. unpack keeps its last model for the
+    Jacobian (the solver asks for the residuals, then the Jacobian, at the same x): that
+    model must not change when the solver then writes over the buffer it passed."""
+    rng = np.random.default_rng(13)
+    for i in range(6):
+        K = K_SKEW if i % 2 else K_SQUARE
+        scene = random_scene(rng, K)
+        off = np.setdiff1d(np.arange(len(scene.uv)), scene.plane_idx)
+        m_star = np.column_stack([scene.uv_star, np.ones(len(scene.uv))]) @ np.linalg.inv(K).T
+        model0 = (scene.R_DC, scene.t, scene.n_star, scene.kappa, m_star)
+        x0, unpack, jacobian = _bundle(model0, off, K)
+        x = x0 + rng.normal(scale=1e-2, size=x0.size)
+
+        def residuals(x, unpack=unpack, scene=scene, K=K):
+            return _residuals(unpack(x), scene.uv_star, scene.uv, K)
+
+        residuals(x)  # the cache now holds x's model
+        analytic = jacobian(x)
+        h = 1e-6
+        numeric = np.column_stack([(residuals(x + h * e) - residuals(x - h * e)) / (2 * h)
+                                   for e in np.eye(x.size)])
+        assert np.max(np.abs(analytic - numeric)) < 1e-4 * max(1.0, np.max(np.abs(numeric)))
+        buffer = x.copy()
+        residuals(buffer)
+        buffer[:] = rng.normal(size=x.size)  # the solver reuses its buffer as scratch
+        assert np.array_equal(jacobian(x.copy()), analytic)
 
 
 def test_bad_input():
