@@ -24,6 +24,11 @@ from .homography import estimate_homography
 from .prediction import project_eq15_unchecked
 from .rotation import L_w_inv_unchecked, rotation_from_thetau_unchecked
 
+#: A refined model whose images match the measured ones within this RMS distance (pixels,
+#: over the 2n points of both images) is exact: eq. 15's round-off in double precision is
+#: about 1e-13 px, any centroid noise orders of magnitude more (:func:`_best_refined`).
+EXACT_RMS_PX = 1e-9
+
 
 @dataclass(frozen=True)
 class Reconstruction:
@@ -79,7 +84,9 @@ def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, 
     coordinates); keep the solution whose R_DC^T t is closest to all of them. With
     refine=True every kept solution is refined and the one with the smallest reprojection
     error wins (with 0.5 px of noise on 11 marks the epipole test alone chose wrong in 30
-    of 185 two-solution trials, the refined error in none of 200). With all marks coplanar and two solutions, n_star_prior
+    of 185 two-solution trials, the refined error in none of 200); a solution that
+    reproduces both images exactly (EXACT_RMS_PX, noiseless images) wins without the
+    others being refined. With all marks coplanar and two solutions, n_star_prior
     decides; without it a ValueError is raised (the choice is ambiguous).
 
     Pure rotation (|t| < min_translation): the images hold no depth information, so n*
@@ -120,11 +127,7 @@ def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, 
         kappa[off] = _kappa_eq16(m[off], m_star[off] @ H.T, R_DC.T @ t)
         models.append((R_DC, t, n_star, kappa, m_star))
     if refine:
-        models = [_refine(model, uv_star, uv, off, K, max_nfev) for model in models]
-        # Reprojection ignores the sign of depths: drop refined models behind a camera.
-        models = [model for model in models if np.all(_depths(model, K) > 0)] or models
-        costs = [np.sum(_residuals(model, uv_star, uv, K) ** 2) for model in models]
-        model = models[int(np.argmin(costs))]
+        model = _best_refined(models, uv_star, uv, off, K, max_nfev)
     elif len(models) > 1:
         in_front = [model for model in models if np.all(_depths(model, K) > 0)]
         models = in_front or models
@@ -190,6 +193,30 @@ def _residuals(model, uv_star, uv, K) -> np.ndarray:
     uv_model = project_eq15_unchecked(R_DC, t, m_star, n_star, kappa, K)[0]
     uv_star_model = m_star[:, :2] @ K[:2, :2].T + K[:2, 2]
     return np.concatenate([(uv_star_model - uv_star).ravel(), (uv_model - uv).ravel()])
+
+
+def _best_refined(models, uv_star, uv, off, K, max_nfev):
+    """The refined model (:func:`_refine`) with the smallest reprojection error, among those
+    in front of both cameras (among all when none is: reprojection ignores the sign of
+    depths).
+
+    The models are refined in the order of their unrefined error; one in front of both
+    cameras whose refined images match both measured ones within EXACT_RMS_PX is chosen
+    without refining the others, which cannot do better (exact images: ideal mode without
+    noise, where the other decomposition's refinement would cost dozens of iterations for
+    an error of pixels). With noisy images no model is that close: all are refined.
+    """
+    def cost(model):
+        return np.sum(_residuals(model, uv_star, uv, K) ** 2)
+
+    exact_cost = 2 * len(uv) * EXACT_RMS_PX**2  # the RMS over the 2n image points
+    refined = [None] * len(models)
+    for i in sorted(range(len(models)), key=lambda i: cost(models[i])):
+        refined[i] = _refine(models[i], uv_star, uv, off, K, max_nfev)
+        if cost(refined[i]) <= exact_cost and np.all(_depths(refined[i], K) > 0):
+            return refined[i]
+    in_front = [model for model in refined if np.all(_depths(model, K) > 0)] or refined
+    return in_front[int(np.argmin([cost(model) for model in in_front]))]
 
 
 def _refine(model0, uv_star, uv, off, K, max_nfev):

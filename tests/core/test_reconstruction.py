@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from synthetic import K_SKEW, K_SQUARE, paper_scene, random_scene, rotation_angle_deg
 
+from ivs_drake.core import reconstruction
 from ivs_drake.core.prediction import Y_of, predict_image
 from ivs_drake.core.reconstruction import (
     Reconstruction,
@@ -116,6 +117,35 @@ def test_noisy_marks_with_and_without_refinement():
     assert rotation_deg <= 1.0
     assert image_px <= 2.0
     assert np.median(figures[False][0]) > rotation_deg  # the refinement helps
+
+
+def test_exact_images_refine_one_decomposition(monkeypatch):
+    """Noiseless images: the decomposition that reproduces them exactly is refined alone
+    (and recovers the truth); with 0.5 px of noise every decomposition is refined, and
+    the winner is the one with the smallest refined error."""
+    calls = []
+    refine = reconstruction._refine
+    monkeypatch.setattr(reconstruction, "_refine",
+                        lambda model, *args: calls.append(model) or refine(model, *args))
+    rng = np.random.default_rng(14)
+    two_solutions = 0
+    for i in range(12):
+        scene = random_scene(rng, K_SKEW if i % 2 else K_SQUARE)
+        H = np.linalg.solve(scene.K, scene.G @ scene.K)
+        m_star = np.column_stack([scene.uv_star, np.ones(len(scene.uv))]) @ np.linalg.inv(
+            scene.K).T
+        candidates = len(reconstruction._decompositions(H, m_star, scene.plane_idx, 1e-9))
+        two_solutions += candidates == 2
+        calls.clear()
+        _assert_recovers(reconstruct(scene.uv_star, scene.uv, scene.K, scene.plane_idx), scene)
+        assert len(calls) == 1
+        noisy = scene.uv + rng.normal(scale=0.5, size=scene.uv.shape)
+        calls.clear()
+        recon = reconstruct(scene.uv_star, noisy, scene.K, scene.plane_idx)
+        assert len(calls) == candidates
+        assert recon.rms_reprojection_px > reconstruction.EXACT_RMS_PX
+        assert rotation_angle_deg(recon.R_DC, scene.R_DC) < 5.0
+    assert two_solutions >= 6  # the case that matters: a second decomposition to skip
 
 
 def test_refinement_jacobian_matches_finite_differences():
