@@ -124,8 +124,13 @@ def _dls_stack(J: np.ndarray, T: np.ndarray, damping: float, sigma_threshold: fl
     sigma_min = sigma[:, -1].tolist()  # LAPACK's singular values come sorted, largest first
     mu2 = [damping**2 * max(0.0, 1.0 - (s / sigma_threshold) ** 2) for s in sigma_min]
     # V diag(sigma / (sigma^2 + mu^2)) U^T == J^T (J J^T + mu^2 I)^-1, stable at sigma = 0.
-    denom = sigma**2 + np.array(mu2)[:, None]
-    gain = np.divide(sigma, denom, out=np.zeros_like(sigma), where=denom > 0)
+    # Far from singularities (every mu = 0 and sigma_min^2 > 0: the usual case) the same
+    # numbers without the sum with zeros and the masked division.
+    if max(mu2) == 0.0 and min(sigma_min) ** 2 > 0.0:
+        gain = sigma / sigma**2
+    else:
+        denom = sigma**2 + np.array(mu2)[:, None]
+        gain = np.divide(sigma, denom, out=np.zeros_like(sigma), where=denom > 0)
     UtT = np.matmul(np.swapaxes(U, -1, -2), T[..., None])[..., 0]
     x = np.matmul(np.swapaxes(Vt, -1, -2), (gain * UtT)[..., None])[..., 0]
     return x, sigma_min, [math.sqrt(m) for m in mu2]
