@@ -1,9 +1,19 @@
 """Reports of runs: figures of merit (metrics.py) and the paper's plots (figures.py).
 
 Neither imports pydrake: both work on RunResults of the ideal loop and of the Drake runs.
+The figures need matplotlib, which takes about 0.6 s to import: ``FIGURES`` and
+``save_figures`` load them when first asked for, so that a campaign's worker (metrics
+only) does not pay for it.
 """
 
-from .figures import FIGURES, save_figures
 from .metrics import run_metrics, write_metrics
 
 __all__ = ["FIGURES", "run_metrics", "save_figures", "write_metrics"]
+
+
+def __getattr__(name: str):
+    if name in ("FIGURES", "save_figures"):
+        from . import figures
+
+        return getattr(figures, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
