@@ -202,9 +202,10 @@ def _best_refined(models, uv_star, uv, off, K, max_nfev):
 
     The models are refined in the order of their unrefined error; one in front of both
     cameras whose refined images match both measured ones within EXACT_RMS_PX is chosen
-    without refining the others, which cannot do better (exact images: ideal mode without
-    noise, where the other decomposition's refinement would cost dozens of iterations for
-    an error of pixels). With noisy images no model is that close: all are refined.
+    without refining the others, which could at best tie it within round-off (exact
+    images: ideal mode without noise, where the other decomposition's refinement would
+    cost dozens of iterations for an error of pixels). With noisy images no model is that
+    close: all are refined.
     """
     def cost(model):
         return np.sum(_residuals(model, uv_star, uv, K) ** 2)
