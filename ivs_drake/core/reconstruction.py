@@ -211,13 +211,14 @@ def _best_refined(models, uv_star, uv, off, K, max_nfev):
         return np.sum(_residuals(model, uv_star, uv, K) ** 2)
 
     exact_cost = 2 * len(uv) * EXACT_RMS_PX**2  # the RMS over the 2n image points
-    refined = [None] * len(models)
+    refined = [None] * len(models)  # (cost, in front, model), in the models' order
     for i in sorted(range(len(models)), key=lambda i: cost(models[i])):
-        refined[i] = _refine(models[i], uv_star, uv, off, K, max_nfev)
-        if cost(refined[i]) <= exact_cost and np.all(_depths(refined[i], K) > 0):
-            return refined[i]
-    in_front = [model for model in refined if np.all(_depths(model, K) > 0)] or refined
-    return in_front[int(np.argmin([cost(model) for model in in_front]))]
+        model = _refine(models[i], uv_star, uv, off, K, max_nfev)
+        refined[i] = (cost(model), bool(np.all(_depths(model, K) > 0)), model)
+        if refined[i][0] <= exact_cost and refined[i][1]:
+            return model
+    in_front = [entry for entry in refined if entry[1]] or refined
+    return min(in_front, key=lambda entry: entry[0])[2]  # the first smallest, as argmin
 
 
 def _refine(model0, uv_star, uv, off, K, max_nfev):
