@@ -9,7 +9,10 @@ one too and prints the ratio. It prints, for the built-in `paper` scenario's Fig
 (planned law), instructions per frame of:
 
 - the no-Drake ideal loop (:func:`ivs_drake.servo.ideal_loop.run_ideal`);
-- the Drake diagram in ideal mode (:func:`ivs_drake.drake.run.run_drake`, mode "ideal").
+- the Drake diagram in ideal mode (:func:`ivs_drake.drake.run.run_drake`, mode "ideal");
+- with ``--campaign-trials N``, a campaign worker: a fresh process that imports what a
+  worker imports, then runs trials 0 .. N-1 of the default campaign (seed 0, every
+  controller, ideal mode), against one that only imports (the imports, the runs, in all).
 
 Each loop is counted as the difference between a child process that runs it whole and one
 that stops where the loop would start (same imports, set-up and plan), both after one
@@ -17,7 +20,7 @@ warm-up run, under ``valgrind --tool=callgrind`` (about a minute each; the pairs
 by side). Needs valgrind (``apt-get install valgrind``); instructions are those of the
 user-space code: Python, numpy, Drake.
 
-    python benchmarks/bench_instructions.py [--against DIR] [--runs N]
+    python benchmarks/bench_instructions.py [--against DIR] [--runs N] [--campaign-trials N]
 """
 
 from __future__ import annotations
@@ -52,21 +55,53 @@ for _ in range(runs):
 print("frames", frames)
 """
 LOOPS = {"no-drake": "no-Drake ideal loop", "drake": "Drake diagram, ideal mode"}
+#: A campaign worker's child: its imports, then trials 0 .. argv[1] - 1 (0: imports only).
+WORKER = """
+import sys
+from ivs_drake.campaign import PoseRanges
+from ivs_drake.campaign.runner import TrialTask, check_controllers, run_trial
+from ivs_drake.drake.run import run_drake  # noqa: F401 (what a trial imports)
+from ivs_drake.report.metrics import run_metrics  # noqa: F401
+from ivs_drake.scenario import load_scenario
+trials = int(sys.argv[1])
+scenario = load_scenario("paper")
+for trial in range(trials):
+    for controller in check_controllers(None):
+        run_trial(TrialTask(scenario=scenario, seed=0, trial=trial, controller=controller,
+                            mode="ideal", ranges=PoseRanges()))
+print("frames", trials)
+"""
 
 
 def count(checkout: Path, loop: str, runs: int, part: str) -> tuple[int, int]:
-    """(instructions, frames per run) of one child under callgrind."""
+    """(instructions, frames per run) of one loop child under callgrind."""
+    return _callgrind(checkout, CHILD, (loop, str(runs), part), f"the {part} child of the "
+                      f"{loop} loop")
+
+
+def _callgrind(checkout: Path, code: str, argv, what: str) -> tuple[int, int]:
+    """(instructions, the number after "frames" in its output) of ``python -c code argv``
+    under callgrind, the package taken from ``checkout``; SystemExit naming ``what`` when
+    the child fails."""
     env = dict(os.environ, PYTHONPATH=str(checkout))
     done = subprocess.run(
         ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
-         "-c", CHILD, loop, str(runs), part], env=env, capture_output=True, text=True,
-        check=False)
+         "-c", code, *argv], env=env, capture_output=True, text=True, check=False)
     collected = re.search(r"Collected : (\d+)", done.stderr)
     frames = re.search(r"frames (\d+)", done.stdout)
     if done.returncode != 0 or collected is None or frames is None:
-        raise SystemExit(f"the {part} child of the {loop} loop failed: "
+        raise SystemExit(f"{what} failed: "
                          f"{(done.stderr.strip().splitlines() or ['no output'])[-1]}")
     return int(collected.group(1)), int(frames.group(1))
+
+
+def worker(checkout: Path, trials: int, pool) -> tuple[int, int]:
+    """(instructions of a campaign worker's imports, of its ``trials`` trials) in
+    ``checkout``."""
+    imports, full = pool.map(lambda n: _callgrind(checkout, WORKER, (str(n),),
+                                                  f"the campaign worker child ({n} trials)")[0],
+                             (0, trials))
+    return imports, full - imports
 
 
 def per_frame(checkout: Path, loop: str, runs: int, pool) -> tuple[float, int]:
@@ -80,10 +115,14 @@ def main() -> None:
     parser.add_argument("--against", type=Path, default=None,
                         help="another checkout to count too, and compare with")
     parser.add_argument("--runs", type=int, default=2, help="runs counted per child")
+    parser.add_argument("--campaign-trials", type=int, default=0,
+                        help="also count a campaign worker running this many trials")
     args = parser.parse_args()
     here = Path(__file__).resolve().parents[1]
     if args.runs < 1:
         parser.error("--runs must be >= 1")
+    if args.campaign_trials < 0:
+        parser.error("--campaign-trials must be >= 0")
     if args.against is not None and not (args.against / "ivs_drake").is_dir():
         parser.error(f"--against {args.against} holds no ivs_drake package")
     if shutil.which("valgrind") is None:
@@ -98,6 +137,21 @@ def main() -> None:
                 theirs, _ = per_frame(args.against, loop, args.runs, pool)
                 line += f", against {theirs / 1e6:.3f}: ratio {mine / theirs:.3f}"
             print(line)
+        if args.campaign_trials:
+            print(_worker_line(here, args.against, args.campaign_trials, pool))
+
+
+def _worker_line(here: Path, against: Path | None, trials: int, pool) -> str:
+    """The printed figures of a campaign worker (billions of instructions)."""
+    mine = worker(here, trials, pool)
+    line = (f"  campaign worker, imports then trials 0-{trials - 1} (seed 0, every "
+            f"controller): {sum(mine) / 1e9:.2f} billion (imports {mine[0] / 1e9:.2f}, "
+            f"trials {mine[1] / 1e9:.2f})")
+    if against is not None:
+        theirs = worker(against, trials, pool)
+        line += (f", against {sum(theirs) / 1e9:.2f} ({theirs[0] / 1e9:.2f}, "
+                 f"{theirs[1] / 1e9:.2f}): ratio {sum(mine) / sum(theirs):.3f}")
+    return line
 
 if __name__ == "__main__":
     main()
