@@ -82,11 +82,13 @@ def count(checkout: Path, loop: str, runs: int, part: str) -> tuple[int, int]:
 def _callgrind(checkout: Path, code: str, argv, what: str) -> tuple[int, int]:
     """(instructions, the number after "frames" in its output) of ``python -c code argv``
     under callgrind, the package taken from ``checkout``; SystemExit naming ``what`` when
-    the child fails."""
+    the child fails. The child runs in ``checkout``: ``python -c`` puts its working
+    directory first on sys.path, before PYTHONPATH."""
     env = dict(os.environ, PYTHONPATH=str(checkout))
     done = subprocess.run(
         ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
-         "-c", code, *argv], env=env, capture_output=True, text=True, check=False)
+         "-c", code, *argv], env=env, cwd=checkout, capture_output=True, text=True,
+        check=False)
     collected = re.search(r"Collected : (\d+)", done.stderr)
     frames = re.search(r"frames (\d+)", done.stdout)
     if done.returncode != 0 or collected is None or frames is None:
