@@ -50,11 +50,16 @@ def tracking_law(s, s_star, s_star_dot, rho_star, d_star_est_m, K, lambda_per_s)
 
 
 def tracking_law_unchecked(s, s_star, s_star_dot, rho_star, d_star_est_m: float,
-                           K: np.ndarray, lambda_per_s: float) -> np.ndarray:
+                           K: np.ndarray, lambda_per_s: float,
+                           models: InteractionModels | None = None) -> np.ndarray:
     """:func:`tracking_law` of validated arrays (rho_star > 0, d_star_est_m > 0 and
-    lambda_per_s > 0 floats, K checked): for the loops, at every video frame."""
-    L = interaction_matrix_pixels_unchecked(s_star, rho_star * d_star_est_m, K)
-    return _pinv_times(L, -lambda_per_s * (s - s_star).ravel() + s_star_dot.ravel())
+    lambda_per_s > 0 floats, K checked): for the loops, at every video frame. ``models``
+    (built with the same K) may hold L^+ at this reference, prepared before the run."""
+    e = -lambda_per_s * (s - s_star).ravel() + s_star_dot.ravel()
+    Z_star = rho_star * d_star_est_m
+    if models is not None:
+        return models.pinv_times(s_star, Z_star, e)
+    return _pinv_times(interaction_matrix_pixels_unchecked(s_star, Z_star, K), e)
 
 
 def ibvs_law(s, s_star, Z, Z_star, K, lambda_per_s, law: str = "current") -> np.ndarray:
@@ -72,12 +77,15 @@ def ibvs_law(s, s_star, Z, Z_star, K, lambda_per_s, law: str = "current") -> np.
 
 
 def ibvs_law_unchecked(s, s_star, Z, Z_star, K: np.ndarray, lambda_per_s: float,
-                       law: str) -> np.ndarray:
+                       law: str, models: InteractionModels | None = None) -> np.ndarray:
     """:func:`ibvs_law` of validated arrays (depths > 0, a lambda_per_s > 0 float, K
-    checked, law one of IBVS_LAWS): for the loops, at every video frame."""
+    checked, law one of IBVS_LAWS): for the loops, at every video frame. ``models``
+    (built with the same K) may hold the "desired" law's L^+, prepared before the run."""
     if law == "current":
         L = interaction_matrix_pixels_unchecked(s, Z, K)
     elif law == "desired":
+        if models is not None:
+            return -lambda_per_s * models.pinv_times(s_star, Z_star, (s - s_star).ravel())
         L = interaction_matrix_pixels_unchecked(s_star, Z_star, K)
     else:
         L = 0.5 * (interaction_matrix_pixels_unchecked(s, Z, K)
@@ -157,7 +165,66 @@ def _features(**arrays) -> list[np.ndarray]:
 def _pinv_times(L: np.ndarray, e: np.ndarray) -> np.ndarray:
     """L^+ e, as ``np.linalg.pinv(L) @ e`` (its cut-off: singular values below 1e-15 times
     the largest are dropped) without forming L^+: one SVD, half the time of pinv."""
+    return _apply_pinv(_pinv_factors(L), e)
+
+
+def _pinv_factors(L: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(U, 1 / sigma, V^T) of L (..., m, k) = U diag(sigma) V^T, the inverse singular
+    values cut as np.linalg.pinv cuts them (0 below 1e-15 times the largest). A stack of
+    matrices gets one SVD call (numpy runs LAPACK on each: the factors of each matrix bit
+    for bit as alone)."""
     U, sigma, Vt = np.linalg.svd(L, full_matrices=False)
-    inverse = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 1e-15 * sigma[0])
+    inverse = np.divide(1.0, sigma, out=np.zeros_like(sigma),
+                        where=sigma > 1e-15 * sigma[..., :1])
+    return U, inverse, Vt
+
+
+def _apply_pinv(factors, e: np.ndarray) -> np.ndarray:
+    """L^+ e = V diag(1 / sigma) U^T e from one matrix's :func:`_pinv_factors`."""
+    U, inverse, Vt = factors
     return Vt.T @ (inverse * (U.T @ e))
+
+
+class InteractionModels:
+    """L_p(uv, Z)^+ (eq. 20, pixels) at image points known before a run, factored once.
+
+    The tracking law of sec. 5 takes L at the desired trajectory, s*(t) and
+    Z*(t) = rho*(t) d*_est, so its model at every video frame is known when the plan is
+    made; classic IBVS with L at the desired image uses one constant model.
+    :meth:`prepare` computes the interaction matrices of all of them and their SVDs in
+    one batched call each, and :meth:`pinv_times` then costs two small products a frame.
+    The twist is bit for bit what :func:`_pinv_times` computes from scratch.
+
+    Args:
+        K: (3, 3) the model intrinsics (checked by the caller).
+    """
+
+    def __init__(self, K: np.ndarray):
+        self.K = K
+        self._factors: dict[bytes, tuple] = {}
+
+    def __len__(self) -> int:
+        return len(self._factors)
+
+    @staticmethod
+    def _key(uv: np.ndarray, Z: np.ndarray) -> bytes:
+        return uv.tobytes() + Z.tobytes()
+
+    def prepare(self, uv, Z) -> None:
+        """Factor L_p at the N images uv (N, n, 2) (pixels) with depths Z (N, n) (> 0,
+        metres; validated arrays)."""
+        uv, Z = np.asarray(uv, dtype=float), np.asarray(Z, dtype=float)
+        N, n = Z.shape
+        L = interaction_matrix_pixels_unchecked(uv.reshape(N * n, 2), Z.ravel(), self.K)
+        U, inverse, Vt = _pinv_factors(L.reshape(N, 2 * n, 6))
+        for k in range(N):
+            self._factors[self._key(uv[k], Z[k])] = (U[k], inverse[k], Vt[k])
+
+    def pinv_times(self, uv: np.ndarray, Z: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """L_p(uv, Z)^+ e: from the prepared factors when (uv, Z) is one of the prepared
+        images, else computed now (and not kept). uv (n, 2), Z (n,), e (2n,)."""
+        factors = self._factors.get(self._key(uv, Z))
+        if factors is None:
+            return _pinv_times(interaction_matrix_pixels_unchecked(uv, Z, self.K), e)
+        return _apply_pinv(factors, e)
 

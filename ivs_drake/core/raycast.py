@@ -214,6 +214,11 @@ class RayCaster:
         self._others = self.mark_plate[:, None] != np.arange(P)
         self._own = self.mark_plate >= 0
         self._own_normal = self.normals[self.mark_plate] if P else np.zeros((n, 3))
+        # The edge tests of _occluders, split into what moves with the camera and what does
+        # not: (x - corner) . inward for x on a segment, with the edges' levels
+        # corner . inward (P, m) and the marks' p_FM . inward (n, P, m) computed here.
+        self._levels = np.einsum("pmj,pmj->pm", self.corners, self.inward)
+        self._G = np.einsum("nj,pmj->npm", self.p_FM, self.inward)
 
     def hidden(self, p_FC) -> tuple[np.ndarray, np.ndarray]:
         """(hidden (n,) bool, hidden_by (n,) int) seen from the camera centre p_FC (3,), a
@@ -230,12 +235,19 @@ class RayCaster:
 
     def _occluders(self, p_FC, segment, s_C, crossing) -> np.ndarray:
         """hidden_by (n,) from the plates whose planes the segments cross (n, P): the
-        nearest plate to the camera whose polygon the segment meets (-1: none)."""
+        nearest plate to the camera whose polygon the segment meets (-1: none).
+
+        The segment to mark i meets plate p's plane at x = p_FC + lam (p_FM_i - p_FC),
+        lam = s_C / (s_C - s_M); x is in the polygon when (x - c_pk) . e_pk >= 0 for every
+        corner c_pk and inward edge normal e_pk, i.e. when
+        (p_FC . e_pk - c_pk . e_pk) + lam (p_FM_i . e_pk - p_FC . e_pk) >= 0: per frame,
+        only the products p_FC . e_pk are new.
+        """
         length = np.sqrt(np.einsum("ij,ij->i", segment, segment))[:, None]
         lam = s_C / np.where(crossing, s_C - self._s_M, 1.0)  # where it meets the plane
         crossing &= (lam * length > self.eps_m) & ((1.0 - lam) * length > self.eps_m)
-        X = p_FC + np.where(crossing, lam, 0.0)[..., None] * segment[:, None, :]  # (n, P, 3)
-        inward = np.einsum("npmj,pmj->npm", X[:, :, None, :] - self.corners, self.inward)
-        lam = np.where(crossing & (inward >= 0.0).all(axis=2), lam, np.inf)
+        camera = self.inward @ p_FC  # (P, m)
+        edge = (camera - self._levels) + lam[..., None] * (self._G - camera)  # (n, P, m)
+        lam = np.where(crossing & (edge >= 0.0).all(axis=2), lam, np.inf)
         nearest = lam.argmin(axis=1)  # the first of equals, as a loop over the plates would
         return np.where(lam[np.arange(len(nearest)), nearest] < np.inf, nearest, -1)

@@ -17,7 +17,7 @@ Safe stop: a frame with a mark missing gives the zero twist (never servo on a gu
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from ._checks import (
 from .camera import check_intrinsic_matrix
 from .control import (
     IBVS_LAWS,
+    InteractionModels,
     ibvs_law_unchecked,
     pbvs_from_images,
     tracking_law_unchecked,
@@ -76,6 +77,7 @@ class ServoLaw:
     s_goal: np.ndarray
     Z_goal: np.ndarray
     reference_indices: tuple[int, ...] = ()
+    _models: InteractionModels = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         laws = ("planned", "pbvs", *(f"ibvs-{law}" for law in IBVS_LAWS))
@@ -92,6 +94,21 @@ class ServoLaw:
         same_count("s_goal", s_goal, "Z_goal", Z_goal)
         object.__setattr__(self, "s_goal", s_goal)
         object.__setattr__(self, "Z_goal", Z_goal)
+        object.__setattr__(self, "_models", InteractionModels(self.K))
+        if self.law == "ibvs-desired":  # L at the goal: one model for the whole run
+            self._models.prepare(s_goal[None], Z_goal[None])
+
+    def prepare(self, references) -> None:
+        """Factor the tracking law's model L^+ at the references it will be asked for,
+        e.g. a :class:`~ivs_drake.core.timing.SampledReference`'s ``references`` (the
+        plan's video frames and its final hold): one batched SVD for them all, known
+        before the run starts. :meth:`twist` is bit for bit the same, with or without;
+        it is faster at a prepared reference. Nothing to do for the other laws."""
+        if self.law != "planned" or not references:
+            return
+        self._models.prepare(np.array([reference.s_star for reference in references]),
+                             np.array([reference.rho_star * self.d_star_est_m
+                                       for reference in references]))
 
     def twist(self, s, found, reference: Reference, Z=None) -> tuple[np.ndarray, str]:
         """(T_c (6,) = [v; w] in C, m/s and rad/s; failure) of one frame.
@@ -113,7 +130,7 @@ class ServoLaw:
         if self.law == "planned":
             T_c = tracking_law_unchecked(s, reference.s_star, reference.s_star_dot,
                                          reference.rho_star, self.d_star_est_m, self.K,
-                                         self.lambda_per_s)
+                                         self.lambda_per_s, self._models)
         elif self.law == "pbvs":
             try:
                 T_c, _ = pbvs_from_images(s, self.s_goal, self.K, self.reference_indices,
@@ -124,7 +141,8 @@ class ServoLaw:
             if Z is None:
                 raise ValueError(f"the {self.law} law needs the frame's depths Z")
             T_c = ibvs_law_unchecked(s, self.s_goal, Z, self.Z_goal, self.K,
-                                     self.lambda_per_s, self.law.removeprefix("ibvs-"))
+                                     self.lambda_per_s, self.law.removeprefix("ibvs-"),
+                                     self._models)
         if not np.isfinite(T_c).all():
             raise ValueError(f"the {self.law} law gave a non-finite twist {T_c}: the "
                              f"features s, the reference or the depths Z hold NaN or inf")

@@ -215,6 +215,12 @@ class SampledReference:
         self._table = [Reference(*rows) for rows in zip(s_star, s_star_dot, rho_star)]
         self._end = trajectory.reference(np.nextafter(trajectory.duration_s, np.inf))
 
+    @property
+    def references(self) -> tuple[Reference, ...]:
+        """Every reference a loop asks for at a video time: the table's, then the final
+        hold (e.g. for :meth:`ivs_drake.core.servo.ServoLaw.prepare`)."""
+        return (*self._table, self._end)
+
     def reference(self, t: float) -> Reference:
         """The reference at t (s): ImageTrajectory.reference(t)."""
         k = round(t / self.period_s)

@@ -306,6 +306,7 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
 
     source = builder.AddSystem(ImageTrajectorySource(law.s_goal, trajectory,
                                                       period_s=period_s))
+    law.prepare(source.references)  # the tracking law's models at the video frames
     for name in ("features", "found"):
         exported[name] = features.GetOutputPort(name)
         builder.Connect(exported[name], ibvs.GetInputPort(name))

@@ -65,6 +65,12 @@ class ImageTrajectorySource(LeafSystem):
     def trajectory(self) -> ImageTrajectory | None:
         return self._trajectory
 
+    @property
+    def references(self) -> tuple[Reference, ...]:
+        """The references this source outputs at the video times (those of its
+        SampledReference, empty without one), e.g. for ServoLaw.prepare."""
+        return self._sampled.references if self._sampled is not None else ()
+
     def reference(self, t_s: float) -> Reference:
         """The reference at time t_s (s)."""
         if self._trajectory is None:

@@ -109,8 +109,13 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
     law = servo_law(scenario, controller, s_star, Z_star)
     duration = task.trajectory.duration_s if task else 0.0
     watch = supervisor(scenario, s_star, duration, np.linalg.norm(X_TC[:3, 3]))
-    hold = Reference.hold(s_star)
-    reference_at = SampledReference(task.trajectory, T).reference if task else lambda t: hold
+    if task:
+        sampled = SampledReference(task.trajectory, T)
+        law.prepare(sampled.references)  # the tracking law's models, one batch
+        reference_at = sampled.reference
+    else:
+        hold = Reference.hold(s_star)
+        reference_at = lambda t: hold  # the classic laws: a constant reference
     for frame in range(watch.frame_budget):
         t = frame * T
         view = camera.view(X_TC)

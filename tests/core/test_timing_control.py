@@ -209,6 +209,31 @@ def test_servo_law_twist_is_the_checked_law_bit_for_bit(law):
     np.testing.assert_array_equal(T_c, expected)
 
 
+def test_prepared_models_give_the_same_twists_without_a_new_factorization(monkeypatch):
+    """ServoLaw.prepare factors L at a batch of references: the twist at each is bit for
+    bit the unprepared law's, computed without a new interaction matrix or SVD; a
+    reference not prepared is still computed from scratch."""
+    from ivs_drake.core import control
+
+    rng = np.random.default_rng(8)
+    servo, s, _, _ = _servo_case("planned", rng)
+    references = [Reference(project(_scene(rng, 11), K), rng.normal(size=(11, 2)),
+                            rng.uniform(0.5, 2.0, 11)) for _ in range(7)]
+    expected = [servo.twist(s, np.ones(11, bool), reference)[0] for reference in references]
+    prepared = dataclasses.replace(servo)
+    prepared.prepare(references)
+    with monkeypatch.context() as patch:
+        patch.setattr(control, "interaction_matrix_pixels_unchecked", None)  # not called
+        patch.setattr(control.np.linalg, "svd", None)
+        for reference, T_c in zip(references, expected):
+            np.testing.assert_array_equal(prepared.twist(s, np.ones(11, bool), reference)[0],
+                                          T_c)
+    other = Reference(references[0].s_star + 1.0, references[0].s_star_dot,
+                      references[0].rho_star)
+    np.testing.assert_array_equal(prepared.twist(s, np.ones(11, bool), other)[0],
+                                  servo.twist(s, np.ones(11, bool), other)[0])
+
+
 def test_servo_law_refuses_bad_parameters_and_a_non_finite_frame():
     servo, s, reference, Z = _servo_case("planned", np.random.default_rng(6))
     for change, match in (({"lambda_per_s": 0.0}, "lambda_per_s"),
