@@ -19,7 +19,10 @@ Prints, from one run each, the figures issue 11 sets targets for (2-core machine
   same frames, so the machine's drift between measurements cancels): the render (the
   extractor's image evaluation), the extraction, and everything else.
 
-    python benchmarks/bench_loop.py [--frames N] [--memory] [--dynamic]
+    python benchmarks/bench_loop.py [--frames N] [--memory] [--dynamic] [--renderer gl]
+
+``--renderer gl`` measures the rendered runs with RenderEngineGl (an X display needed, e.g.
+``Xvfb :99 & DISPLAY=:99``); the ideal loops do not render.
 """
 
 from __future__ import annotations
@@ -36,9 +39,11 @@ from timing import timed  # benchmarks/timing.py, beside this script
 
 from ivs_drake.core.features import extract_blobs, match_marks
 from ivs_drake.drake import feature_extractor
+from ivs_drake.drake.camera import check_renderer
 from ivs_drake.drake.diagram import make_servo_diagram
 from ivs_drake.drake.run import run_drake
 from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.scenario.choices import RENDERERS
 from ivs_drake.servo.ideal_loop import run_ideal
 from ivs_drake.servo.task import servo_law
 from ivs_drake.servo.true_camera import TrueCamera
@@ -105,13 +110,21 @@ def main() -> None:
                         help="also measure the peak memory of a rendered run (a child process)")
     parser.add_argument("--dynamic", action="store_true",
                         help="also run the rendered Fig. 7 on the dynamic arm")
+    parser.add_argument("--renderer", choices=RENDERERS, default="vtk",
+                        help="the rendered runs' render engine (truth.renderer; gl needs an "
+                             "X display, e.g. Xvfb); default vtk")
     args = parser.parse_args()
     if args.frames < 1:
         parser.error("--frames must be >= 1")
+    try:
+        check_renderer(args.renderer)
+    except ValueError as error:
+        parser.error(str(error))
     if args.memory:  # first: a forked child starts with this process's resident pages
         print(f"peak memory of a rendered paper run: {peak_memory_mb():.0f} MB  "
               "(target <= 350 MB)")
-    scenario = load_scenario("paper")
+    scenario = with_overrides(load_scenario("paper"), **{"truth.renderer": args.renderer})
+    print(f"render engine: {args.renderer}")
 
     rendered = run_drake(scenario, mode="rendered")  # the closed loop, Fig. 7 settings
     labelled = run_drake(with_overrides(scenario, **{"truth.label_image": True}),

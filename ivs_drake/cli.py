@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from .progress import CampaignBar, RunProgress
-from .scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS
+from .scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, RENDERERS
 
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
 FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.figures.FORMATS (not imported here)
@@ -81,6 +81,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="also render the label image every frame: the pixel-exact ground "
                           "truth of occlusion (truth.label_image; 20-30 %% slower; "
                           "--mode rendered)")
+    run.add_argument("--renderer", choices=RENDERERS, default=None,
+                     help="render engine (truth.renderer): vtk, headless; gl, faster, needs "
+                          "an X display (e.g. Xvfb); default: the scenario's (vtk); "
+                          "--mode rendered")
     _add_campaign(commands)
     _add_preview(commands)
     commands.add_parser("scenarios", help="list the built-in scenarios")
@@ -135,6 +139,10 @@ def _add_campaign(commands) -> None:
     campaign.add_argument("--mode", choices=MODES, default="ideal",
                           help="ideal: exact projections (default); rendered: Drake camera "
                                "+ OpenCV features")
+    campaign.add_argument("--renderer", choices=RENDERERS, default=None,
+                          help="render engine of a rendered campaign (truth.renderer): vtk, "
+                               "headless; gl, faster, needs an X display (e.g. Xvfb); "
+                               "default: the scenario's (vtk)")
     campaign.add_argument("--controllers", nargs="+", default=None, metavar="CONTROLLER",
                           help=f"controllers to run (default: all: {' '.join(CONTROLLERS)})")
     campaign.add_argument("--radius-m", type=float, default=defaults.radius_m,
@@ -230,6 +238,23 @@ def _make_folder(out: Path) -> Path:
     return out
 
 
+def _with_renderer(scenario, renderer: str | None, mode: str):
+    """The scenario with truth.renderer set to ``renderer`` (None: its own); _UsageError
+    when a rendered run could not use it (no X display for gl)."""
+    if renderer is not None:
+        from .scenario import with_overrides
+
+        scenario = with_overrides(scenario, **{"truth.renderer": renderer})
+    if mode == "rendered":
+        from .drake.camera import check_renderer
+
+        try:
+            check_renderer(scenario.truth.renderer)
+        except ValueError as error:
+            raise _UsageError(str(error)) from None
+    return scenario
+
+
 def _run(args) -> int:
     scenario = _drake_scenario(args.scenario)
     controller = args.controller or scenario.control.law
@@ -240,13 +265,15 @@ def _run(args) -> int:
         else None
     if not 1 <= args.dpi <= MAX_DPI:
         raise _UsageError(f"--dpi must be in [1, {MAX_DPI}], got {args.dpi}")
-    for flag, value in (("--video", args.video), ("--label-image", args.label_image)):
+    for flag, value in (("--video", args.video), ("--label-image", args.label_image),
+                        ("--renderer", args.renderer)):
         if value and args.mode != "rendered":
             raise _UsageError(f"{flag} needs --mode rendered (an ideal run renders no image)")
     if args.label_image:
         from .scenario import with_overrides
 
         scenario = with_overrides(scenario, **{"truth.label_image": True})
+    scenario = _with_renderer(scenario, args.renderer, args.mode)
     out = _make_folder(args.out or Path("out") / "-".join(
         part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part))
 
@@ -384,6 +411,10 @@ def _campaign(args) -> int:
         levels = None if args.sweep is None else sweep_levels(scenario, args.sweep)
     except ValueError as error:
         raise _UsageError(str(error)) from None
+    if args.renderer and args.mode != "rendered":
+        raise _UsageError("--renderer needs --mode rendered (an ideal campaign renders no "
+                          "image)")
+    scenario = _with_renderer(scenario, args.renderer, args.mode)
     if not 1 <= args.trials <= MAX_TRIALS:
         raise _UsageError(f"--trials must be in [1, {MAX_TRIALS}], got {args.trials}")
     if not (math.isfinite(args.scheduler_timeout_s) and args.scheduler_timeout_s > 0):

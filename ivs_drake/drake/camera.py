@@ -1,4 +1,8 @@
-"""The simulated camera: a headless VTK renderer and an RgbdSensor with the vision intrinsics.
+"""The simulated camera: a render engine and an RgbdSensor with the vision intrinsics.
+
+The render engine (:func:`add_renderer`) is Drake's RenderEngineVtk by default, headless;
+``engine="gl"`` (a scenario's truth.renderer) is RenderEngineGl, faster on the CPU but
+needing an X display (:func:`check_renderer`). Both get the same lights and clear colour.
 
 Pixel convention (:mod:`ivs_drake.core.features`): the Drake CameraInfo is built with the
 vision model's K unchanged (fx, fy, cx, cy passed explicitly; never the fov constructor,
@@ -17,6 +21,8 @@ reads the images (e.g. :class:`ivs_drake.drake.feature_extractor.FeatureExtracto
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from pydrake.geometry import (
     ClippingRange,
@@ -25,9 +31,12 @@ from pydrake.geometry import (
     DepthRenderCamera,
     FrameId,
     LightParameter,
+    MakeRenderEngineGl,
     MakeRenderEngineVtk,
     RenderCameraCore,
+    RenderEngineGlParams,
     RenderEngineVtkParams,
+    Rgba,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
@@ -36,12 +45,13 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from ..core.camera import Intrinsics
 from ..scenario import Scenario
+from ..scenario.choices import RENDERERS, check_option
 from .arm import add_arm, camera_frame
 from .kinematics import as_rigid_transform
 from .target import add_target
 
 #: Name of the render engine added by :func:`add_renderer`.
-RENDERER_NAME = "ivs_vtk"
+RENDERER_NAME = "ivs_renderer"
 #: Background (clear) colour, RGB in [0, 1]: dark, below any mark threshold.
 CLEAR_COLOR = (0.02, 0.02, 0.02)
 #: Intensity of the directional light travelling along the camera's +z (optical axis).
@@ -75,14 +85,52 @@ def renderer_params(
                                  lights=lights)
 
 
-def add_renderer(scene_graph, name: str = RENDERER_NAME, **params) -> str:
-    """Add a headless RenderEngineVtk named ``name`` to ``scene_graph`` unless it has one.
+def check_renderer(engine: str) -> str:
+    """``engine`` when it is one of RENDERERS and this process can use it, else ValueError
+    saying why: "gl" needs an X display, named by the DISPLAY variable, which it opens here
+    (a first RenderEngineGl costs about 0.1 s; Drake then keeps the display open)."""
+    check_option("renderer", engine, RENDERERS)
+    if engine == "gl":
+        if not os.environ.get("DISPLAY"):
+            raise ValueError(f"renderer 'gl' needs an X display and DISPLAY is not set"
+                             f"{_GL_HELP}")
+        _make_gl_engine(RenderEngineGlParams())
+    return engine
 
-    ``params`` go to :func:`renderer_params`; they are ignored when the renderer exists.
-    Returns ``name``.
+
+def _make_gl_engine(params: RenderEngineGlParams):
+    """MakeRenderEngineGl(params); ValueError when it cannot open the X display."""
+    try:
+        return MakeRenderEngineGl(params)
+    except RuntimeError as error:  # e.g. DISPLAY names no running X server
+        why = str(error).splitlines()[0]
+        raise ValueError(f"renderer 'gl' could not start: {why}{_GL_HELP}") from None
+
+
+_GL_HELP = (" (on a headless machine start a virtual one, e.g. `Xvfb :99 &` then "
+            "`export DISPLAY=:99`; or use the renderer 'vtk')")
+
+
+def add_renderer(scene_graph, name: str = RENDERER_NAME, *, engine: str = "vtk",
+                 **params) -> str:
+    """Add a render engine named ``name`` to ``scene_graph`` unless it has one: ``engine``
+    "vtk" (RenderEngineVtk, headless) or "gl" (RenderEngineGl, :func:`check_renderer`).
+
+    ``params`` go to :func:`renderer_params` (the same lights and clear colour for both
+    engines); they are ignored when the renderer exists. Returns ``name``. ValueError when
+    the engine is unknown or cannot start (no X display for "gl").
     """
-    if not scene_graph.HasRenderer(name):
-        scene_graph.AddRenderer(name, MakeRenderEngineVtk(renderer_params(**params)))
+    if scene_graph.HasRenderer(name):
+        return name
+    check_option("renderer", engine, RENDERERS)
+    vtk = renderer_params(**params)
+    if engine == "vtk":
+        scene_graph.AddRenderer(name, MakeRenderEngineVtk(vtk))
+    elif not os.environ.get("DISPLAY"):
+        check_renderer(engine)  # raises, saying why
+    else:
+        scene_graph.AddRenderer(name, _make_gl_engine(RenderEngineGlParams(
+            default_clear_color=Rgba(*vtk.default_clear_color, 1.0), lights=vtk.lights)))
     return name
 
 
@@ -114,7 +162,7 @@ def add_camera(
     Args:
         builder: the DiagramBuilder holding ``scene_graph``.
         scene_graph: gets the renderer (:func:`add_renderer`, with ``renderer_kwargs``:
-            clear_color, camera_light_intensity, world_light_direction_W,
+            engine, clear_color, camera_light_intensity, world_light_direction_W,
             world_light_intensity) if it has none named ``renderer_name``.
         plant: the MultibodyPlant owning ``parent_frame`` (None if it is a FrameId).
         parent_frame: a multibody Frame (e.g. :func:`ivs_drake.drake.arm.camera_frame`:

@@ -289,7 +289,8 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
     features = ideal
     if mode == "rendered":
         sensor = add_camera(builder, scene_graph, plant, station.frame_C,  # the true camera
-                            scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
+                            scenario.true_intrinsics(), X_PC=scenario.X_CC_true(),
+                            engine=scenario.truth.renderer)
         extractor = builder.AddSystem(FeatureExtractor(
             initial_uv, period_s=period_s, threshold=vision.threshold_gray,
             min_area_px=vision.min_area_px, max_area_px=vision.max_area_px,

@@ -25,6 +25,7 @@ from ..scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, check_o
 from ..servo.records import RunRecorder, RunResult
 from ..servo.task import servo_law, supervisor
 from .arm import ArmKinematics
+from .camera import check_renderer
 from .diagram import ServoDiagram, make_servo_diagram
 from .ground_truth import frame_truth
 from .joint_path_check import planned_world_poses
@@ -72,6 +73,8 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     check_option("planner", planner, (None, *PLANNERS))
     if scenario.robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
+    if mode == "rendered":
+        check_renderer(scenario.truth.renderer)  # before any set-up: no display, no run
     recorder = RunRecorder(controller)
     kin = ArmKinematics(RigidTransform(scenario.robot.X_WBase.X()))
     recorder.joint_limits_rad = kin.limits

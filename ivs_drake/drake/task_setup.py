@@ -138,7 +138,8 @@ def true_scene_camera(scenario: Scenario, X_WT) -> SceneCamera:
     """The TRUE camera (scenario.truth: intrinsics, mount X_CC') on the arm, with the
     target at X_WT (4, 4): the scene the set-up renders its images in."""
     return SceneCamera(scenario, X_WT, X_WBase=RigidTransform(scenario.robot.X_WBase.X()),
-                       intrinsics=scenario.true_intrinsics(), X_PC=scenario.X_CC_true())
+                       intrinsics=scenario.true_intrinsics(), X_PC=scenario.X_CC_true(),
+                       engine=scenario.truth.renderer)
 
 
 def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_rng=None,
@@ -157,7 +158,8 @@ def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_r
         rgba, _ = scene.render(q)
     else:
         rgba, _ = render_scene(scenario, X_WT, X_WC=np.asarray(X_WC) @ scenario.X_CC_true(),
-                               intrinsics=scenario.true_intrinsics())
+                               intrinsics=scenario.true_intrinsics(),
+                               engine=scenario.truth.renderer)
     v = scenario.vision
     blobs = extract_blobs(rgba, threshold=v.threshold_gray, min_area_px=v.min_area_px,
                           max_area_px=v.max_area_px)

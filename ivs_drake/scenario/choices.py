@@ -44,6 +44,12 @@ GLOBAL_METHODS = get_args(GlobalMethod)
 ArmModel = Literal["kinematic", "dynamic"]
 ARM_MODELS = get_args(ArmModel)
 
+#: The render engine of a rendered run's camera: "vtk", Drake's RenderEngineVtk (the
+#: default: headless, needs nothing else), or "gl", RenderEngineGl (faster on these
+#: machines, about 1.7x a frame: README "Benchmarks"; needs an X display, e.g. Xvfb).
+Renderer = Literal["vtk", "gl"]
+RENDERERS = get_args(Renderer)
+
 
 def check_option(name: str, value, allowed: tuple):
     """``value`` when it is one of ``allowed`` (e.g. :data:`POTENTIALS`; None may be one,

@@ -31,7 +31,7 @@ import yaml
 
 from ..core.camera import Intrinsics, border_margin, project
 from ..core.planner import PlannerParams
-from .choices import ArmModel, Controller, Planner, Potentials
+from .choices import RENDERERS, ArmModel, Controller, Planner, Potentials, Renderer
 from .planner_config import GlobalStageConfig, PathConstraintConfig
 from .typed_yaml import FieldError, from_data, read_yaml, short, to_data
 from .types import (  # noqa: F401 (re-exported: the scenario's data types)
@@ -256,6 +256,12 @@ class TruthConfig:
     of its expected area, logged as ``visible_fraction``; a mark is hidden below half of
     it); it costs a second render pass, a fifth to a third of a rendered frame
     (README "Benchmarks").
+
+    renderer: the render engine of a rendered run (the true camera's images):
+    "vtk" (the default, headless) or "gl", Drake's RenderEngineGl: faster, but it needs an
+    X display (DISPLAY; on a headless machine a virtual one, e.g. Xvfb). Both render the
+    same scene with the same lights; their pixels differ slightly, so the features and a
+    run's figures differ in the last digits shown, not its outcome (tests/drake).
     """
 
     focal_scale: float = 1.0
@@ -263,8 +269,12 @@ class TruthConfig:
     mount_offset_m: Vec3 = (0.0, 0.0, 0.0)
     mount_thetau_rad: Vec3 = (0.0, 0.0, 0.0)
     label_image: bool = False
+    renderer: Renderer = "vtk"
 
     def __post_init__(self):
+        if self.renderer not in RENDERERS:
+            raise FieldError("renderer", f"must be one of {', '.join(map(repr, RENDERERS))}, "
+                             f"got {short(self.renderer)}")
         if not isinstance(self.label_image, bool):
             raise FieldError("label_image", f"must be a bool, got {short(self.label_image)}")
         low, high = FOCAL_SCALE_RANGE

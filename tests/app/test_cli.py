@@ -106,10 +106,29 @@ def test_bad_usage_exits_2():
     for args in (("run", "--mode", "dreamt"), ("fly",), ("run", "--controller", "magic")):
         out = ivs_drake(*args)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
-    for flag in ("--video", "--label-image"):  # an ideal run renders no image
+    for flag in ("--video", "--label-image", "--renderer=gl"):  # an ideal run renders none
         out = ivs_drake("run", "--mode", "ideal", flag)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
-        assert f"{flag} needs --mode rendered" in out.stderr
+        assert f"{flag.split('=')[0]} needs --mode rendered" in out.stderr
+
+
+def test_gl_renderer_without_an_x_display_exits_2(monkeypatch, tmp_path):
+    """--renderer gl needs an X display: with DISPLAY unset, or naming no X server, one
+    line saying so, before anything runs (no results folder)."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    for command in (("run", "--out", tmp_path / "run"),
+                    ("campaign", "--mode", "rendered", "--trials", "1", "--out",
+                     tmp_path / "campaign")):
+        out = ivs_drake(*command, "--renderer", "gl")
+        assert out.returncode == 2, out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
+        assert "renderer 'gl' needs an X display" in out.stderr and "DISPLAY" in out.stderr
+        assert not (tmp_path / command[-1]).exists()
+    monkeypatch.setenv("DISPLAY", ":31999")  # no X server there
+    out = ivs_drake("run", "--out", tmp_path / "run", "--renderer", "gl")
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert "renderer 'gl' could not start" in out.stderr and ":31999" in out.stderr
+    assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize("write, words", [

@@ -62,10 +62,18 @@ def interior(mask: np.ndarray) -> np.ndarray:
     return inner
 
 
+@pytest.fixture(scope="module", params=["vtk", "gl"])
+def engine(request):
+    """Each render engine (truth.renderer); gl needs an X display (conftest x_display)."""
+    if request.param == "gl":
+        request.getfixturevalue("x_display")
+    return request.param
+
+
 @pytest.fixture(scope="module")
-def renders(scenario):
+def renders(scenario, engine):
     poses = {"desired": scenario.X_TD(), "initial": scenario.X_TC_initial()}
-    return {name: (X_TC, *render_scene(scenario, np.eye(4), X_WC=X_TC))
+    return {name: (X_TC, *render_scene(scenario, np.eye(4), X_WC=X_TC, engine=engine))
             for name, X_TC in poses.items()}
 
 
@@ -181,6 +189,30 @@ def test_arm_camera_renders_like_a_fixed_camera(scenario):
     marks_arm, marks_fixed = label_centroids(label_arm, n), label_centroids(label_fixed, n)
     np.testing.assert_allclose(marks_arm, marks_fixed, atol=1e-6)
     np.testing.assert_allclose(marks_arm, scenario.desired_image(), atol=0.5)
+
+
+def test_unknown_or_unusable_renderer_is_refused(scenario, monkeypatch):
+    """truth.renderer must be vtk or gl; gl without an X display is a ValueError naming
+    DISPLAY, from check_renderer, add_renderer and run_drake (before any set-up). (A
+    DISPLAY naming no server: tests/app/test_cli.py, in a process of its own, since Drake
+    keeps the first display it opened.)"""
+    from pydrake.geometry import SceneGraph
+
+    from ivs_drake.drake.camera import add_renderer, check_renderer
+    from ivs_drake.drake.run import run_drake
+    from ivs_drake.scenario import with_overrides
+
+    with pytest.raises(ValueError, match="renderer must be one of 'vtk', 'gl'"):
+        check_renderer("opengl")
+    with pytest.raises(ValueError, match="truth.renderer"):
+        with_overrides(scenario, **{"truth.renderer": "opengl"})
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with pytest.raises(ValueError, match="needs an X display and DISPLAY is not set"):
+        add_renderer(SceneGraph(), engine="gl")
+    gl = with_overrides(scenario, **{"truth.renderer": "gl"})
+    with pytest.raises(ValueError, match="DISPLAY is not set"):
+        run_drake(gl, mode="rendered")
+    assert run_drake(gl, mode="ideal").status == "converged"  # an ideal run renders nothing
 
 
 def test_bad_arguments(scenario):

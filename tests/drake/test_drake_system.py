@@ -58,6 +58,18 @@ def test_fig7_rendered_with_the_dynamic_arm(paper):
     assert run.max_tracking_error_px < 5.0
 
 
+def test_fig7_rendered_with_the_gl_renderer(paper, x_display):
+    """truth.renderer gl (RenderEngineGl on an X display): the same task converges, every
+    mark found and fully visible (its label image) in every frame."""
+    gl = with_overrides(paper, **{"truth.renderer": "gl", "truth.label_image": True})
+    run = run_drake(gl, mode="rendered", controller="planned", potentials="both")
+    assert run.status == "converged", run.message
+    assert np.all(np.isfinite(run.log["s"]))  # every mark found in every frame
+    assert not run.log["hidden"].any() and run.log["visible_fraction"].min() > 0.9
+    assert run.final_error_px < 1.0
+    assert run.max_tracking_error_px < 5.0
+
+
 def test_fig5_plan_stops_with_field_of_view_status(paper):
     run = run_drake(paper, mode="rendered", controller="planned", potentials="none")
     assert run.status == "fov_exit", run.message
