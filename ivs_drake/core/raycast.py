@@ -219,11 +219,18 @@ class RayCaster:
         # corner . inward (P, m) and the marks' p_FM . inward (n, P, m) computed here.
         self._levels = np.einsum("pmj,pmj->pm", self.corners, self.inward)
         self._G = np.einsum("nj,pmj->npm", self.p_FM, self.inward)
+        # The tolerance eps_m along a segment matters only near its ends: a crossing point
+        # is at least |s_C| from the camera and |s_M| from the mark (a segment is never
+        # shorter than its extent along a plane's normal). Where every mark is more than
+        # twice eps_m off the other plates' planes, the test at the marks' end never fails.
+        off_planes = np.abs(self._s_M[self._others])
+        self._marks_clear = bool(off_planes.size == 0 or off_planes.min() > 2.0 * self.eps_m)
 
-    def hidden(self, p_FC) -> tuple[np.ndarray, np.ndarray]:
+    def hidden(self, p_FC, segment=None) -> tuple[np.ndarray, np.ndarray]:
         """(hidden (n,) bool, hidden_by (n,) int) seen from the camera centre p_FC (3,), a
-        finite array (unchecked): :func:`hidden_marks` validates it."""
-        segment = self.p_FM - p_FC
+        finite array (unchecked): :func:`hidden_marks` validates it. ``segment`` (n, 3),
+        if given, is p_FM - p_FC (the caller's, computed once)."""
+        segment = self.p_FM - p_FC if segment is None else segment
         s_C = self.normals @ p_FC - self.offsets  # (P,) the camera's signed distances
         crossing = (s_C * self._s_M < 0) & self._others
         hidden_by = (self._occluders(p_FC, segment, s_C, crossing) if crossing.any()
@@ -241,13 +248,19 @@ class RayCaster:
         lam = s_C / (s_C - s_M); x is in the polygon when (x - c_pk) . e_pk >= 0 for every
         corner c_pk and inward edge normal e_pk, i.e. when
         (p_FC . e_pk - c_pk . e_pk) + lam (p_FM_i . e_pk - p_FC . e_pk) >= 0: per frame,
-        only the products p_FC . e_pk are new.
+        only the products p_FC . e_pk are new. The crossing point must be more than eps_m
+        from both ends of the segment; that test is skipped at an end that is farther
+        than 2 eps_m from every plane it could cross (the distance along the segment is
+        never less).
         """
-        length = np.sqrt(np.einsum("ij,ij->i", segment, segment))[:, None]
         lam = s_C / np.where(crossing, s_C - self._s_M, 1.0)  # where it meets the plane
-        crossing &= (lam * length > self.eps_m) & ((1.0 - lam) * length > self.eps_m)
+        camera_clear = np.abs(s_C).min() > 2.0 * self.eps_m
+        if not (camera_clear and self._marks_clear):
+            length = np.sqrt(np.einsum("ij,ij->i", segment, segment))[:, None]
+            crossing &= (lam * length > self.eps_m) & ((1.0 - lam) * length > self.eps_m)
         camera = self.inward @ p_FC  # (P, m)
         edge = (camera - self._levels) + lam[..., None] * (self._G - camera)  # (n, P, m)
         lam = np.where(crossing & (edge >= 0.0).all(axis=2), lam, np.inf)
         nearest = lam.argmin(axis=1)  # the first of equals, as a loop over the plates would
-        return np.where(lam[np.arange(len(nearest)), nearest] < np.inf, nearest, -1)
+        nearest[lam.min(axis=1) == np.inf] = -1  # no polygon met
+        return nearest

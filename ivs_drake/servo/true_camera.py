@@ -125,7 +125,7 @@ class TrueCamera:
         R_TC, p_TC = X_TC[:3, :3], X_TC[:3, 3]
         segment = self.p_TM - p_TC  # camera to mark, in T
         p_CM = segment @ R_TC  # the marks in the true camera frame
-        hidden, hidden_by = self._ray_caster.hidden(p_TC)
+        hidden, hidden_by = self._ray_caster.hidden(p_TC, segment)
         depth = p_CM[:, 2]
         front = depth > 0
         all_front = bool(front.all())

@@ -61,6 +61,18 @@ def test_back_face_and_end_point_tolerance():
     assert not hidden[0]
 
 
+@pytest.mark.parametrize(("gap_m", "expected"), [(5e-7, False), (2e-6, True)])
+def test_end_point_tolerance_near_a_plane(gap_m, expected):
+    """A crossing within eps_m (1e-6) of the mark, or of the camera, does not count; one
+    farther does (a mark, or the camera, gap_m beyond the plate at z = 1)."""
+    hidden, _ = hidden_marks(np.zeros(3), [[0.0, 0.0, 1.0 + gap_m]], [-1], [square(1.0)])
+    assert hidden[0] == expected
+    hidden, _ = hidden_marks([0.0, 0.0, 1.0 + gap_m], [[0.0, 0.0, 0.0]], [-1], [square(1.0)])
+    assert hidden[0] == expected
+    caster = RayCaster([[0.0, 0.0, 3.0]], [-1], [square(1.0)])  # the marks far from it
+    assert caster.hidden(np.array([0.0, 0.0, 1.0 - gap_m]))[0][0] == expected
+
+
 def segment_crosses_fan(p_C, p_M, vertices, eps):
     """Brute force: Moller-Trumbore against the fan triangles (v0, vi, vi+1) of a polygon."""
     direction = p_M - p_C
