@@ -203,9 +203,6 @@ class InteractionModels:
         self.K = K
         self._factors: dict[bytes, tuple] = {}
 
-    def __len__(self) -> int:
-        return len(self._factors)
-
     @staticmethod
     def _key(uv: np.ndarray, Z: np.ndarray) -> bytes:
         return uv.tobytes() + Z.tobytes()

@@ -89,17 +89,16 @@ def check_renderer(engine: str) -> str:
     """``engine`` when it is one of RENDERERS and this process can use it, else ValueError
     saying why: "gl" needs an X display, named by the DISPLAY variable, which it opens here
     (a first RenderEngineGl costs about 0.1 s; Drake then keeps the display open)."""
-    check_option("renderer", engine, RENDERERS)
-    if engine == "gl":
-        if not os.environ.get("DISPLAY"):
-            raise ValueError(f"renderer 'gl' needs an X display and DISPLAY is not set"
-                             f"{_GL_HELP}")
+    if check_option("renderer", engine, RENDERERS) == "gl":
         _make_gl_engine(RenderEngineGlParams())
     return engine
 
 
 def _make_gl_engine(params: RenderEngineGlParams):
-    """MakeRenderEngineGl(params); ValueError when it cannot open the X display."""
+    """MakeRenderEngineGl(params); ValueError when DISPLAY is not set or it cannot open
+    the X display DISPLAY names."""
+    if not os.environ.get("DISPLAY"):
+        raise ValueError(f"renderer 'gl' needs an X display and DISPLAY is not set{_GL_HELP}")
     try:
         return MakeRenderEngineGl(params)
     except RuntimeError as error:  # e.g. DISPLAY names no running X server
@@ -122,12 +121,9 @@ def add_renderer(scene_graph, name: str = RENDERER_NAME, *, engine: str = "vtk",
     """
     if scene_graph.HasRenderer(name):
         return name
-    check_option("renderer", engine, RENDERERS)
     vtk = renderer_params(**params)
-    if engine == "vtk":
+    if check_option("renderer", engine, RENDERERS) == "vtk":
         scene_graph.AddRenderer(name, MakeRenderEngineVtk(vtk))
-    elif not os.environ.get("DISPLAY"):
-        check_renderer(engine)  # raises, saying why
     else:
         scene_graph.AddRenderer(name, _make_gl_engine(RenderEngineGlParams(
             default_clear_color=Rgba(*vtk.default_clear_color, 1.0), lights=vtk.lights)))

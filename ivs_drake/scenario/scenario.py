@@ -260,8 +260,9 @@ class TruthConfig:
     renderer: the render engine of a rendered run (the true camera's images):
     "vtk" (the default, headless) or "gl", Drake's RenderEngineGl: faster, but it needs an
     X display (DISPLAY; on a headless machine a virtual one, e.g. Xvfb). Both render the
-    same scene with the same lights; their pixels differ slightly, so the features and a
-    run's figures differ in the last digits shown, not its outcome (tests/drake).
+    same scene with the same lights; their pixels differ slightly (anti-aliasing), so a
+    run's features and figures differ a little (the Fig. 7 run: 400 frames against 399),
+    not its outcome (tests/drake/test_drake_system.py).
     """
 
     focal_scale: float = 1.0
