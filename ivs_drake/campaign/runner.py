@@ -377,8 +377,14 @@ def _stop_pool(pool: ProcessPoolExecutor, *, kill: bool) -> None:
 def _how_it_ended(processes) -> str:
     """'killed by SIGKILL', 'exit code 1', ... of a dead pool's process."""
     for process in processes:
+        deadline = time.monotonic() + 5.0
         process.join(5.0)
         code = process.exitcode
+        # The pool's own thread may be reaping the process at the same moment: our wait then
+        # finds no child (ECHILD) and reads no code until that thread has stored it.
+        while code is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+            code = process.exitcode
         if code is None:
             continue
         if code < 0:
