@@ -112,6 +112,9 @@ def _add_preview(commands) -> None:
     preview.add_argument("--out", type=Path, default=None,
                          help="folder of the images and preview.json (default: "
                               "out/SCENARIO-preview)")
+    preview.add_argument("--renderer", choices=RENDERERS, default=None,
+                         help="render engine of the two images (truth.renderer): vtk, "
+                              "headless; gl, needs an X display; default: the scenario's")
 
 
 def _add_campaign(commands) -> None:
@@ -332,7 +335,7 @@ def _run(args) -> int:
 
 
 def _preview(args) -> int:
-    scenario = _drake_scenario(args.scenario)
+    scenario = _with_renderer(_drake_scenario(args.scenario), args.renderer, "rendered")
     out = _make_folder(args.out or Path("out") / f"{folder_name(scenario.name)}-preview")
 
     from .drake.preview import preview_task, write_preview

@@ -51,6 +51,7 @@ from ..scenario.choices import PLANNERS, POTENTIALS, check_option
 from ..servo.planning import PlannedTask, accepts, plan_task
 from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
+from .camera import check_renderer
 from .joint_path_check import ik_options, joint_path_verdict
 from .reach import reach_test
 from .task_setup import true_camera_image
@@ -133,11 +134,13 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
     Args:
         potentials, planner: as for :func:`ivs_drake.drake.run.run_drake` (None: the
             scenario's planner.potentials and planner.method).
-    Raises ValueError when the scenario has no robot section or an option is unknown.
+    Raises ValueError when the scenario has no robot section, an option is unknown or its
+    renderer cannot start (truth.renderer gl without an X display).
     """
     t0 = time.perf_counter()
     if scenario.robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
+    check_renderer(scenario.truth.renderer)  # not a missing image below: say why
     potentials = check_option("potentials", scenario.planner.potentials if potentials is None
                               else potentials, POTENTIALS)
     planner = check_option("planner", scenario.planner.method if planner is None else planner,

@@ -117,6 +117,7 @@ def test_gl_renderer_without_an_x_display_exits_2(monkeypatch, tmp_path):
     line saying so, before anything runs (no results folder)."""
     monkeypatch.delenv("DISPLAY", raising=False)
     for command in (("run", "--out", tmp_path / "run"),
+                    ("preview", "--out", tmp_path / "preview"),
                     ("campaign", "--mode", "rendered", "--trials", "1", "--out",
                      tmp_path / "campaign")):
         out = ivs_drake(*command, "--renderer", "gl")

@@ -193,12 +193,13 @@ def test_arm_camera_renders_like_a_fixed_camera(scenario):
 
 def test_unknown_or_unusable_renderer_is_refused(scenario, monkeypatch):
     """truth.renderer must be vtk or gl; gl without an X display is a ValueError naming
-    DISPLAY, from check_renderer, add_renderer and run_drake (before any set-up). (A
-    DISPLAY naming no server: tests/app/test_cli.py, in a process of its own, since Drake
-    keeps the first display it opened.)"""
+    DISPLAY, from check_renderer, add_renderer, run_drake and preview_task (before any
+    set-up). (A DISPLAY naming no server: tests/app/test_cli.py, in a process of its own,
+    since Drake keeps the first display it opened.)"""
     from pydrake.geometry import SceneGraph
 
     from ivs_drake.drake.camera import add_renderer, check_renderer
+    from ivs_drake.drake.preview import preview_task
     from ivs_drake.drake.run import run_drake
     from ivs_drake.scenario import with_overrides
 
@@ -212,6 +213,8 @@ def test_unknown_or_unusable_renderer_is_refused(scenario, monkeypatch):
     gl = with_overrides(scenario, **{"truth.renderer": "gl"})
     with pytest.raises(ValueError, match="DISPLAY is not set"):
         run_drake(gl, mode="rendered")
+    with pytest.raises(ValueError, match="DISPLAY is not set"):  # not "no mark found"
+        preview_task(gl)
     assert run_drake(gl, mode="ideal").status == "converged"  # an ideal run renders nothing
 
 
