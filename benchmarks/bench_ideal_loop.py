@@ -5,8 +5,9 @@ Runs :func:`ivs_drake.servo.ideal_loop.run_ideal` (planned law, Fig. 7 settings)
 planning time apart from the video-rate loop's, the loop's real-time factor (simulated
 seconds over the loop's wall seconds, target >= 300x: 16 s simulated in <= 53 ms) and
 the loop's cost per frame, split into the true camera's view, the control law, the
-reference s*(t), the supervisor, the log and the rest (the camera's motion, the loop
-itself). The real-time factor is the best of --repeat plain runs; the split comes from one
+reference s*(t), the supervisor, the log, the tracking law's models (prepared once, when
+the loop starts; its cost spread over the frames) and the rest (the camera's motion, the
+loop itself). The real-time factor is the best of --repeat plain runs; the split comes from one
 more run with every part timed (the timers add a little, shown as that run's total).
 
     python benchmarks/bench_ideal_loop.py [--repeat N]
@@ -36,6 +37,7 @@ PARTS = (
     ("reference s*(t)", SampledReference, "reference"),
     ("supervisor", Supervisor, "check"),
     ("log", RunLog, "add_frame"),
+    ("law's models (once)", ServoLaw, "prepare"),
 )
 
 

@@ -243,7 +243,10 @@ def _make_folder(out: Path) -> Path:
 
 def _with_renderer(scenario, renderer: str | None, mode: str):
     """The scenario with truth.renderer set to ``renderer`` (None: its own); _UsageError
-    when a rendered run could not use it (no X display for gl)."""
+    when --renderer is given without --mode rendered, or when a rendered run could not use
+    the renderer (no X display for gl)."""
+    if renderer is not None and mode != "rendered":
+        raise _UsageError("--renderer needs --mode rendered (an ideal run renders no image)")
     if renderer is not None:
         from .scenario import with_overrides
 
@@ -268,8 +271,7 @@ def _run(args) -> int:
         else None
     if not 1 <= args.dpi <= MAX_DPI:
         raise _UsageError(f"--dpi must be in [1, {MAX_DPI}], got {args.dpi}")
-    for flag, value in (("--video", args.video), ("--label-image", args.label_image),
-                        ("--renderer", args.renderer)):
+    for flag, value in (("--video", args.video), ("--label-image", args.label_image)):
         if value and args.mode != "rendered":
             raise _UsageError(f"{flag} needs --mode rendered (an ideal run renders no image)")
     if args.label_image:
@@ -414,9 +416,6 @@ def _campaign(args) -> int:
         levels = None if args.sweep is None else sweep_levels(scenario, args.sweep)
     except ValueError as error:
         raise _UsageError(str(error)) from None
-    if args.renderer and args.mode != "rendered":
-        raise _UsageError("--renderer needs --mode rendered (an ideal campaign renders no "
-                          "image)")
     scenario = _with_renderer(scenario, args.renderer, args.mode)
     if not 1 <= args.trials <= MAX_TRIALS:
         raise _UsageError(f"--trials must be in [1, {MAX_TRIALS}], got {args.trials}")
