@@ -240,6 +240,11 @@ class PoseError(NamedTuple):
     rotation_rad: float
     iterations: int
 
+    def __str__(self) -> str:
+        """The residual as a message shows it: millimetres, degrees, iterations."""
+        return (f"IK error {1e3 * self.position_m:.2f} mm, "
+                f"{math.degrees(self.rotation_rad):.2f} deg, {self.iterations} iterations")
+
 
 def _pose_error_C(X_WC: RigidTransform, X_WCd: RigidTransform) -> np.ndarray:
     """e (6,) = [p_CCd; theta*u(R_CCd)] in C: the twist direction toward the desired pose."""

@@ -153,8 +153,7 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
     seed = scenario.robot.q_seed_rad
     for which in ("initial", "desired"):
         q_which, ok, error = kin.ik(X_WC[which], seed, **ik_options(scenario.robot))
-        figure = (f"IK error {1e3 * error.position_m:.2f} mm, "
-                  f"{np.degrees(error.rotation_rad):.2f} deg, {error.iterations} iterations")
+        figure = str(error)
         data = {"position_error_m": error.position_m, "rotation_error_rad": error.rotation_rad}
         if ok:
             q[which], seed = q_which, q_which  # the run seeds the desired IK with q_initial
