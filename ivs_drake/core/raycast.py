@@ -225,6 +225,8 @@ class RayCaster:
         # twice eps_m off the other plates' planes, the test at the marks' end never fails.
         off_planes = np.abs(self._s_M[self._others])
         self._marks_clear = bool(off_planes.size == 0 or off_planes.min() > 2.0 * self.eps_m)
+        self._shadows = _Shadows(self.p_FM, self.normals, self.offsets, self.corners,
+                                 self._s_M, self._others) if self._marks_clear else None
 
     def hidden(self, p_FC, segment=None) -> tuple[np.ndarray, np.ndarray]:
         """(hidden (n,) bool, hidden_by (n,) int) seen from the camera centre p_FC (3,), a
@@ -232,13 +234,28 @@ class RayCaster:
         if given, is p_FM - p_FC (the caller's, computed once)."""
         segment = self.p_FM - p_FC if segment is None else segment
         s_C = self.normals @ p_FC - self.offsets  # (P,) the camera's signed distances
-        crossing = (s_C * self._s_M < 0) & self._others
-        hidden_by = (self._occluders(p_FC, segment, s_C, crossing) if crossing.any()
-                     else np.full(segment.shape[0], -1, dtype=np.intp))
+        if self._shadows is not None and min(map(abs, s_C.tolist()), default=np.inf) > \
+                2.0 * self.eps_m:  # the tolerance eps_m cannot matter: the shadows decide
+            hits = self._shadows.contain(p_FC)
+            hidden_by = (self._nearest(hits, s_C) if hits.any()
+                         else np.full(segment.shape[0], -1, dtype=np.intp))
+        else:
+            crossing = (s_C * self._s_M < 0) & self._others
+            hidden_by = (self._occluders(p_FC, segment, s_C, crossing) if crossing.any()
+                         else np.full(segment.shape[0], -1, dtype=np.intp))
         # Back face: normal . (p_FC - p_FM) <= 0, i.e. normal . segment >= 0.
         back = self._own & (np.einsum("ij,ij->i", segment, self._own_normal) >= 0.0)
         hidden_by[back] = self.mark_plate[back]
         return hidden_by >= 0, hidden_by
+
+    def _nearest(self, hits, s_C) -> np.ndarray:
+        """hidden_by (n,) from the plates that hide each mark, hits (n, P): of several, the
+        one the segment meets first from the camera (the smallest lam = s_C / (s_C - s_M),
+        the first of equals, as :meth:`_occluders` chooses); -1 where none."""
+        lam = np.divide(s_C, s_C - self._s_M, out=np.full(hits.shape, np.inf), where=hits)
+        nearest = lam.argmin(axis=1)
+        nearest[~hits.any(axis=1)] = -1
+        return nearest
 
     def _occluders(self, p_FC, segment, s_C, crossing) -> np.ndarray:
         """hidden_by (n,) from the plates whose planes the segments cross (n, P): the
@@ -264,3 +281,42 @@ class RayCaster:
         nearest = lam.argmin(axis=1)  # the first of equals, as a loop over the plates would
         nearest[lam.min(axis=1) == np.inf] = -1  # no polygon met
         return nearest
+
+
+class _Shadows:
+    """The shadow of each plate cast from each mark, for :class:`RayCaster`: the region
+    where a camera cannot see mark i past plate p.
+
+    The segment from a camera C to mark M_i crosses plate p's polygon exactly when C is
+    beyond the plate's plane (on the side away from M_i) and inside the cone with apex M_i
+    through the polygon. The cone is the intersection of the half-spaces through M_i and
+    each edge (c_k, c_k+1): N_ik . (C - M_i) >= 0 with N_ik = (c_k - M_i) x (c_k+1 - M_i),
+    oriented toward the polygon. Every plane is fixed, so a camera position is tested
+    against all of them (n marks x P plates x (1 + m) planes) in one product. This holds
+    where the segment's end-point tolerance eps_m cannot matter: the caller uses it only
+    when every mark and the camera are more than 2 eps_m off the planes they could cross
+    (the tolerance is tested along the segment, never shorter than across a plane).
+
+    A plate padded with repeated corners (RayCaster) has zero planes there: 0 >= 0 holds.
+    A mark's own plate never hides it (its far-side plane is -inf): the back-face test is
+    the caller's.
+    """
+
+    def __init__(self, p_FM, normals, offsets, corners, s_M, others):
+        n, (P, m, _) = p_FM.shape[0], corners.shape
+        to_corner = corners[None] - p_FM[:, None, None]  # (n, P, m, 3): c_pk - M_i
+        sides = np.cross(to_corner, np.roll(to_corner, -1, axis=2))
+        inside = corners.mean(axis=1)[None, :, None] - p_FM[:, None, None]  # toward the plate
+        sides *= np.sign(np.einsum("npmj,npmj->npm", sides, inside))[..., None]
+        side_levels = -np.einsum("npmj,nj->npm", sides, p_FM)
+        # Beyond the plane: -sign(s_M) (normal . C - offset) >= 0 (> 0 where it is used).
+        away = -np.sign(s_M)  # (n, P)
+        far = away[..., None] * normals[None]  # (n, P, 3)
+        far_levels = np.where(others, away * -offsets[None], -np.inf)
+        self._A = np.concatenate([far[:, :, None], sides], axis=2).reshape(-1, 3)
+        self._b = np.concatenate([far_levels[..., None], side_levels], axis=2).reshape(-1)
+        self._shape = (n, P, m + 1)
+
+    def contain(self, p_FC) -> np.ndarray:
+        """(n, P) bool: the camera centre p_FC (3,) in the shadow of plate p from mark i."""
+        return ((self._A @ p_FC + self._b).reshape(self._shape) >= 0.0).all(axis=2)
