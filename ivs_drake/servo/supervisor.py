@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 # Outcomes of a run: "converged" is success, every other one a failure.
@@ -191,9 +193,13 @@ def rms_error_px(s, s_star) -> float:
     """RMS over the marks of |s_j - s*_j| (pixels), s and s* (n, 2); marks not found (NaN
     in s) are left out; NaN when none is found. The supervisor's convergence test (every
     mark found) and RunResult.final_error_px (the last frame) are this one definition."""
-    error = np.linalg.norm(np.asarray(s, dtype=float) - s_star, axis=-1)
-    error = error[np.isfinite(error)]
-    return float(np.sqrt(np.mean(error**2))) if error.size else np.nan
+    d = np.asarray(s, dtype=float) - s_star
+    # |s_j - s*_j| and their mean square with the ufuncs np.linalg.norm and np.mean call
+    # (the same numbers), without their Python wrappers: this runs at every frame.
+    error = np.sqrt(np.add.reduce(d * d, axis=-1))
+    if not np.isfinite(error).all():
+        error = error[np.isfinite(error)]
+    return math.sqrt(np.add.reduce(error * error) / error.size) if error.size else np.nan
 
 
 def _ids(mask) -> list[int]:
