@@ -175,7 +175,10 @@ class RayCaster:
     """:func:`hidden_marks` for fixed marks and plates (frame F) and a moving camera: all
     that does not depend on the camera is validated and computed once, and
     :meth:`hidden` tests every mark against every plate at once (the true camera calls it
-    at every video frame).
+    at every video frame). Where the end-point tolerance cannot matter (the camera and
+    every mark more than 2 eps_m off the planes they could cross: almost every frame), the
+    test is one product with the fixed planes that bound each plate's shadow
+    (:class:`_Shadows`); elsewhere the crossing points are computed (:meth:`_occluders`).
 
     Args:
         p_FM, mark_plate, plates, eps_m: as in :func:`hidden_marks` (ValueError when bad).
