@@ -8,9 +8,8 @@ ground truth that the method never sees (true projection, ray casting or label i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
