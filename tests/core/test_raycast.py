@@ -167,6 +167,28 @@ def test_ray_caster_matches_a_loop_over_the_plates():
     assert occluded > 100 and back > 100
 
 
+def test_ray_caster_on_the_prototype_target_matches_a_loop_over_the_plates():
+    """The prototype's marks and plates, cameras all around them and some within eps_m of
+    a plate's plane (where the crossing points are computed, not the shadow planes): the
+    same hidden_by as a plain loop."""
+    plates = [plate_around_points(f"P{k + 1}", P_DM[idx], -P_DM[idx].mean(axis=0), 0.012)
+              for k, idx in enumerate(PARTS)]
+    caster = RayCaster(P_DM, MARK_PLATE, plates)
+    rng = np.random.default_rng(5)
+    around = P_DM.mean(axis=0) + rng.uniform(-0.8, 0.8, size=(1000, 3))
+    on_planes = [plate.vertices.mean(axis=0) + rng.uniform(-0.3, 0.3, 3) @ (
+        np.eye(3) - np.outer(plate.normal, plate.normal)) + rng.uniform(-1e-6, 1e-6)
+        * plate.normal for plate in plates for _ in range(50)]
+    hidden_count = 0
+    for p_C in np.concatenate([around, on_planes]):
+        hidden, hidden_by = caster.hidden(p_C)
+        expected = hidden_by_plate_loop(p_C, P_DM, MARK_PLATE, plates, 1e-6)
+        np.testing.assert_array_equal(hidden_by, expected)
+        np.testing.assert_array_equal(hidden, expected >= 0)
+        hidden_count += np.sum((expected >= 0) & (expected != MARK_PLATE))
+    assert hidden_count > 150  # marks hidden by another plate, not only back faces
+
+
 def test_random_cases_against_image_projection():
     """Seen from the camera, a hidden mark projects inside the plate's image, behind it."""
     rng = np.random.default_rng(1)
