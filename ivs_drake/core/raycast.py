@@ -178,7 +178,7 @@ class RayCaster:
     at every video frame). Where the end-point tolerance cannot matter (the camera and
     every mark more than 2 eps_m off the planes they could cross: almost every frame), the
     test is one product with the fixed planes that bound each plate's shadow
-    (:class:`_Shadows`); elsewhere the crossing points are computed (:meth:`_occluders`).
+    (:class:`_Shadows`); elsewhere the crossing points are computed (:meth:`_polygon_hits`).
 
     Args:
         p_FM, mark_plate, plates, eps_m: as in :func:`hidden_marks` (ValueError when bad).
@@ -217,7 +217,7 @@ class RayCaster:
         self._others = self.mark_plate[:, None] != np.arange(P)
         self._own = self.mark_plate >= 0
         self._own_normal = self.normals[self.mark_plate] if P else np.zeros((n, 3))
-        # The edge tests of _occluders, split into what moves with the camera and what does
+        # The edge tests of _polygon_hits, split into what moves with the camera and what does
         # not: (x - corner) . inward for x on a segment, with the edges' levels
         # corner . inward (P, m) and the marks' p_FM . inward (n, P, m) computed here.
         self._levels = np.einsum("pmj,pmj->pm", self.corners, self.inward)
@@ -225,11 +225,12 @@ class RayCaster:
         # The tolerance eps_m along a segment matters only near its ends: a crossing point
         # is at least |s_C| from the camera and |s_M| from the mark (a segment is never
         # shorter than its extent along a plane's normal). Where every mark is more than
-        # twice eps_m off the other plates' planes, the test at the marks' end never fails.
+        # twice eps_m off the other plates' planes, the test at the marks' end never fails,
+        # and at a camera as far from every plane the shadows decide alone (hidden).
         off_planes = np.abs(self._s_M[self._others])
-        self._marks_clear = bool(off_planes.size == 0 or off_planes.min() > 2.0 * self.eps_m)
+        marks_clear = bool(off_planes.size == 0 or off_planes.min() > 2.0 * self.eps_m)
         self._shadows = _Shadows(self.p_FM, self.normals, self.offsets, self.corners,
-                                 self._s_M, self._others) if self._marks_clear else None
+                                 self._s_M, self._others) if marks_clear else None
 
     def hidden(self, p_FC, segment=None) -> tuple[np.ndarray, np.ndarray]:
         """(hidden (n,) bool, hidden_by (n,) int) seen from the camera centre p_FC (3,), a
@@ -240,12 +241,10 @@ class RayCaster:
         if self._shadows is not None and min(map(abs, s_C.tolist()), default=np.inf) > \
                 2.0 * self.eps_m:  # the tolerance eps_m cannot matter: the shadows decide
             hits = self._shadows.contain(p_FC)
-            hidden_by = (self._nearest(hits, s_C) if hits.any()
-                         else np.full(segment.shape[0], -1, dtype=np.intp))
         else:
-            crossing = (s_C * self._s_M < 0) & self._others
-            hidden_by = (self._occluders(p_FC, segment, s_C, crossing) if crossing.any()
-                         else np.full(segment.shape[0], -1, dtype=np.intp))
+            hits = self._polygon_hits(p_FC, segment, s_C)
+        hidden_by = (self._nearest(hits, s_C) if hits.any()
+                     else np.full(segment.shape[0], -1, dtype=np.intp))
         # Back face: normal . (p_FC - p_FM) <= 0, i.e. normal . segment >= 0.
         back = self._own & (np.einsum("ij,ij->i", segment, self._own_normal) >= 0.0)
         hidden_by[back] = self.mark_plate[back]
@@ -254,36 +253,32 @@ class RayCaster:
     def _nearest(self, hits, s_C) -> np.ndarray:
         """hidden_by (n,) from the plates that hide each mark, hits (n, P): of several, the
         one the segment meets first from the camera (the smallest lam = s_C / (s_C - s_M),
-        the first of equals, as :meth:`_occluders` chooses); -1 where none."""
+        the first of equals, as a loop over the plates would choose); -1 where none."""
         lam = np.divide(s_C, s_C - self._s_M, out=np.full(hits.shape, np.inf), where=hits)
         nearest = lam.argmin(axis=1)
         nearest[~hits.any(axis=1)] = -1
         return nearest
 
-    def _occluders(self, p_FC, segment, s_C, crossing) -> np.ndarray:
-        """hidden_by (n,) from the plates whose planes the segments cross (n, P): the
-        nearest plate to the camera whose polygon the segment meets (-1: none).
+    def _polygon_hits(self, p_FC, segment, s_C) -> np.ndarray:
+        """(n, P) bool: the segment from the camera to mark i crosses plate p's polygon at
+        a point more than eps_m from both of its ends, by the crossing points (the general
+        test, used near the planes where the shadows of :class:`_Shadows` do not apply).
 
         The segment to mark i meets plate p's plane at x = p_FC + lam (p_FM_i - p_FC),
         lam = s_C / (s_C - s_M); x is in the polygon when (x - c_pk) . e_pk >= 0 for every
         corner c_pk and inward edge normal e_pk, i.e. when
         (p_FC . e_pk - c_pk . e_pk) + lam (p_FM_i . e_pk - p_FC . e_pk) >= 0: per frame,
-        only the products p_FC . e_pk are new. The crossing point must be more than eps_m
-        from both ends of the segment; that test is skipped at an end that is farther
-        than 2 eps_m from every plane it could cross (the distance along the segment is
-        never less).
+        only the products p_FC . e_pk are new.
         """
+        crossing = (s_C * self._s_M < 0) & self._others
+        if not crossing.any():
+            return crossing
         lam = s_C / np.where(crossing, s_C - self._s_M, 1.0)  # where it meets the plane
-        camera_clear = np.abs(s_C).min() > 2.0 * self.eps_m
-        if not (camera_clear and self._marks_clear):
-            length = np.sqrt(np.einsum("ij,ij->i", segment, segment))[:, None]
-            crossing &= (lam * length > self.eps_m) & ((1.0 - lam) * length > self.eps_m)
+        length = np.sqrt(np.einsum("ij,ij->i", segment, segment))[:, None]
+        crossing &= (lam * length > self.eps_m) & ((1.0 - lam) * length > self.eps_m)
         camera = self.inward @ p_FC  # (P, m)
         edge = (camera - self._levels) + lam[..., None] * (self._G - camera)  # (n, P, m)
-        lam = np.where(crossing & (edge >= 0.0).all(axis=2), lam, np.inf)
-        nearest = lam.argmin(axis=1)  # the first of equals, as a loop over the plates would
-        nearest[lam.min(axis=1) == np.inf] = -1  # no polygon met
-        return nearest
+        return crossing & (edge >= 0.0).all(axis=2)
 
 
 class _Shadows:
