@@ -33,7 +33,7 @@ from .reconstruction import Reconstruction
 
 # Plan outcomes. "converged": the path reached Y = 0. The others are failures.
 PLAN_STATUSES = ("converged", "fov_exit", "occluded", "unreachable", "local_minimum",
-                 "diverged", "timeout", "reconstruction_failed")
+                 "diverged", "timeout", "reconstruction_failed", "reconstruction_ambiguous")
 
 
 def _require(ok: bool, name: str, requirement: str, value) -> None:

@@ -11,7 +11,7 @@ refines everything on the pixel reprojection error of eq. 15 in both images (sec
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import leastsq
@@ -21,6 +21,7 @@ from ._checks import as_finite_array, check_positive_scalar
 from .camera import check_intrinsic_matrix, homogeneous, pixels_to_normalized
 from .decomposition import decompose_homography
 from .homography import estimate_homography
+from .planar_choice import choose_planar
 from .prediction import project_eq15_unchecked
 from .rotation import L_w_inv_unchecked, rotation_from_thetau_unchecked
 
@@ -46,6 +47,10 @@ class Reconstruction:
         plane_idx: (m,) indices of the marks on Pi.
         rms_reprojection_px: RMS pixel distance between the model's images (desired and
             current, eq. 15) and the measured ones, over the 2n image points.
+        chosen_by: how the decomposition of H was chosen (:data:`.planar_choice.CHOSEN_BY`):
+            "unique", "off-plane marks", or for coplanar marks "images", "arm", "normal
+            prior", "either" (:func:`.planar_choice.choose_planar`); "at rest" for
+            :func:`at_rest`.
     """
 
     R_DC: np.ndarray
@@ -57,9 +62,11 @@ class Reconstruction:
     uv_star: np.ndarray
     plane_idx: np.ndarray
     rms_reprojection_px: float
+    chosen_by: str = "unique"
 
 
 def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, *,
+                X_DC_prior=None, prior_margin_rad: float = 0.0,
                 min_translation: float = 1e-9, max_nfev: int = 100) -> Reconstruction:
     """Scaled Euclidean reconstruction from the desired image uv_star and the current uv.
 
@@ -70,6 +77,11 @@ def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, 
             ``None``: all marks on Pi.
         n_star_prior: (3,) rough normal of Pi in D; used only when the images cannot tell
             the two decompositions apart (all marks coplanar) or for a pure rotation.
+        X_DC_prior: (4, 4) the camera displacement (C in D) the robot measures, e.g. by
+            its forward kinematics; used only to choose between the two decompositions of
+            a planar homography (:func:`.planar_choice.choose_planar`), before n_star_prior.
+        prior_margin_rad: how much nearer to a prior (rad) the chosen planar decomposition
+            must be (>= 0; 0: the nearer wins, a tie the first).
         refine: run a bundle adjustment in the scaled space (scipy least_squares, analytic
             Jacobian) over R_DC, t, n*, the k_j of the off-plane marks and the desired
             marks m*_j, on the pixel residuals of both images (eq. 15). Strongly advised
@@ -86,8 +98,10 @@ def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, 
     error wins (with 0.5 px of noise on 11 marks the epipole test alone chose wrong in 30
     of 185 two-solution trials, the refined error in none of 200); a solution that
     reproduces both images exactly (EXACT_RMS_PX, noiseless images) wins without the
-    others being refined. With all marks coplanar and two solutions, n_star_prior
-    decides; without it a ValueError is raised (the choice is ambiguous).
+    others being refined. With all marks coplanar and two solutions,
+    :func:`.planar_choice.choose_planar` decides (the depths and the plate's side, then
+    X_DC_prior, then n_star_prior); when nothing decides, AmbiguousReconstruction (a
+    ValueError) is raised.
 
     Pure rotation (|t| < min_translation): the images hold no depth information, so n*
     and rho* cannot be measured. Without n_star_prior a ValueError is raised; with it,
@@ -115,12 +129,14 @@ def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, 
                              "cannot be determined; pass n_star_prior")
         model = (candidates[0][0], np.zeros(3), prior, np.zeros(n), m_star)
         return _assemble(model, uv_star, uv, plane, K)
+    chosen_by = "unique" if len(candidates) == 1 else "off-plane marks"
     if len(candidates) > 1 and off.size == 0:
-        if prior is None:
-            raise ValueError("all marks are coplanar: the two decompositions of the homography "
-                             "are both valid and the choice is ambiguous; pass n_star_prior "
-                             "or marks off the plane")
-        candidates = [max(candidates, key=lambda c: c[2] @ prior)]
+        valid = [_in_front_planar(c, m_star, K) for c in candidates]
+        prior_X = None if X_DC_prior is None else as_finite_array(X_DC_prior, "X_DC_prior",
+                                                                  (4, 4))
+        i, chosen_by = choose_planar(candidates, valid, X_DC_prior=prior_X, n_star_prior=prior,
+                                     margin_rad=prior_margin_rad)
+        candidates = [candidates[i]]
     models = []
     for R_DC, t, n_star in candidates:
         kappa = np.zeros(n)
@@ -136,7 +152,30 @@ def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, 
         model = models[int(np.argmin(scores))]
     else:
         model = models[0]
-    return _assemble(model, uv_star, uv, plane, K)
+    return replace(_assemble(model, uv_star, uv, plane, K), chosen_by=chosen_by)
+
+
+def at_rest(uv_star, uv, K, plane_idx=None) -> Reconstruction:
+    """The reconstruction of a camera that has not moved (R_DC = I, t = 0): the images
+    hold no depth information, so every mark is placed on the plane n* = (0, 0, 1) at d*
+    (rho*_j = 1 / (n*^T m*_j) = 1). For a task whose two images already agree (the servo
+    has nothing to do, docs/method.md sec. 9); chosen_by "at rest"."""
+    K = check_intrinsic_matrix(K)
+    uv_star, uv = np.asarray(uv_star, dtype=float), np.asarray(uv, dtype=float)
+    n = uv_star.shape[0]
+    plane = np.arange(n) if plane_idx is None else np.sort(np.asarray(plane_idx))
+    m_star = homogeneous(pixels_to_normalized(uv_star, K))
+    model = (np.eye(3), np.zeros(3), np.array([0.0, 0.0, 1.0]), np.zeros(n), m_star)
+    return replace(_assemble(model, uv_star, uv, plane, K), chosen_by="at rest")
+
+
+def _in_front_planar(candidate, m_star, K) -> bool:
+    """Whether a planar decomposition (R_DC, t, n*) puts every mark in front of both
+    cameras and the current camera on the desired camera's side of Pi (1 - n*^T t > 0:
+    the plate seen from its front by both)."""
+    R_DC, t, n_star = candidate
+    model = (R_DC, t, n_star, np.zeros(len(m_star)), m_star)
+    return bool(np.all(_depths(model, K) > 0) and 1.0 - n_star @ t > 0)
 
 
 def _unit_prior(n_star_prior):

@@ -273,3 +273,16 @@ def timing_law(Y, s, rho, period_s: float, ramp_s: float = RAMP_S) -> ImageTraje
         rho_spline=CubicSpline(path_times, rho, bc_type="natural"),
         scaling=scaling,
     )
+
+
+def hold_trajectory(s, rho) -> ImageTrajectory:
+    """The trajectory of a task already at its goal: s*(t) = s (n, 2) pixels and rho*(t) =
+    rho (n,) at every t, ds*/dt = 0 (duration 0: the final regulation from the start)."""
+    s = as_finite_array(s, "s", (None, 2))
+    rho = as_finite_array(rho, "rho", (s.shape[0],))
+    knots = np.array([0.0, 1.0])  # two equal knots: a constant spline
+    return ImageTrajectory(
+        times_s=np.zeros(2), path_times_s=knots,
+        s_spline=CubicSpline(knots, np.stack([s.ravel()] * 2), bc_type="natural"),
+        rho_spline=CubicSpline(knots, np.stack([rho] * 2), bc_type="natural"),
+        scaling=TimeScaling(0.0, 0.0))

@@ -28,6 +28,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 
+from ..core.pose import invert_pose
 from .kinematics import as_rigid_transform, camera_jacobian, camera_pose, joint_path, solve_ik
 
 #: The arm's URDF: the resource ur5e.urdf of the package ivs_drake.models (the repository's
@@ -106,6 +107,12 @@ class ArmKinematics:
         """X_WC (4, 4) at the joint positions q."""
         self.plant.SetPositions(self.context, q)
         return camera_pose(self.plant, self.context, self.frame_C)
+
+    def displacement(self, q_D, q_C) -> np.ndarray:
+        """X_DC (4, 4): the camera frame at the joints q_C (6,) in the camera frame at q_D
+        (6,), by forward kinematics through the camera mount (the arm's own measure of a
+        camera displacement, e.g. from the taught pose D to the first pose C)."""
+        return invert_pose(self.camera_pose(q_D)) @ self.camera_pose(q_C)
 
     def jacobian(self, q) -> np.ndarray:
         """J_C (6, 6) at q: the camera twist [v; w] in C per joint velocity."""

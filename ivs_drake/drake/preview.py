@@ -193,8 +193,10 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
 
         reachable = None if "initial" not in q else reach_test(
             kin, scenario.robot, scenario.d_star_estimate_m, X_WC["initial"], q["initial"])
+        prior = (kin.displacement(q["desired"], q["initial"]) if "initial" in q
+                 and "desired" in q else None)
         task = plan_task(scenario, features["desired"], features["initial"], potentials,
-                         method=planner, accept=accept, reachable=reachable)
+                         method=planner, accept=accept, reachable=reachable, X_DC_prior=prior)
     pairs = (list(task.plan.guarded_pairs) if task is not None and task.recon is not None
              else scenario.guarded_pair_indices())
     for which in ("desired", "initial"):

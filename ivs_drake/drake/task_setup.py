@@ -4,8 +4,10 @@
 teaching by showing (the desired image s*, as the TRUE camera sees it at the desired pose:
 rendered, or projected in ideal mode); the first image, taken at the initial pose; then,
 for the planned law, the plan from the two images (reconstruction, planning, timing law)
-with the joint-path check (phase b) as its acceptance test and the arm's elbow reach
-(:mod:`.reach`) as the global stage's reach test. The diagram is built after
+with the joint-path check (phase b) as its acceptance test, the arm's elbow reach
+(:mod:`.reach`) as the global stage's reach test, and the camera displacement the arm
+measures between the taught and the first joint readings as the reconstruction's prior
+for a planar target (:func:`ivs_drake.servo.planning.reconstruct_task`). The diagram is built after
 this, with the plan (:func:`ivs_drake.drake.diagram.make_servo_diagram`).
 """
 
@@ -102,7 +104,8 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
             accept=lambda Y: joint_path_verdict(kin, robot, scenario.d_star_estimate_m, Y,
                                                 X_WC_initial, q_initial),
             reachable=reach_test(kin, robot, scenario.d_star_estimate_m, X_WC_initial,
-                                 q_initial))
+                                 q_initial),
+            X_DC_prior=kin.displacement(q_desired, q_initial))
     return setup
 
 

@@ -56,6 +56,7 @@ OUTCOMES = {
     "unreachable": "refused: unreachable", "joint_limit": "stopped at a joint limit",
     "diverged": "diverged", "timeout": "timed out",
     "reconstruction_failed": "the reconstruction failed",
+    "reconstruction_ambiguous": "the planar reconstruction was ambiguous",
 }
 _HALO = [withStroke(linewidth=2.5, foreground="white")]
 #: The guarded pair of the paper's Fig. 6c/7c: mark 7 and plane 1.

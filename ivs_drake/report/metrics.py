@@ -46,6 +46,11 @@ Top level:
   every constraint, and ``status`` says the first one failed (e.g. ``fov_exit`` for Fig. 5,
   whose attraction-only plan is still run, with a warning); ``warnings``: what the plan was
   accepted despite (e.g. d* scales of robot.d_star_uncertainty the arm could not follow).
+- ``reconstruction``: {chosen_by, rms_reprojection_px} of the scaled Euclidean
+  reconstruction the plan started from (null when it failed): ``chosen_by`` says what chose
+  the decomposition of the homography (``core.planar_choice.CHOSEN_BY``: "unique",
+  "off-plane marks"; for a planar target "images", "arm", "normal prior", "either";
+  "at rest" when the two images already agreed).
 
 ``run`` (with 0 frames when the loop never started, e.g. the plan failed or the arm
 cannot reach it: then every quantity of the log is null, and ``hidden_mark_frames`` {}):
@@ -114,7 +119,7 @@ PLAN_FIELDS = ("status", "message", "iterations", "time_s", "min_border_margin_p
                "min_occlusion_distance_px", "min_occlusion_distance_per_pair_px",
                "hidden_marks", "stage", "stage_one", "global", "guarded_pairs",
                "constraint_margins", "constraint_extremes", "violation", "violations",
-               "warnings")
+               "warnings", "reconstruction")
 
 
 def run_metrics(run: RunResult, scenario: Scenario, *, mode: str, potentials: str | None,
@@ -159,7 +164,17 @@ def plan_metrics(run: RunResult, scenario: Scenario) -> dict:
         "guarded_pairs": [f"{m}:{p}" for m, p in scenario.guarded_pair_names(plan.guarded_pairs)],
         **_check_metrics(plan.check),
         "warnings": list(plan.warnings),
+        "reconstruction": _reconstruction_metrics(run.task.recon),
     }
+
+
+def _reconstruction_metrics(recon) -> dict | None:
+    """The ``plan.reconstruction`` field: how the reconstruction was chosen and how well it
+    fits both images (null when it failed)."""
+    if recon is None:
+        return None
+    return {"chosen_by": recon.chosen_by,
+            "rms_reprojection_px": _float(recon.rms_reprojection_px)}
 
 
 def _check_metrics(check) -> dict:

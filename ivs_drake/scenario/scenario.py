@@ -33,6 +33,7 @@ from ..core.camera import Intrinsics, border_margin, project
 from ..core.planner import PlannerParams
 from .choices import RENDERERS, ArmModel, Controller, Planner, Potentials, Renderer
 from .planner_config import GlobalStageConfig, PathConstraintConfig
+from .reconstruction_config import ReconstructionConfig
 from .typed_yaml import FieldError, from_data, read_yaml, short, to_data
 from .types import (  # noqa: F401 (re-exported: the scenario's data types)
     CameraConfig,
@@ -299,7 +300,8 @@ class TruthConfig:
 @dataclass(frozen=True)
 class Scenario:
     """Everything a run needs. d_star_estimate_m is the rough d* given to the method.
-    ``robot`` (the arm's placement) is needed by the Drake diagram only. ``truth``: how
+    ``robot`` (the arm's placement) is needed by the Drake diagram only. ``reconstruction``:
+    what decides a planar target's reconstruction (:class:`ReconstructionConfig`). ``truth``: how
     the real camera differs from ``camera`` and the nominal frame (default: not at all);
     the desired and initial poses are validated with the model camera.
 
@@ -319,6 +321,7 @@ class Scenario:
     robot: RobotConfig | None = None
     vision: VisionConfig = VisionConfig()
     truth: TruthConfig = TruthConfig()
+    reconstruction: ReconstructionConfig = ReconstructionConfig()  # noqa: RUF009 (frozen)
 
     def __post_init__(self):
         check_positive(self, "d_star_estimate_m")

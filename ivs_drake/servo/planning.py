@@ -31,12 +31,14 @@ from ..core.path_constraints import (
     PathConstraints,
     auto_guarded_pairs,
 )
+from ..core.planar_choice import AmbiguousReconstruction
 from ..core.planner import Plan, failed_plan, plan_path, plan_through
 from ..core.prediction import Y_of
-from ..core.reconstruction import Reconstruction, check_reconstruction, reconstruct
-from ..core.timing import ImageTrajectory, timing_law
+from ..core.reconstruction import Reconstruction, at_rest, check_reconstruction, reconstruct
+from ..core.timing import ImageTrajectory, hold_trajectory, timing_law
 from ..scenario import Scenario
 from ..scenario.choices import PLANNERS, POTENTIALS, check_option
+from .supervisor import rms_error_px
 
 #: The plan status of a path that fails a constraint, by the constraint.
 STATUS_OF_CONSTRAINT = {"border": "fov_exit", "occlusion": "occluded", "facing": "occluded",
@@ -78,8 +80,8 @@ def constraint_params(scenario: Scenario, potentials: str | None, guarded_pairs,
 def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = None, *,
               method: str | None = None,
               accept: Callable[[np.ndarray], tuple[str, str] | None] | None = None,
-              reachable: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
-              ) -> PlannedTask:
+              reachable: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+              X_DC_prior=None) -> PlannedTask:
     """Reconstruct (sec. 3.1), plan (sec. 3.2-3.5, two stages) and time (sec. 4).
 
     Args:
@@ -100,22 +102,31 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
             reconstruction's Y_i). The global stage's search keeps to them
             (:class:`.core.path_constraints.PathConstraints`, "Reach"); stage one's path is
             judged by ``accept`` alone.
+        X_DC_prior: optional (4, 4) camera displacement C in D that the robot measures
+            (in a Drake run: the arm's forward kinematics at the taught and the first joint
+            readings, through the camera mount estimate); it only chooses between the two
+            decompositions of a planar homography (:func:`reconstruct_task`).
+
+    Two images that already agree (RMS distance <= control.converged_error_px) need no
+    plan: the plan is the goal alone (one configuration, Y = 0) and the trajectory holds s*
+    (:func:`.core.timing.hold_trajectory`), so the law regulates at once.
     """
     method = check_option("method", scenario.planner.method if method is None else method,
                           PLANNERS)
     potentials = _potentials(scenario, potentials)
     K = scenario.camera.intrinsics().K
-    try:
-        recon = reconstruct(s_star, s_initial, K, plane_idx=scenario.reference_indices())
-        # its quality: the reprojection error against the noise, the conditioning of rho*
-        check_reconstruction(recon, K, **scenario.reconstruction_check())
-    except ValueError as error:  # e.g. a pure rotation: n* and the depths are undetermined
-        plan = failed_plan("reconstruction_failed", f"reconstruction: {error}",
-                           len(scenario.mark_ids()), 0)
-        return PlannedTask(None, plan, None)
+    recon, failure = reconstruct_task(scenario, s_star, s_initial, X_DC_prior)
+    if failure is not None:
+        return PlannedTask(None, failure, None)
     pairs = _guarded_pairs(scenario, recon, K)
     task = constraint_params(scenario, potentials, pairs)
     constraints = PathConstraints(recon, K, task, Y_of(recon))
+    if recon.chosen_by == "at rest":  # nothing to plan: the goal alone, held
+        plan = plan_through(recon, K, scenario.planner, task, np.zeros((1, 6)),
+                            "the two images already agree: nothing to plan",
+                            time.perf_counter())
+        plan = replace(plan, check=constraints.check_path(plan.Y), executable=True)
+        return PlannedTask(recon, plan, hold_trajectory(plan.s[0], plan.rho[0]))
     accept = accept or (lambda Y: None)
     plan = weak = None
     if method != "global":
@@ -130,6 +141,36 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
     if plan.ok:
         trajectory = timing_law(plan.Y, plan.s, plan.rho, scenario.camera.period_s)
     return PlannedTask(recon, plan, trajectory)
+
+
+def reconstruct_task(scenario: Scenario, s_star, s_initial, X_DC_prior=None
+                     ) -> tuple[Reconstruction | None, Plan | None]:
+    """(recon, None), or (None, a failed plan saying why), of the scaled Euclidean
+    reconstruction of sec. 3.1 between s_star and s_initial (n, 2), checked against the
+    assumed centroid noise (:func:`.core.reconstruction.check_reconstruction`).
+
+    Two images within control.converged_error_px RMS of each other are a camera at rest
+    (:func:`.core.reconstruction.at_rest`). A planar target's two decompositions are told
+    apart by X_DC_prior (4, 4, optional: the displacement the robot measures) and the
+    scenario's ``reconstruction`` section (:func:`.core.planar_choice.choose_planar`);
+    when they stay indistinguishable the status is "reconstruction_ambiguous"."""
+    K, n = scenario.camera.intrinsics().K, len(scenario.mark_ids())
+    plane_idx = scenario.reference_indices()
+    if rms_error_px(s_initial, s_star) <= scenario.control.converged_error_px:
+        return at_rest(s_star, s_initial, K, plane_idx), None
+    config = scenario.reconstruction
+    try:
+        recon = reconstruct(s_star, s_initial, K, plane_idx=plane_idx,
+                            n_star_prior=config.n_star_prior_unit(), X_DC_prior=X_DC_prior,
+                            prior_margin_rad=config.prior_margin_rad())
+        # its quality: the reprojection error against the noise, the conditioning of rho*
+        check_reconstruction(recon, K, **scenario.reconstruction_check())
+    except AmbiguousReconstruction as error:
+        return None, failed_plan("reconstruction_ambiguous", f"reconstruction: {error}", n, 0)
+    except ValueError as error:  # e.g. a pure rotation: n* and the depths are undetermined
+        return None, failed_plan("reconstruction_failed", f"reconstruction: {error}", n, 0)
+    return recon, None
+
 
 
 def accepts(verdict) -> bool:

@@ -15,7 +15,8 @@ import numpy as np
 
 # Outcomes of a run: "converged" is success, every other one a failure.
 RUN_STATUSES = ("converged", "fov_exit", "occluded", "feature_lost", "local_minimum",
-                "unreachable", "joint_limit", "diverged", "timeout", "reconstruction_failed")
+                "unreachable", "joint_limit", "diverged", "timeout", "reconstruction_failed",
+                "reconstruction_ambiguous")
 
 
 @dataclass

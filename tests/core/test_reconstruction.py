@@ -7,11 +7,13 @@ import pytest
 from synthetic import K_SKEW, K_SQUARE, paper_scene, random_scene, rotation_angle_deg
 
 from ivs_drake.core import reconstruction
+from ivs_drake.core.planar_choice import AmbiguousReconstruction
 from ivs_drake.core.prediction import Y_of, predict_image
 from ivs_drake.core.reconstruction import (
     Reconstruction,
     _bundle,
     _residuals,
+    at_rest,
     chi2_quantile,
     reconstruct,
 )
@@ -42,6 +44,88 @@ def test_exact_random_scenes(refine, n_plane, n_off):
         assert np.all(recon.plane_idx == scene.plane_idx)
 
 
+def _displacement(R_DC, p_DC):
+    X = np.eye(4)
+    X[:3, :3], X[:3, 3] = R_DC, p_DC
+    return X
+
+
+def _perturbed(rng, R_DC, p_DC, angle_rad):
+    """A measured displacement: the true one turned by angle_rad about a random axis, and
+    its translation turned by as much (the arm's kinematics and mount error)."""
+    axis = rng.normal(size=3)
+    dR = rotation_from_thetau(angle_rad * axis / np.linalg.norm(axis))
+    axis = rng.normal(size=3)
+    dp = rotation_from_thetau(angle_rad * axis / np.linalg.norm(axis))
+    return _displacement(R_DC @ dR, 1.7 * dp @ p_DC)  # any scale: the arm knows metres
+
+
+def test_planar_choice_by_the_arm_recovers_the_true_motion():
+    """Coplanar marks: the measured displacement, a few degrees off, picks the true
+    decomposition in every scene; the other decomposition's motion picks the other one."""
+    rng = np.random.default_rng(23)
+    counts = {}
+    for i in range(40):
+        K = K_SKEW if i % 2 else K_SQUARE
+        scene = random_scene(rng, K, n_plane=4 + i % 6, n_off=0)
+        prior = _perturbed(rng, scene.R_DC, scene.p_DC, np.radians(2.0))
+        recon = reconstruct(scene.uv_star, scene.uv, K, X_DC_prior=prior,
+                            prior_margin_rad=np.radians(5.0))
+        _assert_recovers(recon, scene)
+        counts[recon.chosen_by] = counts.get(recon.chosen_by, 0) + 1
+    assert counts.get("arm", 0) >= 20, counts  # the images alone rarely decide
+    assert set(counts) <= {"arm", "images", "unique", "either"}
+
+
+def test_planar_choice_false_prior_and_ambiguity():
+    """A prior at the other decomposition's motion chooses it; a prior equally far from
+    both is refused as ambiguous, naming the scenario field that fixes it."""
+    rng = np.random.default_rng(5)
+    tested = 0
+    while tested < 10:
+        scene = random_scene(rng, K_SQUARE, n_plane=5, n_off=0)
+        try:
+            reconstruct(scene.uv_star, scene.uv, K_SQUARE)
+        except AmbiguousReconstruction:
+            pass
+        else:
+            continue  # the images decided alone
+        true = _displacement(scene.R_DC, scene.p_DC)
+        recon = reconstruct(scene.uv_star, scene.uv, K_SQUARE, X_DC_prior=true,
+                            prior_margin_rad=np.radians(5.0))
+        other = [c for c in reconstruction._decompositions(
+            np.linalg.solve(K_SQUARE, recon.G @ K_SQUARE),
+            np.column_stack([(scene.uv_star - K_SQUARE[:2, 2]) / 800.0, np.ones(5)]),
+            np.arange(5), 1e-9) if not np.allclose(c[0], scene.R_DC, atol=1e-6)]
+        assert len(other) == 1
+        R_f, t_f, n_f = other[0]
+        chosen = reconstruct(scene.uv_star, scene.uv, K_SQUARE,
+                             X_DC_prior=_displacement(R_f, t_f), prior_margin_rad=1e-3)
+        assert chosen.chosen_by == "arm"
+        assert np.allclose(chosen.R_DC, R_f, atol=1e-9) and np.allclose(chosen.n_star, n_f)
+        # a normal prior halfway between both normals, and no arm: ambiguous
+        halfway = scene.n_star + n_f
+        with pytest.raises(AmbiguousReconstruction, match="reconstruction.n_star_prior"):
+            reconstruct(scene.uv_star, scene.uv, K_SQUARE, n_star_prior=halfway,
+                        prior_margin_rad=np.radians(5.0))
+        # a rough normal decides without the arm
+        recon = reconstruct(scene.uv_star, scene.uv, K_SQUARE,
+                            n_star_prior=scene.n_star + rng.normal(scale=0.05, size=3),
+                            prior_margin_rad=np.radians(5.0))
+        assert recon.chosen_by == "normal prior"
+        _assert_recovers(recon, scene)
+        tested += 1
+
+
+def test_at_rest_places_every_mark_at_d_star():
+    scene = paper_scene()
+    recon = at_rest(scene.uv_star, scene.uv_star, scene.K, [0, 1, 2, 3])
+    assert recon.chosen_by == "at rest" and recon.rms_reprojection_px == 0.0
+    assert np.allclose(recon.R_DC, np.eye(3)) and np.all(recon.t == 0)
+    assert np.allclose(recon.rho_star, 1.0)
+    assert np.allclose(Y_of(recon), 0.0)
+
+
 @pytest.mark.parametrize("plane_idx", [[0, 1, 2, 3], [0, 1, 2], [3, 1, 0]])
 def test_exact_paper_case(plane_idx):
     scene = paper_scene()
@@ -60,7 +144,8 @@ def test_coplanar_scenes_ambiguous_unless_prior():
         try:
             recon = reconstruct(scene.uv_star, scene.uv, K_SQUARE)
         except ValueError as error:
-            assert "ambiguous" in str(error)
+            assert isinstance(error, AmbiguousReconstruction)
+            assert "coplanar" in str(error) and "reconstruction.n_star_prior" in str(error)
             raised += 1
         else:  # only one decomposition had positive depths: it must be the true one
             _assert_recovers(recon, scene)
@@ -69,7 +154,7 @@ def test_coplanar_scenes_ambiguous_unless_prior():
         _assert_recovers(recon, scene)
     assert raised >= 15
     scene = paper_scene()
-    with pytest.raises(ValueError, match="ambiguous; pass n_star_prior"):
+    with pytest.raises(AmbiguousReconstruction, match="no prior given"):
         reconstruct(scene.uv_star[:4], scene.uv[:4], scene.K)
 
 
