@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .path_constraints import rotation_angle_between
+
 #: How the decomposition was chosen (Reconstruction.chosen_by): "unique" (one decomposition
 #: had the plane in front of D), "off-plane marks" (marks off Pi decide, eq. 16), and the
 #: rules of :func:`choose_planar`.
@@ -36,9 +38,9 @@ class AmbiguousReconstruction(ValueError):
     """The two decompositions of a planar homography stay indistinguishable."""
 
 
-def rotation_angle(R: np.ndarray) -> float:
-    """The angle (rad, in [0, pi]) of a rotation matrix R (3, 3)."""
-    return float(np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)))
+def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """The angle (rad, in [0, pi]) of R_a^T R_b, R_a and R_b (3, 3) rotations."""
+    return float(rotation_angle_between(R_a[None], R_b)[0])
 
 
 def vector_angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -52,7 +54,7 @@ def motion_distance(R_DC, t, X_DC_prior) -> float:
     displacement X_DC_prior (4, 4): the angle of R_DC_prior^T R_DC plus the angle between t
     and p_DC_prior (the latter left out when either is zero: a pure rotation)."""
     R_prior, p_prior = X_DC_prior[:3, :3], X_DC_prior[:3, 3]
-    distance = rotation_angle(R_prior.T @ R_DC)
+    distance = rotation_angle(R_prior, R_DC)
     if np.linalg.norm(p_prior) > 0 and np.linalg.norm(t) > 0:
         distance += vector_angle(t, p_prior)
     return distance
@@ -105,7 +107,7 @@ def choose_planar(candidates, valid, *, X_DC_prior=None, n_star_prior=None,
     raise AmbiguousReconstruction(
         "all marks are coplanar and the two decompositions of the homography fit both "
         f"images alike ({told}; their rotations differ by "
-        f"{np.degrees(rotation_angle(R_a.T @ R_b)):.1f} deg, their plane normals by "
+        f"{np.degrees(rotation_angle(R_a, R_b)):.1f} deg, their plane normals by "
         f"{np.degrees(vector_angle(n_a, n_b)):.1f} deg); give the reference plane's rough "
         "normal in the desired camera frame, reconstruction.n_star_prior (e.g. [0, 0, 1] "
         "for a plate facing the desired camera)")
@@ -115,4 +117,4 @@ def _separation(a, b) -> float:
     """How far apart two decompositions (R_DC, t, n*) are (rad): the rotation angle between
     them plus the angles between their t and between their n*."""
     (R_a, t_a, n_a), (R_b, t_b, n_b) = a, b
-    return rotation_angle(R_a.T @ R_b) + vector_angle(t_a, t_b) + vector_angle(n_a, n_b)
+    return rotation_angle(R_a, R_b) + vector_angle(t_a, t_b) + vector_angle(n_a, n_b)
