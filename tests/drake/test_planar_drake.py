@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from planar_cases import GRID_3x3, SQUARE_4, planar_scenario, pose_data
+from planar_cases import SQUARE_4, GRID_3x3, planar_scenario, pose_data
 
 from ivs_drake.core.rotation import thetau_from_rotation
 from ivs_drake.drake.run import run_drake
@@ -39,7 +39,7 @@ def test_the_arm_decides_despite_a_mount_error():
     """A 1.5 deg hand-eye error (the true camera turned on the flange): the displacement the
     arm measures is off by it, and still chooses the true motion."""
     scenario = planar_scenario(SQUARE_4, truth={"mount_thetau_rad": [0.02, -0.015, 0.01]})
-    run, metrics = _run_checked(scenario, "ideal")
+    _, metrics = _run_checked(scenario, "ideal")
     assert metrics["plan"]["reconstruction"]["chosen_by"] == "arm"
 
 
@@ -47,7 +47,7 @@ def test_a_task_at_its_goal_converges_at_once_in_drake():
     scenario = planar_scenario(SQUARE_4)
     at_goal = with_overrides(scenario, **{f"poses.X_TC_initial.{k}": v for k, v in
                                           pose_data(scenario.X_TD()).items()})
-    hold = int(round(at_goal.control.converged_hold_s / at_goal.camera.period_s))
+    hold = round(at_goal.control.converged_hold_s / at_goal.camera.period_s)
     for law in ("planned", "ibvs-current"):
         run = run_drake(at_goal, mode="ideal", controller=law)
         assert run.status == "converged", run.message

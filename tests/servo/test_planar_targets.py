@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from planar_cases import GRID_3x3, SQUARE_4, planar_scenario, pose_data
+from planar_cases import SQUARE_4, GRID_3x3, planar_scenario, pose_data
 
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 from ivs_drake.scenario import with_overrides
@@ -61,7 +61,7 @@ def test_a_task_at_its_goal_converges_at_once():
                                           pose_data(scenario.X_TD()).items()})
     task = plan_task(at_goal, at_goal.desired_image(), at_goal.initial_image())
     assert task.plan.ok and task.plan.iterations == 0 and task.recon.chosen_by == "at rest"
-    hold = int(round(at_goal.control.converged_hold_s / at_goal.camera.period_s))
+    hold = round(at_goal.control.converged_hold_s / at_goal.camera.period_s)
     frames = {}
     for law in ("planned", "ibvs-current"):
         run = run_ideal(at_goal, law)
