@@ -129,7 +129,8 @@ def pbvs_law(R_DC, t, d_star_est_m, lambda_per_s) -> np.ndarray:
 
 
 def pbvs_from_images(s, s_star, K, plane_idx, d_star_est_m, lambda_per_s, *, refine=True,
-                     n_star_prior=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, Reconstruction]:
+                     n_star_prior=(0.0, 0.0, 1.0), X_DC_prior=None
+                     ) -> tuple[np.ndarray, Reconstruction]:
     """(T_c (6,), reconstruction): :func:`pbvs_law` on the pose reconstructed from the
     desired image s* and the current image s (sec. 3.1, :func:`reconstruct`).
 
@@ -144,13 +145,18 @@ def pbvs_from_images(s, s_star, K, plane_idx, d_star_est_m, lambda_per_s, *, ref
             fits the 40 ms video period and extracted features are never exact.
         n_star_prior: normal given to reconstruct for a pure rotation (t = 0 near the goal,
             where the images cannot give n*). PBVS uses only R_DC and t, so any rough
-            normal does; the default is the optical axis of D.
+            normal does; the default is the optical axis of D. With every mark on Pi it
+            also chooses between the homography's two decompositions when X_DC_prior
+            does not (the nearer one wins).
+        X_DC_prior: (4, 4) the camera displacement C in D the robot measures (its
+            kinematics), or None: chooses the decomposition of a planar homography
+            (:func:`.planar_choice.choose_planar`).
 
     Raises:
         ValueError: bad input, or the reconstruction failed (see :func:`reconstruct`).
     """
     recon = reconstruct(s_star, s, K, plane_idx=plane_idx, n_star_prior=n_star_prior,
-                        refine=refine)
+                        refine=refine, X_DC_prior=X_DC_prior)
     return pbvs_law(recon.R_DC, recon.t, d_star_est_m, lambda_per_s), recon
 
 

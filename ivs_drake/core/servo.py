@@ -110,13 +110,17 @@ class ServoLaw:
                              np.array([reference.rho_star * self.d_star_est_m
                                        for reference in references]))
 
-    def twist(self, s, found, reference: Reference, Z=None) -> tuple[np.ndarray, str]:
+    def twist(self, s, found, reference: Reference, Z=None, X_DC_prior=None
+              ) -> tuple[np.ndarray, str]:
         """(T_c (6,) = [v; w] in C, m/s and rad/s; failure) of one frame.
 
         Args:
             s: (n, 2) the features of the frame (pixels; NaN where not found); found (n,).
             reference: the law's reference at the frame's time (:class:`Reference`).
             Z: (n,) the true depths of the frame (metres): classic IBVS only.
+            X_DC_prior: (4, 4) the camera displacement C in D the robot measures (pbvs
+                only, optional): it chooses between the two decompositions of a planar
+                target's homography (:func:`.planar_choice.choose_planar`).
 
         failure is "" or why no twist could be computed (pbvs: the reconstruction
         failed); T_c is then zero, as on a frame with a mark missing.
@@ -134,7 +138,8 @@ class ServoLaw:
         elif self.law == "pbvs":
             try:
                 T_c, _ = pbvs_from_images(s, self.s_goal, self.K, self.reference_indices,
-                                          self.d_star_est_m, self.lambda_per_s)
+                                          self.d_star_est_m, self.lambda_per_s,
+                                          X_DC_prior=X_DC_prior)
             except ValueError as error:
                 return np.zeros(6), f"reconstruction: {error}"
         else:

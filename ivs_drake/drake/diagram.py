@@ -243,7 +243,7 @@ LOGGED_VECTORS = ("features", "found", "s_star", "T_c", "qdot", "q", "visible_fr
 
 def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_uv,
                        trajectory: ImageTrajectory | None = None,
-                       meshcat: Meshcat | None = None) -> ServoDiagram:
+                       meshcat: Meshcat | None = None, X_WD=None) -> ServoDiagram:
     """Build the servoing diagram with the plan (made before: :mod:`.task_setup`).
 
     Args:
@@ -256,6 +256,8 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
             correspondence for the tracker; rendered mode).
         trajectory: the planned image trajectories (the planned law), None to hold s*.
         meshcat: if given, a MeshcatVisualizer draws the scene (illustration role).
+        X_WD: (4, 4) the camera pose at the taught joints: a pbvs law then gets the arm's
+            measured displacement (:class:`.ibvs_controller.IbvsController`).
 
     Exported output ports: ``q`` (6, rad), ``X_WC`` (abstract RigidTransform, the nominal
     camera frame), ``view`` (abstract View: the ground truth), ``depth`` (n, m),
@@ -275,7 +277,8 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
     exported = {}
 
     ibvs = builder.AddSystem(IbvsController(law, plant, station.frame_C, JointCommandParams(
-        robot.damping, robot.sigma_threshold, robot.joint_limit_margin_rad, period_s)))
+        robot.damping, robot.sigma_threshold, robot.joint_limit_margin_rad, period_s),
+        X_WD=X_WD))
     drive = add_arm_drive(builder, station, ibvs.GetOutputPort("qdot_held"), robot)
     exported["q"] = drive.q
 

@@ -23,7 +23,13 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from ..core.servo import Reference, ServoLaw
-from .kinematics import camera_jacobian, check_joint_velocity_limits, joint_velocities_unchecked
+from ..core.pose import invert_pose
+from .kinematics import (
+    camera_jacobian,
+    camera_pose,
+    check_joint_velocity_limits,
+    joint_velocities_unchecked,
+)
 
 
 @dataclass(frozen=True)
@@ -70,10 +76,16 @@ class IbvsController(LeafSystem):
         plant, frame_C: a finalized MultibodyPlant with the arm and its camera frame (for
             J_C only; this system keeps its own plant context).
         params: :class:`JointCommandParams`.
+        X_WD: (4, 4) the camera pose at the taught joints (forward kinematics), or None.
+            Given, a pbvs law gets the displacement the arm measures, X_DC = X_WD^-1
+            X_WC(q), at every frame (it tells a planar target's two reconstructions
+            apart, as the plan's does).
     """
 
-    def __init__(self, law: ServoLaw, plant, frame_C, params: JointCommandParams):
+    def __init__(self, law: ServoLaw, plant, frame_C, params: JointCommandParams, *,
+                 X_WD=None):
         super().__init__()
+        self._X_DW = None if X_WD is None or law.law != "pbvs" else invert_pose(X_WD)
         n = len(law.s_goal)
         self._law, self._params = law, params
         self._plant, self._frame_C = plant, frame_C
@@ -129,8 +141,12 @@ class IbvsController(LeafSystem):
                               self._read(context, "s_star_dot").reshape(-1, 2),
                               self._read(context, "rho_star"))
         Z = self._read(context, "depth") if self._law.law.startswith("ibvs-") else None
+        X_DC = None
+        if self._X_DW is not None:
+            self._plant.SetPositions(self._plant_context, self._read(context, "q"))
+            X_DC = self._X_DW @ camera_pose(self._plant, self._plant_context, self._frame_C)
         output.set_value(self._law.twist(self._read(context, "features").reshape(-1, 2), found,
-                                         reference, Z))
+                                         reference, Z, X_DC))
 
     def _calc_joint_command(self, context, output):
         """(qdot (n_q,), limit_hit (n_q,) bool) of the twist on the ``T_c`` port."""

@@ -91,7 +91,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
         scenario, mode=mode, law=servo_law(scenario, controller, setup.s_star, setup.Z_star),
         initial_uv=exact_camera(scenario).view(scenario.X_TC_initial()).uv,
         trajectory=task.trajectory if task is not None and not failed else None,
-        meshcat=meshcat)
+        meshcat=meshcat, X_WD=setup.X_WC_desired)
     simulator = Simulator(system.diagram)
     # The only continuous state integrates the held joint velocities (piecewise constant):
     # one explicit Euler step per video period is exact.

@@ -60,3 +60,12 @@ def test_planar_grid_rendered_converges():
     _, metrics = _run_checked(scenario, "rendered")
     assert metrics["plan"]["reconstruction"]["chosen_by"] == "arm"
     assert metrics["run"]["final_error_px"] < scenario.control.converged_error_px
+
+
+def test_pbvs_on_a_planar_target_uses_the_arm_displacement():
+    """PBVS reconstructs at every frame; on a plane the arm's displacement chooses the
+    motion, as for the plan: it converges to the true desired pose."""
+    scenario = planar_scenario(SQUARE_4)
+    run = run_drake(scenario, mode="ideal", controller="pbvs")
+    assert run.status == "converged", run.message
+    assert np.linalg.norm(run.log["p_TC"][-1] - scenario.X_TD()[:3, 3]) < 1e-3
