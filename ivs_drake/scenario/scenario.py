@@ -21,7 +21,7 @@ checked only by the loader); :func:`with_overrides` goes through the loader::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Literal
@@ -66,8 +66,22 @@ class PlannerConfig(PlannerParams):
     the reconstruction (:func:`ivs_drake.core.path_constraints.auto_guarded_pairs`).
     potentials: the repulsive potentials (:data:`ivs_drake.scenario.choices.POTENTIALS`).
     constraints: the hard constraints of every plan; global_stage: the global search.
+
+    Every field has a default, the paper's values (paper.yaml): alpha_px 40, xi_px 37,
+    l_px 20, gamma 1e4, chi 1e3, eps 0.01, max_steps 5000, divergence_factor 3, the core's
+    stall test, escape and step control, guarded_pairs "auto", potentials "both".
+    Bounds: alpha_px and constraints.border_margin_px < half the smaller image side (checked
+    by :class:`Scenario`); guarded_pairs name known marks and parts, each pair once.
     """
 
+    alpha_px: float = 40.0
+    xi_px: float = 37.0
+    l_px: float = 20.0
+    gamma: float = 1e4
+    chi: float = 1e3
+    eps: float = 0.01
+    max_steps: int = 5000
+    divergence_factor: float = 3.0
     guarded_pairs: Literal["auto"] | tuple[tuple[int, str], ...] = "auto"
     potentials: Potentials = "both"
     method: Planner = "auto"
@@ -88,12 +102,15 @@ class ControlConfig:
     their mean; "pbvs": position-based servoing from the same scaled reconstruction (the
     baselines). A run has diverged when the camera is farther from the
     target's origin than divergence_factor times its initial distance.
+
+    Defaults (paper.yaml's): lambda_per_s 10 1/s, converged_error_px 0.5 px held
+    converged_hold_s 1 s, timeout_s 60 s, law "planned", divergence_factor 3.
     """
 
-    lambda_per_s: float
-    converged_error_px: float
-    converged_hold_s: float
-    timeout_s: float
+    lambda_per_s: float = 10.0
+    converged_error_px: float = 0.5
+    converged_hold_s: float = 1.0
+    timeout_s: float = 60.0
     law: Controller = "planned"
     divergence_factor: float = 3.0
 
@@ -304,15 +321,22 @@ class Scenario:
     the desired and initial poses are validated with the model camera.
 
     Bounds: 0 <= noise_seed < 2**63; noise_px <= MAX_NOISE_PX (10 px); d_star_estimate_m
-    within a factor D_STAR_FACTOR (10) of the true d* (from the geometry)."""
+    within a factor D_STAR_FACTOR (10) of the true d* (from the geometry).
+
+    Required: name, target, poses and d_star_estimate_m. d_star_estimate_m has no default:
+    it is what the user knows of the distance from the desired camera to the reference
+    plane (the method scales its reconstruction by it, docs/method.md sec. 9.9), and the
+    only value a loader could derive, the true d*, is ground truth the method must not be
+    given. Every other section defaults (camera, planner, control: the paper's values;
+    vision, truth: see their classes; camera, planner and control are keyword-only)."""
 
     name: str
     target: Target
-    camera: CameraConfig
+    camera: CameraConfig = field(default=CameraConfig(), kw_only=True)
     poses: Poses
     d_star_estimate_m: float
-    planner: PlannerConfig
-    control: ControlConfig
+    planner: PlannerConfig = field(default=PlannerConfig(), kw_only=True)
+    control: ControlConfig = field(default=ControlConfig(), kw_only=True)
     noise_px: float = 0.0
     noise_seed: int = 0
     description: str = ""
@@ -339,18 +363,15 @@ class Scenario:
                 raise FieldError(("truth", "principal_point_offset_px", k),
                                  f"must be within half the image ({size / 2:g} px), got {offset}")
         cam, half = self.camera, min(self.camera.width_px, self.camera.height_px) / 2
-        if self.planner.alpha_px >= half:
-            raise FieldError(("planner", "alpha_px"), f"must be < half the image ({half} px)")
-        ids, parts = self.mark_ids(), self.part_names()
-        explicit = () if self.planner.guarded_pairs == "auto" else self.planner.guarded_pairs
-        for k, (mark_id, part) in enumerate(explicit):
-            where = ("planner", "guarded_pairs", k)
-            if mark_id not in ids:
-                raise FieldError(where, f"unknown mark id {mark_id}")
-            if part not in parts:
-                raise FieldError(where, f"unknown part {short(part)}")
-            if self.mark_part_index()[ids.index(mark_id)] == parts.index(part):
-                raise FieldError(where, f"mark {mark_id} belongs to part {part!r}")
+        for where, margin_px in ((("planner", "alpha_px"), self.planner.alpha_px),
+                                 (("planner", "constraints", "border_margin_px"),
+                                  self.planner.constraints.border_margin_px)):
+            if margin_px >= half:
+                raise FieldError(where, f"must be < half the image ({half:g} px: the "
+                                 f"{cam.width_px} x {cam.height_px} px image has no point "
+                                 f"farther from its border), got {margin_px:g}")
+        self._check_guarded_pairs()
+        ids = self.mark_ids()
         for field, X_TC in (("X_TD", self.X_TD()), ("X_TC_initial", self.X_TC_initial())):
             p_CM = (self.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3]
             behind = [ids[j] for j in np.flatnonzero(p_CM[:, 2] <= 0)]
@@ -367,6 +388,23 @@ class Scenario:
         if not d_star / D_STAR_FACTOR <= self.d_star_estimate_m <= d_star * D_STAR_FACTOR:
             raise FieldError("d_star_estimate_m", f"must be within a factor {D_STAR_FACTOR:g} of "
                              f"the true d* ({d_star:.4g} m), got {self.d_star_estimate_m}")
+
+    def _check_guarded_pairs(self) -> None:
+        """Explicit guarded pairs: known mark ids and parts, the mark not on the part, each
+        pair once."""
+        ids, parts = self.mark_ids(), self.part_names()
+        explicit = () if self.planner.guarded_pairs == "auto" else self.planner.guarded_pairs
+        for k, (mark_id, part) in enumerate(explicit):
+            where = ("planner", "guarded_pairs", k)
+            if mark_id not in ids:
+                raise FieldError(where, f"unknown mark id {mark_id}")
+            if part not in parts:
+                raise FieldError(where, f"unknown part {short(part)}")
+            if self.mark_part_index()[ids.index(mark_id)] == parts.index(part):
+                raise FieldError(where, f"mark {mark_id} belongs to part {part!r}")
+            if (mark_id, part) in explicit[:k]:
+                raise FieldError(where, f"repeats the pair (mark {mark_id}, part {part!r}) of "
+                                 f"guarded_pairs[{explicit.index((mark_id, part))}]")
 
     # --- marks and parts (marks are indexed 0.. in increasing id order) ---
     def _marks(self) -> list[tuple[int, int, Vec3]]:

@@ -10,6 +10,14 @@ keys (fields without a default) and wrong types raise :class:`FieldError`, a
 
     paper.yaml: planner.gamma: must be > 0, got -1.0
 
+All the missing keys of a mapping are reported in one error ("camera: missing required keys:
+camera.fx_px, camera.fy_px"; one alone as "camera.fx_px: missing required key").
+
+A dataclass may accept an alternative form of its mapping (e.g. a pose written as a look-at,
+a target as a preset): a classmethod ``yaml_form(data)`` returns, for a mapping in that form,
+the dataclass that reads it (None: the ordinary form), whose ``resolve()`` returns the
+instance it stands for. ``to_data`` writes the ordinary form, which loads to the same value.
+
 A dataclass's ``__post_init__`` may raise ``FieldError`` with a path relative to itself,
 or a plain ``ValueError`` "name: problem" naming one of its fields (so that a dataclass of
 the numerical core, which knows nothing of this loader, is reported at its field); the
@@ -255,6 +263,14 @@ def _convert(tp, value, path: tuple):
 
 
 def _build(cls, data, path: tuple):
+    form = getattr(cls, "yaml_form", None)
+    if form is not None and isinstance(data, dict):
+        try:
+            alternative = form(data)
+        except FieldError as error:
+            raise FieldError(path + error.path, error.message) from None
+        if alternative is not None:
+            return _resolve(_build(alternative, data, path), path)
     if not isinstance(data, dict):
         got = _type_name(data)
         raise FieldError(path, f"must be a mapping of {cls.__name__} fields, got {got}")
@@ -263,12 +279,16 @@ def _build(cls, data, path: tuple):
     for key in data:
         if key not in fields:
             raise FieldError((*path, str(key)), f"unknown key; expected one of {sorted(fields)}")
-    kwargs = {}
-    for name, field in fields.items():
-        if name in data:
-            kwargs[name] = _convert(hints[name], data[name], (*path, name))
-        elif field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
-            raise FieldError((*path, name), "missing required key")
+    missing = [name for name, field in fields.items() if name not in data
+               and field.default is dataclasses.MISSING
+               and field.default_factory is dataclasses.MISSING]
+    if len(missing) == 1:
+        raise FieldError((*path, missing[0]), "missing required key")
+    if missing:
+        names = ", ".join(format_path((*path, name)) for name in missing)
+        raise FieldError(path, f"missing required keys: {names}")
+    kwargs = {name: _convert(hints[name], data[name], (*path, name))
+              for name in fields if name in data}
     try:
         return cls(**kwargs)
     except FieldError as error:
@@ -277,6 +297,16 @@ def _build(cls, data, path: tuple):
         name, _, problem = str(error).partition(": ")
         if name in fields and problem:
             raise FieldError((*path, name), problem) from None
+        raise FieldError(path, str(error)) from None
+
+
+def _resolve(form, path: tuple):
+    """The instance an alternative form (e.g. a look-at pose) stands for, its errors at path."""
+    try:
+        return form.resolve()
+    except FieldError as error:
+        raise FieldError(path + error.path, error.message) from None
+    except ValueError as error:  # the numerical core's
         raise FieldError(path, str(error)) from None
 
 

@@ -1,16 +1,20 @@
 """The data types of a scenario's target, camera and poses (see :mod:`ivs_drake.scenario`).
 
 Frames: T is the target frame; a :class:`Pose` X_AB holds p_AB (metres) and the theta*u
-vector of R_AB (radians). Values are checked on construction (FieldError names the field).
+vector of R_AB (radians), or is written as a :class:`LookAt`. A target may be written as a
+preset (:mod:`.presets`). Values are checked on construction (FieldError names the field).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..core.camera import Intrinsics
+from ..core.pose import look_at
 from ..core.rotation import rotation_from_thetau, thetau_from_rotation
 from .typed_yaml import FieldError, short
 
@@ -19,6 +23,7 @@ Vec3 = tuple[float, float, float]
 MAX_IMAGE_PX = 4096  # largest image width and height (a 4K sensor; a rendered frame's buffers)
 PERIOD_RANGE_S = (1e-3, 1.0)  # video period: 1 kHz to 1 Hz
 COLLINEAR_TOL = 5e-3  # reference marks within this fraction of their extent of a line: collinear
+MAX_COPLANARITY_FRACTION = 0.05  # coplanarity_tol_m, of the target's size (its plates' extent)
 
 
 def check_positive(obj, *names: str) -> None:
@@ -82,13 +87,29 @@ class Target:
 
     Every mark and plate vertex lies within ``coplanarity_tol_m`` of its part's plane
     (through the plate's centroid, normal ``normal_T``); every mark's disk lies inside
-    its convex plate.
+    its convex plate, whose outline is simple (no star); mark centres are at least a mark's
+    diameter (2 mark_radius_m) apart, across parts too (closer disks overlap: one blob).
+    coplanarity_tol_m is at most MAX_COPLANARITY_FRACTION (5 %) of the target's size, the
+    diagonal of the box bounding every plate vertex (beyond it "in the plane" means nothing).
+    The reference part carries what the homography needs (sec. 3.1,
+    :func:`ivs_drake.core.homography.estimate_homography`): >= 4 marks with no 3 of them
+    on a line (all of them when every mark is on it), or exactly 3 not on a line and >= 5
+    marks off its plane. Written as a preset in YAML: ``{preset: planar_grid, ...}``
+    (:mod:`.presets`, docs/targets.md).
     """
 
     parts: tuple[Part, ...]
     reference_part: str
     mark_radius_m: float
     coplanarity_tol_m: float = 1e-3
+
+    @classmethod
+    def yaml_form(cls, data: dict):
+        """The preset that reads a ``{preset: NAME, ...}`` mapping (None: explicit parts)."""
+        if "preset" not in data:
+            return None
+        from .presets import preset_form  # the presets build Targets
+        return preset_form(data["preset"])
 
     def __post_init__(self):
         check_positive(self, "mark_radius_m", "coplanarity_tol_m")
@@ -106,14 +127,54 @@ class Target:
                 if mark.id in seen:
                     raise FieldError(("parts", i, "marks", j, "id"), f"duplicate mark id {mark.id}")
                 seen.add(mark.id)
-            self._check_part(i, part)
         if seen != set(range(1, len(seen) + 1)):
             raise FieldError("parts", f"mark ids must be 1..{len(seen)} (the paper's numbering), "
                              f"got {sorted(seen)}")
-        n_ref = len(self.parts[names.index(self.reference_part)].marks)
-        if n_ref < 3 or (n_ref == 3 and len(seen) < 8):
-            raise FieldError("reference_part", "needs >= 4 marks, or 3 and >= 5 others (sec. 3.1)")
+        self._check_coplanarity_tol()
+        for i, part in enumerate(self.parts):
+            self._check_part(i, part)
+        self._check_mark_spacing()
+        self._check_reference_count(names.index(self.reference_part), len(seen))
         self._check_reference_marks(names.index(self.reference_part))
+
+    def _check_coplanarity_tol(self) -> None:
+        corners = np.concatenate([part.plate_vertices() for part in self.parts])
+        size = float(np.linalg.norm(np.ptp(corners, axis=0)))
+        if not self.coplanarity_tol_m <= MAX_COPLANARITY_FRACTION * size:
+            raise FieldError("coplanarity_tol_m", f"must be <= {MAX_COPLANARITY_FRACTION:.0%} of "
+                             f"the target's size ({size:.4g} m, its plates' extent), i.e. "
+                             f"{MAX_COPLANARITY_FRACTION * size:.3g} m, got "
+                             f"{self.coplanarity_tol_m:.4g}")
+
+    def _check_mark_spacing(self) -> None:
+        """Mark centres at least 2 mark_radius_m apart (closer disks overlap); the pair with
+        the smallest ids is reported, at the mark of the larger id."""
+        rows = [(mark.id, i, j) for i, part in enumerate(self.parts)
+                for j, mark in enumerate(part.marks)]
+        points = np.array([self.parts[i].marks[j].p_TM_m for _, i, j in rows], dtype=float)
+        diameter = 2 * self.mark_radius_m
+        close = [sorted((a, b), key=lambda k: rows[k][0])
+                 for a, b in cKDTree(points).query_pairs(diameter)
+                 if np.linalg.norm(points[a] - points[b]) < diameter]
+        if close:
+            a, b = min(close, key=lambda ab: (rows[ab[1]][0], rows[ab[0]][0]))
+            distance = float(np.linalg.norm(points[a] - points[b]))
+            raise FieldError(("parts", rows[b][1], "marks", rows[b][2], "p_TM_m"),
+                             f"mark {rows[b][0]} is {distance * 1e3:.3g} mm from mark "
+                             f"{rows[a][0]}: mark centres must be at least a mark's diameter "
+                             f"({diameter * 1e3:.3g} mm) apart (their disks overlap)")
+
+    def _check_reference_count(self, i: int, n_marks: int) -> None:
+        """>= 4 reference marks, or 3 and >= 5 others (estimate_homography's two algorithms)."""
+        part = self.parts[i]
+        n_ref = len(part.marks)
+        if n_ref >= 4 or (n_ref == 3 and n_marks - n_ref >= 5):
+            return
+        ids = sorted(mark.id for mark in part.marks)
+        raise FieldError("reference_part", f"the reference plane {part.name} has {n_ref} "
+                         f"mark{'s' if n_ref != 1 else ''} ({short(ids)}) and {n_marks - n_ref} "
+                         "are off it: the homography needs >= 4 marks on it, or 3 and >= 5 "
+                         "off it (sec. 3.1)")
 
     def _check_reference_marks(self, i: int) -> None:
         """The homography needs 4 reference marks with no 3 on a line (3 not on a line, with
@@ -160,6 +221,12 @@ class Target:
         turns = edges[:, 0] * after[:, 1] - edges[:, 1] * after[:, 0]
         if not (np.all(turns > 0) or np.all(turns < 0)):
             raise FieldError(("parts", i, "plate_T_m"), "the plate outline is not strictly convex")
+        dots = np.sum(edges * after, axis=1)
+        winding = abs(float(np.sum(np.arctan2(turns, dots)))) / (2 * math.pi)
+        if winding > 1.5:  # a star polygon turns the same way at every vertex, several times
+            raise FieldError(("parts", i, "plate_T_m"), "the plate outline intersects itself "
+                             f"(it winds {winding:.0f} times around its centre, a star): give "
+                             "the vertices of a convex polygon in order")
         inward = np.sign(turns[0]) * np.column_stack([-edges[:, 1], edges[:, 0]])
         inward /= np.linalg.norm(inward, axis=1, keepdims=True)
         for j, mark in enumerate(part.marks):
@@ -179,16 +246,17 @@ class CameraConfig:
     """Pinhole intrinsics of the vision model (core.camera convention) and video period.
 
     width_px, height_px: at most MAX_IMAGE_PX (4096) each; period_s: within PERIOD_RANGE_S
-    (1 ms to 1 s).
+    (1 ms to 1 s). The defaults are the paper's camera (sec. 6): 640 x 480 px, fx = fy =
+    800 px, the principal point at the image centre (320, 240) px, no skew, 25 Hz video.
     """
 
-    fx_px: float
-    fy_px: float
-    cx_px: float
-    cy_px: float
-    width_px: int
-    height_px: int
-    period_s: float
+    fx_px: float = 800.0
+    fy_px: float = 800.0
+    cx_px: float = 320.0
+    cy_px: float = 240.0
+    width_px: int = 640
+    height_px: int = 480
+    period_s: float = 0.04
     skew_px: float = 0.0
 
     def __post_init__(self):
@@ -207,10 +275,19 @@ class CameraConfig:
 
 @dataclass(frozen=True)
 class Pose:
-    """A rigid pose X_AB: translation_m = p_AB (metres), thetau_rad = theta*u of R_AB."""
+    """A rigid pose X_AB: translation_m = p_AB (metres), thetau_rad = theta*u of R_AB.
+
+    In YAML a camera pose may instead be written ``{look_at: {eye_m: [...], target_m:
+    [...], roll_deg: r}}`` (:class:`LookAt`); it is written back in this explicit form.
+    """
 
     translation_m: Vec3
     thetau_rad: Vec3
+
+    @classmethod
+    def yaml_form(cls, data: dict):
+        """:class:`LookAtForm` for a ``{look_at: ...}`` mapping (None: the explicit form)."""
+        return LookAtForm if "look_at" in data else None
 
     def __post_init__(self):
         if np.linalg.norm(self.thetau_rad) > np.pi + 1e-9:
@@ -232,6 +309,55 @@ class Pose:
     def from_matrix(cls, X) -> Pose:
         X = np.asarray(X, dtype=float)
         return cls(tuple(X[:3, 3].tolist()), tuple(thetau_from_rotation(X[:3, :3]).tolist()))
+
+
+@dataclass(frozen=True)
+class LookAt:
+    """A camera pose X_AC written as a look-at (:func:`ivs_drake.core.pose.look_at`).
+
+    eye_m: p_AC, the camera's origin (metres, in A: T for a scenario's poses). target_m: a
+    point (metres, in A) on the optical axis +z, in front of the camera. up_A: the camera's +y
+    (image down) is as close as possible to -up_A, so up_A is "up" in the image; the default
+    (0, -1, 0) makes a camera looking along +z_A have the axes of A (the paper's D and T).
+    roll_deg: then the camera turns by this (degrees, in [-360, 360]) about its optical
+    axis, right-handed about +z: its x axis toward its y axis, the image turning the other
+    way.
+    """
+
+    eye_m: Vec3
+    target_m: Vec3
+    roll_deg: float = 0.0
+    up_A: Vec3 = (0.0, -1.0, 0.0)
+
+    def __post_init__(self):
+        z = np.subtract(self.target_m, self.eye_m, dtype=float)
+        if not np.linalg.norm(z) > 1e-9:
+            raise FieldError("target_m", f"must differ from eye_m, got {short(self.target_m)}")
+        up = np.asarray(self.up_A, dtype=float)
+        if not np.linalg.norm(up) > 0:
+            raise FieldError("up_A", f"must not be zero, got {short(self.up_A)}")
+        if np.linalg.norm(np.cross(up / np.linalg.norm(up), z / np.linalg.norm(z))) < 1e-6:
+            raise FieldError("up_A", f"{short(self.up_A)} is parallel to the viewing direction "
+                             "(target_m - eye_m): give another up")
+        if not abs(self.roll_deg) <= 360:
+            raise FieldError("roll_deg", f"must be in [-360, 360], got {self.roll_deg}")
+
+    def X(self) -> np.ndarray:
+        """X_AC (4, 4)."""
+        return look_at(self.eye_m, self.target_m, self.up_A, math.radians(self.roll_deg))
+
+    def pose(self) -> Pose:
+        return Pose.from_matrix(self.X())
+
+
+@dataclass(frozen=True)
+class LookAtForm:
+    """A pose written ``{look_at: {...}}`` in YAML (:class:`LookAt`)."""
+
+    look_at: LookAt
+
+    def resolve(self) -> Pose:
+        return self.look_at.pose()
 
 
 @dataclass(frozen=True)
