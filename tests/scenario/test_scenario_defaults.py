@@ -1,6 +1,7 @@
 """Defaults of the scenario's sections, all missing keys in one error, and the built-in
 scenarios unchanged (their to_dict() as recorded from the code before the defaults)."""
 
+import copy
 import json
 from pathlib import Path
 
@@ -104,3 +105,33 @@ def test_builtin_scenarios_load_as_before(name):
     now = load_scenario(name).to_dict()
     _contains(recorded.pop("robot"), now.pop("robot"), "robot")
     assert now == recorded
+
+
+# ---------------------------------------------------------------- the scenario's own checks
+@pytest.fixture(scope="module")
+def paper_data():
+    return load_scenario("paper").to_dict()
+
+
+def test_a_repeated_guarded_pair_is_refused(paper_data):
+    data = copy.deepcopy(paper_data)
+    data["planner"]["guarded_pairs"].append([6, "P1"])
+    with pytest.raises(ValueError, match=r"^x\.yaml: planner\.guarded_pairs\[7\]: repeats the "
+                                         r"pair \(mark 6, part 'P1'\) of guarded_pairs\[1\]$"):
+        scenario_from_dict(data, "x.yaml")
+
+
+@pytest.mark.parametrize("field", ["alpha_px", "constraints.border_margin_px"])
+def test_a_border_margin_the_image_cannot_hold_is_refused(paper_data, field):
+    data = copy.deepcopy(paper_data)
+    section, _, name = ("planner." + field).rpartition(".")
+    node = data
+    for key in section.split("."):
+        node = node[key]
+    node[name] = 239.9  # just inside half of the 480 px side
+    scenario_from_dict(data, "x.yaml")
+    for value in (240.0, 1e300):
+        node[name] = value
+        with pytest.raises(ValueError, match=rf"^x\.yaml: planner\.{field}: must be < half the "
+                                             r"image \(240 px: the 640 x 480 px image"):
+            scenario_from_dict(data, "x.yaml")

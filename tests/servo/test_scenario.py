@@ -144,7 +144,7 @@ def _set(data, dotted, value):
 P1_MARK1 = [-0.0489, -0.0382, -0.0158649]
 BAD = [
     ("foo", 1, r"foo: unknown key"),
-    ("planner.gamma", KeyError, r"planner\.gamma: missing required key"),
+    ("d_star_estimate_m", KeyError, r"d_star_estimate_m: missing required key"),
     ("planner.max_steps", "many", r"planner\.max_steps: must be an integer"),
     ("camera.fx_px", True, r"camera\.fx_px: must be a number"),
     ("camera.width_px", 640.0, r"camera\.width_px: must be an integer"),
