@@ -20,8 +20,9 @@ checked only by the loader); :func:`with_overrides` goes through the loader::
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Literal
@@ -332,11 +333,11 @@ class Scenario:
 
     name: str
     target: Target
-    camera: CameraConfig = field(default=CameraConfig(), kw_only=True)
+    camera: CameraConfig = dataclasses.field(default=CameraConfig(), kw_only=True)
     poses: Poses
     d_star_estimate_m: float
-    planner: PlannerConfig = field(default=PlannerConfig(), kw_only=True)
-    control: ControlConfig = field(default=ControlConfig(), kw_only=True)
+    planner: PlannerConfig = dataclasses.field(default=PlannerConfig(), kw_only=True)
+    control: ControlConfig = dataclasses.field(default=ControlConfig(), kw_only=True)
     noise_px: float = 0.0
     noise_seed: int = 0
     description: str = ""

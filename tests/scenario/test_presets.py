@@ -102,8 +102,8 @@ def test_paper_preset_is_paper_yamls_target():
 
 BAD = [
     ({"preset": "grid"}, r"target\.preset: must be one of 'planar_grid', 'box', 'paper'"),
-    ({"preset": "planar_grid"}, r"target: missing required keys: target\.rows, "
-                                r"target\.columns, target\.spacing_m$"),
+    ({"preset": "planar_grid"}, (r"target: missing required keys: target\.rows, "
+                                 r"target\.columns, target\.spacing_m$")),
     ({"preset": "planar_grid", "rows": 1, "columns": 5, "spacing_m": 0.05},
      r"target\.rows: must be in \[2, 20\]"),
     ({"preset": "planar_grid", "rows": 2, "columns": 10**6, "spacing_m": 0.05},
@@ -118,8 +118,8 @@ BAD = [
      r"target\.colour: unknown key"),
     ({"preset": "paper", "rows": 2}, r"target\.rows: unknown key"),
     ({"preset": "box", "size_m": [0.2, 0.16, 0.04]},
-     r"target\.faces\[1\]: the 2 x 2 grid of marks \(0\.06 x 0\.06 m with the disks\) does not "
-     r"fit on the left face \(0\.16 x 0\.04 m\)"),
+     (r"target\.faces\[1\]: the 2 x 2 grid of marks \(0\.06 x 0\.06 m with the disks\) does "
+      r"not fit on the left face \(0\.16 x 0\.04 m\)")),
     ({"preset": "box", "size_m": [0.2, 0.16, 0.1], "faces": ["front", "front"]},
      r"target\.faces\[1\]: repeats face 'front'"),
     ({"preset": "box", "size_m": [0.2, 0.16, 0.1], "faces": ["left", "top"]},
