@@ -3,7 +3,6 @@
 import re
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 
@@ -14,16 +13,16 @@ from ivs_drake.servo.ideal_loop import run_ideal
 
 ROOT = Path(__file__).parents[2]
 DOC = (ROOT / "docs" / "targets.md").read_text()
-BLOCKS = re.findall(r"```yaml\n(.*?)```", DOC, flags=re.S)
+BLOCKS = re.findall(r"```yaml\n(.*?)```", DOC, flags=re.DOTALL)
 EXAMPLES = sorted((ROOT / "docs" / "examples").glob("*.yaml"))
 
 
 def test_the_doc_has_its_sections_and_the_planar_placeholder():
-    headings = re.findall(r"^## (.+)$", DOC, flags=re.M)
+    headings = re.findall(r"^## (.+)$", DOC, flags=re.MULTILINE)
     assert headings[:4] == ["Conventions", "What the method needs of a target", "Look-at poses",
                             "Target presets"]
     assert "Planar targets" in headings and "Defaults" in headings
-    assert re.search(r"^## Planar targets\n\n\(see docs/method\.md sec\. 4\)\n", DOC, flags=re.M)
+    assert re.search(r"^## Planar targets\n\n\(see docs/method\.md sec\. 4\)\n", DOC, flags=re.MULTILINE)
     for preset in ("planar_grid", "box", "paper"):
         assert f"### `{preset}`" in DOC
 
