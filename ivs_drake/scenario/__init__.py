@@ -5,7 +5,8 @@ frozen dataclasses whose fields are checked with a message naming the file and t
 
 - :mod:`.scenario`: :class:`Scenario` and its sections (planner, control, robot, vision,
   truth), :func:`load_scenario`, :func:`with_overrides`, :func:`scenario_from_dict`;
-- :mod:`.types`: the target (marks, parts), the camera and the poses;
+- :mod:`.types`: the target (marks, parts), the camera and the poses (explicit or look-at);
+- :mod:`.presets`: targets written in a few lines (planar_grid, box, paper; docs/targets.md);
 - :mod:`.planner_config`: the planner's path constraints and global stage;
 - :mod:`.choices`: the run options (potentials, controllers, modes, planners, arm models),
   each declared once, and :func:`~.choices.check_option`;

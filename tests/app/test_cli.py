@@ -74,7 +74,7 @@ def _set(path, value):
     (_set("poses.X_TD.thetau_rad", [0.0, 3.14159, 0.0]), "poses.X_TD"),
     (_set("planner.gamma", "large"), "planner.gamma"),
     (_set("planner.colour", "blue"), "colour"),
-    (lambda data: data["control"].pop("lambda_per_s"), "lambda_per_s"),
+    (lambda data: data.pop("d_star_estimate_m"), "d_star_estimate_m"),
     # accepted before, then a traceback (issue 10, item 15)
     (_set("noise_seed", -1), "noise_seed"),
     (_set("truth.focal_scale", 1e300), "truth.focal_scale"),
