@@ -112,11 +112,23 @@ class ControlConfig:
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """The eye-in-hand arm in the Drake simulation (issue: the Drake diagram).
+    """The eye-in-hand arm in the Drake simulation (a UR5e, models/ur5e.urdf).
 
-    X_WBase: pose of the arm's base in the world W; X_WT: pose of the target frame T in W.
+    X_WBase: pose of the arm's base in the world W, or None (the default): placed by the
+    base placement search (:mod:`ivs_drake.drake.base_placement`) over the grid below.
+    X_WT: pose of the target frame T in W (default: translation (0, 0, 0.2) m, theta*u
+    (pi, 0, 0): the target face up, its -z toward the world's +z).
     q_seed_rad: joint seed of the inverse kinematics of the initial pose (picks the arm's
-    branch: shoulder, elbow up, wrist). damping, sigma_threshold: damped least squares of
+    branch: shoulder, elbow up, wrist), or None (the default): the inverse kinematics then
+    tries a fixed set of seeds covering the shoulder, elbow and wrist branches and keeps
+    the best solution (:mod:`ivs_drake.drake.pose_ik`); it does so too when this seed
+    fails.
+    Base placement search (X_WBase None): base_link upright (on a pedestal), at the
+    heights base_search_heights_m (m, world z), at the horizontal distances
+    base_search_radii_m (m, > 0) from the target's origin, at the azimuths 0,
+    base_search_azimuth_step_deg, ... (deg, in (0, 360]) about it, each base facing the
+    target (its +x toward the target's origin); each cell graded along the scenario's
+    planned camera path subsampled to base_search_path_poses (>= 2) poses. damping, sigma_threshold: damped least squares of
     qdot = J_C^+ T_c (damping grows as the smallest singular value of J_C falls below
     sigma_threshold). joint_limit_margin_rad: a joint this close to a limit stops moving
     toward it. ik_tol_m, ik_tol_rad, ik_max_iters: inverse kinematics tolerance;
@@ -148,9 +160,13 @@ class RobotConfig:
     goal does when less (:mod:`ivs_drake.drake.reach`, docs/method.md sec. 10.3).
     """
 
-    X_WBase: Pose
-    X_WT: Pose
-    q_seed_rad: tuple[float, float, float, float, float, float]
+    X_WBase: Pose | None = None
+    X_WT: Pose = Pose((0.0, 0.0, 0.2), (math.pi, 0.0, 0.0))  # noqa: RUF009 (frozen)
+    q_seed_rad: tuple[float, float, float, float, float, float] | None = None
+    base_search_radii_m: tuple[float, ...] = (0.45, 0.55, 0.65)
+    base_search_azimuth_step_deg: float = 45.0
+    base_search_heights_m: tuple[float, ...] = (0.3,)
+    base_search_path_poses: int = 12
     arm_model: ArmModel = "kinematic"
     plant_time_step_s: float = 0.004
     joint_kp_per_s2: float = 1600.0
@@ -192,12 +208,27 @@ class RobotConfig:
         if self.plant_time_step_s < 1e-4:  # 400 plant steps per video frame already
             raise FieldError("plant_time_step_s", f"must be >= 0.0001 s, got "
                              f"{self.plant_time_step_s}")
+        self._check_base_search()
         dt = self.plant_time_step_s  # the joint loop of the dynamic arm, closed every step
         loop = self.joint_kp_per_s2 * dt**2 + 2 * self.joint_kd_per_s * dt
         if not loop <= 2.0:
             raise FieldError("joint_kp_per_s2", f"with joint_kd_per_s {self.joint_kd_per_s:g} "
                              f"and plant_time_step_s {dt:g}: kp dt^2 + 2 kd dt must be <= 2 "
                              f"(the discrete joint loop), got {loop:.3g}")
+
+    def _check_base_search(self) -> None:
+        """The base placement search's grid (class docstring) checked."""
+        for name, low in (("base_search_radii_m", 0.0), ("base_search_heights_m", -math.inf)):
+            values = getattr(self, name)
+            if not values or not all(math.isfinite(v) and v > low for v in values):
+                raise FieldError(name, f"must be a non-empty list of finite numbers"
+                                 f"{' > 0' if low == 0 else ''}, got {short(values)}")
+        step = self.base_search_azimuth_step_deg
+        if not (math.isfinite(step) and 0 < step <= 360):
+            raise FieldError("base_search_azimuth_step_deg", f"must be in (0, 360], got {step}")
+        if not self.base_search_path_poses >= 2:
+            raise FieldError("base_search_path_poses",
+                             f"must be >= 2, got {self.base_search_path_poses}")
 
 
 @dataclass(frozen=True)
@@ -299,7 +330,9 @@ class TruthConfig:
 @dataclass(frozen=True)
 class Scenario:
     """Everything a run needs. d_star_estimate_m is the rough d* given to the method.
-    ``robot`` (the arm's placement) is needed by the Drake diagram only. ``truth``: how
+    ``robot`` (the arm's placement) is needed by the Drake diagram only; without a robot
+    section it is the default :class:`RobotConfig` (the base placed automatically), and
+    ``robot: null`` says there is no arm. ``truth``: how
     the real camera differs from ``camera`` and the nominal frame (default: not at all);
     the desired and initial poses are validated with the model camera.
 
@@ -316,7 +349,7 @@ class Scenario:
     noise_px: float = 0.0
     noise_seed: int = 0
     description: str = ""
-    robot: RobotConfig | None = None
+    robot: RobotConfig | None = RobotConfig()  # noqa: RUF009 (frozen; None: no arm)
     vision: VisionConfig = VisionConfig()
     truth: TruthConfig = TruthConfig()
 
