@@ -86,13 +86,15 @@ class ArmKinematics:
     frame C's forward and inverse kinematics, for the set-up of a run (joint paths, IK of
     the initial and desired poses) and the base placement search.
 
-    Attributes: plant (finalized, continuous), arm (model instance), context (the plant's,
-    left at the last q asked for), frame_C. Positions q (6,) in UR5E_JOINTS order, rad.
+    Attributes: X_WBase (RigidTransform, identity if None), plant (finalized, continuous),
+    arm (model instance), context (the plant's, left at the last q asked for), frame_C. Positions q (6,) in UR5E_JOINTS order, rad.
     """
 
     def __init__(self, X_WBase: RigidTransform | None = None):
+        self.X_WBase = RigidTransform() if X_WBase is None else as_rigid_transform(X_WBase,
+                                                                                  "X_WBase")
         self.plant = MultibodyPlant(time_step=0.0)
-        self.arm = add_arm(self.plant, X_WBase)
+        self.arm = add_arm(self.plant, self.X_WBase)
         self.plant.Finalize()
         self.context = self.plant.CreateDefaultContext()
         self.frame_C = camera_frame(self.plant, self.arm)

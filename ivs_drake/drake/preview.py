@@ -52,7 +52,8 @@ from ..servo.planning import PlannedTask, accepts, plan_task
 from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
 from .camera import check_renderer
-from .joint_path_check import ik_options, joint_path_verdict
+from .joint_path_check import joint_path_verdict
+from .pose_ik import solve_pose, solve_task_poses
 from .reach import reach_test
 from .task_setup import true_camera_image
 
@@ -150,17 +151,20 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
     X_WT = scenario.robot.X_WT.X()
     X_WC = {"initial": X_WT @ scenario.X_TC_initial(), "desired": X_WT @ scenario.X_TD()}
     q = {}
-    seed = scenario.robot.q_seed_rad
-    for which in ("initial", "desired"):
-        q_which, ok, error = kin.ik(X_WC[which], seed, **ik_options(scenario.robot))
-        figure = str(error)
+    poses = dict(zip(("initial", "desired"), solve_task_poses(
+        kin, scenario.robot, X_WC["initial"], X_WC["desired"])))
+    if not poses["initial"].ok:  # the desired pose's own reachability, as a seed of its own
+        poses["desired"] = solve_pose(kin, scenario.robot, X_WC["desired"])
+    for which, pose in poses.items():
+        error = pose.error
         data = {"position_error_m": error.position_m, "rotation_error_rad": error.rotation_rad}
-        if ok:
-            q[which], seed = q_which, q_which  # the run seeds the desired IK with q_initial
-            checks.append(Check(f"{which} pose", PASS, f"the arm reaches it: {figure}", data))
+        if pose.ok:
+            q[which] = pose.q  # the run seeds the desired IK with q_initial
+            checks.append(Check(f"{which} pose", PASS, f"the arm reaches it: {error} "
+                                f"(from {pose.seed})", data))
         else:
-            checks.append(Check(f"{which} pose", FAIL, f"the arm cannot reach it: {figure}",
-                                data))
+            checks.append(Check(f"{which} pose", FAIL, f"the arm cannot reach it: "
+                                f"{pose.reason}", data))
 
     truth = TrueCamera(scenario)
     X_TC = {"initial": scenario.X_TC_initial(), "desired": scenario.X_TD()}

@@ -26,6 +26,9 @@ pan axis, or |p3 - p1| > a2 + a3) has no bend (NaN).
 
 from __future__ import annotations
 
+import copy
+import itertools
+
 import numpy as np
 
 from ..core.pose import invert_pose
@@ -78,6 +81,19 @@ class ElbowReach:
         where the arm cannot reach."""
         cos = (self._rho(X_WC) ** 2 - self.a2**2 - self.a3**2) / (2 * self.a2 * self.a3)
         return np.arccos(np.where(cos <= 1.0 + 1e-12, np.minimum(cos, 1.0), np.nan))
+
+    def wrist_distance_m(self, X_WC) -> np.ndarray:
+        """(N, 4) |p3 - p1| (m): the distance from the shoulder to wrist 1 the camera poses
+        X_WC (N, 4, 4) need on each of the four shoulder and wrist branches (shoulder +1,
+        -1 by wrist +1, -1), NaN where p5 is within d4 of the pan axis. The pose is within
+        the reach of the upper arm and forearm on a branch where this lies in
+        [|a2 - a3|, a2 + a3]."""
+        rows = []
+        for shoulder, wrist in itertools.product((1.0, -1.0), repeat=2):
+            branch = copy.copy(self)
+            branch.shoulder, branch.wrist = shoulder, wrist
+            rows.append(branch._rho(X_WC))
+        return np.stack(rows, axis=1)
 
     def _horizontal(self, p5) -> tuple[np.ndarray, np.ndarray]:
         """(h (N, 3) the part of p5 - p1 normal to z0, sqrt(|h|^2 - d4^2) (N,), NaN where

@@ -24,7 +24,8 @@ from ..servo.supervisor import lost_status
 from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
 from .arm import ArmKinematics
 from .camera import SceneCamera, render_scene
-from .joint_path_check import ik_options, joint_path_verdict
+from .joint_path_check import joint_path_verdict
+from .pose_ik import solve_task_poses
 from .reach import reach_test
 
 #: The pixel noise of the taught image s* is drawn from default_rng([noise_seed, this]):
@@ -67,12 +68,11 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
     (``task.plan.ok`` False) for the caller to report."""
     robot, X_WT = scenario.robot, scenario.robot.X_WT.X()
     X_WC_initial, X_WC_desired = X_WT @ scenario.X_TC_initial(), X_WT @ scenario.X_TD()
-    q_initial, ok, error = kin.ik(X_WC_initial, robot.q_seed_rad, **ik_options(robot))
-    if not ok:
-        return "unreachable", f"the arm cannot reach the initial pose ({error})"
-    q_desired, ok, error = kin.ik(X_WC_desired, q_initial, **ik_options(robot))
-    if not ok:
-        return "unreachable", f"the arm cannot reach the desired pose ({error})"
+    initial, desired = solve_task_poses(kin, robot, X_WC_initial, X_WC_desired)
+    for which, pose in (("initial", initial), ("desired", desired)):
+        if not pose.ok:
+            return "unreachable", f"the arm cannot reach the {which} pose: {pose.reason}"
+    q_initial, q_desired = initial.q, desired.q
 
     # The true camera: s* is what it sees at the desired pose, with the camera's pixel noise
     # drawn from a stream of its own (default_rng(seed) is default_rng([seed, 0]), frame 0's).

@@ -349,7 +349,7 @@ class Scenario:
     noise_px: float = 0.0
     noise_seed: int = 0
     description: str = ""
-    robot: RobotConfig | None = RobotConfig()  # noqa: RUF009 (frozen; None: no arm)
+    robot: RobotConfig | None = RobotConfig()  # None: no arm
     vision: VisionConfig = VisionConfig()
     truth: TruthConfig = TruthConfig()
 
