@@ -232,6 +232,23 @@ def _drake_scenario(name: str):
     return scenario
 
 
+def _placed(scenario):
+    """(BasePlacement, the scenario with robot.X_WBase set): the base placement search
+    (:mod:`ivs_drake.drake.base_placement`) when the scenario gives no base; _UsageError
+    when the search has no cell to try."""
+    from .drake.base_placement import place_scenario_base, with_placed_base
+
+    try:
+        placement = place_scenario_base(scenario)
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+    if placement.placed:
+        print(f"{scenario.name}: robot.X_WBase not given: the base placed at "
+              f"{placement.where()} ({placement.cells} cells, {placement.time_s:.1f} s; best "
+              f"cell {placement.status})", file=sys.stderr)
+    return placement, with_placed_base(scenario)
+
+
 def _make_folder(out: Path) -> Path:
     """``out``, created with its parents; _UsageError when it cannot be."""
     try:
@@ -279,6 +296,7 @@ def _run(args) -> int:
 
         scenario = with_overrides(scenario, **{"truth.label_image": True})
     scenario = _with_renderer(scenario, args.renderer, args.mode)
+    placement, scenario = _placed(scenario)
     out = _make_folder(args.out or Path("out") / "-".join(
         part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part))
 
@@ -314,6 +332,7 @@ def _run(args) -> int:
             video.close()
     metrics = run_metrics(run, scenario, mode=args.mode, potentials=potentials,
                           controller=controller)
+    metrics["base_placement"] = placement.to_dict()  # where the base is, and how it got there
     save_figures(run, scenario, out, dpi=args.dpi, fmt=args.figure_format)
     if video is not None:
         print(f"video: {video.written or 'no frame rendered'}"
@@ -407,7 +426,7 @@ def _campaign(args) -> int:
     from .campaign.store import CampaignFolder, check_writable, read_rows
     from .campaign.sweeps import sweep_levels
 
-    scenario = _drake_scenario(args.scenario)
+    scenario = _placed(_drake_scenario(args.scenario))[1]  # once: the trials share it
     try:
         controllers = check_controllers(
             None if args.controllers is None

@@ -187,6 +187,7 @@ def run_campaign(scenario: Scenario, *, trials: int, seed: int, mode: str = "ide
     controllers = check_controllers(controllers)
     ranges = PoseRanges() if ranges is None else ranges
     _check_inputs(scenario, trials, seed, mode, ranges, workers)
+    scenario = _with_placed_base(scenario)  # robot.X_WBase None: placed once for every trial
     at_levels = [(None, scenario)] if levels is None else \
         [(level, level.apply(scenario)) for level in levels]
     names = [(None, None) if level is None else (level.sweep, level.label)
@@ -477,6 +478,13 @@ def _base_row(task: TrialTask) -> dict:
                level=task.level, seed=task.seed, mode=task.mode,
                noise_seed=trial_noise_seed(task.seed, task.trial))
     return row
+
+
+def _with_placed_base(scenario: Scenario) -> Scenario:
+    """The scenario with its arm's base placed (ivs_drake.drake.base_placement)."""
+    from ..drake.base_placement import with_placed_base
+
+    return with_placed_base(scenario)
 
 
 def _check_inputs(scenario, trials, seed, mode, ranges, workers) -> None:

@@ -424,9 +424,9 @@ def _path_arguments(plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, lim
 def _joint_paths(plant, ctx, frame_C, X, q0, lo, hi, ik, limit_margin_rad, max_joint_step_rad,
                  follow) -> list:
     """:func:`joint_paths` unchecked: X (K, N, 4, 4) rigid, the rest as _path_arguments
-    gives it."""
-    n = len(q0)
-    q_prev = np.repeat(q0[None], len(X), axis=0)
+    gives it (q0 (n_q,), or (K, n_q): path j from q0[j])."""
+    n = q0.shape[-1]
+    q_prev = np.repeat(q0[None], len(X), axis=0) if q0.ndim == 1 else np.array(q0, float)
     solved = [[] for _ in X]
     outcome = [None] * len(X)
     for k in range(X.shape[1]):

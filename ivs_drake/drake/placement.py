@@ -23,6 +23,7 @@ from ..core.pose import invert_pose, transform_points
 from ..servo.ideal_loop import planned_camera_poses
 from ..servo.planning import plan_task
 from .arm import ArmKinematics
+from .kinematics import _joint_paths, _path_arguments
 
 #: Bodies whose frame origins form the arm skeleton, base to camera.
 SKELETON = ("base_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
@@ -143,9 +144,14 @@ def check_reachability(model: ArmKinematics, X_BC_path, p_BM, *, ik, max_joint_s
         if ok and not any(np.abs(q - s).max() < 1e-3 for s in starts):
             starts.append(q)
     best = Reachability("unreachable", "initial pose not reached from any seed", np.empty((0, 6)))
-    for q_start in starts:
-        q_path, status, message = model.path(X_BC_path, q_start, limit_margin_rad=0.0,
-                                             max_joint_step_rad=max_joint_step_rad, **ik)
+    # Every start's path in lockstep (each as alone: kinematics.joint_paths).
+    _, lo_, hi_, ik_, margin_, step_, follow = _path_arguments(
+        model.plant, lo * 0.0, None, None, ik["tol_m"], ik["tol_rad"], ik["max_iters"], 0.0,
+        max_joint_step_rad, 0.0, 0.0)
+    X = np.repeat(np.asarray(X_BC_path, dtype=float)[None], len(starts), axis=0)
+    paths = _joint_paths(model.plant, model.context, model.frame_C, X, np.array(starts), lo_,
+                         hi_, ik_, margin_, step_, follow) if starts else []
+    for q_path, status, message in paths:
         if status != "ok":
             if best.status != "ok" and not np.isfinite(best.score):
                 best = Reachability(status, message, q_path)
@@ -166,8 +172,9 @@ def check_reachability(model: ArmKinematics, X_BC_path, p_BM, *, ik, max_joint_s
     return best
 
 
-def place_base(X_WT, poses_T, p_TM, target_points_T, *, base_x_m, base_y_m, base_z_m, base_yaw_rad, ik,
-               max_joint_step_rad, required: Requirements = Requirements(), model=None):
+def place_base(X_WT, poses_T, p_TM, target_points_T, *, base_x_m, base_y_m, base_z_m,
+               base_yaw_rad, ik, max_joint_step_rad, required: Requirements = Requirements(),
+               model=None):
     """Best base pose X_WBase (RigidTransform) on a grid, for camera poses poses_T (N, 4, 4)
     in the target frame T and marks p_TM (n, 3), with the target at X_WT (4, 4).
 
@@ -178,13 +185,23 @@ def place_base(X_WT, poses_T, p_TM, target_points_T, *, base_x_m, base_y_m, base
     "base_collision"). Returns (X_WBase, Reachability of the best, list of
     (x, y, z, yaw, score, status, rank) per cell).
     """
+    cells = itertools.product(base_x_m, base_y_m, base_z_m, base_yaw_rad)
+    return grade_cells(X_WT, poses_T, p_TM, target_points_T, cells, ik=ik,
+                       max_joint_step_rad=max_joint_step_rad, required=required, model=model)
+
+
+def grade_cells(X_WT, poses_T, p_TM, target_points_T, cells, *, ik, max_joint_step_rad,
+                required: Requirements = Requirements(), model=None):
+    """:func:`place_base` over the base cells (x, y, z, yaw) given (world position of
+    base_link in m, rotation about world +z in rad), in order (the first of equal grades
+    wins). Returns what place_base does."""
     model = ArmKinematics() if model is None else model
     X_WT = np.asarray(X_WT, dtype=float)
     X_WC = X_WT @ np.asarray(poses_T, dtype=float)
     p_WM = transform_points(X_WT, np.asarray(p_TM, dtype=float))
     p_WP = transform_points(X_WT, np.asarray(target_points_T, dtype=float))
     best, best_X, table = None, None, []
-    for x, y, z, yaw in itertools.product(base_x_m, base_y_m, base_z_m, base_yaw_rad):
+    for x, y, z, yaw in cells:
         if np.hypot(p_WP[:, 0] - x, p_WP[:, 1] - y).min() < required.base_clearance_m:
             table.append((x, y, z, yaw, -np.inf, "base_collision", ()))
             continue

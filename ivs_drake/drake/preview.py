@@ -6,6 +6,9 @@ the run's camera sees and its feature extractor finds) and runs, without simulat
 anything, the checks :func:`ivs_drake.drake.run.run_drake` makes before its loop starts:
 
 ==================  ===================================================================
+base                (only when robot.X_WBase is not given) where the base placement
+                    search put the base (:mod:`.base_placement`; WARN when its best cell
+                    does not let the arm follow the path)
 initial pose        inverse kinematics of the initial camera pose (run: ``unreachable``)
 desired pose        inverse kinematics of the desired camera pose (run: ``unreachable``)
 desired image       every mark found in the taught image (run: ``feature_lost``); the
@@ -51,6 +54,7 @@ from ..scenario.choices import PLANNERS, POTENTIALS, check_option
 from ..servo.planning import PlannedTask, accepts, plan_task
 from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
+from .base_placement import place_scenario_base, with_placed_base
 from .camera import check_renderer
 from .joint_path_check import joint_path_verdict
 from .pose_ik import solve_pose, solve_task_poses
@@ -146,7 +150,13 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
                               else potentials, POTENTIALS)
     planner = check_option("planner", scenario.planner.method if planner is None else planner,
                            PLANNERS)
-    checks = []
+    placement = place_scenario_base(scenario)
+    scenario = with_placed_base(scenario)
+    checks = [] if not placement.placed else [Check(
+        "base", PASS if placement.status == "ok" else WARN,
+        f"placed at {placement.where()} by the search ({placement.cells} cells, "
+        f"{placement.time_s:.1f} s; its best: {placement.status}, score "
+        f"{placement.score:.3g})", placement.to_dict())]
     kin = ArmKinematics(RigidTransform(scenario.robot.X_WBase.X()))
     X_WT = scenario.robot.X_WT.X()
     X_WC = {"initial": X_WT @ scenario.X_TC_initial(), "desired": X_WT @ scenario.X_TD()}

@@ -25,6 +25,7 @@ from ..scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, check_o
 from ..servo.records import RunRecorder, RunResult
 from ..servo.task import servo_law, supervisor
 from .arm import ArmKinematics
+from .base_placement import with_placed_base
 from .camera import check_renderer
 from .diagram import ServoDiagram, make_servo_diagram
 from .ground_truth import frame_truth
@@ -73,6 +74,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     check_option("planner", planner, (None, *PLANNERS))
     if scenario.robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
+    scenario = with_placed_base(scenario)  # robot.X_WBase None: placed (once, cached)
     if mode == "rendered":
         check_renderer(scenario.truth.renderer)  # before any set-up: no display, no run
     recorder = RunRecorder(controller)
