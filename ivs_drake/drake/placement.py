@@ -36,10 +36,12 @@ ARM_SEGMENTS = ((0, 1), (1, 2), (2, 3))
 def scenario_camera_path_T(scenario, potentials: str = "both") -> np.ndarray:
     """The planned camera poses X_TC_k (N, 4, 4) of a scenario, initial to desired.
 
-    Plans from the scenario's exact images and places the plan with the true d*
-    (ideal_loop.planned_camera_poses). Raises ValueError when the plan fails.
+    Plans from the scenario's exact images (a planar target's reconstruction chosen by the
+    true displacement X_DC, as the arm would measure it) and places the plan with the true
+    d* (ideal_loop.planned_camera_poses). Raises ValueError when the plan fails.
     """
-    task = plan_task(scenario, scenario.desired_image(), scenario.initial_image(), potentials)
+    task = plan_task(scenario, scenario.desired_image(), scenario.initial_image(), potentials,
+                     X_DC_prior=scenario.X_DC_initial())
     if not task.plan.ok:
         raise ValueError(f"scenario {scenario.name}: the plan failed ({task.plan.status})")
     return planned_camera_poses(scenario.X_TD(), task.plan.Y, scenario.d_star_m())

@@ -16,6 +16,9 @@ from ivs_drake.scenario import (
     load_scenario,
     scenario_from_dict,
 )
+from ivs_drake.scenario.reconstruction_config import ReconstructionConfig
+from ivs_drake.scenario.scenario import RobotConfig
+from ivs_drake.scenario.typed_yaml import to_data
 from ivs_drake.scenario.types import CameraConfig
 
 HERE = Path(__file__).parent
@@ -58,7 +61,7 @@ def test_planner_and_control_defaults_are_paper_yamls_values():
 def test_a_scenario_needs_only_name_target_poses_and_d_star():
     scenario = scenario_from_dict(MINIMAL)
     assert scenario.camera == CameraConfig() and scenario.planner == PlannerConfig()
-    assert scenario.control == ControlConfig() and scenario.robot is None
+    assert scenario.control == ControlConfig() and scenario.robot == RobotConfig()
     assert scenario_from_dict(yaml.safe_load(scenario.to_yaml())) == scenario
 
 
@@ -98,12 +101,14 @@ def _contains(recorded, now, path=""):
 
 @pytest.mark.parametrize("name", builtin_scenarios())
 def test_builtin_scenarios_load_as_before(name):
-    """to_dict() as recorded from the code before section defaults, look-at poses and presets
-    existed (tests/scenario/builtin_to_dict.json), exactly; the robot section (another
-    module's) may have gained defaulted fields, the recorded ones must be unchanged."""
+    """A built-in file keeps its meaning: to_dict() equals the recorded one
+    (tests/scenario/builtin_to_dict.json) exactly, but for defaulted fields that the file
+    does not write: the robot section's new fields and the reconstruction section, which
+    must hold their defaults."""
     recorded = json.loads((HERE / "builtin_to_dict.json").read_text())[name]
     now = load_scenario(name).to_dict()
     _contains(recorded.pop("robot"), now.pop("robot"), "robot")
+    assert now.pop("reconstruction") == to_data(ReconstructionConfig())
     assert now == recorded
 
 
