@@ -45,8 +45,10 @@ import numpy as np
 from ._checks import check_positive_scalar
 from .camera import check_intrinsic_matrix
 from .polygon import signed_distances_batch
+from .potentials import border_margins
 from .prediction import predict_unchecked, prediction_m_star
 from .rotation import rotation_from_thetau_unchecked
+from .violations import Violation, describe, worst_violation
 
 #: The constraints, in the order of :attr:`PathCheck.margins`.
 CONSTRAINTS = ("border", "occlusion", "depth", "facing")
@@ -118,11 +120,16 @@ class PathCheck:
         smallest: per constraint, the smallest raw value over the path (border margin px,
             occlusion distance px, rho, largest view angle rad), enforced or not; None if
             empty.
-        violation: '' or what active constraint was violated first, where ("occlusion: mark
-            7 at 31.2 px from P1's hull (threshold 37.0 px) at 41 % of the path").
+        violation: '' or, of the active constraints the path fails, the one it fails first
+            along the path, described by its WORST violation (:mod:`.violations`): "occlusion:
+            mark 7 8.0 px inside P1's hull (threshold 37.0 px outside it) at 47 % of the path
+            (worst; first past the threshold at 38 %)".
         samples: number of configurations checked.
-        violations: per constraint (CONSTRAINTS), enforced or not, its first violation
-            ('' for none): how the path is judged whatever the potentials.
+        violations: per constraint (CONSTRAINTS), enforced or not, its worst violation
+            described ('' for none): how the path is judged whatever the potentials.
+        worst: per constraint, its worst :class:`~.violations.Violation` (None: met); the
+            slack of each is that constraint's entry of ``margins`` when enforced.
+        violated: the name of the constraint ``violation`` speaks of ('' for none).
     """
 
     ok: bool
@@ -131,10 +138,17 @@ class PathCheck:
     violation: str
     samples: int
     violations: dict = None
+    worst: dict = None
+    violated: str = ""
+
+    def first_violated(self) -> str:
+        """The name of the constraint :meth:`first_violation` speaks of ('' for none)."""
+        return self.violated or next((n for n, v in (self.violations or {}).items() if v), "")
 
     def first_violation(self) -> str:
-        """The first violation of any constraint ('' for none), the active ones first."""
-        return self.violation or next((v for v in (self.violations or {}).values() if v), "")
+        """The violation of the first constraint failed ('' for none), the active ones first."""
+        name = self.first_violated()
+        return self.violations[name] if name else ""
 
 
 def part_planes(recon, K, part_points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -287,9 +301,8 @@ class PathConstraints:
         """The raw values (N, elements) of the constraint ``name`` (see :meth:`values`),
         row by row: the rows of a prediction give the rows of its values."""
         uv, behind = pred.uv, pred.behind
-        if name == "border":
-            border = np.minimum(np.minimum(uv[..., 0], self.p.width_px - uv[..., 0]),
-                                np.minimum(uv[..., 1], self.p.height_px - uv[..., 1]))
+        if name == "border":  # the visibility potential's distance (one definition)
+            border = border_margins(uv, self.p.width_px, self.p.height_px)
             return np.where(behind, -np.inf, border)
         if name == "depth":
             return pred.rho
@@ -346,15 +359,31 @@ class PathConstraints:
         low = np.minimum(*relaxed)
         return sign, h, relaxed, low, np.isfinite(low)
 
+    def _signed_threshold(self, name: str, w_s, w_g) -> np.ndarray:
+        """The signed threshold (N, elements) of the constraint ``name`` at configurations
+        of ramps (w_s, w_g) (N,) (:meth:`_ramps`): min(h, r + (h - r) w) over the start's
+        and the goal's relaxed r."""
+        _, h, relaxed_ends, _, _ = self._thresholds[name]
+        threshold = np.full((len(w_s), np.size(relaxed_ends[0])), h)
+        for relaxed, w in zip(relaxed_ends, (w_s, w_g)):
+            threshold = np.minimum(threshold, relaxed + (h - relaxed) * w[:, None])
+        return threshold
+
     def _slack_of(self, name: str, v, w_s, w_g) -> np.ndarray:
         """The slack (N, elements) of the constraint ``name`` from its raw values v and the
         ramps (w_s, w_g) (N,) of :meth:`_ramps` at the same configurations: sign v minus
-        the threshold, min(h, r + (h - r) w) over the start's and the goal's relaxed r."""
-        sign, h, relaxed_ends, _, _ = self._thresholds[name]
-        threshold = np.full(v.shape, h)
-        for relaxed, w in zip(relaxed_ends, (w_s, w_g)):
-            threshold = np.minimum(threshold, relaxed + (h - relaxed) * w[:, None])
-        return sign * v - threshold
+        the signed threshold (:meth:`_signed_threshold`)."""
+        return self._thresholds[name][0] * v - self._signed_threshold(name, w_s, w_g)
+
+    def thresholds(self, Y, name: str) -> np.ndarray:
+        """The threshold (N, elements) of the constraint ``name`` at the configurations Y
+        (N, 6), in its value's unit: the nominal one, relaxed near the start and the goal
+        (module docstring). The slack of :meth:`slack` is the value less it (the angle
+        less it, negated, for facing). Stage one's barriers stand here
+        (:mod:`.planner`): one definition of each margin for the potential and the check."""
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        R = rotation_from_thetau_unchecked(Y[:, 3:])
+        return self._thresholds[name][0] * self._signed_threshold(name, *self._ramps(Y, R))
 
     def _decided(self, name: str, v) -> tuple[np.ndarray, np.ndarray]:
         """(met, open) (N,) bool from the raw values v (N, elements) alone, without the
@@ -442,43 +471,26 @@ class PathConstraints:
         values, R = self._evaluate(dense, pred)
         slack = self._slack(dense, values, R, CONSTRAINTS)
         margins, smallest = dict.fromkeys(CONSTRAINTS), dict.fromkeys(CONSTRAINTS)
-        violations, first = dict.fromkeys(CONSTRAINTS, ""), {}
+        worst = dict.fromkeys(CONSTRAINTS)
         for name, s in slack.items():
             margins[name] = float(s.min())
             v = values[name]
             smallest[name] = float(v.max() if name == "facing" else v.min())
-            bad = np.argwhere(s <= 0)
-            if len(bad):
-                k, e = int(bad[0, 0]), int(bad[0, 1])
-                first[name] = k
-                violations[name] = self._describe(
-                    name, e, v[k, e], v[k, e] - s[k, e] * (-1 if name == "facing" else 1),
-                    k / max(len(dense) - 1, 1))
-        active = [name for name in self.p.active if violations[name]]
-        violation = violations[min(active, key=first.get)] if active else ""
+            worst[name] = worst_violation(name, v, s, *self._elements(name))
+        violations = {name: "" if w is None else self._describe(w) for name, w in worst.items()}
+        active = [name for name in self.p.active if worst[name] is not None]
+        violated = min(active, key=lambda name: worst[name].first) if active else ""
         for name in set(CONSTRAINTS) - set(self.p.active):
             margins[name] = None  # reported as not enforced
-        return PathCheck(not violation, margins, smallest, violation, len(dense), violations)
+        return PathCheck(not violated, margins, smallest, violations[violated] if violated
+                         else "", len(dense), violations, worst, violated)
 
-    def _describe(self, name, element, value, threshold, where) -> str:
-        mark = self._mark_name
-        at = f"at {100 * where:.0f} % of the path"
-        if name == "border":
-            return (f"border: mark {mark(element)} {value:.1f} px from the image border "
-                    f"(threshold {threshold:.1f} px) {at}")
+    def _elements(self, name: str) -> tuple:
+        """(marks, parts) of the elements (columns) of the constraint ``name``'s values:
+        the mark of each, and the part of each guarded pair (occlusion; else None)."""
         if name == "occlusion":
-            j, p = self.pairs[element]
-            return (f"occlusion: mark {mark(j)} {value:.1f} px from {self._part_name(p)}'s "
-                    f"hull (threshold {threshold:.1f} px) {at}")
-        if name == "depth":
-            return f"depth: mark {mark(element)} at rho = {value:.3f} (threshold " \
-                   f"{threshold:.3f}) {at}"
-        j = int(self.faced[element])
-        return (f"facing: mark {mark(j)} seen at {np.degrees(value):.1f} deg from its plane's "
-                f"normal (threshold {np.degrees(threshold):.1f} deg) {at}")
+            return [j for j, _ in self.pairs], [p for _, p in self.pairs]
+        return (self.faced if name == "facing" else np.arange(self.n_marks)), None
 
-    def _mark_name(self, j: int) -> str:
-        return str(self.p.mark_names[j]) if self.p.mark_names else f"#{j}"
-
-    def _part_name(self, p: int) -> str:
-        return str(self.p.part_names[p]) if self.p.part_names else f"part #{p}"
+    def _describe(self, violation: Violation) -> str:
+        return describe(violation, self.p.mark_names, self.p.part_names)

@@ -9,31 +9,42 @@ predicted from the scaled Euclidean reconstruction (eqs. 13-16); no 3D model is 
 What the paper leaves out (docs/method.md): the path ends when |Y| <= eps; a step that
 would cross a barrier or put a point behind the camera is halved; stalls and divergence
 are detected and an escape favouring the repulsive forces is tried before reporting
-failure. The start is where the camera is and the goal where the user taught it, so the
-thresholds are relaxed to what their images allow (:meth:`_Model.relax`): a guarded pair's
-barrier xi_j = min(xi, delta_j(start) - tol, delta_j(goal) - tol) and its influence
-l_j = min(l, delta_j(goal) - xi_j); a mark's visibility influence per border
-alpha_jb = min(alpha, its distance to that border in the goal image). The goal is then
-never inside an influence zone (a minimum of the potential), and a start or goal in which
-every mark is visible is accepted. With the paper's values and goal nothing is relaxed.
+failure.
+
+Barriers (docs/method.md sec. 5, 10.1). Each repulsive potential is the soft form of a path
+constraint of :mod:`.path_constraints`, and its wall stands where that constraint's
+threshold does, taken from the constraint itself (:meth:`.PathConstraints.thresholds`):
+h_j(Y), the border margin ``border_margin_px`` for mark j's distance to a border (from
+its centre, :func:`.potentials.border_distances`), xi (the paper's d_min) for a guarded
+pair's distance to its part's hull, both relaxed near the start and the goal exactly as the
+check relaxes them. The visibility potential is phi(delta_jb - h_j; a_jb - h_j), zero from
+a_jb = min(alpha, delta_jb(goal)) on; the occlusion potential phi(delta_k - h_k; e_k - h_k),
+zero from e_k = min(xi + l, delta_k(goal)) on (an influence zone is never narrower than
+``check_step_px``). The goal is then outside every influence zone (a minimum of the
+potential). A step is kept only when the dense check of the constraints passes on it
+(the same samples as :meth:`.PathConstraints.check_path`'s), else halved: a path that
+reaches the goal meets the border and occlusion constraints its potentials stand for.
+With the paper's values and goal nothing is relaxed: h = 10 px and 37 px.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .camera import check_intrinsic_matrix
-from .path_constraints import ConstraintParams
-from .potentials import GuardedPairs, border_distances, visibility_kernel
+from .path_constraints import ConstraintParams, PathConstraints
+from .potentials import GuardedPairs, border_distances, border_margins, visibility_kernel
 from .prediction import Y_of, image_jacobian_Y_unchecked, predict_unchecked, prediction_m_star
 from .reconstruction import Reconstruction
 
-# Plan outcomes. "converged": the path reached Y = 0. The others are failures.
-PLAN_STATUSES = ("converged", "fov_exit", "occluded", "unreachable", "local_minimum",
-                 "diverged", "timeout", "reconstruction_failed")
+# Plan outcomes. "converged": the path reached Y = 0. The others are failures;
+# "border_margin": a mark comes within the border margin, every mark staying in the image
+# (docs/method.md sec. 10.1).
+PLAN_STATUSES = ("converged", "fov_exit", "border_margin", "occluded", "unreachable",
+                 "local_minimum", "diverged", "timeout", "reconstruction_failed")
 
 
 def _require(ok: bool, name: str, requirement: str, value) -> None:
@@ -80,9 +91,11 @@ class PlannerParams:
 
     Attributes:
         alpha_px: visibility influence margin alpha (pixels): V_fs = 0 when every point is
-            at least alpha inside the image (set C of sec. 3.5.1).
+            at least alpha inside the image (set C of sec. 3.5.1); its wall stands at the
+            border constraint's margin (module docstring), which alpha must exceed.
         xi_px, l_px: occlusion distance xi (the paper's d_min) and influence l (pixels):
-            V_os = 0 when every guarded distance is >= xi + l (set O of sec. 3.5.2).
+            V_os = 0 when every guarded distance is >= xi + l (set O of sec. 3.5.2); xi is
+            also the occlusion constraint's threshold (the same scenario field).
         gamma, chi: gains of the visibility and occlusion forces (eq. 7).
         eps: step length in Y (d*-scaled metres and radians mixed, eq. 1).
         max_steps: step budget before the status "timeout".
@@ -172,10 +185,11 @@ class Plan:
 
 class _Model:
     """What the planner evaluates at every step, validated once: the image predicted at
-    Y (eqs. 13-16), its Jacobian L M, the barriers' distances and the total force.
+    Y (eqs. 13-16), its Jacobian L M, the barriers and the total force.
 
-    p: the tunable parameters; task: the image, the guarded pairs, the parts and the active
-    constraints (:func:`plan_path`)."""
+    p: the tunable parameters; task: the image, the guarded pairs, the parts and the
+    constraints (:func:`plan_path`), of which those with a potential (border: visibility,
+    occlusion) are the barriers, judged by ``self.constraints``."""
 
     def __init__(self, recon: Reconstruction, K, p: PlannerParams, task: ConstraintParams):
         self.p, self.task, self.K = p, task, check_intrinsic_matrix(K)
@@ -183,29 +197,37 @@ class _Model:
         self.n_star, self.kappa, self.rho_star = recon.n_star, recon.kappa, recon.rho_star
         # each repulsive potential is the soft form of a constraint (eqs. 18, 21-22)
         self.use_visibility = "border" in task.active
-        self.use_occlusion = "occlusion" in task.active
+        self.use_occlusion = "occlusion" in task.active and bool(task.guarded_pairs)
+        if self.use_visibility:
+            _require(p.alpha_px > task.border_margin_px, "alpha_px",
+                     f"> the border margin ({task.border_margin_px} px)", p.alpha_px)
+        if self.use_occlusion:
+            _require(p.xi_px == task.xi_px, "xi_px",
+                     f"the occlusion constraint's xi_px ({task.xi_px})", p.xi_px)
+        self.barriers = tuple(name for name, used in (("border", self.use_visibility),
+                                                      ("occlusion", self.use_occlusion))
+                              if used)
+        self.constraints = PathConstraints(recon, self.K, replace(task, active=self.barriers),
+                                           Y_of(recon))
         self.width, self.height = task.width_px, task.height_px
         self.pairs = (GuardedPairs(task.guarded_pairs, task.part_points, len(recon.kappa))
                       if task.guarded_pairs else None)
-        self.alpha, self.xi, self.l = p.alpha_px, p.xi_px, p.l_px
+        self.alpha_edge = self.occlusion_edge = None  # the zones' outer edges (relax)
 
     def relax(self, uv_start, uv_goal) -> str:
-        """Relax the thresholds to the start and goal images (module docstring); returns
-        why one of them cannot be accepted at all ('' when both can)."""
-        p, tol = self.p, self.task.relax_tolerance_px
+        """Check the start and goal images and place the influence zones' outer edges at
+        the goal (module docstring); returns why one image cannot be accepted at all ('' when
+        both can)."""
+        p = self.p
         for name, uv in (("initial", uv_start), ("desired", uv_goal)):
             if self.use_visibility and self.margin(uv) <= 0:
                 return f"the {name} image is not safe: a mark is on or outside the border"
-            if self.use_occlusion and self.pairs and self.occlusion(uv).min() <= 0:
+            if self.use_occlusion and self.occlusion(uv).min() <= 0:
                 return f"the {name} image is not safe: a guarded mark is inside a part's hull"
-        if self.use_visibility:
-            self.alpha = np.minimum(p.alpha_px, border_distances(uv_goal, self.width,
-                                                                 self.height))
-        if self.use_occlusion and self.pairs:
-            d_start, d_goal = self.occlusion(uv_start), self.occlusion(uv_goal)
-            self.xi = np.maximum(np.minimum(p.xi_px, np.minimum(d_start, d_goal) - tol),
-                                 0.5 * np.minimum(d_start, d_goal))
-            self.l = np.minimum(p.l_px, d_goal - self.xi)
+        self.alpha_edge = np.minimum(p.alpha_px, border_distances(uv_goal, self.width,
+                                                                  self.height))
+        if self.use_occlusion:
+            self.occlusion_edge = np.minimum(p.xi_px + p.l_px, self.occlusion(uv_goal))
         return ""
 
     def predict(self, Y):
@@ -215,31 +237,20 @@ class _Model:
 
     def margin(self, uv) -> float:
         """Smallest distance of any feature to the image border (negative outside)."""
-        return float(min(uv[:, 0].min(), uv[:, 1].min(),
-                         self.width - uv[:, 0].max(), self.height - uv[:, 1].max()))
+        return float(border_margins(uv, self.width, self.height).min())
 
     def occlusion(self, uv) -> np.ndarray:
         """Signed distances (P,) of the guarded marks to their parts' hulls (sec. 9.5)."""
         return self.pairs.distances(uv) if self.pairs else np.zeros(0)
 
-    def unsafe(self, uv, margin_px: float, occlusion_px: float) -> str:
-        """Why the image uv violates an active barrier ('' when it does not)."""
-        margin = self.margin(uv) if self.use_visibility else np.inf
-        if margin <= margin_px:
-            return (f"mark index {self._nearest_border_mark(uv)} {margin:.1f} px "
-                    f"from the border <= {margin_px:.1f} px")
-        if self.use_occlusion and self.pairs:
-            below = self.occlusion(uv) - occlusion_px
-            if below.min() <= 0:
-                k = int(np.argmin(below))
-                mark, part = self.task.guarded_pairs[k]
-                return (f"mark index {mark} {self.occlusion(uv)[k]:.1f} px from part index "
-                        f"{part}'s hull <= {np.broadcast_to(occlusion_px, below.shape)[k]:.1f} px")
-        return ""
-
-    def _nearest_border_mark(self, uv) -> int:
-        """0-based index of the mark nearest the image border."""
-        return int(np.argmin(border_distances(uv, self.width, self.height).min(axis=1)))
+    def zone(self, Y, name: str, edge) -> tuple[np.ndarray, np.ndarray]:
+        """(wall, width) of the barrier of the constraint ``name`` at Y (6,): its threshold
+        (elements,) and the influence zone's width from there to ``edge``, at least
+        check_step_px."""
+        wall = self.constraints.thresholds(Y, name)[0]
+        if name == "border":
+            wall = wall[:, None]  # per mark, the same for its four borders
+        return wall, np.maximum(edge - wall, self.task.check_step_px)
 
     def force(self, Y, uv, rho, repulsive_gain: float = 1.0) -> np.ndarray:
         """F = F_Y + gamma F_fs + chi F_os (eq. 7), the image terms mapped by (L M)^+."""
@@ -247,9 +258,11 @@ class _Model:
         F = -Y
         grad = np.zeros_like(uv)
         if self.use_visibility and self.margin(uv) < p.alpha_px:
-            grad += p.gamma * visibility_kernel(uv, self.width, self.height, self.alpha)[1]
-        if self.use_occlusion and self.pairs:
-            grad += p.chi * self.pairs.potential(uv, self.xi, self.l)[1]
+            wall, width = self.zone(Y, "border", self.alpha_edge)
+            grad += p.gamma * visibility_kernel(uv, self.width, self.height, width, wall)[1]
+        if self.use_occlusion:
+            wall, width = self.zone(Y, "occlusion", self.occlusion_edge)
+            grad += p.chi * self.pairs.potential(uv, wall, width)[1]
         if np.any(grad):
             LM = image_jacobian_Y_unchecked(uv, rho, Y, self.K)
             F = F - repulsive_gain * _least_squares(LM, grad.ravel())
@@ -272,17 +285,19 @@ class _Model:
                               float(np.linalg.norm(Y)) - p.eps))
 
     def safe_step(self, Y, step):
-        """Y + step, halved until no barrier is crossed (sec. 9.4): (Y_next, uv, rho), or
-        (None, why the smallest step failed) when every halving crosses one."""
+        """Y + step, halved until no barrier is crossed (sec. 9.4) on the way, by the dense
+        check of the barriers' constraints: (Y_next, uv, rho), or (None, why the smallest
+        step failed) when every halving crosses one."""
         for _ in range(self.p.max_halvings + 1):
             Y_next = Y + step
             uv, rho = self.predict(Y_next)
-            problem = ("a mark behind the camera" if rho.min() <= 0
-                       else self.unsafe(uv, 0.0, self.xi))
-            if not problem:
+            if rho.min() > 0 and (not self.barriers or
+                                  self.constraints.segment_ok(Y, Y_next)):
                 return Y_next, uv, rho
             step = step / 2
-        return None, problem
+        if rho.min() <= 0:
+            return None, "a mark behind the camera"
+        return None, self.constraints.check_path(np.array([Y, Y_next])).violation
 
 
 class _Path:
@@ -325,12 +340,14 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams,
             of which the planner uses the image size, the guarded pairs and the parts'
             marks, ``relax_tolerance_px`` (module docstring) and which constraints are
             active: the visibility potential is used when "border" is, the occlusion
-            potential when "occlusion" is. Its thresholds are not used: the barriers are
-            params' xi_px and the image border.
+            potential when "occlusion" is. Their walls stand at its border_margin_px and
+            xi_px (relaxed near the start and goal as its check relaxes them: module
+            docstring); its xi_px must be params'.
 
     Returns:
         a Plan; a plan that fails is not an exception, its status says why.
-    Raises ValueError on invalid K or guarded pairs.
+    Raises ValueError on invalid K or guarded pairs, an alpha_px not above the border
+    margin, or an xi_px that is not the task's.
     """
     t0 = time.perf_counter()
     p = params

@@ -74,43 +74,63 @@ def barrier(delta, margin):
     return phi.reshape(delta.shape), dphi.reshape(delta.shape)
 
 
-def visibility_potential(uv, width_px: float, height_px: float, alpha_px: float):
+def visibility_potential(uv, width_px: float, height_px: float, alpha_px: float,
+                         margin_px: float = 0.0):
     """Visibility potential V_fs(s) (eq. 18 as restated in docs/method.md sec. 5) and its gradient.
 
     V_fs = sum over the n points and the 4 borders of the image [0, width] x [0, height] of
-    phi(distance to the border; alpha). V_fs = 0 when every point is at least alpha pixels
-    inside the image (the set C).
+    phi(delta - margin; alpha - margin), delta the point's distance to the border
+    (:func:`border_distances`). V_fs = 0 when every point is at least alpha pixels inside
+    the image (the set C); it is unbounded as a point comes within ``margin_px`` of a border
+    (the border constraint's hard margin, ``planner.constraints.border_margin_px``, in the
+    planner: docs/method.md sec. 10.1).
 
     Args:
         uv: (n, 2) pixel coordinates of the points.
         width_px, height_px: image size (> 0).
-        alpha_px: influence margin (> 0).
+        alpha_px: influence margin (> margin_px).
+        margin_px: the hard margin (>= 0): the barrier's infinite wall.
 
     Returns:
-        (V, dV_duv): float and (n, 2). V = inf and dV_duv = NaN when a point is on or
-        outside the border.
+        (V, dV_duv): float and (n, 2). V = inf and dV_duv = NaN when a point is within
+        margin_px of a border (on or outside it, for margin_px = 0).
     """
     uv = as_points(uv, "uv")
     width_px = check_positive_scalar(width_px, "width_px")
     height_px = check_positive_scalar(height_px, "height_px")
+    margin_px = check_positive_scalar(margin_px, "margin_px", allow_zero=True)
     alpha_px = check_positive_scalar(alpha_px, "alpha_px")
-    return visibility_kernel(uv, width_px, height_px, alpha_px)
+    if not alpha_px > margin_px:
+        raise ValueError(f"alpha_px must be > margin_px ({margin_px}), got {alpha_px}")
+    return visibility_kernel(uv, width_px, height_px, alpha_px - margin_px, margin_px)
 
 
 def border_distances(uv, width_px: float, height_px: float) -> np.ndarray:
     """Distances (n, 4) of each point of uv (n, 2) to the borders u = 0, u = width,
-    v = 0, v = height (negative outside), unchecked."""
+    v = 0, v = height (negative outside), unchecked: the one definition of a mark's
+    distance to a border, measured from its centre (the extracted feature), that the
+    visibility potential and the border constraint share."""
     return uv[:, _BORDER_COLUMNS] * _BORDER_SIGNS + (0.0, width_px, 0.0, height_px)
 
 
-def visibility_kernel(uv, width_px: float, height_px: float, alpha_px):
-    """:func:`visibility_potential` unchecked, with alpha_px a scalar or an (n, 4) array
-    of per point and per border influence margins (all > 0; the order of
-    :func:`border_distances`)."""
-    distances = border_distances(uv, width_px, height_px)
+def border_margins(uv, width_px: float, height_px: float) -> np.ndarray:
+    """Each point's distance (...,) to its nearest border: the minimum over the four
+    of :func:`border_distances`, for points uv (..., 2) (any leading shape), unchecked."""
+    u, v = uv[..., 0], uv[..., 1]
+    return np.minimum(np.minimum(u, width_px - u), np.minimum(v, height_px - v))
+
+
+def visibility_kernel(uv, width_px: float, height_px: float, width_of_zone_px,
+                      margin_px=0.0):
+    """:func:`visibility_potential` unchecked: the sum of phi(delta - margin; zone) over the
+    points and borders, with ``width_of_zone_px`` (> 0) and ``margin_px`` scalars or
+    arrays broadcasting to (n, 4) (per point and per border, the order of
+    :func:`border_distances`): the barrier's wall at margin_px, zero from margin_px +
+    width_of_zone_px on."""
+    distances = border_distances(uv, width_px, height_px) - margin_px
     if distances.min() <= 0.0:
         return np.inf, np.full_like(uv, np.nan)
-    phi, dphi = _barrier(distances, alpha_px)
+    phi, dphi = _barrier(distances, width_of_zone_px)
     return float(phi.sum()), dphi @ _BORDER_JACOBIAN
 
 

@@ -51,6 +51,7 @@ FORMATS = ("png", "pdf", "svg")
 #: What each run status means, for the captions.
 OUTCOMES = {
     "converged": "converged", "fov_exit": "stopped: a mark left the image",
+    "border_margin": "refused: a planned mark enters the border margin",
     "occluded": "stopped: a mark was hidden by the object",
     "feature_lost": "stopped: a mark was lost", "local_minimum": "the plan stalled",
     "unreachable": "refused: unreachable", "joint_limit": "stopped at a joint limit",

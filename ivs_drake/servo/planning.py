@@ -38,7 +38,9 @@ from ..core.timing import ImageTrajectory, timing_law
 from ..scenario import Scenario
 from ..scenario.choices import PLANNERS, POTENTIALS, check_option
 
-#: The plan status of a path that fails a constraint, by the constraint.
+#: The plan status of a path that fails a constraint, by the constraint: a border violation
+#: whose every mark stays in the image (its worst one inside) is "border_margin" instead
+#: (:func:`status_of`).
 STATUS_OF_CONSTRAINT = {"border": "fov_exit", "occlusion": "occluded", "facing": "occluded",
                         "depth": "fov_exit"}
 
@@ -146,7 +148,8 @@ def _judged(plan: Plan, constraints: PathConstraints, accept, potentials: str):
         return plan, None
     check = constraints.check_path(plan.Y)
     if not check.ok:
-        return replace(plan, status=_status_of(check.violation), check=check, executable=False,
+        return replace(plan, status=status_of(check, check.violated), check=check,
+                       executable=False,
                        message=f"the path fails a constraint: {check.violation}"), None
     verdict = accept(plan.Y)
     if verdict is not None and verdict[0] == "weak":
@@ -168,13 +171,17 @@ def _accepted(plan: Plan, check, verdict, potentials: str) -> Plan:
         return replace(plan, check=check, warnings=warnings, executable=True)
     note = (f"the path fails a constraint that potentials '{potentials}' do not enforce: "
             f"{unenforced}; it is run as asked")
-    return replace(plan, status=_status_of(unenforced), message=note, check=check,
-                   warnings=(*warnings, note), executable=True)
+    return replace(plan, status=status_of(check, check.first_violated()), message=note,
+                   check=check, warnings=(*warnings, note), executable=True)
 
 
-def _status_of(violation: str) -> str:
-    """The plan status of a constraint violation ("border: mark 6 ..." -> "fov_exit")."""
-    return STATUS_OF_CONSTRAINT[violation.split(":")[0]]
+def status_of(check, name: str) -> str:
+    """The plan status of a path failing the constraint ``name`` (:class:`PathCheck`
+    ``check``): STATUS_OF_CONSTRAINT's, except "border_margin" for a border violation
+    whose worst mark is still in the image (it enters the margin, it does not leave)."""
+    if name == "border" and not check.worst[name].outside:
+        return "border_margin"
+    return STATUS_OF_CONSTRAINT[name]
 
 
 def _warnings(verdict) -> tuple:

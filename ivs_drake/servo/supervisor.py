@@ -14,8 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 # Outcomes of a run: "converged" is success, every other one a failure.
-RUN_STATUSES = ("converged", "fov_exit", "occluded", "feature_lost", "local_minimum",
-                "unreachable", "joint_limit", "diverged", "timeout", "reconstruction_failed")
+# "border_margin" comes from a refused plan only (core.planner.PLAN_STATUSES).
+RUN_STATUSES = ("converged", "fov_exit", "border_margin", "occluded", "feature_lost",
+                "local_minimum", "unreachable", "joint_limit", "diverged", "timeout",
+                "reconstruction_failed")
 
 
 @dataclass
