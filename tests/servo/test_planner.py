@@ -90,10 +90,13 @@ def _plan(scenario, potentials="both", method="potential-field"):
 def test_goal_inside_an_influence_zone_is_accepted_and_reached(paper, override):
     # Influence zones wider than the desired image's own margin (alpha) or its smallest
     # guarded distance (xi + l): the goal lies inside them; the paper's goal check refused
-    # it, the relaxed thresholds accept it and stage one reaches it.
+    # it, the relaxed thresholds accept it and stage one reaches it. (The wider visibility
+    # zone turns the camera farther: P1 is seen at up to 75.2 deg, so the facing limit,
+    # which no potential guards, is raised to 80 deg here.)
     plan = _plan(paper)
     value = ({"planner.alpha_px": float(plan.border_margin_px[-1]) + 5.0} if override == "alpha"
              else {"planner.xi_px": float(plan.occlusion_distance_px[-1].min()) - 10.0})
+    value["planner.constraints.max_view_angle_deg"] = 80.0
     scenario = with_overrides(paper, **value)
     relaxed = _plan(scenario)
     assert relaxed.status == "converged", relaxed.message
