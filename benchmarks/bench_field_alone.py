@@ -10,8 +10,8 @@ and counts the paper's three behaviours on the poses where the field reaches the
   the planned poses placed at the true d*, ivs_drake.servo.ideal_loop.hidden_along_plan);
 - both: a safe plan (status converged, nothing hidden by the ground truth).
 
-Usage: python benchmarks/bench_field_alone.py [--scenario benchmarks/four_plates.yaml]
-[--poses 12] [--seed 0] [--radius-m 0.03] [--tilt-deg 3] [--roll-deg 10]
+Usage (from the repository root): PYTHONPATH=. python benchmarks/bench_field_alone.py [--scenario benchmarks/four_plates.yaml]
+[--poses 12] [--seed 0] [--radius-m 0.03] [--tilt-deg 3] [--roll-deg 25]
 """
 
 from __future__ import annotations
@@ -58,14 +58,18 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--radius-m", type=float, default=0.03)
     parser.add_argument("--tilt-deg", type=float, default=3.0)
-    parser.add_argument("--roll-deg", type=float, default=10.0)
+    parser.add_argument("--roll-deg", type=float, default=25.0)
     parser.add_argument("--verbose", action="store_true", help="every plan's message")
     args = parser.parse_args(argv)
     base = load_scenario(args.scenario)
     ranges = PoseRanges(args.radius_m, args.tilt_deg, args.roll_deg)
     counts = {p: [0, 0] for p in EXPECTED}  # reached, of which the expected behaviour
     for trial in range(args.poses):
-        scenario, pose = trial_scenario(base, args.seed, trial, ranges)
+        try:
+            scenario, pose = trial_scenario(base, args.seed, trial, ranges)
+        except ValueError as error:  # the sampler found no pose showing every mark whole
+            print(f"pose {trial:2d}: none drawn ({error})")
+            continue
         outcomes = judge(scenario)
         cells = []
         for potentials, outcome in outcomes.items():

@@ -41,8 +41,9 @@ Top level:
   slack along the densely checked path (px, px, depth ratio, degrees; null: not enforced);
   ``constraint_extremes``: the smallest border margin (px), occlusion distance (px) and
   depth ratio, and the largest view angle (deg) along it; ``violation``: the first
-  enforced constraint the path fails and where ('' when none); ``violations``: per
-  constraint, enforced or not, its first violation ('' when none): every plan is judged on
+  enforced constraint the path fails, told by its worst violation and where ('' when none);
+  ``violations``: per constraint, enforced or not, its worst violation ('' when none), whose
+  slack is that constraint's ``constraint_margins`` entry: every plan is judged on
   every constraint, and ``status`` says the first one failed (e.g. ``fov_exit`` for Fig. 5,
   whose attraction-only plan is still run, with a warning); ``warnings``: what the plan was
   accepted despite (e.g. d* scales of robot.d_star_uncertainty the arm could not follow).
