@@ -382,8 +382,11 @@ class PathConstraints:
         less it, negated, for facing). Stage one's barriers stand here
         (:mod:`.planner`): one definition of each margin for the potential and the check."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        sign, h, relaxed_ends, _, _ = self._thresholds[name]
+        if all(np.all(relaxed == h) for relaxed in relaxed_ends):  # nothing relaxed
+            return np.full((len(Y), np.size(relaxed_ends[0])), sign * h)
         R = rotation_from_thetau_unchecked(Y[:, 3:])
-        return self._thresholds[name][0] * self._signed_threshold(name, *self._ramps(Y, R))
+        return sign * self._signed_threshold(name, *self._ramps(Y, R))
 
     def _decided(self, name: str, v) -> tuple[np.ndarray, np.ndarray]:
         """(met, open) (N,) bool from the raw values v (N, elements) alone, without the
@@ -460,9 +463,37 @@ class PathConstraints:
         return Y, self._predict(Y)
 
     def segment_ok(self, Y_a, Y_b) -> bool:
-        """Whether the straight segment Y_a -> Y_b (in Y) meets every active constraint."""
-        dense, pred = self._densify(np.array([Y_a, Y_b]))
+        """Whether the straight segment Y_a -> Y_b (in Y) meets every active constraint:
+        the dense check, skipped when :meth:`_clear_of_thresholds` finds both ends clear."""
+        ends = np.array([Y_a, Y_b], dtype=float)
+        if self._clear_of_thresholds(_Prediction.of(self._predict_raw(ends))):
+            return True
+        dense, pred = self._densify(ends)
         return bool(self._feasible(dense, pred, every=True).all())
+
+    def _clear_of_thresholds(self, ends: _Prediction) -> bool:
+        """Whether the prediction at a segment's two ends shows it meets the pixel
+        constraints (border, occlusion) with room to spare, so that its dense samples
+        need not be checked: every mark in front of the camera at both ends, and every
+        value beating its nominal threshold (no relaxed one exceeds it) at both ends by
+        L J + check_step_px, J the largest move of a mark between them, L = 1 for the
+        border (a mark's distance to a border moves at most as much as the mark), 2 for
+        occlusion (a mark and its part's hull move). Halfway, a mark is about J / 2 from
+        either end (the value within L J / 2 of both ends'): a factor 2 to spare for a
+        curved image path. Only when border and occlusion are the only active
+        constraints (stage one's barriers)."""
+        if not set(self.p.active) <= {"border", "occlusion"} or ends.behind.any():
+            return False
+        jump = float(np.linalg.norm(ends.uv[1] - ends.uv[0], axis=1).max())
+        for name, lipschitz in (("border", 1.0), ("occlusion", 2.0)):
+            if name not in self.p.active:
+                continue
+            v = self._value(name, ends)
+            _, h, _, _, low_finite = self._thresholds[name]
+            if not (low_finite.all() and
+                    (v - h > lipschitz * jump + self.p.check_step_px).all()):
+                return False
+        return True
 
     def check_path(self, Y) -> PathCheck:
         """Judge the path Y (N, 6) densely on every constraint (see the module docstring):

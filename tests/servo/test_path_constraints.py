@@ -245,3 +245,30 @@ def test_check_path_reuses_the_dense_prediction(problem):
     assert check.samples == len(dense)
     assert check.smallest["border"] == float(values["border"].min())
     assert check.smallest["depth"] == float(values["depth"].min())
+
+
+def test_segment_ok_skips_the_dense_check_only_where_it_passes(problem):
+    """segment_ok with stage one's barriers (border, occlusion) skips the dense samples when
+    both ends are clear of the thresholds by the marks' move: on planner-like short steps
+    and on long segments (where a mark crosses a hull or a border between two clear ends),
+    the same answer as every densified sample feasible, and the skip taken on some."""
+    scenario, K, recon = problem
+    Y0 = Y_of(recon)
+    c = PathConstraints(recon, K, _params(scenario, active=("border", "occlusion")), Y0)
+    rng = np.random.default_rng(5)
+    lam = rng.uniform(0, 1, (300, 1))
+    a = lam * Y0 + rng.normal(scale=0.05, size=(300, 6))
+    length = np.concatenate([rng.uniform(0.005, 0.05, 200), rng.uniform(0.1, 0.6, 100)])
+    direction = rng.normal(size=(300, 6))
+    b = a + length[:, None] * direction / np.linalg.norm(direction, axis=1, keepdims=True)
+    answers, skipped = [], 0
+    for y_a, y_b in zip(a, b):
+        answers.append(c.segment_ok(y_a, y_b))
+        assert answers[-1] == bool(_definition_feasible(c, c.densify([y_a, y_b])).all())
+        skipped += c._clear_of_thresholds(c._predict(np.array([y_a, y_b])))
+    assert 0 < sum(answers) < len(answers) and skipped > 5
+    # the straight line start -> goal: both ends well inside and clear of P1, mark 6 leaves
+    # the image halfway (the paper's Fig. 5)
+    ends = c._predict(np.array([Y0, np.zeros(6)]))
+    assert (c._value("border", ends) > 25.0).all() and (c._value("occlusion", ends) > 58).all()
+    assert not c.segment_ok(Y0, np.zeros(6))
