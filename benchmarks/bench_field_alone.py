@@ -3,89 +3,103 @@
 Over seeded initial poses drawn by the campaign's sampler (ivs_drake.campaign.sampling)
 around a scenario's initial pose, plans with ``method="potential-field"`` for the
 potentials none, visibility and both, from ideal images (scenario.project_marks; no Drake),
-and counts the paper's three behaviours on the poses where the field reaches the goal:
+and counts, per potentials, the plan statuses, the plans whose field reached the goal, and
+of those the ones showing the paper's behaviour (Fig. 5-7), judged by the ground truth on
+the planned poses placed with the true d* (ivs_drake.servo.ideal_loop):
 
-- none: the plan leaves the image (status fov_exit, a predicted mark outside the image);
-- visibility: another plate hides a mark (status occluded; ground truth: ray casting of
-  the planned poses placed at the true d*, ivs_drake.servo.ideal_loop.hidden_along_plan);
-- both: a safe plan (status converged, nothing hidden by the ground truth).
+- none: a mark leaves the image (outside_along_plan: a projected centre outside it);
+- visibility: another plate hides a mark (hiding_parts_along_plan: ray casting);
+- both: the status is converged, no mark leaves the image and none is hidden.
 
-Usage (from the repository root): PYTHONPATH=. python benchmarks/bench_field_alone.py [--scenario benchmarks/four_plates.yaml]
-[--poses 12] [--seed 0] [--radius-m 0.03] [--tilt-deg 3] [--roll-deg 25]
+Usage (from the repository root):
+    PYTHONPATH=. python benchmarks/bench_field_alone.py [--scenario benchmarks/four_plates.yaml]
+        [--trials 30] [--seed 0] [--radius-m 0.03] [--tilt-deg 3] [--roll-deg 10] [--verbose]
 """
 
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
-from ivs_drake.scenario import load_scenario
-from ivs_drake.servo.ideal_loop import hidden_along_plan
+from ivs_drake.scenario import Scenario, load_scenario
+from ivs_drake.servo.ideal_loop import hiding_parts_along_plan, outside_along_plan
 from ivs_drake.servo.planning import plan_task
 
 DEFAULT_SCENARIO = Path(__file__).with_name("four_plates.yaml")
-#: The paper's behaviour per potentials: (status, a mark hidden by the ground truth).
-EXPECTED = {"none": ("fov_exit", None), "visibility": ("occluded", True),
-            "both": ("converged", False)}
+POTENTIALS = ("none", "visibility", "both")
+#: The paper's behaviour per potentials, in words.
+BEHAVIOUR = {"none": "a mark leaves the image", "visibility": "another plate hides a mark",
+             "both": "converged, nothing out or hidden"}
 
 
-def judge(scenario) -> dict:
-    """Per potentials, (reached the goal, status, hidden by the ground truth, message)."""
-    out = {}
-    for potentials in EXPECTED:
-        plan = plan_task(scenario, scenario.desired_image(), scenario.initial_image(),
-                         potentials, method="potential-field").plan
-        reached = len(plan.Y) > 0 and not np.any(plan.Y[-1])
-        hidden = bool(hidden_along_plan(scenario, plan.Y).any()) if reached else None
-        out[potentials] = (reached, plan.status, hidden, plan.message)
-    return out
-
-
-def expected(potentials: str, outcome) -> bool:
-    """Whether a reached plan shows the paper's behaviour for these potentials."""
-    _, status, hidden = outcome[:3]
-    want_status, want_hidden = EXPECTED[potentials]
-    return status == want_status and (want_hidden is None or hidden == want_hidden)
+def judge(scenario: Scenario, potentials: str) -> dict:
+    """Stage one's plan for these potentials and its ground truth: status, message,
+    reached (the path ends at Y = 0), out (a mark leaves the image at some planned pose),
+    hidden_by_other (a mark hidden by another part's plate), hidden (by any plate), and
+    whether the paper's behaviour for these potentials holds (on a path that reached)."""
+    plan = plan_task(scenario, scenario.desired_image(), scenario.initial_image(), potentials,
+                     method="potential-field").plan
+    reached = len(plan.Y) > 0 and not np.any(plan.Y[-1])
+    parts = hiding_parts_along_plan(scenario, plan.Y)
+    own = scenario.mark_part_index()
+    out = bool(outside_along_plan(scenario, plan.Y).any())
+    hidden_by_other = bool(((parts >= 0) & (parts != own)).any())
+    hidden = bool((parts >= 0).any())
+    behaviour = {"none": out, "visibility": hidden_by_other,
+                 "both": plan.status == "converged" and not out and not hidden}[potentials]
+    return {"status": plan.status, "message": plan.message, "reached": reached, "out": out,
+            "hidden_by_other": hidden_by_other, "hidden": hidden,
+            "behaviour": reached and behaviour}
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO))
-    parser.add_argument("--poses", type=int, default=12)
+    parser.add_argument("--trials", type=int, default=30, help="seeded sampler poses")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--radius-m", type=float, default=0.03)
     parser.add_argument("--tilt-deg", type=float, default=3.0)
-    parser.add_argument("--roll-deg", type=float, default=25.0)
+    parser.add_argument("--roll-deg", type=float, default=10.0)
     parser.add_argument("--verbose", action="store_true", help="every plan's message")
     args = parser.parse_args(argv)
     base = load_scenario(args.scenario)
     ranges = PoseRanges(args.radius_m, args.tilt_deg, args.roll_deg)
-    counts = {p: [0, 0] for p in EXPECTED}  # reached, of which the expected behaviour
-    for trial in range(args.poses):
+    statuses = {p: Counter() for p in POTENTIALS}
+    reached = dict.fromkeys(POTENTIALS, 0)
+    held = dict.fromkeys(POTENTIALS, 0)
+    drawn = 0
+    for trial in range(args.trials):
         try:
             scenario, pose = trial_scenario(base, args.seed, trial, ranges)
         except ValueError as error:  # the sampler found no pose showing every mark whole
             print(f"pose {trial:2d}: none drawn ({error})")
             continue
-        outcomes = judge(scenario)
+        drawn += 1
         cells = []
-        for potentials, outcome in outcomes.items():
-            reached, status, hidden, message = outcome
-            counts[potentials][0] += reached
-            counts[potentials][1] += reached and expected(potentials, outcome)
-            cells.append(f"{potentials}: {status}{'' if reached else ' (not reached)'}"
-                         f"{' hidden' if hidden else ''}")
+        for potentials in POTENTIALS:
+            outcome = judge(scenario, potentials)
+            statuses[potentials][outcome["status"]] += 1
+            reached[potentials] += outcome["reached"]
+            held[potentials] += outcome["behaviour"]
+            flags = [name for name in ("out", "hidden") if outcome[name]]
+            cells.append(f"{potentials}: {outcome['status']}"
+                         f"{'' if outcome['reached'] else ' (not reached)'}"
+                         f"{' [' + ', '.join(flags) + ']' if flags else ''}"
+                         f"{'' if outcome['behaviour'] else ' -- NOT the paper behaviour'}")
             if args.verbose:
-                print(f"    {potentials}: {message}")
-        print(f"pose {trial:2d} (offset {pose.offset_m:.3f} m, roll {pose.roll_deg:+.1f} deg): "
-              + "; ".join(cells))
-    print(f"{args.poses} poses, seed {args.seed}, {Path(args.scenario).name}:")
-    for potentials, (reached, good) in counts.items():
-        want = EXPECTED[potentials][0]
-        print(f"  {potentials:10s} reached the goal {reached:2d}, of which {want} {good:2d}")
+                cells[-1] += f"\n      {outcome['message']}"
+        print(f"pose {trial:2d} (offset {pose.offset_m:.3f} m, tilt {pose.tilt_deg:.1f} deg, "
+              f"roll {pose.roll_deg:+.1f} deg): " + "; ".join(cells))
+    print(f"{Path(args.scenario).name}: {drawn} of {args.trials} poses drawn (seed {args.seed}, "
+          f"radius {args.radius_m} m, tilt {args.tilt_deg} deg, roll {args.roll_deg} deg)")
+    for potentials in POTENTIALS:
+        counts = ", ".join(f"{status} {n}" for status, n in statuses[potentials].most_common())
+        print(f"  {potentials:10s} statuses: {counts}; field reached the goal "
+              f"{reached[potentials]}; of which {BEHAVIOUR[potentials]}: {held[potentials]}")
 
 
 if __name__ == "__main__":

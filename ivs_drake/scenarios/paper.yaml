@@ -16,13 +16,16 @@
 # Initial pose: core.pose.look_at in D from p_DC = (-0.30304, 0.52378, 0.08752) m (the prototype's
 # + (-0.3, -0.6, 1.8) cm) to the marks' centroid + (0.0254, 0.0580, 0.0234) m, then a roll of
 # 74.77 deg about the optical axis (77.7 deg in all). Chosen by a seeded random search (ideal
-# camera, ray casting, no noise) for the three behaviours below with margins. Measured:
+# camera, ray casting, no noise) for the three behaviours below with margins. Measured (stage
+# one's walls at the border margin and at xi; planner.max_step_growth 4, the default):
 #   none (Fig. 5): the plan leaves the image (margin -61 px); the run ends fov_exit.
-#   visibility (Fig. 6): plan margin >= 15 px; P1 hides mark 7 at 75 planned poses (its
-#     distance to P1's hull down to -9.5 px); the run ends occluded (mark 7).
-#   both (Fig. 7): 348 steps, margin >= 14 px, mark 7 >= 40.2 px from P1's hull, nothing
-#     hidden, plates seen at <= 67.6 deg from their normals; the run converges with a tracking
-#     error <= 0.8 px; with 0.5 px pixel noise (seeds 0-4) it converges within 4.1 px.
+#   visibility (Fig. 6): plan margin >= 23 px; P1 hides mark 7 at 30 of its 81 planned poses
+#     (its distance to P1's hull down to -13.2 px); the run ends occluded (mark 7).
+#   both (Fig. 7): 141 steps (377 at a constant step), margin >= 22.1 px, mark 7 >= 40.2 px
+#     from P1's hull, nothing hidden, plates seen at <= 72.5 deg from their normals; the run
+#     converges with a tracking error <= 0.65 px; with 0.5 px pixel noise (seeds 0-4) it
+#     tracks within 4.4 px but its error settles at 0.75-0.93 px RMS, above
+#     control.converged_error_px (0.5 px): those runs end timeout.
 #   classic IBVS (true depths): L desired leaves the image at once; L current and L mean
 #     converge from this pose (the search found no pose where all three fail while the Fig. 7
 #     path keeps every plate within 70 deg of frontal).

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core._checks import as_finite_array, check_rotation
 from ..core.pose import twist_displacement
+from ..core.potentials import border_margins
 from ..core.raycast import RayCaster
 from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.servo import Reference
@@ -52,16 +53,37 @@ def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
     return X_TD @ X_DC
 
 
-def hidden_along_plan(scenario: Scenario, Y) -> np.ndarray:
-    """Ground truth (N, n) bool: mark j hidden at the planned pose k, placed with the TRUE
-    d* (the planner never sees this; it is how a plan is judged): the true camera's
+def hiding_parts_along_plan(scenario: Scenario, Y) -> np.ndarray:
+    """Ground truth (N, n) int: the part whose plate hides mark j at the planned pose k
+    (its own when seen from behind), -1 when none, the poses placed with the TRUE d* (the
+    planner never sees this; it is how a plan is judged): the true camera's
     (:class:`TrueCamera`, its mount X_CC' included) ray casting from each pose's centre,
     which is all of :meth:`TrueCamera.view` that ``hidden`` depends on."""
     camera = TrueCamera(scenario)
     poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m()) @ camera.X_CC_true
     caster = RayCaster(camera.p_TM, camera.mark_part, camera.plates)
-    return np.array([caster.hidden(p_TC)[0] for p_TC in poses[:, :3, 3]]).reshape(
-        len(poses), len(camera.p_TM))
+    return np.array([caster.hidden(p_TC)[1] for p_TC in poses[:, :3, 3]],
+                    dtype=np.intp).reshape(len(poses), len(camera.p_TM))
+
+
+def hidden_along_plan(scenario: Scenario, Y) -> np.ndarray:
+    """Ground truth (N, n) bool: mark j hidden at the planned pose k
+    (:func:`hiding_parts_along_plan`)."""
+    return hiding_parts_along_plan(scenario, Y) >= 0
+
+
+def outside_along_plan(scenario: Scenario, Y) -> np.ndarray:
+    """Ground truth (N, n) bool: mark j's centre outside the image (or behind the camera)
+    at the planned pose k, the poses placed with the TRUE d* and projected with the
+    scenario's camera (``scenario.project_marks``)."""
+    poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
+    out = np.zeros((len(poses), len(scenario.mark_ids())), dtype=bool)
+    for k, X_TC in enumerate(poses):
+        depth = (scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, 2]
+        uv = scenario.project_marks(X_TC)
+        out[k] = (depth <= 0) | (border_margins(uv, scenario.camera.width_px,
+                                                scenario.camera.height_px) < 0)
+    return out
 
 
 def run_ideal(scenario: Scenario, controller: str | None = None,
