@@ -89,7 +89,7 @@ def main(argv=None) -> None:
             cells.append(f"{potentials}: {outcome['status']}"
                          f"{'' if outcome['reached'] else ' (not reached)'}"
                          f"{' [' + ', '.join(flags) + ']' if flags else ''}"
-                         f"{'' if outcome['behaviour'] else ' -- NOT the paper behaviour'}")
+                         f"{' -- NOT the paper behaviour' if outcome['reached'] and not outcome['behaviour'] else ''}")
             if args.verbose:
                 cells[-1] += f"\n      {outcome['message']}"
         print(f"pose {trial:2d} (offset {pose.offset_m:.3f} m, tilt {pose.tilt_deg:.1f} deg, "
