@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from ..core._checks import as_finite_array, check_rotation
+from ..core.camera import project
 from ..core.pose import twist_displacement
 from ..core.potentials import border_margins
 from ..core.raycast import RayCaster
@@ -73,16 +74,18 @@ def hidden_along_plan(scenario: Scenario, Y) -> np.ndarray:
 
 
 def outside_along_plan(scenario: Scenario, Y) -> np.ndarray:
-    """Ground truth (N, n) bool: mark j's centre outside the image (or behind the camera)
+    """Ground truth (N, n) bool: mark j's centre outside the image, or behind the camera,
     at the planned pose k, the poses placed with the TRUE d* and projected with the
-    scenario's camera (``scenario.project_marks``)."""
+    scenario's camera (as ``scenario.project_marks``)."""
     poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
-    out = np.zeros((len(poses), len(scenario.mark_ids())), dtype=bool)
+    K, cam = scenario.camera.intrinsics().K, scenario.camera
+    out = np.ones((len(poses), len(scenario.mark_ids())), dtype=bool)
     for k, X_TC in enumerate(poses):
-        depth = (scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, 2]
-        uv = scenario.project_marks(X_TC)
-        out[k] = (depth <= 0) | (border_margins(uv, scenario.camera.width_px,
-                                                scenario.camera.height_px) < 0)
+        p_CM = (scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3]
+        front = p_CM[:, 2] > 0
+        if front.any():
+            out[k, front] = border_margins(project(p_CM[front], K), cam.width_px,
+                                           cam.height_px) < 0
     return out
 
 

@@ -84,7 +84,12 @@ def test_planned_camera_poses_is_the_loop_of_make_pose(paper):
     true camera's view at each planned pose."""
     from ivs_drake.core.pose import make_pose
     from ivs_drake.core.rotation import rotation_from_thetau
-    from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses
+    from ivs_drake.servo.ideal_loop import (
+        hidden_along_plan,
+        hiding_parts_along_plan,
+        outside_along_plan,
+        planned_camera_poses,
+    )
     from ivs_drake.servo.true_camera import TrueCamera
 
     rng = np.random.default_rng(3)
@@ -99,6 +104,17 @@ def test_planned_camera_poses_is_the_loop_of_make_pose(paper):
     assert np.array_equal(hidden, [camera.view(X).hidden for X in loop])
     assert hidden.any() and not hidden.all()
     assert hidden_along_plan(paper, np.zeros((0, 6))).shape == (0, len(paper.mark_ids()))
+    parts = hiding_parts_along_plan(paper, Y)
+    assert np.array_equal(parts, [camera.view(X).hidden_by for X in loop])
+    w, h = paper.camera.width_px, paper.camera.height_px
+    out = outside_along_plan(paper, Y)
+    for X, row in zip(loop, out):  # the centre out of [0, w] x [0, h], or behind
+        p_CM = (paper.p_TM() - X[:3, 3]) @ X[:3, :3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = p_CM[:, :2] / p_CM[:, 2:] * 800.0 + (320.0, 240.0)  # fx = fy = 800 px
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] <= w) & (uv[:, 1] >= 0) & (uv[:, 1] <= h)
+        assert np.array_equal(row, ~(inside & (p_CM[:, 2] > 0)))
+    assert out.any() and not out.all()
     with pytest.raises(ValueError, match="Y"):
         planned_camera_poses(X_TD, Y[:, :5], d)
     with pytest.raises(ValueError, match="X_TD"):
