@@ -230,6 +230,9 @@ class _Prediction(NamedTuple):
 #: The order :meth:`PathConstraints.feasible` tests the constraints in: the cheap ones
 #: first, so that the costly occlusion distances are computed only where the others hold.
 _CHEAP_FIRST = ("depth", "border", "facing", "occlusion")
+#: How much a pixel constraint's value moves at most per pixel a mark moves
+#: (:meth:`PathConstraints.clear_ends`).
+_LIPSCHITZ = {"border": 1.0, "occlusion": 2.0}
 
 
 class PathConstraints:
@@ -463,35 +466,27 @@ class PathConstraints:
         return Y, self._predict(Y)
 
     def segment_ok(self, Y_a, Y_b) -> bool:
-        """Whether the straight segment Y_a -> Y_b (in Y) meets every active constraint:
-        the dense check, skipped when :meth:`_clear_of_thresholds` finds both ends clear."""
-        ends = np.array([Y_a, Y_b], dtype=float)
-        if self._clear_of_thresholds(_Prediction.of(self._predict_raw(ends))):
-            return True
-        dense, pred = self._densify(ends)
+        """Whether the straight segment Y_a -> Y_b (in Y) meets every active constraint."""
+        dense, pred = self._densify(np.array([Y_a, Y_b]))
         return bool(self._feasible(dense, pred, every=True).all())
 
-    def _clear_of_thresholds(self, ends: _Prediction) -> bool:
-        """Whether the prediction at a segment's two ends shows it meets the pixel
-        constraints (border, occlusion) with room to spare, so that its dense samples
-        need not be checked: every mark in front of the camera at both ends, and every
-        value beating its nominal threshold (no relaxed one exceeds it) at both ends by
-        L J + check_step_px, J the largest move of a mark between them, L = 1 for the
-        border (a mark's distance to a border moves at most as much as the mark), 2 for
-        occlusion (a mark and its part's hull move). Halfway, a mark is about J / 2 from
-        either end (the value within L J / 2 of both ends'): a factor 2 to spare for a
-        curved image path. Only when border and occlusion are the only active
-        constraints (stage one's barriers)."""
-        if not set(self.p.active) <= {"border", "occlusion"} or ends.behind.any():
+    def clear_ends(self, values: dict, jump_px: float) -> bool:
+        """Whether a segment meets the active constraints with room to spare, judged from its
+        two ends alone, so that its dense samples (:meth:`segment_ok`) need not be checked.
+        values: per active constraint, its raw values (2, elements) at the two ends (as
+        :meth:`values`); jump_px: the largest move of a mark between them. True only when
+        every active constraint is a pixel one (border, occlusion: stage one's barriers) and
+        at both ends every value beats its nominal threshold (no relaxed one exceeds it) by
+        L jump_px + check_step_px, L = 1 for the border (a mark's distance to a border moves
+        at most as much as the mark), 2 for occlusion (a mark and its part's hull move).
+        Halfway, a mark is about jump_px / 2 from either end (the value within L jump_px / 2
+        of both ends'): a factor 2 to spare for a curved image path."""
+        if not set(self.p.active) <= set(_LIPSCHITZ) or not np.isfinite(jump_px):
             return False
-        jump = float(np.linalg.norm(ends.uv[1] - ends.uv[0], axis=1).max())
-        for name, lipschitz in (("border", 1.0), ("occlusion", 2.0)):
-            if name not in self.p.active:
-                continue
-            v = self._value(name, ends)
+        for name in self.p.active:
             _, h, _, _, low_finite = self._thresholds[name]
-            if not (low_finite.all() and
-                    (v - h > lipschitz * jump + self.p.check_step_px).all()):
+            room = _LIPSCHITZ[name] * jump_px + self.p.check_step_px
+            if not (low_finite.all() and (np.asarray(values[name]) - h > room).all()):
                 return False
         return True
 

@@ -269,6 +269,16 @@ class _Model:
             F = F - repulsive_gain * _least_squares(LM, grad.ravel())
         return F
 
+    def clear(self, uv_a, uv_b) -> bool:
+        """Whether the step between the images uv_a and uv_b (n, 2) is clear of the barriers
+        by the marks' move (:meth:`.PathConstraints.clear_ends`), from the values the planner
+        computes anyway (the occlusion distances at uv_b are kept for the path)."""
+        values = {"border": border_margins(np.array([uv_a, uv_b]), self.width, self.height)}
+        if self.use_occlusion:
+            values["occlusion"] = np.array([self.occlusion(uv_a), self.occlusion(uv_b)])
+        jump = float(np.sqrt(((uv_b - uv_a) ** 2).sum(axis=1)).max())
+        return self.constraints.clear_ends(values, jump)
+
     def step_length(self, Y, F, previous) -> float:
         """eps_k of eq. 1: eps where the force turns, growing by a factor 1.25 per step up
         to max_step_growth * eps while its direction holds (cosine to the previous force
@@ -285,14 +295,15 @@ class _Model:
         return max(p.eps, min(1.25 * eps_prev, p.max_step_growth * p.eps,
                               float(np.linalg.norm(Y)) - p.eps))
 
-    def safe_step(self, Y, step):
+    def safe_step(self, Y, uv_Y, step):
         """Y + step, halved until no barrier is crossed (sec. 9.4) on the way, by the dense
-        check of the barriers' constraints: (Y_next, uv, rho), or (None, why the smallest
-        step failed) when every halving crosses one."""
+        check of the barriers' constraints, skipped where both ends are clear of them
+        (:meth:`.PathConstraints.clear_ends`); uv_Y: the image (n, 2) at Y. (Y_next, uv,
+        rho), or (None, why the smallest step failed) when every halving crosses one."""
         for _ in range(self.p.max_halvings + 1):
             Y_next = Y + step
             uv, rho = self.predict(Y_next)
-            if rho.min() > 0 and (not self.barriers or
+            if rho.min() > 0 and (not self.barriers or self.clear(uv_Y, uv) or
                                   self.constraints.segment_ok(Y, Y_next)):
                 return Y_next, uv, rho
             step = step / 2
@@ -375,7 +386,7 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams,
         F = model.force(Y, uv, rho, gain)
         eps_k = model.step_length(Y, F, previous)
         previous = (F, eps_k)
-        next_state = model.safe_step(Y, eps_k * F / np.linalg.norm(F))
+        next_state = model.safe_step(Y, uv, eps_k * F / np.linalg.norm(F))
         if next_state[0] is None:
             return path.result("local_minimum", f"step {k}: every step crosses a barrier "
                                f"({next_state[1]})", escapes, t0)

@@ -247,28 +247,40 @@ def test_check_path_reuses_the_dense_prediction(problem):
     assert check.smallest["depth"] == float(values["depth"].min())
 
 
-def test_segment_ok_skips_the_dense_check_only_where_it_passes(problem):
-    """segment_ok with stage one's barriers (border, occlusion) skips the dense samples when
-    both ends are clear of the thresholds by the marks' move: on planner-like short steps
-    and on long segments (where a mark crosses a hull or a border between two clear ends),
-    the same answer as every densified sample feasible, and the skip taken on some."""
+def test_clear_ends_only_where_the_dense_check_passes(problem):
+    """clear_ends (stage one's reason to skip a step's dense samples: both ends clear of the
+    border and occlusion thresholds by the marks' move) holds only on segments whose every
+    densified sample is feasible: planner-like short steps and long segments (where a mark
+    crosses a hull or a border between two clear ends); it holds on some."""
     scenario, K, recon = problem
     Y0 = Y_of(recon)
     c = PathConstraints(recon, K, _params(scenario, active=("border", "occlusion")), Y0)
+
+    def clear(y_a, y_b):
+        ends = np.array([y_a, y_b])
+        values = c.values(ends)
+        uv = predict_unchecked(ends, prediction_m_star(recon, K), recon.n_star, recon.kappa,
+                               recon.rho_star, K)[0]
+        jump = np.linalg.norm(uv[1] - uv[0], axis=1).max()
+        return c.clear_ends({name: values[name] for name in ("border", "occlusion")}, jump)
+
     rng = np.random.default_rng(5)
     lam = rng.uniform(0, 1, (300, 1))
     a = lam * Y0 + rng.normal(scale=0.05, size=(300, 6))
     length = np.concatenate([rng.uniform(0.005, 0.05, 200), rng.uniform(0.1, 0.6, 100)])
     direction = rng.normal(size=(300, 6))
     b = a + length[:, None] * direction / np.linalg.norm(direction, axis=1, keepdims=True)
-    answers, skipped = [], 0
+    cleared = 0
     for y_a, y_b in zip(a, b):
-        answers.append(c.segment_ok(y_a, y_b))
-        assert answers[-1] == bool(_definition_feasible(c, c.densify([y_a, y_b])).all())
-        skipped += c._clear_of_thresholds(c._predict(np.array([y_a, y_b])))
-    assert 0 < sum(answers) < len(answers) and skipped > 5
+        if clear(y_a, y_b):
+            cleared += 1
+            assert _definition_feasible(c, c.densify([y_a, y_b])).all()
+    assert cleared > 5
     # the straight line start -> goal: both ends well inside and clear of P1, mark 6 leaves
-    # the image halfway (the paper's Fig. 5)
-    ends = c._predict(np.array([Y0, np.zeros(6)]))
-    assert (c._value("border", ends) > 25.0).all() and (c._value("occlusion", ends) > 58).all()
-    assert not c.segment_ok(Y0, np.zeros(6))
+    # the image halfway (the paper's Fig. 5): not clear
+    values = c.values(np.array([Y0, np.zeros(6)]))
+    assert (values["border"] > 25.0).all() and (values["occlusion"] > 58).all()
+    assert not c.segment_ok(Y0, np.zeros(6)) and not clear(Y0, np.zeros(6))
+    # only stage one's pixel constraints: with depth active too, never clear
+    c_all = PathConstraints(recon, K, _params(scenario), Y0)
+    assert not c_all.clear_ends(c_all.values(np.array([Y0, Y0])), 0.0)

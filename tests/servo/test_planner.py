@@ -190,3 +190,32 @@ def test_pure_rotation_is_a_reconstruction_failure_not_an_exception(paper):
     task = plan_task(spun, spun.desired_image(), spun.initial_image())
     assert task.plan.status == "reconstruction_failed" and "pure rotation" in task.plan.message
     assert task.recon is None and task.trajectory is None and task.plan.iterations == 0
+
+
+@pytest.mark.parametrize("potentials", ["visibility", "both"])
+def test_skipping_the_dense_check_of_clear_steps_keeps_the_path(paper, plans, monkeypatch,
+                                                               potentials):
+    """Stage one skips a step's dense check when both ends are clear of the barriers by the
+    marks' move (core.planner._Model.clear): the same path, step for step, as with every
+    step checked densely."""
+    from ivs_drake.core import planner
+
+    skipped = []
+    clear = planner._Model.clear
+    monkeypatch.setattr(planner._Model, "clear",
+                        lambda self, a, b: skipped.append(clear(self, a, b)) or False)
+    dense = plan_task(paper, paper.desired_image(), paper.initial_image(), potentials).plan
+    assert any(skipped)  # the shortcut would have been taken
+    assert dense.status == plans[potentials].plan.status
+    np.testing.assert_array_equal(dense.Y, plans[potentials].plan.Y)
+
+
+def test_long_steps_are_halved_at_the_barriers(paper):
+    """With steps ten times the paper's (eps 0.1, no growth) a step can jump a barrier's wall:
+    the dense check halves it, and the path still reaches the goal meeting every constraint
+    (status converged), nothing hidden by the ground truth."""
+    scenario = with_overrides(paper, **{"planner.eps": 0.1, "planner.max_step_growth": 1.0})
+    plan = plan_task(scenario, scenario.desired_image(), scenario.initial_image(), "both",
+                     method="potential-field").plan
+    assert plan.status == "converged", plan.message
+    assert not hidden_along_plan(scenario, plan.Y).any()
