@@ -23,7 +23,15 @@
 #   both: converged in 88 steps, margin 17.2 px, guarded marks >= 39.5 px from P1's hull,
 #     nothing hidden, plates seen at <= 49 deg.
 # Over 30 sampler poses (bench_field_alone.py defaults: radius 0.03 m, tilt 3 deg, roll
-# +-10 deg, seed 0) each behaviour holds on every pose where the field reaches the goal.
+# +-10 deg, seed 0) each behaviour holds on every pose where the field reaches the goal:
+# none 30 of 30; visibility 20 of the 20 it reaches (9 diverge: the camera backs away with a
+# mark held in the visibility zone, 1 stalls); both 30 of 30. With roll +-25 deg, seed 1: 30,
+# 25 of 25 (5 diverge), 30.
+# Both images keep every guarded mark beyond xi + l from P1's hull: a mark nearer than xi in
+# the initial image puts the occlusion wall there at its distance less relax_tolerance_px,
+# and the wall rises with the distance from the start faster than the field moves the mark
+# away, so that every step crosses it (local_minimum); one nearer than xi in the desired
+# image keeps the goal inside a relaxed zone.
 # Everything else (camera, planner values, control) is the paper scenario's; the arm's base
 # is placed automatically (robot.X_WBase absent).
 name: four_plates
