@@ -121,12 +121,20 @@ def test_a_plan_that_fails_fails_the_preview():
 
 
 def test_a_pure_rotation_fails_the_reconstruction():
+    def turned(data):  # the desired camera's position, turned about its optical axis
+        data["poses"]["X_TC_initial"] = {**data["poses"]["X_TD"], "thetau_rad": [0.0, 0.0, 0.3]}
+    p = preview_task(scenario_from_dict(_edited(turned)))
+    assert not p.ready and p.check("reconstruction").verdict == FAIL
+    assert "pure rotation" in p.reason or "badly conditioned" in p.reason
+    assert p.check("plan").verdict == SKIP
+
+
+def test_the_desired_pose_as_initial_pose_is_ready_with_nothing_to_plan():
     def same_pose(data):
         data["poses"]["X_TC_initial"] = data["poses"]["X_TD"]
     p = preview_task(scenario_from_dict(_edited(same_pose)))
-    assert not p.ready and p.check("reconstruction").verdict == FAIL
-    assert "pure rotation" in p.reason
-    assert p.check("plan").verdict == SKIP
+    assert p.ready, p.reason
+    assert p.task.plan.iterations == 0 and p.task.recon.chosen_by == "at rest"
 
 
 @pytest.mark.parametrize("option, value", [("potentials", "some"), ("planner", "magic")])
