@@ -157,6 +157,11 @@ def _add_campaign(commands) -> None:
     campaign.add_argument("--roll-deg", type=float, default=defaults.roll_deg,
                           help="largest roll about the optical axis, uniform in [-ROLL, ROLL] "
                                f"(deg, default: {defaults.roll_deg})")
+    campaign.add_argument("--stratify-roll", action="store_true",
+                          help="split the trials evenly over |roll| bins of "
+                               f"{sampling.ROLL_BIN_DEG:g} deg up to --roll-deg, each trial's "
+                               "|roll| uniform in its bin, either sign (default: roll uniform "
+                               "in [-ROLL, ROLL])")
     campaign.add_argument("--max-attempts", type=int, default=defaults.max_attempts,
                           help="candidate poses per trial before the trial fails "
                                f"(default: {defaults.max_attempts})")
@@ -412,7 +417,8 @@ def _campaign(args) -> int:
         controllers = check_controllers(
             None if args.controllers is None
             else [name for item in args.controllers for name in item.split(",") if name])
-        ranges = PoseRanges(args.radius_m, args.tilt_deg, args.roll_deg, args.max_attempts)
+        ranges = PoseRanges(args.radius_m, args.tilt_deg, args.roll_deg, args.max_attempts,
+                            args.stratify_roll)
         levels = None if args.sweep is None else sweep_levels(scenario, args.sweep)
     except ValueError as error:
         raise _UsageError(str(error)) from None

@@ -33,6 +33,7 @@ scheduler has had no worker for ``no_worker_timeout_s``.
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import signal
@@ -46,24 +47,13 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
+from ..core.rotation import thetau_from_rotation
 from ..scenario import Scenario, choices
-from .sampling import PoseRanges, trial_noise_seed, trial_scenario
+from .columns import COLUMNS, POSE_COLUMNS
+from .sampling import NoValidPose, PoseRanges, reasons_text, trial_noise_seed, trial_scenario
 from .sweeps import judging_truths
-
-#: The initial pose's columns (p_TC and theta*u of R_TC, in T).
-POSE_COLUMNS = ("p_TC_x_m", "p_TC_y_m", "p_TC_z_m", "thetau_TC_x_rad", "thetau_TC_y_rad",
-                "thetau_TC_z_rad")
-#: The columns of trials.csv, in order (units in the names; hidden_frames counts
-#: mark-frames: the sum over the marks of the frames each was hidden; sweep and level:
-#: the sweep level of the row, None without sweeps; max_tracking_error_px None for the
-#: laws that track no trajectory; final_translation_error_m, final_rotation_error_deg: the
-#: last camera pose against the true desired pose, ivs_drake.report.metrics).
-COLUMNS = ("trial", "controller", "sweep", "level", "seed", "noise_seed", "mode",
-           "potentials", *POSE_COLUMNS, "offset_m", "tilt_deg", "roll_deg", "redraws",
-           "status", "success", "plan_status", "final_error_px", "max_tracking_error_px",
-           "final_translation_error_m", "final_rotation_error_deg", "path_ratio", "frames", "frames_all_marks_visible", "hidden_frames",
-           "fov_margin_px", "min_joint_limit_margin_rad", "wall_time_s", "message", "error")
-
 
 #: Pools rebuilt in a row after a worker died before starting any trial, before giving up.
 MAX_FRUITLESS_REBUILDS = 3
@@ -113,8 +103,11 @@ def run_trial(task: TrialTask) -> dict:
         p, thetau = scenario.poses.X_TC_initial.translation_m, \
             scenario.poses.X_TC_initial.thetau_rad
         row.update(zip(POSE_COLUMNS, (*p, *thetau)))
+        R_DC = scenario.X_TD()[:3, :3].T @ pose.X_TC[:3, :3]
         row.update(offset_m=pose.offset_m, tilt_deg=pose.tilt_deg, roll_deg=pose.roll_deg,
-                   redraws=pose.redraws)
+                   initial_rotation_deg=math.degrees(np.linalg.norm(
+                       thetau_from_rotation(R_DC))),
+                   redraws=pose.redraws, redraw_reasons=reasons_text(pose.refusals))
         potentials = scenario.planner.potentials if task.controller == "planned" else None
         row["potentials"] = potentials
         run = (task.simulate or simulate_drake)(scenario, task.mode, task.controller,
@@ -123,6 +116,9 @@ def run_trial(task: TrialTask) -> dict:
 
         row.update(row_figures(run_metrics(run, scenario, mode=task.mode,
                                            potentials=potentials, controller=task.controller)))
+    except NoValidPose as error:  # every candidate refused: the row says why
+        row.update(status="error", success=False, error=one_line(error),
+                   redraws=len(error.refusals), redraw_reasons=reasons_text(error.refusals))
     except Exception as error:  # noqa: BLE001 (any crash becomes a failed row)
         row.update(status="error", success=False, error=one_line(error))
     row["wall_time_s"] = time.perf_counter() - start
@@ -145,7 +141,11 @@ def row_figures(metrics: dict) -> dict:
     success = (run["status"] == "converged" and run["frames"] > 0
                and run["frames_all_marks_visible"] == run["frames"] and hidden == 0
                and (margin is None or margin > 0))
+    stage_one = plan["stage_one"] or {}
     return {"status": run["status"], "success": success, "plan_status": plan["status"],
+            "plan_stage": plan["stage"],
+            "global_stage_ran": None if plan["stage"] is None else plan["global"] is not None,
+            "stage_one_status": stage_one.get("status"),
             "final_error_px": run["final_error_px"],
             "max_tracking_error_px": run["max_tracking_error_px"],
             "final_translation_error_m": run["final_translation_error_m"],

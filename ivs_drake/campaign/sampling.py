@@ -13,6 +13,11 @@ optical axis), every range a field of PoseRanges (CLI: --radius-m, --tilt-deg, -
 3. Roll: the camera frame of ivs_drake.core.pose.look_at along that axis (image "down",
    +y, as close as possible to T's +y; in paper.yaml, where R_TD = I, the desired
    camera's), then rotated about its optical axis by roll uniform in [-roll_deg, roll_deg].
+   With ``stratify_roll`` (CLI: --stratify-roll), |roll| is cut into bins of
+   :data:`ROLL_BIN_DEG` up to roll_deg (:func:`roll_bins`: 0-45, 45-90, 90-135, 135-170 by
+   default); trial i draws in bin i mod (number of bins), its |roll| uniform in the bin
+   and its sign + or - with probability 1/2 (:func:`trial_roll_bin`), and its redraws stay
+   in that bin: a campaign has the same number of valid trials in every bin (within one).
 
 A candidate is redrawn, up to max_attempts candidates per trial, when the scenario loader
 refuses it (a mark behind the model camera or outside its image, a plate seen from its
@@ -24,8 +29,11 @@ find the cut mark. The true cameras judged with (``truths``, :class:`TruthConfig
 scale, principal point, mount) are the scenario's own (scenario.truth) without a sweep, and
 with a sweep those of EVERY level of the sweep (:func:`.sweeps.judging_truths`): a sweep's
 levels then replay the same poses, each one a pose every level's camera can start from.
-Accepted poses follow the distribution above conditioned on validity. The number of redraws
-is reported per trial.
+Accepted poses follow the distribution above conditioned on validity: since refusals are
+more frequent at some rolls (large rolls put marks near the image corners), the accepted
+rolls are not uniform (summary.md compares their bins with the uniform draw's). The
+number of redraws and the kind of each refusal (:data:`REDRAW_REASONS`) are reported per
+trial.
 
 Seeding (the same pose and noise whatever process runs trial i, in any order): the
 candidates of trial i of a campaign of seed S come from ``numpy.random.default_rng([S, i,
@@ -47,6 +55,33 @@ from ..core.rotation import rotation_from_thetau, thetau_from_rotation
 from ..scenario import Scenario, TruthConfig, with_overrides
 from ..servo.true_camera import TrueCamera, seen_whole
 
+#: Width of the |roll| bins (deg) of --stratify-roll and of summary.md's tables.
+ROLL_BIN_DEG = 45.0
+
+#: Why a candidate pose was refused, by kind (the keys are the names recorded in
+#: trials.csv's redraw_reasons): the scenario loader's refusals (the model camera, in the
+#: order the loader checks them), then the true camera's (seen_whole).
+REDRAW_REASONS = {
+    "behind_camera": "loader: a mark behind the model camera",
+    "outside_image": "loader: a mark's centre projected outside the model camera's image",
+    "back_of_plate": "loader: the camera sees the back of a plate",
+    "loader_other": "loader: another refusal (e.g. a rotation that does not round-trip)",
+    "hidden": "true camera: a mark hidden by the target (or behind the true camera)",
+    "cut_by_border": "true camera: a mark's disk not whole inside the image",
+}
+#: The loader's message of each loader refusal kind (ivs_drake.scenario's validation).
+_LOADER_MESSAGES = (("behind_camera", "behind the camera"),
+                    ("outside_image", "project outside the image"),
+                    ("back_of_plate", "sees the back of"))
+
+
+class NoValidPose(ValueError):
+    """Every candidate of a trial was refused; ``refusals``: their kinds, in order."""
+
+    def __init__(self, message: str, refusals: tuple[str, ...]):
+        super().__init__(message)
+        self.refusals = refusals
+
 
 @dataclass(frozen=True)
 class PoseRanges:
@@ -56,12 +91,15 @@ class PoseRanges:
     tilt_deg: largest angle of the optical axis to the look-at direction ([0, 90)).
     roll_deg: largest rotation about the optical axis ([0, 180]).
     max_attempts: candidates drawn per trial before giving up (>= 1).
+    stratify_roll: draw every trial's |roll| in its bin (:func:`trial_roll_bin`) instead
+    of uniform in [-roll_deg, roll_deg].
     """
 
     radius_m: float = 0.05
     tilt_deg: float = 5.0
     roll_deg: float = 170.0
     max_attempts: int = 100
+    stratify_roll: bool = False
 
     def __post_init__(self):
         for name, low, high in (("radius_m", 0.0, math.inf), ("tilt_deg", 0.0, 90.0),
@@ -73,6 +111,9 @@ class PoseRanges:
                 raise ValueError(f"{name} must be finite, >= {low} and {bound}, got {value!r}")
         if not (isinstance(self.max_attempts, int) and self.max_attempts >= 1):
             raise ValueError(f"max_attempts must be an int >= 1, got {self.max_attempts!r}")
+        if not isinstance(self.stratify_roll, bool):
+            raise ValueError(  # noqa: TRY004 (bad input is a ValueError here)
+                f"stratify_roll must be a bool, got {self.stratify_roll!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -80,13 +121,33 @@ class PoseRanges:
 
 class DrawnPose(NamedTuple):
     """An accepted initial pose: X_TC (4, 4) in T; the drawn offset_m = |p_TC -
-    p_TC_initial|, tilt_deg and roll_deg; redraws: candidates refused before it."""
+    p_TC_initial|, tilt_deg and roll_deg; redraws: candidates refused before it;
+    refusals: the kind (a key of :data:`REDRAW_REASONS`) of each, in order."""
 
     X_TC: np.ndarray
     offset_m: float
     tilt_deg: float
     roll_deg: float
     redraws: int
+    refusals: tuple[str, ...] = ()
+
+
+def roll_bins(roll_deg: float, width_deg: float = ROLL_BIN_DEG) -> list[tuple[float, float]]:
+    """The |roll| bins (lo_deg, hi_deg) of [0, roll_deg], ``width_deg`` wide (the last one
+    cut at roll_deg; [(0, 0)] when roll_deg is 0)."""
+    if roll_deg <= 0:
+        return [(0.0, 0.0)]
+    count = math.ceil(roll_deg / width_deg - 1e-12)
+    return [(k * width_deg, min((k + 1) * width_deg, roll_deg)) for k in range(count)]
+
+
+def trial_roll_bin(trial: int, ranges: PoseRanges) -> tuple[float, float] | None:
+    """The |roll| bin (lo_deg, hi_deg) trial ``trial`` draws in with ``stratify_roll``
+    (bin trial mod the number of :func:`roll_bins`), None without."""
+    if not ranges.stratify_roll:
+        return None
+    bins = roll_bins(ranges.roll_deg)
+    return bins[_seed_word(trial, "trial") % len(bins)]
 
 
 def trial_rng(seed: int, trial: int) -> np.random.Generator:
@@ -100,9 +161,11 @@ def trial_noise_seed(seed: int, trial: int) -> int:
     return int(words.generate_state(1)[0])
 
 
-def draw_candidate(rng: np.random.Generator, p_TC0, p_T_aim, ranges: PoseRanges):
+def draw_candidate(rng: np.random.Generator, p_TC0, p_T_aim, ranges: PoseRanges,
+                   roll_bin: tuple[float, float] | None = None):
     """One candidate of the distribution, unchecked: (X_TC (4, 4), offset_m, tilt_deg,
-    roll_deg). p_TC0 (3,): the centre of the positions; p_T_aim (3,): the look-at point."""
+    roll_deg). p_TC0 (3,): the centre of the positions; p_T_aim (3,): the look-at point;
+    roll_bin: (lo_deg, hi_deg) of |roll| (None: roll uniform in +-ranges.roll_deg)."""
     direction = rng.normal(size=3)
     direction /= np.linalg.norm(direction)
     offset_m = ranges.radius_m * rng.random() ** (1.0 / 3.0)
@@ -114,43 +177,83 @@ def draw_candidate(rng: np.random.Generator, p_TC0, p_T_aim, ranges: PoseRanges)
     e1, e2 = _perpendicular_basis(axis)
     sin_tilt = math.sqrt(max(0.0, 1.0 - cos_tilt**2))
     z_C = cos_tilt * axis + sin_tilt * (math.cos(azimuth) * e1 + math.sin(azimuth) * e2)
-    roll_deg = rng.uniform(-ranges.roll_deg, ranges.roll_deg)
+    if roll_bin is None:
+        roll_deg = rng.uniform(-ranges.roll_deg, ranges.roll_deg)
+    else:  # |u| uniform in [0, 1), its sign + or - with probability 1/2
+        u = rng.uniform(-1.0, 1.0)
+        roll_deg = math.copysign(roll_bin[0] + abs(u) * (roll_bin[1] - roll_bin[0]), u)
     X_TC = look_at(p_TC, p_TC + z_C, roll_rad=math.radians(roll_deg))
     return X_TC, offset_m, math.degrees(math.acos(min(1.0, cos_tilt))), roll_deg
 
 
 def draw_initial_pose(scenario: Scenario, rng: np.random.Generator, ranges: PoseRanges,
-                      truths=None) -> tuple[Scenario, DrawnPose]:
+                      truths=None, roll_bin=None) -> tuple[Scenario, DrawnPose]:
     """The scenario with a random initial pose the loader accepts and whose first image
     every true camera of ``truths`` (TruthConfig's; None: (scenario.truth,)) shows whole,
-    and that pose (see the module docstring).
+    and that pose (see the module docstring); roll_bin: as :func:`draw_candidate`'s.
 
-    Raises ValueError when max_attempts candidates were all refused (with the last reason).
+    Raises NoValidPose (a ValueError) when max_attempts candidates were all refused (with
+    the last reason, and the kinds of the refusals).
     """
     p_TC0 = scenario.X_TC_initial()[:3, 3]
     aim = scenario.p_TM().mean(axis=0)
     cameras = _judging_cameras(scenario, truths)
-    reason = ""
+    reason, refusals = "", []
     for attempt in range(ranges.max_attempts):
         try:
-            X_TC, offset_m, tilt_deg, roll_deg = draw_candidate(rng, p_TC0, aim, ranges)
+            X_TC, offset_m, tilt_deg, roll_deg = draw_candidate(rng, p_TC0, aim, ranges,
+                                                                roll_bin)
             drawn = with_pose(scenario, X_TC)
         except ValueError as error:
             reason = str(error).splitlines()[0]
+            refusals.append(loader_refusal_kind(reason))
             continue
-        reason = _first_image_refusal(cameras, scenario.mark_ids(), drawn.X_TC_initial())
+        kind, reason = _first_image_refusal(cameras, scenario.mark_ids(),
+                                            drawn.X_TC_initial())
         if reason:
+            refusals.append(kind)
             continue
-        return drawn, DrawnPose(drawn.X_TC_initial(), offset_m, tilt_deg, roll_deg, attempt)
-    raise ValueError(f"no valid initial pose in {ranges.max_attempts} attempts "
-                     f"(last refusal: {reason})")
+        return drawn, DrawnPose(drawn.X_TC_initial(), offset_m, tilt_deg, roll_deg, attempt,
+                                tuple(refusals))
+    raise NoValidPose(f"no valid initial pose in {ranges.max_attempts} attempts "
+                      f"(last refusal: {reason})", tuple(refusals))
+
+
+def loader_refusal_kind(message: str) -> str:
+    """The kind (a key of :data:`REDRAW_REASONS`) of the loader's refusal ``message``."""
+    return next((kind for kind, text in _LOADER_MESSAGES if text in message), "loader_other")
+
+
+def reason_counts(refusals) -> dict[str, int]:
+    """{kind: count} of refusal kinds, in :data:`REDRAW_REASONS` order (unknown kinds
+    after them), only the kinds that occur."""
+    order = list(REDRAW_REASONS)
+    counts: dict[str, int] = {}
+    for kind in refusals:
+        counts[kind] = counts.get(kind, 0) + 1
+    return dict(sorted(counts.items(), key=lambda item: (
+        order.index(item[0]) if item[0] in order else len(order), item[0])))
+
+
+def reasons_text(refusals) -> str | None:
+    """The redraw_reasons cell of refusal kinds, e.g. "outside_image:3;hidden:1" (None:
+    no refusal); :func:`reasons_of` reads it back."""
+    counts = reason_counts(refusals)
+    return ";".join(f"{kind}:{count}" for kind, count in counts.items()) or None
+
+
+def reasons_of(text: str | None) -> dict[str, int]:
+    """{kind: count} of a redraw_reasons cell (None or '': {})."""
+    pairs = (item.rsplit(":", 1) for item in (text or "").split(";") if item)
+    return {kind: int(count) for kind, count in pairs}
 
 
 def trial_scenario(scenario: Scenario, seed: int, trial: int, ranges: PoseRanges,
                    truths=None) -> tuple[Scenario, DrawnPose]:
     """Trial ``trial``'s scenario (drawn initial pose, its noise_seed) and the pose;
     ``truths``: the true cameras its first image is judged with (:func:`draw_initial_pose`)."""
-    drawn, pose = draw_initial_pose(scenario, trial_rng(seed, trial), ranges, truths)
+    drawn, pose = draw_initial_pose(scenario, trial_rng(seed, trial), ranges, truths,
+                                    trial_roll_bin(trial, ranges))
     return with_overrides(drawn, noise_seed=trial_noise_seed(seed, trial)), pose
 
 
@@ -174,15 +277,20 @@ def _judging_cameras(scenario: Scenario, truths) -> list[tuple[TruthConfig, True
             for truth in truths]
 
 
-def _first_image_refusal(cameras, mark_ids, X_TC) -> str:
-    """'' when every camera of ``cameras`` (:func:`_judging_cameras`) shows every mark
-    whole from the nominal camera pose X_TC (4, 4), else why not (the first that does not)."""
+def _first_image_refusal(cameras, mark_ids, X_TC) -> tuple[str, str]:
+    """('', '') when every camera of ``cameras`` (:func:`_judging_cameras`) shows every
+    mark whole from the nominal camera pose X_TC (4, 4), else (kind, why not) of the first
+    that does not: kind "hidden" when a mark it cuts is hidden or behind it, else
+    "cut_by_border" (:data:`REDRAW_REASONS`)."""
     for truth, camera in cameras:
-        cut = ~seen_whole(camera.view(X_TC))
+        view = camera.view(X_TC)
+        cut = ~seen_whole(view)
         if cut.any():
-            return (f"marks {[mark_ids[j] for j in np.flatnonzero(cut)]} not seen whole by "
-                    f"the true camera {_truth_label(truth)}")
-    return ""
+            hidden = np.any(cut & (view.hidden | (view.depth <= 0)))
+            why = (f"marks {[mark_ids[j] for j in np.flatnonzero(cut)]} not seen whole by "
+                   f"the true camera {_truth_label(truth)}")
+            return "hidden" if hidden else "cut_by_border", why
+    return "", ""
 
 
 def _truth_label(truth: TruthConfig) -> str:

@@ -28,16 +28,21 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .runner import COLUMNS, row_key
+from .columns import COLUMNS, LATER_COLUMNS
+from .runner import row_key
 from .summary import campaign_json, write_csv, write_outputs
 
 #: Parameters that may differ when a campaign is resumed: how it runs, not what it runs.
 RESUMABLE_DIFFERENCES = ("workers", "scheduler", "scenario_source")
 #: Keys campaign.json gets from the outputs, not from the parameters.
-OUTPUT_KEYS = ("complete", "redraws", "summary", "sweep_summary")
+OUTPUT_KEYS = ("complete", "redraws", "summary", "sweep_summary", "breakdown")
+#: Parameters added since the first campaign.json files, with the value a file without
+#: them means (the campaigns drawn before the option existed).
+LATER_PARAMS = {("ranges", "stratify_roll"): False}
 #: Columns read back as text (the others: empty -> None, True/False, int, float).
 TEXT_COLUMNS = frozenset({"controller", "sweep", "level", "mode", "potentials", "status",
-                          "plan_status", "message", "error"})
+                          "plan_status", "plan_stage", "stage_one_status", "redraw_reasons",
+                          "message", "error"})
 #: Room the disk must have for a campaign: a base (the figures) plus some per run.
 BASE_BYTES, BYTES_PER_RUN = 2_000_000, 2_000
 
@@ -146,6 +151,10 @@ def param_differences(recorded: dict, params: dict) -> list[str]:
     the folder"]."""
     ignored = set(RESUMABLE_DIFFERENCES) | set(OUTPUT_KEYS)
     mine = json.loads(campaign_json(params))
+    recorded = json.loads(json.dumps(recorded))  # a copy, completed with LATER_PARAMS
+    for (section, key), value in LATER_PARAMS.items():
+        if isinstance(recorded.get(section), dict):
+            recorded[section].setdefault(key, value)
     out = []
     for key in sorted((set(mine) | set(recorded)) - ignored):
         here, there = mine.get(key), recorded.get(key)
@@ -158,7 +167,8 @@ def param_differences(recorded: dict, params: dict) -> list[str]:
 def read_rows(path) -> list[dict]:
     """The rows of a trials.csv (typed back: None, bool, int, float, text), without a last
     line cut short; one row per key (the last one). ValueError when its header is not
-    :data:`.runner.COLUMNS`."""
+    :data:`.columns.COLUMNS` (one line: a file of an earlier version, without
+    :data:`.columns.LATER_COLUMNS`, is named as such)."""
     path = Path(path)
     try:
         with path.open(newline="") as stream:
@@ -171,6 +181,10 @@ def read_rows(path) -> list[dict]:
     header = next(lines, None)
     if header is None:
         return []
+    if header == [key for key in COLUMNS if key not in LATER_COLUMNS]:
+        raise ValueError(f"{path}: written by an earlier version of ivs_drake (without the "
+                         f"columns {', '.join(LATER_COLUMNS)}), it cannot be resumed: run "
+                         "the campaign again with another --out")
     if header != list(COLUMNS):
         raise ValueError(f"{path}: its columns are not this version's ({len(header)} columns, "
                          f"{len(COLUMNS)} expected)")

@@ -2,7 +2,7 @@
 sweeps.png with sweeps).
 
 Per controller (:func:`summarize`): trials run, successes and success rate (success as
-defined in :mod:`.runner`), median and worst final error (px RMS), median largest tracking
+defined in :mod:`.runner`) with its 95 % Wilson interval (:mod:`.intervals`), median and worst final error (px RMS), median largest tracking
 error (px; planned law only), median and worst final camera position error (m; mm in
 summary.md) and rotation error (deg) against the true desired pose, median path ratio (camera path length / straight line), and the failures
 counted by status ("error" for a crashed trial; a run that converged but hid a mark, lost
@@ -10,7 +10,10 @@ sight of one or touched a joint limit counts under "converged"). Medians and wor
 ignore rows where the quantity does not exist (e.g. no frame). With sweeps (rows with a
 ``sweep``), these figures pool every level, and :func:`summarize_sweeps` gives per sweep
 the success rate per level per controller (summary.md: one table per sweep; sweeps.png:
-one panel per sweep).
+one panel per sweep). summary.md then tells how the poses were sampled (refusals by reason,
+|roll| per bin against the uniform draw), the success by difficulty bin and the stages of
+the plans (:mod:`.breakdown`), and ends with a glossary of its figures and of the
+columns of trials.csv (:mod:`.glossary`).
 """
 
 from __future__ import annotations
@@ -24,7 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .runner import COLUMNS
+from .breakdown import breakdown, breakdown_markdown
+from .columns import COLUMNS
+from .glossary import glossary_markdown
+from .intervals import interval_text, wilson_interval
+from .sampling import ROLL_BIN_DEG
 
 
 def summarize(rows: list[dict]) -> dict[str, dict]:
@@ -38,6 +45,7 @@ def summarize(rows: list[dict]) -> dict[str, dict]:
             "trials": len(mine),
             "successes": successes,
             "success_rate": successes / len(mine),
+            "success_interval_95": list(wilson_interval(successes, len(mine))),
             "median_final_error_px": _median(final),
             "worst_final_error_px": max(final) if final else None,
             "median_max_tracking_error_px": _median(_values(mine, "max_tracking_error_px")),
@@ -67,13 +75,15 @@ def write_outputs(rows: list[dict], params: dict, out_dir) -> dict[str, Path]:
     names = ["trials.csv", "summary.md", "summary.png", "campaign.json"]
     paths = {name: out_dir / name for name in names + (["sweeps.png"] if sweeps else [])}
     write_csv(rows, paths["trials.csv"])
-    paths["summary.md"].write_text(summary_markdown(stats, params, rows)
-                                   + sweeps_markdown(sweeps))
+    figures = breakdown(rows, params)
+    paths["summary.md"].write_text(summary_markdown(stats, params, rows, figures)
+                                   + sweeps_markdown(sweeps) + glossary_markdown())
     save_summary_figure(stats, rows, paths["summary.png"])
     if sweeps:
         save_sweeps_figure(sweeps, paths["sweeps.png"])
     redraws = {row["trial"]: row["redraws"] or 0 for row in rows}  # one pose per trial
-    record = {**params, "redraws": sum(redraws.values()), "summary": stats}
+    record = {**params, "redraws": sum(redraws.values()), "summary": stats,
+              "breakdown": figures}
     if sweeps:
         record["sweep_summary"] = sweeps
     paths["campaign.json"].write_text(campaign_json(record))
@@ -195,24 +205,35 @@ def write_csv(rows: list[dict], path) -> Path:
     return path
 
 
-def summary_markdown(stats: dict, params: dict, rows: list[dict]) -> str:
-    """The summary table (one line per controller) and the campaign's parameters."""
+def summary_markdown(stats: dict, params: dict, rows: list[dict],
+                     figures: dict | None = None) -> str:
+    """The summary table (one line per controller), the campaign's parameters and the
+    sections of :func:`.breakdown.breakdown_markdown` (``figures``: its figures; None:
+    computed from the rows)."""
     ranges = params.get("ranges", {})
     title = (f"# Campaign: {params.get('scenario')}, {params.get('trials')} trials, "
              f"seed {params.get('seed')}, mode {params.get('mode')}")
+    roll = (f"|roll| stratified over {ROLL_BIN_DEG:g} deg bins up to {{roll_deg}} deg "
+            "(--stratify-roll)"
+            if ranges.get("stratify_roll") else "roll drawn uniform in +-{roll_deg} deg")
     poses = ("Initial poses: position within {radius_m} m of the scenario's, optical axis "
-             "within {tilt_deg} deg of the marks' centroid, roll within +-{roll_deg} deg "
-             "(ivs_drake.campaign.sampling).".format(**ranges)) if ranges else ""
-    header = ("| controller | trials | success | median final error (px) | worst final "
+             "within {tilt_deg} deg of the marks' centroid, " + roll + "; candidates the "
+             "loader or the true camera refuse are redrawn, so the accepted poses are "
+             "biased (see 'Initial poses as sampled'; ivs_drake.campaign.sampling)."
+             ).format(**ranges) if ranges else ""
+    header = ("| controller | trials | success | 95 % Wilson interval | median final "
+              "error (px) | worst final "
               "error (px) | median max tracking error (px) | median / worst final position "
               "error (mm) | median / worst final rotation error (deg) | median path ratio | "
               "failures by status |")
     lines = [title, "", poses, "", header,
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for controller, s in stats.items():
         failures = ", ".join(f"{k} {v}" for k, v in s["failures_by_status"].items()) or "-"
         lines.append(f"| {controller} | {s['trials']} | {s['successes']} "
-                     f"({100 * s['success_rate']:.0f} %) | {_fmt(s['median_final_error_px'])} "
+                     f"({100 * s['success_rate']:.0f} %) | "
+                     f"{interval_text(s['successes'], s['trials'])} | "
+                     f"{_fmt(s['median_final_error_px'])} "
                      f"| {_fmt(s['worst_final_error_px'])} | "
                      f"{_fmt(s['median_max_tracking_error_px'])} | "
                      f"{_fmt(_mm(s['median_final_translation_error_m']))} / "
@@ -224,7 +245,8 @@ def summary_markdown(stats: dict, params: dict, rows: list[dict]) -> str:
     if errors:
         lines += ["", "Crashed trials:", ""]
         lines += [f"- trial {row['trial']}, {row['controller']}: {row['error']}" for row in errors]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + breakdown_markdown(
+        breakdown(rows, params) if figures is None else figures, params)
 
 
 def save_summary_figure(stats: dict, rows: list[dict], path) -> Path:
