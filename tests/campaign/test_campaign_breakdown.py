@@ -30,7 +30,7 @@ from ivs_drake.campaign.sampling import (
     trial_scenario,
 )
 from ivs_drake.campaign.store import CampaignFolder
-from ivs_drake.scenario import load_scenario
+from ivs_drake.scenario import load_scenario, with_overrides
 
 Z = 1.959963984540054
 
@@ -266,7 +266,7 @@ def _wilson_percent(k, n):
 
 
 def test_summary_figures_match_the_rows(paper, small_campaign):
-    out, rows, text = small_campaign
+    _, rows, text = small_campaign
     assert [row["controller"] for row in rows] == ["planned", "ibvs-current"] * 3
     for controller in ("planned", "ibvs-current"):
         ok = sum(row["success"] == "True" for row in rows if row["controller"] == controller)
@@ -376,3 +376,17 @@ def test_an_earlier_versions_folder_is_refused_in_one_line_or_resumed_when_empty
     stratified = {**params, "ranges": PoseRanges(stratify_roll=True).to_dict()}
     with pytest.raises(ValueError, match="differs in ranges"):
         CampaignFolder.open(tmp_path, stratified, resume=True, runs=2)
+
+
+def test_initial_rotation_is_the_angle_of_R_DC(paper):
+    """With a desired camera rolled 8 deg about its optical axis (R_TD != I), the rows'
+    initial_rotation_deg is the angle of R_TD^T R_TC (scipy), not of R_TC."""
+    rolled = with_overrides(paper, **{"poses.X_TD.thetau_rad": [0.0, 0.0, math.radians(8.0)]})
+    rows = run_campaign(rolled, trials=3, seed=1, controllers=["pbvs"], workers=1,
+                        simulate=_no_run)
+    R_TD = Rotation.from_matrix(rolled.X_TD()[:3, :3])
+    for row in rows:
+        R_TC = Rotation.from_rotvec([row[f"thetau_TC_{a}_rad"] for a in "xyz"])
+        assert row["initial_rotation_deg"] == pytest.approx(
+            math.degrees((R_TD.inv() * R_TC).magnitude()), abs=1e-6)
+        assert abs(row["initial_rotation_deg"] - math.degrees(R_TC.magnitude())) > 0.1
