@@ -95,7 +95,8 @@ def success_by_bin(rows: list[dict], key: str, bins=DIFFICULTY_BINS_DEG) -> dict
 def plan_stages(rows: list[dict]) -> dict:
     """Of the planned law's rows with a plan (plan_stage set): {plans, stage_one_alone,
     global_path, stage_one_kept (the global stage ran, stage one's path kept),
-    stage_one_statuses {status: rows} of the global paths}."""
+    stage_one_statuses {status: rows} of the global paths, chosen_by {rule: rows}: what
+    chose the reconstruction}."""
     planned = [row for row in rows if row["controller"] == "planned" and row.get("plan_stage")]
     global_path = [row for row in planned if row["plan_stage"] == "global"]
     return {"plans": len(planned),
@@ -105,7 +106,9 @@ def plan_stages(rows: list[dict]) -> dict:
             "stage_one_kept": sum(row["plan_stage"] == "potential_field"
                                   and bool(row.get("global_stage_ran")) for row in planned),
             "stage_one_statuses": dict(sorted(Counter(
-                row.get("stage_one_status") or "-" for row in global_path).items()))}
+                row.get("stage_one_status") or "-" for row in global_path).items())),
+            "chosen_by": dict(sorted(Counter(
+                row.get("reconstruction_chosen_by") or "-" for row in planned).items()))}
 
 
 def breakdown(rows: list[dict], params: dict) -> dict:
@@ -181,4 +184,6 @@ def _stage_lines(stages: dict) -> list[str]:
             f"({100 * alone / plans:.0f} %, 95 % Wilson interval "
             f"{interval_text(alone, plans)}); the global stage's path was used in "
             f"{stages['global_path']} (stage one's status then: {statuses}); the global "
-            f"stage ran but stage one's path was kept in {stages['stage_one_kept']}.")]
+            f"stage ran but stage one's path was kept in {stages['stage_one_kept']}."),
+            "", "The reconstruction's decomposition was chosen by (plans): "
+            + ", ".join(f"{k} {v}" for k, v in stages["chosen_by"].items()) + "."]

@@ -46,6 +46,9 @@ COLUMN_DEFINITIONS = {
     "global_stage_ran": "True when stage one failed and the global stage ran (its path, or "
                         "stage one's kept when it found none better)",
     "stage_one_status": "stage one's plan status when the global stage's path was used",
+    "reconstruction_chosen_by": "what chose the decomposition of the homography the plan "
+                                "started from (unique, off-plane marks; for a planar target "
+                                "images, arm, normal prior, either; at rest); planned law only",
     "final_error_px": "RMS over the marks of |s_j - s*_j| in the last frame (px)",
     "max_tracking_error_px": "largest |s_j(t) - s*_j(t)| to the planned trajectory at any "
                              "frame (px; planned law only)",
@@ -71,4 +74,4 @@ COLUMN_DEFINITIONS = {
 COLUMNS = tuple(COLUMN_DEFINITIONS)
 #: Columns added since the first trials.csv files (a file without them cannot be resumed).
 LATER_COLUMNS = ("initial_rotation_deg", "redraw_reasons", "plan_stage", "global_stage_ran",
-                 "stage_one_status")
+                 "stage_one_status", "reconstruction_chosen_by")

@@ -146,6 +146,7 @@ def row_figures(metrics: dict) -> dict:
             "plan_stage": plan["stage"],
             "global_stage_ran": None if plan["stage"] is None else plan["global"] is not None,
             "stage_one_status": stage_one.get("status"),
+            "reconstruction_chosen_by": (plan["reconstruction"] or {}).get("chosen_by"),
             "final_error_px": run["final_error_px"],
             "max_tracking_error_px": run["max_tracking_error_px"],
             "final_translation_error_m": run["final_translation_error_m"],

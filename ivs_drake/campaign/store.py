@@ -42,6 +42,7 @@ LATER_PARAMS = {("ranges", "stratify_roll"): False}
 #: Columns read back as text (the others: empty -> None, True/False, int, float).
 TEXT_COLUMNS = frozenset({"controller", "sweep", "level", "mode", "potentials", "status",
                           "plan_status", "plan_stage", "stage_one_status", "redraw_reasons",
+                          "reconstruction_chosen_by",
                           "message", "error"})
 #: Room the disk must have for a campaign: a base (the figures) plus some per run.
 BASE_BYTES, BYTES_PER_RUN = 2_000_000, 2_000

@@ -22,8 +22,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from ..core.servo import Reference, ServoLaw
 from ..core.pose import invert_pose
+from ..core.servo import Reference, ServoLaw
 from .kinematics import (
     camera_jacobian,
     camera_pose,
