@@ -62,6 +62,13 @@ from .reach import reach_test
 from .task_setup import true_camera_image
 
 PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
+#: How the preview says what chose a reconstruction (Reconstruction.chosen_by), when it
+#: is worth saying (docs/method.md sec. 4, "Planar targets").
+CHOSEN_BY_TEXT = {"images": "; planar: the images chose the decomposition",
+                  "arm": "; planar: the arm's measured displacement chose the decomposition",
+                  "normal prior": "; planar: reconstruction.n_star_prior chose the decomposition",
+                  "either": "; planar: both decompositions agree",
+                  "at rest": "; the two images already agree: nothing to plan"}
 #: A reprojection error of the reconstruction above this (pixels RMS) is a warning: the
 #: images do not fit one rigid motion of the model's points well (wrong intrinsics or
 #: reference plane, a mismatched mark); rendered images give about 0.1 px.
@@ -262,8 +269,9 @@ def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> l
     checks = [Check("reconstruction", PASS if rms <= REPROJECTION_WARN_PX else WARN,
                     f"reprojection error {rms:.3f} px RMS"
                     + ("" if rms <= REPROJECTION_WARN_PX else
-                       f" (> {REPROJECTION_WARN_PX} px: check the intrinsics and the marks)"),
-                    {"rms_reprojection_px": rms})]
+                       f" (> {REPROJECTION_WARN_PX} px: check the intrinsics and the marks)")
+                    + CHOSEN_BY_TEXT.get(recon.chosen_by, ""),
+                    {"rms_reprojection_px": rms, "chosen_by": recon.chosen_by})]
     stage = "the global stage" if plan.stage == "global" else "the potential field"
     data = {"status": plan.status, "stage": plan.stage, "steps": max(len(plan.Y) - 1, 0),
             "time_s": plan.time_s, "global_stage": plan.global_stage}
