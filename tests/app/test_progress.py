@@ -96,12 +96,13 @@ def test_campaign_bar_in_a_log_is_lines_with_an_eta(tmp_path):
 
 
 def test_campaign_bar_on_a_terminal_is_rewritten_with_an_eta(tmp_path):
-    code, out, err = ivs_drake("campaign", "--trials", "3", "--controllers", "ibvs-desired",
+    # planned runs (a plan each: seconds) outlast the bar's 0.25 s between updates
+    code, out, err = ivs_drake("campaign", "--trials", "3", "--controllers", "planned",
                                "--workers", "1", "--out", tmp_path, tty=True)
     assert code == 0, err
-    assert err.count("\r[") >= 2 and "ETA" in err
+    assert err.count("\r[") >= 3 and "ETA" in err
     assert re.search(r"\r\[#+\] 3/3 runs, \d+:\d\d elapsed *\n", err), repr(err)
-    assert "ibvs-desired:" in out
+    assert "planned:" in out
 
 
 def test_scenarios_shows_whole_descriptions():

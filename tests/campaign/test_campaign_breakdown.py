@@ -125,7 +125,8 @@ def test_plan_stages_of_hand_written_rows():
     rows.append({"controller": "pbvs", "plan_stage": None})
     assert plan_stages(rows) == {"plans": 6, "stage_one_alone": 2, "global_path": 3,
                                  "stage_one_kept": 1,
-                                 "stage_one_statuses": {"local_minimum": 2, "occluded": 1}}
+                                 "stage_one_statuses": {"local_minimum": 2, "occluded": 1},
+                                 "chosen_by": {"-": 6}}
 
 
 # --- the stratified roll ---------------------------------------------------------------

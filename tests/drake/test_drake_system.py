@@ -111,8 +111,8 @@ def test_unreachable_arm_placement_is_refused(paper):
     assert run.status == "unreachable" and "initial pose" in run.message
     assert len(run.log["t_s"]) == 0  # nothing moved
     # The residual, readable: a base 3 m away leaves the UR5e (reach 0.85 m) over 1 m short.
-    residual_mm = re.search(r"IK error ([\d.]+) mm, [\d.]+ deg, \d+ iterations", run.message)
-    assert residual_mm and float(residual_mm.group(1)) > 1000.0, run.message
+    short_mm = re.search(r"it lies ([\d.]+) mm beyond the arm's reach", run.message)
+    assert short_mm and float(short_mm.group(1)) > 1000.0, run.message
 
 
 def test_plan_outside_joint_margins_is_refused(paper):

@@ -115,15 +115,17 @@ def test_run_diverged_in_both_loops():
 
 
 def test_planner_diverged_in_both_loops():
-    # Stage one alone on large_motion: its repulsion first pushes |Y| up by about 4 %.
+    # Stage one alone on large_motion with a visibility gain 100 times the paper's: its
+    # repulsion pushes |Y| to about twice |Y_i|.
     scenario = with_overrides(load_scenario("large_motion"), **{
-        "planner.method": "potential-field", "planner.divergence_factor": 1.02})
+        "planner.method": "potential-field", "planner.gamma": 1e6,
+        "planner.divergence_factor": 1.5})
     X_DC = scenario.X_DC_initial()
     Y_i = np.concatenate([X_DC[:3, 3] / scenario.d_star_m(), thetau_from_rotation(X_DC[:3, :3])])
     for run in _both(scenario):
-        assert run.status == "diverged" and "grew beyond 1.02 |Y_i|" in run.message, \
+        assert run.status == "diverged" and "grew beyond 1.5 |Y_i|" in run.message, \
             run.message
-        assert np.linalg.norm(run.task.plan.Y[-1]) > 1.02 * np.linalg.norm(Y_i) * (1 - 1e-6)
+        assert np.linalg.norm(run.task.plan.Y[-1]) > 1.5 * np.linalg.norm(Y_i) * (1 - 1e-6)
         assert len(run.log["t_s"]) == 0  # nothing moved
 
 
