@@ -69,6 +69,21 @@ def test_both_potentials_keep_every_mark_visible_fig7(paper, plans):
     assert not hidden_along_plan(paper, plan.Y).any()    # ground truth: nothing hidden
 
 
+def test_automatic_guarded_pairs_keep_mark_7_visible(paper):
+    """guarded_pairs: auto on the paper target: the pairs found from the reconstruction are
+    the target's true ones (every mark behind another part's plate, from the plates), and
+    the plan they guard hides no mark along its poses placed with the true d* (ground-truth
+    ray casting). Unguarded, the same field lets P1 hide mark 7 (Fig. 6)."""
+    scenario = with_overrides(paper, **{"planner.guarded_pairs": "auto"})
+    truth = set(scenario.guarded_pair_indices())  # from the true plates and marks
+    assert {(j, 0) for j in range(4, 11)} <= truth  # the paper's own pairs, and more
+    plan = _plan(scenario, method="auto")
+    assert plan.status == "converged" and plan.ok, plan.message
+    hidden = hidden_along_plan(scenario, plan.Y).any(axis=0)
+    assert not hidden.any(), f"marks {np.flatnonzero(hidden) + 1} hidden"
+    assert set(plan.guarded_pairs) == truth
+
+
 def test_plan_diagnostics_are_consistent(paper, plans):
     plan = plans["both"].plan
     n = len(paper.mark_ids())
