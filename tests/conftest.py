@@ -4,10 +4,14 @@ import os
 import shutil
 import signal
 import subprocess
+from typing import NamedTuple
 
+import numpy as np
 import pytest
 
-from ivs_drake.scenario import load_scenario
+from ivs_drake.core.pose import invert_pose
+from ivs_drake.core.rotation import thetau_from_rotation
+from ivs_drake.scenario import load_scenario, with_overrides
 
 # A suite started in the background by a non-interactive shell (`pytest &`, nohup) inherits
 # SIGINT ignored, and so would every command the Ctrl-C tests start and interrupt. Python's
@@ -20,6 +24,37 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
 def paper():
     """The built-in `paper` scenario (frozen data: safe to share)."""
     return load_scenario("paper")
+
+
+#: Initial camera poses on the paper target (found by a seeded random search of look-at poses
+#: around it) from which the straight camera path to the goal (in Y, placed with the true d*)
+#: keeps every mark in the image and every plate seen from its front, while P1 hides one mark
+#: on the way: (poses.X_TC_initial translation_m, thetau_rad, that mark's 0-based index).
+PAST_P1_POSES = {
+    "mark 7": ([-0.3474, 0.3742, -0.3067], [0.5921, 0.6912, -0.1606], 6),
+    "mark 5": ([0.2544, 0.5096, -0.3399], [0.8460, -0.3395, -0.1359], 4),
+}
+
+
+class PastP1(NamedTuple):
+    """The paper scenario started at a pose of PAST_P1_POSES: the scenario, the mark P1
+    hides on the straight path, and the TRUE start Y = [p_DC / d*; theta*u(R_DC)] (6,)."""
+
+    scenario: object
+    mark: int
+    Y_true: np.ndarray
+
+
+@pytest.fixture(scope="session", params=sorted(PAST_P1_POSES))
+def past_p1(request, paper) -> PastP1:
+    """Each pose of PAST_P1_POSES in turn (frozen data: safe to share)."""
+    translation_m, thetau_rad, mark = PAST_P1_POSES[request.param]
+    scenario = with_overrides(paper, **{"poses.X_TC_initial.translation_m": translation_m,
+                                        "poses.X_TC_initial.thetau_rad": thetau_rad})
+    X_DC = invert_pose(scenario.X_TD()) @ scenario.X_TC_initial()
+    Y_true = np.concatenate([X_DC[:3, 3] / scenario.d_star_m(),
+                             thetau_from_rotation(X_DC[:3, :3])])
+    return PastP1(scenario, mark, Y_true)
 
 
 @pytest.fixture(scope="session")

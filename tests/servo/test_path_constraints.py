@@ -16,6 +16,8 @@ from ivs_drake.core.pose import invert_pose, look_at
 from ivs_drake.core.prediction import Y_of, predict_unchecked, prediction_m_star
 from ivs_drake.core.reconstruction import reconstruct
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
+from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses
+from ivs_drake.servo.true_camera import TrueCamera
 
 
 @pytest.fixture(scope="module")
@@ -141,6 +143,44 @@ def test_the_straight_line_of_fig5_leaves_the_image(problem):
     # ...which the paper's Fig. 5 (attraction only) does not enforce: depth only.
     depth_only = PathConstraints(recon, K, _params(scenario, active=("depth",)), Y_of(recon))
     assert depth_only.check_path(np.linspace(Y_of(recon), 0.0, 50)).ok
+
+
+def test_a_two_point_path_is_judged_between_its_points(problem):
+    """The straight segment from the start to the goal, given by its two end points only:
+    both are valid, the segment between them (Fig. 5's line) takes a mark out of the image
+    (truth: the true camera on the line, placed with the true d*), and check_path refuses it
+    for the border."""
+    scenario, K, recon = problem
+    constraints = PathConstraints(recon, K, _params(scenario), Y_of(recon))
+    Y = np.array([Y_of(recon), np.zeros(6)])
+    assert constraints.feasible(Y).all()
+    line = np.linspace(_Y_true(scenario, scenario.X_TC_initial()), 0.0, 200)
+    camera = TrueCamera(scenario)
+    margins = [camera.view(X).margin_px.min()
+               for X in planned_camera_poses(scenario.X_TD(), line, scenario.d_star_m())]
+    assert margins[0] > 0 and margins[-1] > 0 and min(margins) < 0
+    check = constraints.check_path(Y)
+    assert not check.ok and check.violation.startswith("border"), check.violation
+    assert check.samples > 2
+
+
+def test_a_two_point_path_past_a_plate_is_refused(past_p1):
+    """The straight segment from a start of PAST_P1_POSES to the goal, given by its two end
+    points only: both are valid, P1 hides a mark on the segment (truth: ray casting from the
+    true poses on the line), and check_path refuses it for occlusion."""
+    scenario = past_p1.scenario
+    K = scenario.camera.intrinsics().K
+    recon = reconstruct(scenario.desired_image(), scenario.initial_image(), K,
+                        plane_idx=scenario.reference_indices())
+    constraints = PathConstraints(recon, K, _params(scenario), Y_of(recon))
+    Y = np.array([Y_of(recon), np.zeros(6)])
+    assert constraints.feasible(Y).all()
+    hidden = hidden_along_plan(scenario, np.linspace(past_p1.Y_true, 0.0, 400))
+    assert not hidden[[0, -1]].any()
+    assert np.flatnonzero(hidden.any(axis=0)).tolist() == [past_p1.mark]
+    check = constraints.check_path(Y)
+    assert not check.ok and check.violation.startswith("occlusion"), check.violation
+    assert not check.violations["border"] and not check.violations["facing"]
 
 
 def test_dense_check_moves_no_mark_more_than_the_step(problem):
