@@ -6,12 +6,14 @@ import numpy as np
 import pytest
 
 from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
-from ivs_drake.core.global_planner import other_form, resample
+from ivs_drake.core.global_planner import other_form, resample, rrt_connect
+from ivs_drake.core.path_constraints import PathConstraints
 from ivs_drake.core.pose import make_pose
+from ivs_drake.core.prediction import Y_of
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 from ivs_drake.scenario import load_scenario, with_overrides
-from ivs_drake.servo.ideal_loop import planned_camera_poses, run_ideal
-from ivs_drake.servo.planning import plan_task
+from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses, run_ideal
+from ivs_drake.servo.planning import constraint_params, plan_task
 from ivs_drake.servo.true_camera import TrueCamera
 
 #: Trials of `ivs-drake campaign paper --seed 11` where stage one ends in a local minimum
@@ -55,6 +57,27 @@ def test_global_stage_finds_a_safe_path_where_the_field_stalls(paper, trial):
     np.testing.assert_allclose(plan.s[-1], s_star, atol=1e-6)
     steps = np.linalg.norm(np.diff(plan.Y, axis=0), axis=1)
     assert steps.max() <= scenario.planner.eps + 1e-9
+    _assert_safe_by_ground_truth(scenario, plan.Y)
+
+
+def test_the_global_stage_guards_the_marks_a_plate_would_hide(past_p1):
+    """From a start of PAST_P1_POSES the straight path lets P1 hide a mark (truth: ray casting
+    from the true poses on it) with every mark in the image: a search without the guarded
+    pairs takes that way (its path hides the mark, by the same ground truth); the global
+    stage, guarding them, finds a path that hides none and keeps every constraint."""
+    scenario = past_p1.scenario
+    hidden = hidden_along_plan(scenario, np.linspace(past_p1.Y_true, 0.0, 400)).any(axis=0)
+    assert np.flatnonzero(hidden).tolist() == [past_p1.mark]
+    camera = TrueCamera(scenario)
+    s_star, s_initial = camera.view(scenario.X_TD()).uv, camera.view(scenario.X_TC_initial()).uv
+    task = plan_task(scenario, s_star, s_initial, method="global")
+    g, K, Y_start = scenario.planner.global_stage, scenario.camera.intrinsics().K, Y_of(task.recon)
+    unguarded = PathConstraints(task.recon, K, constraint_params(
+        scenario, None, [], g.buffer_px, g.buffer_deg), Y_start)
+    free = rrt_connect(unguarded, Y_start, g, eps=scenario.planner.eps, seed=g.seed)
+    assert free.Y is not None and hidden_along_plan(scenario, free.Y)[:, past_p1.mark].any()
+    plan = task.plan
+    assert plan.ok and plan.stage == "global", plan.message
     _assert_safe_by_ground_truth(scenario, plan.Y)
 
 
