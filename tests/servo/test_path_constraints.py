@@ -2,6 +2,8 @@
 `paper` target: the reconstruction's prediction, planes, view angles and guarded pairs must
 match what the true camera sees, computed here from the 3D marks and poses."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,7 @@ from ivs_drake.core.prediction import Y_of, predict_unchecked, prediction_m_star
 from ivs_drake.core.reconstruction import reconstruct
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses
+from ivs_drake.servo.planning import constraint_params
 from ivs_drake.servo.true_camera import TrueCamera
 
 
@@ -236,6 +239,44 @@ def test_a_path_past_a_plate_seen_from_behind_fails_the_facing_constraint(proble
     check = constraints.check_path(np.array([Y_of(recon), Y_back, np.zeros(6)]))
     assert not check.ok and check.violation.startswith("facing: mark ")
     assert np.degrees(check.smallest["facing"]) > 90.0
+
+
+def _true_view_angles_deg(scenario, X_TC) -> np.ndarray:
+    """(n,) angle between each mark's TRUE plate normal and its ray to the camera at X_TC."""
+    ray = X_TC[:3, 3] - scenario.p_TM()
+    normals = np.array([scenario.plates()[p][1] for p in scenario.mark_part_index()])
+    cos = np.einsum("ij,ij->i", ray, normals) / np.linalg.norm(ray, axis=1)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+@pytest.mark.parametrize("seen", ["obliquely", "from behind"])
+def test_a_part_seen_beyond_the_largest_view_angle_is_refused_for_facing(problem, seen):
+    """The scenario's own constraints (potentials both): a configuration from which a plate is
+    seen beyond max_view_angle_deg (or from its back), by the true plate normals, while every
+    other constraint holds there, is infeasible and check_path names facing; its largest
+    view angle is the true one."""
+    scenario, K, recon = problem
+    task = constraint_params(scenario, None, scenario.guarded_pair_indices())
+    constraints = PathConstraints(recon, K, task, Y_of(recon))
+    others = PathConstraints(recon, K, replace(
+        task, active=tuple(name for name in task.active if name != "facing")), Y_of(recon))
+    limit = scenario.planner.constraints.max_view_angle_deg
+    low, high = (limit + 3.0, 89.0) if seen == "obliquely" else (91.0, 180.0)
+    rng = np.random.default_rng(6)
+    centre = scenario.p_TM().mean(axis=0)
+    for _ in range(3000):
+        X_TC = look_at(centre + rng.uniform([-0.8, -0.8, -0.8], [0.8, 0.8, -0.2]),
+                       centre + rng.uniform(-0.03, 0.03, 3))
+        angles = _true_view_angles_deg(scenario, X_TC)
+        Y = _Y_true(scenario, X_TC)[None]
+        if low < angles.max() < high and others.feasible(Y)[0]:
+            break
+    else:
+        pytest.fail(f"no pose sees a plate {seen} with the other constraints met")
+    assert not constraints.feasible(Y)[0]
+    check = constraints.check_path(Y)
+    assert not check.ok and check.violation.startswith("facing"), check.violation
+    assert np.degrees(check.smallest["facing"]) == pytest.approx(angles.max(), abs=1e-3)
 
 
 def _definition_feasible(constraints, Y) -> np.ndarray:
