@@ -4,7 +4,6 @@ rendered where it is cheap). Every test checks the outcome against ground truth 
 here from the scenario's geometry, not by the code under test."""
 
 import numpy as np
-import pytest
 
 from ivs_drake.core.raycast import Plate, hidden_marks
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
@@ -153,23 +152,17 @@ def test_a_pure_rotation_is_reconstruction_failed(paper):
     """The images hold no depth information. The ideal loop starts exactly there: reconstruct
     says so. Drake starts where the arm's inverse kinematics puts the camera (within 1e-6 m):
     reconstruct returns depths from that micrometre of parallax, and the check of
-    core.reconstruction refuses them (badly conditioned)."""
-    from ivs_drake.core.reconstruction import check_reconstruction
-
+    core.reconstruction, which plan_task calls, refuses them (badly conditioned): no plan,
+    no motion."""
     spun = _turned(paper)
     assert np.array_equal(spun.X_TC_initial()[:3, 3], paper.X_TD()[:3, 3])  # truth: t = 0
     run = run_ideal(spun)
     assert run.status == "reconstruction_failed" and "pure rotation" in run.message, run.message
     assert len(run.log["t_s"]) == 0
     drake = run_drake(spun, mode="ideal")
-    if drake.task.recon is None:  # plan_task calls the check
-        assert drake.status == "reconstruction_failed", drake.message
-        assert "badly conditioned" in drake.message
-    else:  # until it does: the check on the reconstruction the plan used
-        assert np.linalg.norm(drake.task.recon.t) < 1e-4  # a few micrometres over d*
-        with pytest.raises(ValueError, match="badly conditioned: rho\\* of mark"):
-            check_reconstruction(drake.task.recon, spun.camera.intrinsics().K,
-                                 **spun.reconstruction_check())
+    assert drake.status == "reconstruction_failed", drake.message
+    assert "badly conditioned" in drake.message
+    assert drake.task.recon is None and len(drake.log["t_s"]) == 0
 
 
 def test_a_near_pure_rotation_with_noise_is_reconstruction_failed_in_both_loops(paper):

@@ -16,6 +16,7 @@ from ivs_drake.core.reconstruction import (
 )
 from ivs_drake.core.rotation import rotation_from_thetau
 from ivs_drake.scenario import with_overrides
+from ivs_drake.servo.planning import plan_task
 
 
 @pytest.fixture(scope="module")
@@ -78,6 +79,24 @@ def test_swapped_marks_are_refused(paper, setup):
             with pytest.raises(ValueError, match="reprojection error .* px RMS exceeds|"
                                "badly conditioned"):
                 check_reconstruction(recon, K, **limits)
+
+
+@pytest.mark.parametrize("swap", [(6, 9), (1, 3), (7, 10)], ids=["7-10", "2-4", "8-11"])
+def test_plan_task_refuses_a_swapped_initial_image(paper, setup, swap):
+    """Marks 7 and 10 (1 px RMS of reprojection, the subtlest swap), 2 and 4, 8 and 11 swapped
+    in the initial image: reconstruct accepts the images, plan_task's check refuses them
+    (status reconstruction_failed, no reconstruction, no plan), naming the reprojection
+    error; the true initial image still plans."""
+    K, plane, _ = setup
+    us, ui = paper.desired_image(), paper.initial_image()
+    swapped = ui.copy()
+    swapped[list(swap)] = swapped[list(swap[::-1])]
+    reconstruct(us, swapped, K, plane_idx=plane)  # no error: the check is what refuses
+    task = plan_task(paper, us, swapped, method="potential-field")
+    assert task.plan.status == "reconstruction_failed", task.plan.message
+    assert "reprojection error" in task.plan.message
+    assert task.recon is None and task.trajectory is None and not task.plan.ok
+    assert plan_task(paper, us, ui, method="potential-field").plan.ok
 
 
 def test_noisy_correct_images_are_rarely_refused(paper, setup):
