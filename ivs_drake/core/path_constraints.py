@@ -57,6 +57,12 @@ ACTIVE_BY_POTENTIALS = {"none": ("depth",), "visibility": ("border", "depth"),
                         "both": CONSTRAINTS}
 
 
+#: The most parts one round of the dense check splits a segment into (PathConstraints):
+#: more than an image diagonal in pixels, so that only an unbounded jump is cut.
+MAX_SPLITS = 1024
+#: The most samples the dense check makes of one path (PathConstraints._densify).
+MAX_SAMPLES = 200_000
+
 @dataclass(frozen=True)
 class ConstraintParams:
     """Thresholds of the path constraints (from the scenario's planner section).
@@ -442,15 +448,22 @@ class PathConstraints:
         return self._densify(Y, max_rounds)[0]
 
     def _densify(self, Y, max_rounds: int = 6) -> tuple[np.ndarray, _Prediction]:
-        """(:meth:`densify`, its prediction): the last round's when it ended the search."""
+        """(:meth:`densify`, its prediction): the last round's when it ended the search.
+
+        A round splits a segment into at most MAX_SPLITS parts: where a mark crosses the
+        camera's focal plane inside a segment its image jumps without bound (1e12 px), and
+        the samples the next rounds put around the crossing find its depth ratio <= 0
+        (the depth constraint) without splitting the segment to the pixel. A round that
+        would make more than MAX_SAMPLES samples is not made (as after max_rounds)."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         step = self.p.check_step_px
         for _ in range(max_rounds):
             raw = self._predict_raw(Y)
             jump = np.linalg.norm(np.diff(raw[0], axis=0), axis=2).max(axis=1)
             jump = np.where(np.isfinite(jump), jump, 10 * step)
-            splits = np.maximum(np.ceil(jump / step).astype(int), 1)
-            if len(jump) == 0 or splits.max() <= 1:
+            splits = np.clip(np.ceil(np.minimum(jump / step, MAX_SPLITS)), 1, MAX_SPLITS
+                             ).astype(int)
+            if len(jump) == 0 or splits.max() <= 1 or splits.sum() > MAX_SAMPLES:
                 return Y, _Prediction.of(raw)
             segment = np.repeat(np.arange(len(splits)), splits)
             start = np.concatenate([[0], np.cumsum(splits)[:-1]])

@@ -88,6 +88,7 @@ def describe(v: Violation, mark_names=(), part_names=()) -> str:
     else:
         what = f"seen at {np.degrees(v.value):.1f} deg from its plane's normal"
         limit = f"{np.degrees(v.threshold):.1f} deg"
-    return (f"{v.constraint}: mark {mark} {what} (threshold {limit}) at "
+    limit = f" (threshold {limit})" if np.isfinite(v.threshold) else ""  # behind: no number
+    return (f"{v.constraint}: mark {mark} {what}{limit} at "
             f"{100 * v.where:.0f} % of the path (worst; first past the threshold at "
             f"{100 * v.first:.0f} %)")

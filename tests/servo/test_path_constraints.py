@@ -326,3 +326,35 @@ def test_check_path_reuses_the_dense_prediction(problem):
     assert check.samples == len(dense)
     assert check.smallest["border"] == float(values["border"].min())
     assert check.smallest["depth"] == float(values["depth"].min())
+
+
+def test_a_segment_through_the_focal_plane_is_refused_in_bounded_work():
+    """A straight segment in Y along which a mark crosses the camera's focal plane (both
+    ends see it in front): its image jumps without bound there; the dense check stays
+    within MAX_SAMPLES samples and refuses it with the mark behind the camera."""
+    from ivs_drake.campaign.sampling import with_pose
+    from ivs_drake.core.global_planner import other_form
+    from ivs_drake.core.path_constraints import MAX_SAMPLES, PathConstraints
+    from ivs_drake.core.pose import look_at
+    from ivs_drake.core.prediction import Y_of
+    from ivs_drake.core.reconstruction import reconstruct
+    from ivs_drake.scenario import load_scenario
+    from ivs_drake.servo.planning import constraint_params
+
+    paper = load_scenario("paper")
+    scenario = with_pose(paper, look_at([-0.9, -0.1, -0.65], paper.p_TM().mean(axis=0)))
+    K = scenario.camera.intrinsics().K
+    recon = reconstruct(scenario.desired_image(), scenario.initial_image(), K,
+                        plane_idx=scenario.reference_indices())
+    constraints = PathConstraints(recon, K, constraint_params(scenario, None, []), Y_of(recon))
+    segment = np.array([other_form(Y_of(recon)), np.zeros(6)])
+    # the truth: the camera placed along the segment with the true d* has a mark behind it
+    from ivs_drake.servo.ideal_loop import planned_camera_poses
+    Y = segment[0] + np.linspace(0.0, 1.0, 2001)[:, None] * (segment[1] - segment[0])
+    X_TC = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
+    z = np.einsum("kji,knj->kni", X_TC[:, :3, :3], scenario.p_TM()[None] - X_TC[:, None, :3, 3])
+    assert z[0, :, 2].min() > 0 and z[-1, :, 2].min() > 0 and z[:, :, 2].min() < 0
+    assert len(constraints.densify(segment)) <= MAX_SAMPLES + 1
+    check = constraints.check_path(segment)
+    assert not check.ok and "behind the camera" in check.violation
+    assert not constraints.segment_ok(*segment)
