@@ -17,7 +17,7 @@ from ivs_drake.scenario import (
     scenario_from_dict,
 )
 from ivs_drake.scenario.reconstruction_config import ReconstructionConfig
-from ivs_drake.scenario.scenario import RobotConfig
+from ivs_drake.scenario.robot_config import RobotConfig
 from ivs_drake.scenario.typed_yaml import to_data
 from ivs_drake.scenario.types import CameraConfig
 
