@@ -271,3 +271,20 @@ def test_meshcat_closed_with_ctrl_c_after_a_converged_run_exits_0(tmp_path):
     assert "Traceback" not in stderr and stderr.strip().endswith("Meshcat closed.")
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["run"]["status"] == "converged" and (tmp_path / "run" / "replay.html").exists()
+
+
+def test_a_seven_line_planar_scenario_runs_a_campaign(tmp_path):
+    """docs/examples/planar_grid.yaml (a preset, look-at poses, no robot section): the
+    command line places the arm's base, draws the trials and the planned law succeeds in
+    each, its reconstruction chosen by the arm or by the images."""
+    import csv
+
+    example = Path(__file__).parents[2] / "docs" / "examples" / "planar_grid.yaml"
+    out = ivs_drake("campaign", example, "--trials", "2", "--controllers", "planned",
+                    "--mode", "ideal", "--workers", "1", "--out", tmp_path / "c")
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.DictReader((tmp_path / "c" / "trials.csv").open()))
+    assert len(rows) == 2 and all(row["success"] == "True" for row in rows), rows
+    assert {row["reconstruction_chosen_by"] for row in rows} <= {"arm", "images", "unique"}
+    campaign = json.loads((tmp_path / "c" / "campaign.json").read_text())
+    assert campaign["scenario_data"]["robot"]["X_WBase"] is not None  # placed
