@@ -2,6 +2,8 @@
 `paper` target: the reconstruction's prediction, planes, view angles and guarded pairs must
 match what the true camera sees, computed here from the 3D marks and poses."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -16,6 +18,9 @@ from ivs_drake.core.pose import invert_pose, look_at
 from ivs_drake.core.prediction import Y_of, predict_unchecked, prediction_m_star
 from ivs_drake.core.reconstruction import reconstruct
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
+from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses
+from ivs_drake.servo.planning import constraint_params
+from ivs_drake.servo.true_camera import TrueCamera
 
 
 @pytest.fixture(scope="module")
@@ -143,6 +148,44 @@ def test_the_straight_line_of_fig5_leaves_the_image(problem):
     assert depth_only.check_path(np.linspace(Y_of(recon), 0.0, 50)).ok
 
 
+def test_a_two_point_path_is_judged_between_its_points(problem):
+    """The straight segment from the start to the goal, given by its two end points only:
+    both are valid, the segment between them (Fig. 5's line) takes a mark out of the image
+    (truth: the true camera on the line, placed with the true d*), and check_path refuses it
+    for the border."""
+    scenario, K, recon = problem
+    constraints = PathConstraints(recon, K, _params(scenario), Y_of(recon))
+    Y = np.array([Y_of(recon), np.zeros(6)])
+    assert constraints.feasible(Y).all()
+    line = np.linspace(_Y_true(scenario, scenario.X_TC_initial()), 0.0, 200)
+    camera = TrueCamera(scenario)
+    margins = [camera.view(X).margin_px.min()
+               for X in planned_camera_poses(scenario.X_TD(), line, scenario.d_star_m())]
+    assert margins[0] > 0 and margins[-1] > 0 and min(margins) < 0
+    check = constraints.check_path(Y)
+    assert not check.ok and check.violation.startswith("border"), check.violation
+    assert check.samples > 2
+
+
+def test_a_two_point_path_past_a_plate_is_refused(past_p1):
+    """The straight segment from a start of PAST_P1_POSES to the goal, given by its two end
+    points only: both are valid, P1 hides a mark on the segment (truth: ray casting from the
+    true poses on the line), and check_path refuses it for occlusion."""
+    scenario = past_p1.scenario
+    K = scenario.camera.intrinsics().K
+    recon = reconstruct(scenario.desired_image(), scenario.initial_image(), K,
+                        plane_idx=scenario.reference_indices())
+    constraints = PathConstraints(recon, K, _params(scenario), Y_of(recon))
+    Y = np.array([Y_of(recon), np.zeros(6)])
+    assert constraints.feasible(Y).all()
+    hidden = hidden_along_plan(scenario, np.linspace(past_p1.Y_true, 0.0, 400))
+    assert not hidden[[0, -1]].any()
+    assert np.flatnonzero(hidden.any(axis=0)).tolist() == [past_p1.mark]
+    check = constraints.check_path(Y)
+    assert not check.ok and check.violation.startswith("occlusion"), check.violation
+    assert not check.violations["border"] and not check.violations["facing"]
+
+
 def test_dense_check_moves_no_mark_more_than_the_step(problem):
     scenario, K, recon = problem
     constraints = PathConstraints(recon, K, _params(scenario, check_step_px=0.5), Y_of(recon))
@@ -196,6 +239,44 @@ def test_a_path_past_a_plate_seen_from_behind_fails_the_facing_constraint(proble
     check = constraints.check_path(np.array([Y_of(recon), Y_back, np.zeros(6)]))
     assert not check.ok and check.violation.startswith("facing: mark ")
     assert np.degrees(check.smallest["facing"]) > 90.0
+
+
+def _true_view_angles_deg(scenario, X_TC) -> np.ndarray:
+    """(n,) angle between each mark's TRUE plate normal and its ray to the camera at X_TC."""
+    ray = X_TC[:3, 3] - scenario.p_TM()
+    normals = np.array([scenario.plates()[p][1] for p in scenario.mark_part_index()])
+    cos = np.einsum("ij,ij->i", ray, normals) / np.linalg.norm(ray, axis=1)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+@pytest.mark.parametrize("seen", ["obliquely", "from behind"])
+def test_a_part_seen_beyond_the_largest_view_angle_is_refused_for_facing(problem, seen):
+    """The scenario's own constraints (potentials both): a configuration from which a plate is
+    seen beyond max_view_angle_deg (or from its back), by the true plate normals, while every
+    other constraint holds there, is infeasible and check_path names facing; its largest
+    view angle is the true one."""
+    scenario, K, recon = problem
+    task = constraint_params(scenario, None, scenario.guarded_pair_indices())
+    constraints = PathConstraints(recon, K, task, Y_of(recon))
+    others = PathConstraints(recon, K, replace(
+        task, active=tuple(name for name in task.active if name != "facing")), Y_of(recon))
+    limit = scenario.planner.constraints.max_view_angle_deg
+    low, high = (limit + 3.0, 89.0) if seen == "obliquely" else (91.0, 180.0)
+    rng = np.random.default_rng(6)
+    centre = scenario.p_TM().mean(axis=0)
+    for _ in range(3000):
+        X_TC = look_at(centre + rng.uniform([-0.8, -0.8, -0.8], [0.8, 0.8, -0.2]),
+                       centre + rng.uniform(-0.03, 0.03, 3))
+        angles = _true_view_angles_deg(scenario, X_TC)
+        Y = _Y_true(scenario, X_TC)[None]
+        if low < angles.max() < high and others.feasible(Y)[0]:
+            break
+    else:
+        pytest.fail(f"no pose sees a plate {seen} with the other constraints met")
+    assert not constraints.feasible(Y)[0]
+    check = constraints.check_path(Y)
+    assert not check.ok and check.violation.startswith("facing"), check.violation
+    assert np.degrees(check.smallest["facing"]) == pytest.approx(angles.max(), abs=1e-3)
 
 
 def _definition_feasible(constraints, Y) -> np.ndarray:
@@ -284,3 +365,35 @@ def test_clear_ends_only_where_the_dense_check_passes(problem):
     # only stage one's pixel constraints: with depth active too, never clear
     c_all = PathConstraints(recon, K, _params(scenario), Y0)
     assert not c_all.clear_ends(c_all.values(np.array([Y0, Y0])), 0.0)
+
+
+def test_a_segment_through_the_focal_plane_is_refused_in_bounded_work():
+    """A straight segment in Y along which a mark crosses the camera's focal plane (both
+    ends see it in front): its image jumps without bound there; the dense check stays
+    within MAX_SAMPLES samples and refuses it with the mark behind the camera."""
+    from ivs_drake.campaign.sampling import with_pose
+    from ivs_drake.core.global_planner import other_form
+    from ivs_drake.core.path_constraints import MAX_SAMPLES, PathConstraints
+    from ivs_drake.core.pose import look_at
+    from ivs_drake.core.prediction import Y_of
+    from ivs_drake.core.reconstruction import reconstruct
+    from ivs_drake.scenario import load_scenario
+    from ivs_drake.servo.planning import constraint_params
+
+    paper = load_scenario("paper")
+    scenario = with_pose(paper, look_at([-0.9, -0.1, -0.65], paper.p_TM().mean(axis=0)))
+    K = scenario.camera.intrinsics().K
+    recon = reconstruct(scenario.desired_image(), scenario.initial_image(), K,
+                        plane_idx=scenario.reference_indices())
+    constraints = PathConstraints(recon, K, constraint_params(scenario, None, []), Y_of(recon))
+    segment = np.array([other_form(Y_of(recon)), np.zeros(6)])
+    # the truth: the camera placed along the segment with the true d* has a mark behind it
+    from ivs_drake.servo.ideal_loop import planned_camera_poses
+    Y = segment[0] + np.linspace(0.0, 1.0, 2001)[:, None] * (segment[1] - segment[0])
+    X_TC = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
+    z = np.einsum("kji,knj->kni", X_TC[:, :3, :3], scenario.p_TM()[None] - X_TC[:, None, :3, 3])
+    assert z[0, :, 2].min() > 0 and z[-1, :, 2].min() > 0 and z[:, :, 2].min() < 0
+    assert len(constraints.densify(segment)) <= MAX_SAMPLES + 1
+    check = constraints.check_path(segment)
+    assert not check.ok and "behind the camera" in check.violation
+    assert not constraints.segment_ok(*segment)
