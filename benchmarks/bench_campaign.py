@@ -1,4 +1,4 @@
-"""Throughput of a campaign on the built-in `paper` scenario (issue: campaigns).
+"""Throughput of a campaign on the built-in `paper` scenario.
 
 Prints, from one run:
 

@@ -1,4 +1,4 @@
-"""Cost of the two planning stages on the default campaign's poses (issue: global planner).
+"""Cost of the two planning stages on the default campaign's poses.
 
 For N trials of the campaign distribution (ivs_drake.campaign.sampling, seed S), from the
 exact images of the true camera: stage one alone (the paper's potential field) and the

@@ -1,5 +1,4 @@
-"""Speed of the no-Drake ideal closed loop on the built-in `paper` scenario (issue: one servo
-loop, and faster).
+"""Speed of the no-Drake ideal closed loop on the built-in `paper` scenario.
 
 Runs :func:`ivs_drake.servo.ideal_loop.run_ideal` (planned law, Fig. 7 settings) and prints the
 planning time apart from the video-rate loop's, the loop's real-time factor (simulated

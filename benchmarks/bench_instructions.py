@@ -1,5 +1,4 @@
-"""Instructions per video frame of the ideal loops, counted by callgrind (issue: one servo
-loop, and faster).
+"""Instructions per video frame of the ideal loops, counted by callgrind.
 
 Wall times on these shared 2-core machines drift by a factor of two from one minute to the
 next; the number of instructions a loop executes does not. This script counts them, so

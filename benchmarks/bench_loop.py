@@ -1,6 +1,6 @@
-"""Cost of the Drake servo loop on the built-in `paper` scenario (issue: one servo loop).
+"""Cost of the Drake servo loop on the built-in `paper` scenario.
 
-Prints, from one run each, the figures issue 11 sets targets for (2-core machine):
+Prints, from one run each, the figures it has targets for (2-core machine):
 
 - rendered loop: the loop's wall time per frame against the rendering alone of the same
   camera poses (the same diagram's RgbdSensor at every joint position of the run, the mean

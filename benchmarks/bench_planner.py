@@ -1,4 +1,4 @@
-"""Planner cost on the built-in `paper` scenario (issue: planner and timing law).
+"""Planner cost on the built-in `paper` scenario.
 
 Prints, from one run, the time of each plan (attraction only, visibility, both) and per
 planning step, and the ratio of the Fig. 7 plan's time to one video period (target <= 1:

@@ -1,4 +1,4 @@
-"""Campaigns: every controller from many random initial poses (issue: campaigns).
+"""Campaigns: every controller from many random initial poses.
 
     from ivs_drake.campaign import PoseRanges, run_campaign, write_outputs
     rows = run_campaign(load_scenario("paper"), trials=20, seed=0, mode="ideal",

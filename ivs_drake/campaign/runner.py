@@ -1,4 +1,4 @@
-"""Run every controller from every random initial pose, in parallel (issue: campaigns).
+"""Run every controller from every random initial pose, in parallel.
 
 One task per (trial, controller): :func:`run_trial`, a top-level function of a picklable
 :class:`TrialTask`, so local processes (``spawn``), a Dask cluster or this process run it

@@ -1,4 +1,4 @@
-"""Random initial camera poses around a scenario's initial pose (issue: campaigns).
+"""Random initial camera poses around a scenario's initial pose.
 
 The distribution of a candidate pose X_TC (frame T: the target; C: the camera, +z its
 optical axis), every range a field of PoseRanges (CLI: --radius-m, --tilt-deg, --roll-deg,

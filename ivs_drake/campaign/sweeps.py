@@ -1,4 +1,4 @@
-"""Robustness sweeps (issue 6 item 3): every trial of a campaign at several error levels.
+"""Robustness sweeps: every trial of a campaign at several error levels.
 
 A level is a set of scenario overrides (:func:`ivs_drake.scenario.with_overrides`) applied
 to the campaign's scenario before the trials are drawn. Fair denominators: a trial is an

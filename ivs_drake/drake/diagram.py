@@ -1,4 +1,4 @@
-"""The eye-in-hand servoing diagram (issue: the Drake diagram), built with the plan.
+"""The eye-in-hand servoing diagram, built with the plan.
 
     q ──> MultibodyPositionToGeometryPose ──> SceneGraph ──> RgbdSensor ──> FeatureExtractor
     ^                                                     label │                  │

@@ -1,4 +1,4 @@
-"""The ground truth of a frame, which the method never sees (issue: honest records).
+"""The ground truth of a frame, which the method never sees.
 
 It is the true camera's View (projection, ray casting of the marks' centres). In a
 rendered run with scenario.truth.label_image the label image says which marks are hidden:

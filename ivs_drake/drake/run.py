@@ -1,4 +1,4 @@
-"""Run the servoing diagram to a status (issue: the Drake diagram).
+"""Run the servoing diagram to a status.
 
 The way Drake runs systems: everything that happens before the arm moves is done first
 (:func:`ivs_drake.drake.task_setup.set_up_run`: inverse kinematics, teaching by showing,

@@ -1,4 +1,4 @@
-"""Figures of merit of one run, as a JSON-serializable dict (issue: report).
+"""Figures of merit of one run, as a JSON-serializable dict.
 
 Works on a :class:`~ivs_drake.servo.records.RunResult` of the ideal loop (``run_ideal``) or of
 the Drake diagram (``run_drake``, ideal or rendered camera). Every value is a plain

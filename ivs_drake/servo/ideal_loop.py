@@ -1,4 +1,4 @@
-"""The closed loop with an ideal camera, without Drake (issue: planner and timing law).
+"""The closed loop with an ideal camera, without Drake.
 
 The true marks are projected through the true camera (optionally with pixel noise; with
 scenario.truth its intrinsics and mount differ from the model the method uses);

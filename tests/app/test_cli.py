@@ -75,7 +75,7 @@ def _set(path, value):
     (_set("planner.gamma", "large"), "planner.gamma"),
     (_set("planner.colour", "blue"), "colour"),
     (lambda data: data.pop("d_star_estimate_m"), "d_star_estimate_m"),
-    # accepted before, then a traceback (issue 10, item 15)
+    # accepted before, then a traceback
     (_set("noise_seed", -1), "noise_seed"),
     (_set("truth.focal_scale", 1e300), "truth.focal_scale"),
     (_set("camera.width_px", 10**6), "camera.width_px"),

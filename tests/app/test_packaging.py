@@ -1,5 +1,5 @@
 """The built wheel carries everything a run needs (the arm model, the scenarios), and runs
-from outside the checkout (issue 10, item 1). .ci/run does the same in a fresh venv with
+from outside the checkout. .ci/run does the same in a fresh venv with
 every dependency installed from the wheel's metadata."""
 
 import json

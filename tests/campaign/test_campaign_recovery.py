@@ -1,4 +1,4 @@
-"""Campaigns that lose nothing (issue 10, items 10-13), each provoked for real: worker
+"""Campaigns that lose nothing, each provoked for real: worker
 processes that die (SIGKILL, os._exit), SIGINT and SIGTERM sent to the command, --resume, an
 unwritable or full --out, a Dask cluster whose last worker is killed, a campaign whose every
 trial crashes."""

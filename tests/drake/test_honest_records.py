@@ -1,4 +1,4 @@
-"""Honest records (issue 10 items 2, 3, 7, 8, 9), each provoked for real and compared with
+"""Honest records, each provoked for real and compared with
 ground truth the code under test did not produce: pinhole projections and poses computed
 here from the scenario, the rendered extractor's blobs, a subprocess's terminal line."""
 

@@ -1,4 +1,4 @@
-"""One definition of each status for both loops (issue 10 item 5), each provoked for real:
+"""One definition of each status for both loops, each provoked for real:
 the ideal loop (``run_ideal``, no Drake) and the Drake diagram (``run_drake``, ideal camera;
 rendered where it is cheap). Every test checks the outcome against ground truth computed
 here from the scenario's geometry, not by the code under test."""

@@ -1,4 +1,4 @@
-"""core.reconstruction.check_reconstruction (issue 10 item 6): a reconstruction the images
+"""core.reconstruction.check_reconstruction: a reconstruction the images
 do not support is refused, with its figure. Ground truth: the paper's marks projected at
 known poses (Scenario.project_marks), the true rho* = Z*_j / d* from the geometry, and
 Monte-Carlo noise draws."""
@@ -72,7 +72,7 @@ def test_swapped_marks_are_refused(paper, setup):
             passed.append(reconstruct(us, swapped, K, plane_idx=plane))
         except ValueError:
             continue
-    assert len(passed) >= 10  # the case of the issue: reconstruct alone lets many through
+    assert len(passed) >= 10  # reconstruct alone lets many through
     for noise in (0.0, 0.5):
         limits = with_overrides(paper, noise_px=noise).reconstruction_check()
         for recon in passed:

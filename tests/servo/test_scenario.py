@@ -169,7 +169,7 @@ BAD = [
     ("camera.fy_px", float("nan"), r"camera\.fy_px: must be finite"),
     ("d_star_estimate_m", 0, r"d_star_estimate_m: must be > 0"),
     ("noise_px", -1, r"noise_px: must be in \[0, 10\] px, got -1"),
-    # values that passed validation and then crashed or hung a run (issue 10, item 15)
+    # values that passed validation and then crashed or hung a run
     ("noise_seed", -1, r"noise_seed: must be >= 0, got -1"),
     ("noise_seed", 2**64, r"noise_seed: must fit in 64 bits"),
     ("noise_px", 1e300, r"noise_px: must be in \[0, 10\] px"),
