@@ -69,13 +69,18 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--meshcat", action="store_true",
                      help="also serve the live Meshcat viewer on localhost and keep it open "
                           "after the run until Ctrl-C")
+    run.add_argument("--verbose", action="store_true",
+                     help="also print the plan's d*-range findings: d* scales of "
+                          "robot.d_star_uncertainty at which the arm could not follow the "
+                          "plan, though it can at the estimate (always in metrics.json)")
     run.add_argument("--figure-format", choices=FIGURE_FORMATS, default="png",
                      help="file format of the figures (pdf and svg: vector; default png)")
     run.add_argument("--dpi", type=int, default=110,
                      help=f"resolution of the figures, 1 to {MAX_DPI} (PNG, and the images "
                           "inside PDF/SVG; default 110)")
     run.add_argument("--video", action="store_true",
-                     help="write camera.mp4 (camera.gif where no encoder works): the rendered "
+                     help="write camera.webm (VP8; camera.mp4 where OpenCV encodes H.264, "
+                          "camera.gif where no browser format opens): the rendered "
                           "frames with the tracked features, s*(t) and s* (--mode rendered)")
     run.add_argument("--label-image", action="store_true",
                      help="also render the label image every frame: the pixel-exact ground "
@@ -305,12 +310,13 @@ def _run(args) -> int:
     out = _make_folder(args.out or Path("out") / "-".join(
         part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part))
 
+    from .drake.joint_path_check import is_d_star_finding
     from .drake.run import run_drake
     from .drake.visualization import save_recording, start_meshcat
     from .report.figures import save_figures
     from .report.metrics import run_metrics, write_metrics
 
-    meshcat = start_meshcat()
+    meshcat = start_meshcat(quiet=True)  # it records replay.html; the viewer: --meshcat
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     print(f"{scenario.name}: {args.mode} mode, controller {controller}"
@@ -323,9 +329,7 @@ def _run(args) -> int:
     if args.video:
         from .report.video import CameraVideo
 
-        (out / "camera.mp4").unlink(missing_ok=True)
-        (out / "camera.gif").unlink(missing_ok=True)
-        video = CameraVideo(out / "camera.mp4", 1.0 / scenario.camera.period_s,
+        video = CameraVideo(out / "camera", 1.0 / scenario.camera.period_s,
                             ids=scenario.mark_ids())
     try:
         run = run_drake(scenario, mode=args.mode, controller=controller, potentials=potentials,
@@ -340,14 +344,15 @@ def _run(args) -> int:
     metrics["base_placement"] = placement.to_dict()  # where the base is, and how it got there
     save_figures(run, scenario, out, dpi=args.dpi, fmt=args.figure_format)
     if video is not None:
-        print(f"video: {video.written or 'no frame rendered'}"
-              + (f" ({video.frames} frames, {video.codec or 'GIF: no video encoder'})"
-                 if video.written else ""), file=sys.stderr)
+        print(f"video: {video.describe()}", file=sys.stderr)
     save_recording(meshcat, out / "replay.html")
     partial = write_metrics(metrics, out / "metrics.json.partial")
     partial.replace(out / "metrics.json")
-    for warning in (metrics["plan"].get("warnings") or []):
-        print(f"warning: {warning}", file=sys.stderr)
+    for warning in (metrics["plan"].get("warnings") or []):  # all in metrics.json
+        if not is_d_star_finding(warning):
+            print(f"warning: {warning}", file=sys.stderr)
+        elif args.verbose:
+            print(f"d* range: {warning}", file=sys.stderr)
     print(_summary(metrics, out))
     code = EXIT_OK if run.status == "converged" else EXIT_FAILED
     if args.meshcat:

@@ -15,6 +15,9 @@ from ..servo.ideal_loop import planned_camera_poses
 from .arm import ArmKinematics
 from .kinematics import joint_paths
 
+#: How a d*-range finding (:func:`is_d_star_finding`) begins.
+D_STAR_FINDING = "the arm could not follow the plan were d*"
+
 
 def ik_options(robot) -> dict:
     """The IK tolerances of a scenario's RobotConfig, as solve_ik's keyword arguments."""
@@ -52,7 +55,7 @@ def joint_path_verdict(kin: ArmKinematics, robot, d_star_est_m: float, Y, X_WC_i
     image-based tracking follows the path at the TRUE scale, which the method does not know.
 
     Returns None when the arm can follow it at every scale; ("ok", warning) when it can at
-    the estimate but not at every scale; ("weak", warning) when it can at some scales but
+    the estimate but not at every scale (a d*-range finding, :func:`is_d_star_finding`); ("weak", warning) when it can at some scales but
     not at the estimate (the planner then looks for a better path first); (status, why) of
     the estimate's own check when it can at none. This is the ``accept`` test of
     :func:`ivs_drake.servo.planning.plan_task` in a Drake run. The scales' joint paths are
@@ -72,7 +75,17 @@ def joint_path_verdict(kin: ArmKinematics, robot, d_star_est_m: float, Y, X_WC_i
         scales = f"any d* from x{low:g} to x{high:g} the estimate" if len(results) > 1 \
             else "the d* estimate"
         return status, f"the arm cannot follow the plan at {scales} (at the estimate: {message})"
+    if status != "ok":  # followable only at scales other than the estimate
+        scales = ", ".join(f"x{f:.3g}" for f in sorted(set(results) - set(failing)))
+        return "weak", (f"the arm cannot follow the plan at the d* estimate ({message}); it "
+                        f"could were d* {scales} the estimate")
     scales = ", ".join(f"x{f:.3g}" for f in sorted(failing))
-    why = (f"the arm could not follow the plan were d* {scales} the estimate "
-           f"({results[failing[0]][1]})")
-    return ("ok" if status == "ok" else "weak"), why
+    return "ok", f"{D_STAR_FINDING} {scales} the estimate ({results[failing[0]][1]})"
+
+
+def is_d_star_finding(warning: str) -> bool:
+    """Whether a plan's warning (plan.warnings) is only a finding of the d* range: the arm
+    follows the plan at the d* estimate but would not at some other scale of
+    robot.d_star_uncertainty (the ("ok", warning) verdict of :func:`joint_path_verdict`).
+    Nothing for a user to act on; ``ivs-drake run`` prints it with ``--verbose`` only."""
+    return warning.startswith(D_STAR_FINDING)

@@ -11,6 +11,7 @@ in distinct colours, and a legend (:data:`LEGEND`) written into the saved HTML p
 from __future__ import annotations
 
 import html
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -39,17 +40,32 @@ LEGEND = (("planned", PLANNED_RGBA, "planned camera path"),
 MESHCAT_FOV_DEG = 75.0
 
 
-def start_meshcat(port: int | None = None) -> Meshcat:
+def start_meshcat(port: int | None = None, *, quiet: bool = False) -> Meshcat:
     """A Meshcat server on localhost only (Drake's default host binds every interface).
+
+    Drake's Meshcat always serves: it starts listening when constructed, and a recording
+    (:func:`save_recording`) is made through it, so a run that writes its replay has a
+    server whether or not anyone opens it.
 
     Args:
         port: TCP port; None lets Drake pick a free one (7000 and up).
+        quiet: silence Drake's "Meshcat listening for connections at ..." log line (the
+            ``drake`` logger held at WARNING while the server starts), for a server that
+            only records: the caller prints ``web_url()`` when the viewer was asked for.
     """
     params = MeshcatParams()
     params.host = "localhost"
     if port is not None:
         params.port = port
-    return Meshcat(params)
+    if not quiet:
+        return Meshcat(params)
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(max(level, logging.WARNING))
+    try:
+        return Meshcat(params)
+    finally:
+        logger.setLevel(level)
 
 
 def frustum_segments(K, width_px: int, height_px: int, depth_m: float):

@@ -46,7 +46,10 @@ Top level:
   slack is that constraint's ``constraint_margins`` entry: every plan is judged on
   every constraint, and ``status`` says the first one failed (e.g. ``fov_exit`` for Fig. 5,
   whose attraction-only plan is still run, with a warning); ``warnings``: what the plan was
-  accepted despite (e.g. d* scales of robot.d_star_uncertainty the arm could not follow).
+  accepted despite: every warning, the d*-range findings among them (the d* scales of
+  robot.d_star_uncertainty at which the arm could not follow a plan it follows at the
+  estimate: ``drake.joint_path_check.is_d_star_finding``, printed by ``run --verbose``
+  only; the others ``ivs-drake run`` prints as ``warning:`` lines).
 - ``reconstruction``: {chosen_by, rms_reprojection_px} of the scaled Euclidean
   reconstruction the plan started from (null when it failed): ``chosen_by`` says what chose
   the decomposition of the homography (``core.planar_choice.CHOSEN_BY``: "unique",

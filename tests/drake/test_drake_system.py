@@ -5,6 +5,7 @@ import re
 import numpy as np
 import pytest
 
+from ivs_drake.drake.joint_path_check import is_d_star_finding
 from ivs_drake.drake.run import run_drake
 from ivs_drake.report.metrics import run_metrics
 from ivs_drake.scenario import with_overrides
@@ -225,5 +226,7 @@ def test_joint_path_check_under_an_uncertain_d_star(paper):
     assert len(alone.log["t_s"]) == 0  # refused before moving
     run = run_drake(far, mode="ideal")  # the default range, x0.5 to x2
     assert run.status == "converged", run.message
-    assert any("were d* x1," in warning for warning in run.task.plan.warnings)
+    # a path the arm follows only at other scales: a real warning, not a d*-range finding
+    weak = [w for w in run.task.plan.warnings if "cannot follow the plan at the d* estimate" in w]
+    assert weak and not any(is_d_star_finding(w) for w in weak), run.task.plan.warnings
     assert np.linalg.norm(run.log["p_TC"][-1] - paper.X_TD()[:3, 3]) < 3e-3
