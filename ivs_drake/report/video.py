@@ -2,10 +2,12 @@
 s, the planned reference s*(t) and the desired image s* overlaid (``ivs-drake run --video``).
 
 :class:`CameraVideo` is fed one frame at a time (``add``, e.g. as run_drake's ``on_frame``)
-and streams it to ``camera.mp4`` through OpenCV's VideoWriter, trying the codecs of
-:data:`CODECS` in order; when none of them opens (an OpenCV built without an encoder), the
+and streams it through OpenCV's VideoWriter in the first format of :data:`CODECS` that
+opens, each one a web browser plays: ``camera.mp4`` (H.264) or ``camera.webm`` (VP8,
+VP9), ``camera.mp4`` (AV1). When none opens (an OpenCV built without those encoders), the
 frames are kept, halved in size, and written as an animated GIF (``camera.gif``, Pillow) at
-``close``. Nothing is created or kept unless a video is asked for. No pydrake here.
+``close``, and :meth:`CameraVideo.describe` says so. Nothing is created or kept unless a
+video is asked for. No pydrake here.
 
 Overlay (BGR drawing on the RGB frame): desired s*: green circles; planned s*(t): cyan
 dots, with a thin cyan line from each tracked feature to its reference; tracked s: red
@@ -15,13 +17,23 @@ at the top left and a legend at the bottom.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-#: FourCC codes tried in order for an .mp4 file.
-CODECS = ("mp4v", "avc1", "H264", "XVID", "MJPG")
+#: (FourCC, file suffix) tried in order, every one a format browsers play. H.264 in MP4
+#: first, where OpenCV's FFmpeg has an H.264 encoder (opencv-python's wheels have none:
+#: their LGPL FFmpeg lacks libx264 and tries only a V4L2 hardware encoder); then VP8 in
+#: WebM (libvpx, in the wheels: 6 ms a smooth 640x480 frame on these machines, 20 ms a
+#: noisy one), VP9 (eight times slower than VP8 there) and AV1 (no encoder in the wheels). MPEG-4 Part 2
+#: (``mp4v``) always opens but no browser decodes it, so it is not tried.
+CODECS = (("avc1", ".mp4"), ("VP80", ".webm"), ("VP90", ".webm"), ("av01", ".mp4"))
+#: Every suffix a video of :class:`CameraVideo` may have (the GIF fallback's last).
+SUFFIXES = (".mp4", ".webm", ".gif")
 #: Colours (R, G, B) of the overlay.
 DESIRED_RGB, PLANNED_RGB, TRACKED_RGB = (60, 230, 60), (40, 220, 255), (255, 50, 50)
 _TAB10 = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
@@ -29,20 +41,25 @@ _TAB10 = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 10
 
 
 class CameraVideo:
-    """Streams annotated frames to ``path`` (an .mp4; ``camera.gif`` beside it if no
-    codec works).
+    """Streams annotated frames to ``path`` with the suffix of the format that opens
+    (:data:`CODECS`; ``.gif`` if none does). An earlier video at ``path`` (any suffix of
+    :data:`SUFFIXES`) is removed first.
 
     Args:
-        path: the .mp4 file to write. fps: frames per second (1 / the video period).
+        path: the file to write, e.g. ``out/camera`` (its suffix, if any, is replaced).
+            fps: frames per second (1 / the video period).
         s_goal: (n, 2) the desired image s* (pixels; None: given with the frames); ids:
             the marks' ids (n).
-        codecs: FourCC codes to try (default :data:`CODECS`; () forces the GIF fallback).
+        codecs: (FourCC, suffix) pairs to try (default :data:`CODECS`; () forces the GIF
+            fallback).
     """
 
     def __init__(self, path, fps: float, s_goal=None, ids=(), codecs=CODECS):
         if not (np.isfinite(fps) and fps > 0):
             raise ValueError(f"fps must be > 0, got {fps}")
-        self.path = Path(path)
+        self.path = Path(path).with_suffix("")
+        for suffix in SUFFIXES:
+            self.path.with_suffix(suffix).unlink(missing_ok=True)
         self.fps = float(fps)
         self.s_goal = None if s_goal is None else np.asarray(s_goal, dtype=float).reshape(-1, 2)
         self.ids = [str(i) for i in ids]
@@ -50,6 +67,7 @@ class CameraVideo:
         self.codec: str | None = None  # the FourCC that opened, None for the GIF fallback
         self.frames = 0
         self._writer = None
+        self._file: Path | None = None  # the writer's file
         self._gif: list | None = None
         self._trail: list[np.ndarray] = []
         self.written: Path | None = None
@@ -113,7 +131,7 @@ class CameraVideo:
         if self._writer is not None:
             self._writer.release()
             self._writer = None
-            self.written = self.path
+            self.written = self._file
         elif self._gif:
             from PIL import Image
 
@@ -125,17 +143,45 @@ class CameraVideo:
             self.written = gif
         return self.written
 
+    def describe(self) -> str:
+        """One line on what was written: the file, its frames and format, or why a GIF."""
+        if self.written is None:
+            return "no frame rendered"
+        if self.codec is None:
+            tried = ", ".join(code for code, _ in self.codecs) or "none"
+            return (f"{self.written} ({self.frames} frames, GIF: OpenCV opened no browser "
+                    f"video encoder, tried {tried})")
+        return f"{self.written} ({self.frames} frames, {self.codec})"
+
     def _open(self, width: int, height: int) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        for code in self.codecs:
-            writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*code), self.fps,
-                                     (width, height))
+        for code, suffix in self.codecs:
+            path = self.path.with_suffix(suffix)
+            with _stderr_silenced():  # FFmpeg's lines on each encoder it tries
+                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*code), self.fps,
+                                         (width, height))
             if writer.isOpened():
-                self._writer, self.codec = writer, code
+                self._writer, self.codec, self._file = writer, code, path
                 return
             writer.release()
-        self.path.unlink(missing_ok=True)  # a writer that did not open may leave a stub
+            path.unlink(missing_ok=True)  # a writer that did not open may leave a stub
         self._gif = []
+
+
+@contextlib.contextmanager
+def _stderr_silenced():
+    """File descriptor 2 sent to os.devnull: what FFmpeg and OpenCV's C++ log print while
+    a writer opens (e.g. "tag 'VP80' is not supported with ... 'webm'", harmless; an
+    encoder that fails to open). Whether it opened is checked, and said, by the caller."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def count_frames(path) -> int:
