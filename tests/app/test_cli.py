@@ -40,6 +40,44 @@ def test_run_writes_results_and_exits_0_on_success(tmp_path):
     assert {"replay.html", "planned_image_trajectories.png", "tracking_error.png"} <= files
 
 
+def _readme_run_command() -> list[str]:
+    """The arguments of the README's first ``ivs-drake run`` command (the default run)."""
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    line = next(line for line in readme.splitlines() if "ivs-drake run " in line)
+    return line.split("ivs-drake ", 1)[1].split("`")[0].split()
+
+
+@pytest.mark.slow
+def test_the_readmes_default_run_prints_no_warning_and_no_server(tmp_path):
+    """Nothing is wrong with the paper's run: no warning, and no line about a Meshcat server
+    nobody asked for (one still records replay.html)."""
+    args = _readme_run_command()
+    assert args[:2] == ["run", "paper"] and "--out" in args
+    args[args.index("--out") + 1] = str(tmp_path / "fig7")
+    out = ivs_drake(*args)
+    assert out.returncode == 0, out.stderr
+    assert "warning:" not in out.stderr and "Meshcat" not in out.stderr, out.stderr
+    assert "d* range:" not in out.stderr
+    assert (tmp_path / "fig7" / "replay.html").stat().st_size > 1_000_000
+
+
+def test_d_star_findings_go_to_metrics_and_to_verbose_only(tmp_path):
+    """The paper's plan is followable at the d* estimate but not at x2 of it: a finding of
+    the d* range, in metrics.json always, on stderr with --verbose only."""
+    quiet = ivs_drake("run", "paper", "--mode", "ideal", "--out", tmp_path / "quiet")
+    verbose = ivs_drake("run", "paper", "--mode", "ideal", "--verbose", "--out",
+                        tmp_path / "verbose")
+    assert quiet.returncode == verbose.returncode == 0, quiet.stderr + verbose.stderr
+    warnings = json.loads((tmp_path / "quiet" / "metrics.json").read_text())["plan"]["warnings"]
+    assert any(w.startswith("the arm could not follow the plan were d* x2 the estimate")
+               for w in warnings), warnings
+    for out in (quiet, verbose):
+        assert "warning:" not in out.stderr and "Meshcat" not in out.stderr, out.stderr
+    assert "d* range:" not in quiet.stderr
+    lines = [line for line in verbose.stderr.splitlines() if line.startswith("d* range: ")]
+    assert [line.removeprefix("d* range: ") for line in lines] == warnings
+
+
 def test_failed_run_exits_3_with_its_status(tmp_path):
     out = ivs_drake("run", "--mode", "ideal", "--potentials", "none", "--out", tmp_path)
     assert out.returncode == 3, out.stderr
@@ -269,6 +307,8 @@ def test_meshcat_closed_with_ctrl_c_after_a_converged_run_exits_0(tmp_path):
         lambda line: line.startswith("Meshcat stays open"))
     assert code == 0, stderr
     assert "Traceback" not in stderr and stderr.strip().endswith("Meshcat closed.")
+    urls = [line for line in stderr.splitlines() if "http://localhost:" in line]
+    assert len(urls) == 1 and urls[0].startswith("Meshcat: http://localhost:"), stderr
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["run"]["status"] == "converged" and (tmp_path / "run" / "replay.html").exists()
 
