@@ -1,4 +1,5 @@
-"""The saved Meshcat replay renders the scene in a real browser (headless Chromium).
+"""The saved Meshcat replay renders the scene, and the camera's video plays, in a real
+browser (headless Chromium).
 
 The replay of a run and, as the control, Drake's viewer with an empty scene looked at from
 the same framed camera pose are both screenshotted: what differs is what the replay drew.
@@ -6,11 +7,14 @@ The control must show the viewer (a WebGL background, not a blank page); the rep
 show the target where the framing puts it (its plates projected through Meshcat's camera
 are dark where the screenshot has them) and large (a useful part of the view), the arm's
 blue, the camera's magenta frustum, objects filling the central region, and the legend.
-Flags: the usual headless set, never --virtual-time-budget (Meshcat's page never goes
-idle).
+Flags: the usual headless set, never --virtual-time-budget for a replay (Meshcat's page
+never goes idle); the video's page, which does, uses it to let the video load before its
+DOM is dumped.
 """
 
+import json
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -29,6 +33,7 @@ from ivs_drake.drake.visualization import (
     scene_points,
     start_meshcat,
 )
+from ivs_drake.report.video import CameraVideo
 from ivs_drake.scenario import load_scenario
 
 WINDOW_PX = (1280, 900)
@@ -58,12 +63,16 @@ def _chromium() -> str:
     return path
 
 
+def _headless(chromium, profile) -> list[str]:
+    """Chromium's command line, headless, without a GPU, network or a user's profile."""
+    return [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
+            f"--user-data-dir={profile}", f"--window-size={WINDOW_PX[0]},{WINDOW_PX[1]}"]
+
+
 def _start_screenshot(chromium, html, png, profile):
-    command = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-               "--enable-unsafe-swiftshader", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
-               f"--user-data-dir={profile}", f"--window-size={WINDOW_PX[0]},{WINDOW_PX[1]}",
-               f"--screenshot={png}", html.resolve().as_uri()]
+    command = [*_headless(chromium, profile), f"--screenshot={png}", html.resolve().as_uri()]
     return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
@@ -153,3 +162,52 @@ def test_replay_frames_the_target_in_chromium(tmp_path):
     assert magenta.sum() > MIN_FRUSTUM_PX, f"only {magenta.sum()} pixels of the frustum"
     legend = changed[H - 120:H - 10, 10:290]  # the legend box, bottom left
     assert legend.mean() > 0.5
+
+
+#: A page that plays a video (its file name in the <video>) and writes what the browser
+#: made of it into <pre id="report">: its duration (s) and frame size (px), or the error.
+VIDEO_PAGE = """<!doctype html><html><body>
+<video id="video" src="{name}" muted preload="auto"></video><pre id="report">pending</pre>
+<script>
+const video = document.getElementById("video"), report = document.getElementById("report");
+video.addEventListener("loadedmetadata", () => {{ report.textContent = JSON.stringify(
+  {{duration_s: video.duration, width_px: video.videoWidth, height_px: video.videoHeight}}); }});
+video.addEventListener("error", () => {{ report.textContent = JSON.stringify(
+  {{error: video.error ? video.error.code + " " + video.error.message : "unknown"}}); }});
+</script></body></html>"""
+
+
+def _played(chromium, video, tmp_path) -> dict:
+    """What headless Chromium reports of ``video`` in a <video> on a file:// page."""
+    page = video.with_name("video.html")
+    page.write_text(VIDEO_PAGE.format(name=video.name))
+    profile = tempfile.mkdtemp(prefix="chromium-video-", dir=tmp_path)
+    done = subprocess.run([*_headless(chromium, profile), "--virtual-time-budget=10000",
+                           "--dump-dom", page.resolve().as_uri()],
+                          capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
+    assert done.returncode == 0, f"Chromium failed: {done.stderr[-2000:]}"
+    found = re.search(r'<pre id="report">(.*?)</pre>', done.stdout, re.DOTALL)
+    assert found, done.stdout[-2000:]
+    return json.loads(found.group(1).replace("&quot;", '"'))
+
+
+@pytest.mark.slow
+def test_camera_video_plays_in_chromium(tmp_path):
+    """The rendered run of the paper's Fig. 5 (about 3 s before it leaves the image), its
+    video streamed as ``run --video`` does: Chromium plays it, as long as the run and as
+    large as the camera's image."""
+    chromium = _chromium()
+    scenario = load_scenario("paper")
+    fps = 1.0 / scenario.camera.period_s
+    video = CameraVideo(tmp_path / "camera", fps, ids=scenario.mark_ids())
+    run = run_drake(scenario, mode="rendered", potentials="none", on_frame=video.add)
+    path = video.close()
+    assert run.status == "fov_exit", run.message
+    frames = len(run.log["t_s"])
+    assert frames > 10 and path.suffix in (".webm", ".mp4"), path
+    played = _played(chromium, path, tmp_path)
+    print(f"{path.name} ({video.codec}): {played}, {frames} frames at {fps:g} fps")
+    assert "error" not in played, f"Chromium cannot play {path.name}: {played['error']}"
+    assert (played["width_px"], played["height_px"]) == (scenario.camera.width_px,
+                                                         scenario.camera.height_px)
+    assert abs(played["duration_s"] - frames / fps) <= 1.0 / fps
