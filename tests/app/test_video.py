@@ -37,7 +37,7 @@ def test_rendered_run_writes_one_video_frame_per_frame(tmp_path, capsys):
     # the overlay is drawn: the desired s* circles in green (BGR in the file)
     b, g, r = (first[..., k].astype(int) for k in range(3))
     green = g - np.maximum(r, b) > 60  # the scene itself has no green (grey plates, marks)
-    assert green.sum() > 100, green.sum()  # measured: about 300 after mp4v's compression
+    assert green.sum() > 100, green.sum()  # measured with mp4v: about 300
     assert f"video: {video} ({frames} frames, VP80)" in capsys.readouterr().err
     # --figure-format svg: every figure an SVG, none a PNG
     assert not list(out.glob("*.png"))
