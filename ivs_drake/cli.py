@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import signal
 import sys
 import time
@@ -25,11 +26,12 @@ from .scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, RENDERER
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
 FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.figures.FORMATS (not imported here)
 MAX_DPI = 1200  # run --dpi
-EXIT_INTERRUPTED = 128 + signal.SIGINT  # 130, as a shell reports a process killed by Ctrl-C
 MAX_TRIALS = 100_000  # campaign --trials (each trial is kept in memory until the summary)
 MAX_WORKERS = 256  # campaign --workers (local processes)
 MAX_ATTEMPTS = 100_000  # campaign --max-attempts (candidate poses per trial)
 MAX_RADIUS_M = 10.0  # campaign --radius-m (the arm reaches less than a metre)
+OVERWRITE_HELP = ("replace --out whole even when it is not this command's results folder "
+                  "(its files are deleted); without it such a non-empty folder is refused")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -85,6 +87,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="render engine (truth.renderer): vtk, headless; gl, faster, needs "
                           "an X display (e.g. Xvfb); default: the scenario's (vtk); "
                           "--mode rendered")
+    run.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     _add_campaign(commands)
     _add_preview(commands)
     commands.add_parser("scenarios", help="list the built-in scenarios")
@@ -115,6 +118,7 @@ def _add_preview(commands) -> None:
     preview.add_argument("--renderer", choices=RENDERERS, default=None,
                          help="render engine of the two images (truth.renderer): vtk, "
                               "headless; gl, needs an X display; default: the scenario's")
+    preview.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
 
 
 def _add_campaign(commands) -> None:
@@ -204,9 +208,11 @@ def main(argv: list[str] | None = None) -> int:
     except _UsageError as error:
         print(f"ivs-drake: error: {error}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("ivs-drake: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as interrupt:  # _Interrupted too: SIGINT or SIGTERM
+        if not getattr(interrupt, "reported", False):
+            name = getattr(interrupt, "name", None)
+            print("ivs-drake: interrupted" + (f" by {name}" if name else ""), file=sys.stderr)
+        return 128 + getattr(interrupt, "signum", signal.SIGINT)
 
 
 def _list_scenarios() -> int:
@@ -254,13 +260,53 @@ def _placed(scenario):
     return placement, with_placed_base(scenario)
 
 
-def _make_folder(out: Path) -> Path:
-    """``out``, created with its parents; _UsageError when it cannot be."""
+def _hold_lock(stack: contextlib.ExitStack, out: Path) -> None:
+    """Hold the lock of the results folder ``out`` until ``stack`` closes
+    (:func:`.results_folder.lock_folder`); _UsageError naming the holder when another
+    process holds it."""
+    from .results_folder import lock_folder
+
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise _UsageError(f"--out {out}: cannot create the folder ({error.strerror})") from None
-    return out
+        stack.enter_context(lock_folder(Path(os.path.realpath(out))))
+    except ValueError as error:
+        raise _UsageError(f"--out {error}") from None
+
+
+@contextlib.contextmanager
+def _results_folder(out: Path, marker: str, *, overwrite: bool):
+    """Lock ``out`` and yield its partial folder (:class:`.results_folder.StagedFolder`,
+    whose ``commit()`` replaces ``out`` whole) with SIGINT and SIGTERM raising _Interrupted;
+    _UsageError when ``out`` is locked or refused. An exception or a signal before the
+    commit removes the partial folder and says on stderr that ``out`` is as it was."""
+    from .results_folder import StagedFolder
+
+    with contextlib.ExitStack() as stack:
+        _hold_lock(stack, out)
+        try:
+            staged = StagedFolder(out, marker, overwrite=overwrite)
+        except ValueError as error:
+            raise _UsageError(f"--out {error}") from None
+        except OSError as error:
+            raise _UsageError(f"--out {out}: cannot write there ({error.strerror})") from None
+        if staged.restored:
+            print(f"ivs-drake: {out}: put back the earlier results (their replace was cut "
+                  "short by a kill)", file=sys.stderr)
+        try:
+            with _signals_interrupt():
+                yield staged
+        except BaseException as error:
+            if not staged.committed:
+                staged.discard()
+                why = (f"interrupted by {error.name}" if isinstance(error, _Interrupted)
+                       else "interrupted" if isinstance(error, KeyboardInterrupt)
+                       else f"stopped by {type(error).__name__}")
+                print(f"ivs-drake: {why}; its partial output was removed and {out} is as it "
+                      "was", file=sys.stderr)
+                error.reported = True  # the one line main would print otherwise
+            raise
+        finally:
+            if not staged.committed:
+                staged.discard()
 
 
 def _with_renderer(scenario, renderer: str | None, mode: str):
@@ -302,9 +348,16 @@ def _run(args) -> int:
         scenario = with_overrides(scenario, **{"truth.label_image": True})
     scenario = _with_renderer(scenario, args.renderer, args.mode)
     placement, scenario = _placed(scenario)
-    out = _make_folder(args.out or Path("out") / "-".join(
-        part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part))
+    final = args.out or Path("out") / "-".join(
+        part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part)
+    with _results_folder(final, "metrics.json", overwrite=args.overwrite) as staged:
+        return _run_into(args, scenario, placement, controller, potentials, staged, final)
 
+
+def _run_into(args, scenario, placement, controller, potentials, staged, final) -> int:
+    """The run of :func:`_run`, its results written to ``staged.path`` and moved to
+    ``final`` (``staged.commit()``) once they are all written."""
+    out = staged.path
     from .drake.run import run_drake
     from .drake.visualization import save_recording, start_meshcat
     from .report.figures import save_figures
@@ -315,16 +368,11 @@ def _run(args) -> int:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     print(f"{scenario.name}: {args.mode} mode, controller {controller}"
           + (f", potentials {potentials}" if potentials else ""), file=sys.stderr)
-    # metrics.json is written last (and atomically), so that an interrupted run leaves none,
-    # not one that says "converged" without its figures and replay; an older one goes first.
-    (out / "metrics.json").unlink(missing_ok=True)
     progress = RunProgress()
     video = None
     if args.video:
         from .report.video import CameraVideo
 
-        (out / "camera.mp4").unlink(missing_ok=True)
-        (out / "camera.gif").unlink(missing_ok=True)
         video = CameraVideo(out / "camera.mp4", 1.0 / scenario.camera.period_s,
                             ids=scenario.mark_ids())
     try:
@@ -344,11 +392,11 @@ def _run(args) -> int:
               + (f" ({video.frames} frames, {video.codec or 'GIF: no video encoder'})"
                  if video.written else ""), file=sys.stderr)
     save_recording(meshcat, out / "replay.html")
-    partial = write_metrics(metrics, out / "metrics.json.partial")
-    partial.replace(out / "metrics.json")
+    write_metrics(metrics, out / "metrics.json")  # the folder's marker: written last
+    staged.commit()
     for warning in (metrics["plan"].get("warnings") or []):
         print(f"warning: {warning}", file=sys.stderr)
-    print(_summary(metrics, out))
+    print(_summary(metrics, final))
     code = EXIT_OK if run.status == "converged" else EXIT_FAILED
     if args.meshcat:
         try:  # (the message inside: a Ctrl-C right after it must not become exit 130)
@@ -362,12 +410,14 @@ def _run(args) -> int:
 
 def _preview(args) -> int:
     scenario = _with_renderer(_drake_scenario(args.scenario), args.renderer, "rendered")
-    out = _make_folder(args.out or Path("out") / f"{folder_name(scenario.name)}-preview")
+    out = args.out or Path("out") / f"{folder_name(scenario.name)}-preview"
 
     from .drake.preview import preview_task, write_preview
 
-    preview = preview_task(scenario, potentials=args.potentials, planner=args.planner)
-    write_preview(scenario, preview, out)
+    with _results_folder(out, "preview.json", overwrite=args.overwrite) as staged:
+        preview = preview_task(scenario, potentials=args.potentials, planner=args.planner)
+        write_preview(scenario, preview, staged.path)
+        staged.commit()
     for line in preview.lines():
         print(line)
     if preview.ready:
@@ -418,17 +468,8 @@ def _summary(metrics: dict, out: Path) -> str:
 
 
 def _campaign(args) -> int:
-    from .campaign import (
-        CampaignError,
-        PoseRanges,
-        campaign_params,
-        connect_scheduler,
-        run_campaign,
-        summarize,
-        summarize_sweeps,
-    )
+    from .campaign import PoseRanges
     from .campaign.runner import check_controllers
-    from .campaign.store import CampaignFolder, check_writable, read_rows
     from .campaign.sweeps import sweep_levels
 
     scenario = _placed(_drake_scenario(args.scenario))[1]  # once: the trials share it
@@ -457,6 +498,23 @@ def _campaign(args) -> int:
         raise _UsageError(f"--radius-m must be <= {MAX_RADIUS_M:g} m, got {args.radius_m}")
     out = args.out or Path("out") / (f"campaign-{folder_name(scenario.name)}-{args.mode}-"
                                      f"seed{args.seed}")
+    with contextlib.ExitStack() as stack:
+        _hold_lock(stack, out)
+        return _campaign_in(args, scenario, controllers, ranges, levels, out)
+
+
+def _campaign_in(args, scenario, controllers, ranges, levels, out) -> int:
+    """The campaign of :func:`_campaign` into ``out``, whose lock the caller holds."""
+    from .campaign import (
+        CampaignError,
+        campaign_params,
+        connect_scheduler,
+        run_campaign,
+        summarize,
+        summarize_sweeps,
+    )
+    from .campaign.store import CampaignFolder, check_writable, read_rows
+
     runs = args.trials * len(controllers) * (len(levels) if levels else 1)
     params = campaign_params(scenario, source=args.scenario, trials=args.trials, seed=args.seed,
                              mode=args.mode, controllers=controllers, ranges=ranges,
