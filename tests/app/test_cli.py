@@ -230,19 +230,24 @@ def _run_and_interrupt(args, when, timeout_s=300):
     return process.returncode, "".join(seen)
 
 
-def test_ctrl_c_during_a_run_exits_130_and_leaves_no_metrics(tmp_path):
+def test_ctrl_c_during_a_run_exits_130_and_keeps_the_earlier_results(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
-    (out / "metrics.json").write_text('{"run": {"status": "converged"}}')  # an older run's
+    earlier = '{"run": {"status": "converged"}}'
+    (out / "metrics.json").write_text(earlier)  # an older run's
     code, stderr = _run_and_interrupt(("run", "paper", "--mode", "ideal", "--out", out),
                                       lambda line: line.startswith("  t ="))
     assert code == 130, stderr
-    assert stderr.strip().splitlines()[-1] == "ivs-drake: interrupted"
+    assert stderr.strip().splitlines()[-1] == (
+        f"ivs-drake: interrupted by SIGINT; its partial output was removed and {out} is as "
+        "it was")
     assert "Traceback" not in stderr
-    assert not (out / "metrics.json").exists()
+    assert [p.name for p in out.iterdir()] == ["metrics.json"]
+    assert (out / "metrics.json").read_text() == earlier
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock", "run"]
 
 
-def test_ctrl_c_while_the_figures_are_written_leaves_no_metrics(tmp_path):
+def test_ctrl_c_while_the_figures_are_written_leaves_no_results(tmp_path):
     """metrics.json was written first: Ctrl-C then left one saying converged, no replay."""
     out = tmp_path / "run"
     process = subprocess.Popen([sys.executable, "-m", "ivs_drake", "run", "paper", "--mode",
@@ -250,7 +255,7 @@ def test_ctrl_c_while_the_figures_are_written_leaves_no_metrics(tmp_path):
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 300
-        while not list(out.glob("*.png")) and process.poll() is None:
+        while not list(tmp_path.glob(".run.partial-*/*.png")) and process.poll() is None:
             assert time.monotonic() < deadline
             time.sleep(0.01)
         process.send_signal(signal.SIGINT)
@@ -260,7 +265,7 @@ def test_ctrl_c_while_the_figures_are_written_leaves_no_metrics(tmp_path):
             process.kill()
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr
-    assert not (out / "metrics.json").exists() and not (out / "replay.html").exists()
+    assert not out.exists() and not list(tmp_path.glob(".run.partial-*"))
 
 
 def test_meshcat_closed_with_ctrl_c_after_a_converged_run_exits_0(tmp_path):
