@@ -5,8 +5,11 @@ Exit codes of ``run``: 0 when the task converged, 3 when it ran and failed (any 
 status: the run's or the plan's); of ``campaign``: 0 when it ran, whatever the trials'
 outcomes; of ``preview``: 0 when a run could start, 3 when it could not. 2 for bad usage
 or bad input (one line on stderr, no traceback; ``ivs-drake`` alone prints the usage),
-130 when interrupted (Ctrl-C; ``run --meshcat`` keeps the run's code when its viewer is
-closed with Ctrl-C after the run).
+130 / 143 when interrupted by SIGINT (Ctrl-C) / SIGTERM (``run --meshcat`` keeps the run's
+code when its viewer is closed with Ctrl-C after the run).
+
+``run`` and ``preview`` replace ``--out`` whole once their results are all written, or leave
+it as it was; every command holds ``--out``'s lock while it runs (:mod:`.results_folder`).
 """
 
 from __future__ import annotations
@@ -67,7 +70,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="planned (the paper's method) or a classic IBVS baseline; "
                           "default: the scenario's")
     run.add_argument("--out", type=Path, default=None,
-                     help="results folder (default: out/SCENARIO-MODE-POTENTIALS-CONTROLLER)")
+                     help="results folder, replaced whole when the run has written everything "
+                          "(default: out/SCENARIO-MODE-POTENTIALS-CONTROLLER)")
     run.add_argument("--meshcat", action="store_true",
                      help="also serve the live Meshcat viewer on localhost and keep it open "
                           "after the run until Ctrl-C")
