@@ -22,6 +22,7 @@ Vec3 = tuple[float, float, float]
 
 MAX_IMAGE_PX = 4096  # largest image width and height (a 4K sensor; a rendered frame's buffers)
 PERIOD_RANGE_S = (1e-3, 1.0)  # video period: 1 kHz to 1 Hz
+FIELD_OF_VIEW_RANGE_DEG = (1.0, 170.0)  # camera.fx_px, fy_px across the image
 COLLINEAR_TOL = 5e-3  # reference marks within this fraction of their extent of a line: collinear
 MAX_COPLANARITY_FRACTION = 0.05  # coplanarity_tol_m, of the target's size (its plates' extent)
 
@@ -246,7 +247,8 @@ class CameraConfig:
     """Pinhole intrinsics of the vision model (core.camera convention) and video period.
 
     width_px, height_px: at most MAX_IMAGE_PX (4096) each; period_s: within PERIOD_RANGE_S
-    (1 ms to 1 s). The defaults are the paper's camera (sec. 6): 640 x 480 px, fx = fy =
+    (1 ms to 1 s); fx_px, fy_px: a field of view within FIELD_OF_VIEW_RANGE_DEG (1 to 170
+    deg) across the image's width and height (fx = (width / 2) / tan(fov / 2)). The defaults are the paper's camera (sec. 6): 640 x 480 px, fx = fy =
     800 px, the principal point at the image centre (320, 240) px, no skew, 25 Hz video.
     """
 
@@ -264,6 +266,13 @@ class CameraConfig:
         for name in ("width_px", "height_px"):
             if getattr(self, name) > MAX_IMAGE_PX:
                 raise FieldError(name, f"must be <= {MAX_IMAGE_PX} px, got {getattr(self, name)}")
+        for name, size in (("fx_px", self.width_px), ("fy_px", self.height_px)):
+            fov_deg = 2 * math.degrees(math.atan(0.5 * size / getattr(self, name)))
+            low, high = FIELD_OF_VIEW_RANGE_DEG
+            if not low <= fov_deg <= high:
+                raise FieldError(name, f"gives a field of view of {fov_deg:.3g} deg across the "
+                                 f"{size} px image; it must be in [{low:g}, {high:g}] deg "
+                                 f"(got {getattr(self, name)})")
         low, high = PERIOD_RANGE_S
         if not low <= self.period_s <= high:
             raise FieldError("period_s", f"must be in [{low:g}, {high:g}] s, got {self.period_s}")

@@ -86,15 +86,16 @@ def test_a_run_stopped_at_random_points_keeps_the_earlier_results_or_a_whole_new
 def test_a_crashing_run_keeps_the_earlier_results(earlier, tmp_path):
     folder, before, _ = earlier
     data = load_scenario("paper").to_dict()
-    data["camera"]["fx_px"] = data["camera"]["fy_px"] = 1e-300  # every mark at one pixel
-    scenario = tmp_path / "tiny_focal.yaml"
+    # a gain whose twists overflow: the run crashes after its figures, writing metrics.json
+    data["control"]["lambda_per_s"] = 1e300
+    scenario = tmp_path / "huge_gain.yaml"
     scenario.write_text(yaml.safe_dump(data))
     out = _copy(folder, tmp_path / "run")
     result = ivs_drake("run", scenario, "--mode", "ideal", "--out", out)
-    assert result.returncode not in (0, 2, 3), result.stderr  # it crashed, as it does today
+    assert result.returncode not in (0, 2, 3), result.stderr  # a crash, not a status
     assert f"its partial output was removed and {out} is as it was" in result.stderr
     assert digests(out) == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock", "run", scenario.name]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([".run.lock", "run", scenario.name])
 
 
 def test_a_pbvs_run_after_a_planned_run_leaves_no_planned_figure(tmp_path):
