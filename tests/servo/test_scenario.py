@@ -177,8 +177,8 @@ BAD = [
     ("camera.height_px", 10**6, r"camera\.height_px: must be <= 4096 px"),
     ("camera.period_s", 1e6, r"camera\.period_s: must be in \[0\.001, 1\] s"),
     ("camera.period_s", 1e-12, r"camera\.period_s: must be in \[0\.001, 1\] s"),
-    ("camera.fx_px", 1e-300, r"camera\.fx_px: gives a field of view of 180 deg across the 640 px "
-                             r"image; it must be in \[1, 170\] deg"),
+    ("camera.fx_px", 1e-300, (r"camera\.fx_px: gives a field of view of 180 deg across the "
+                              r"640 px image; it must be in \[1, 170\] deg")),
     ("camera.fy_px", 1e9, r"camera\.fy_px: gives a field of view of 2\.75e-05 deg"),
     ("truth.focal_scale", 1e300, r"truth\.focal_scale: must be in \[0\.5, 2\], got 1e\+300"),
     ("truth.focal_scale", 1e-300, r"truth\.focal_scale: must be in \[0\.5, 2\]"),
