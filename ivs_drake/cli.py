@@ -397,11 +397,11 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final) 
                           controller=controller)
     metrics["base_placement"] = placement.to_dict()  # where the base is, and how it got there
     save_figures(run, scenario, out, dpi=args.dpi, fmt=args.figure_format)
-    if video is not None:
-        print(f"video: {video.describe()}", file=sys.stderr)
     save_recording(meshcat, out / "replay.html")
     write_metrics(metrics, out / "metrics.json")  # the folder's marker: written last
     staged.commit()
+    if video is not None:  # where it is now, in the results folder
+        print(f"video: {video.describe(folder=final)}", file=sys.stderr)
     for warning in (metrics["plan"].get("warnings") or []):  # all in metrics.json
         if not is_d_star_finding(warning):
             print(f"warning: {warning}", file=sys.stderr)

@@ -143,15 +143,18 @@ class CameraVideo:
             self.written = gif
         return self.written
 
-    def describe(self) -> str:
-        """One line on what was written: the file, its frames and format, or why a GIF."""
+    def describe(self, folder: Path | None = None) -> str:
+        """One line on what was written: the file, its frames and format, or why a GIF;
+        ``folder``: where the file is now, when its folder was moved since (the file's
+        name in it is shown)."""
         if self.written is None:
             return "no frame rendered"
+        shown = self.written if folder is None else Path(folder) / self.written.name
         if self.codec is None:
             tried = ", ".join(code for code, _ in self.codecs) or "none"
-            return (f"{self.written} ({self.frames} frames, GIF: OpenCV opened no browser "
+            return (f"{shown} ({self.frames} frames, GIF: OpenCV opened no browser "
                     f"video encoder, tried {tried})")
-        return f"{self.written} ({self.frames} frames, {self.codec})"
+        return f"{shown} ({self.frames} frames, {self.codec})"
 
     def _open(self, width: int, height: int) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
