@@ -20,6 +20,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -607,6 +608,9 @@ def _campaign_in(args, scenario, controllers, ranges, levels, out) -> int:
     return EXIT_OK
 
 
+#: A signal that landed where Python ignores exceptions is delivered again after this (s).
+SIGNAL_REDELIVERY_S = 0.01
+
 class _Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM, raised in the main thread by :func:`_signals_interrupt`."""
 
@@ -619,13 +623,29 @@ class _Interrupted(KeyboardInterrupt):
 def _signals_interrupt():
     """SIGINT and SIGTERM raise _Interrupted, once: both are then ignored while the campaign
     stops its workers and closes its files. A signal this process was started ignoring
-    (e.g. SIGINT in a background job) stays ignored."""
+    (e.g. SIGINT in a background job) stays ignored. A signal that lands in a destructor or
+    a weakref callback, where Python ignores (and prints) exceptions, is raised again as soon
+    as that code returns: it is never lost."""
     previous = {}
+    unraisable_hook = sys.unraisablehook
 
     def handler(signum, _frame):
         for number in previous:
             signal.signal(number, signal.SIG_IGN)
         raise _Interrupted(signum)
+
+    def unraisable(info):
+        if isinstance(info.exc_value, _Interrupted):  # ignored there: deliver it again,
+            signum = info.exc_value.signum  # from another thread once this code is left
+            signal.signal(signum, handler)
+            again = threading.Timer(SIGNAL_REDELIVERY_S, signal.pthread_kill,
+                                    (threading.main_thread().ident, signum))
+            again.daemon = True
+            again.start()
+            return
+        unraisable_hook(info)
+
+    sys.unraisablehook = unraisable
 
     for number in (signal.SIGINT, signal.SIGTERM):
         current = signal.getsignal(number)
@@ -637,4 +657,5 @@ def _signals_interrupt():
     finally:
         for number, current in previous.items():
             signal.signal(number, current)
+        sys.unraisablehook = unraisable_hook
 

@@ -333,3 +333,30 @@ def test_a_seven_line_planar_scenario_runs_a_campaign(tmp_path):
     assert {row["reconstruction_chosen_by"] for row in rows} <= {"arm", "images", "unique"}
     campaign = json.loads((tmp_path / "c" / "campaign.json").read_text())
     assert campaign["scenario_data"]["robot"]["X_WBase"] is not None  # placed
+
+
+def test_a_signal_landing_in_a_destructor_still_interrupts(capfd):
+    """Python ignores (and prints) an exception raised in a destructor or a weakref
+    callback: a SIGTERM whose handler runs there is delivered again, never lost."""
+    import os
+    import signal
+
+    from ivs_drake.cli import _Interrupted, _signals_interrupt
+
+    class Dying:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(1000):  # the handler runs here, inside the destructor
+                pass
+
+    raised = 0
+    for _ in range(20):
+        try:
+            with _signals_interrupt():
+                Dying()
+                for _ in range(200):
+                    time.sleep(0.001)
+        except _Interrupted as interrupt:
+            raised += interrupt.signum == signal.SIGTERM
+    assert raised == 20
+    assert "Exception ignored" not in capfd.readouterr().err
