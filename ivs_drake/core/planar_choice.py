@@ -24,6 +24,8 @@ when neither prior decides, :class:`AmbiguousReconstruction` says so.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from .path_constraints import rotation_angle_between
@@ -92,15 +94,14 @@ def choose_planar(candidates, valid, *, X_DC_prior=None, n_star_prior=None,
     if n_star_prior is not None:
         priors.append(("normal prior", [vector_angle(candidates[i][2], n_star_prior)
                                         for i in kept]))
-    apart = max(_separation(candidates[i], candidates[j]) for i in kept for j in kept)
+    apart = max(_separation(candidates[i], candidates[j])
+                for i, j in itertools.combinations(kept, 2))
+    if apart < margin_rad:  # the same motion for the method: the nearer to the first prior
+        return kept[int(np.argmin(priors[0][1])) if priors else 0], "either"
     for rule, distances in priors:
         order = np.argsort(distances, kind="stable")
-        if apart < margin_rad:
-            return kept[order[0]], "either"
         if distances[order[1]] - distances[order[0]] >= margin_rad:
             return kept[order[0]], rule
-    if apart < margin_rad:
-        return kept[0], "either"
     told = ", ".join(f"{rule}: {np.degrees(d[0]):.1f} and {np.degrees(d[1]):.1f} deg off"
                      for rule, d in priors) or "no prior given"
     (R_a, _, n_a), (R_b, _, n_b) = (candidates[i] for i in kept)
