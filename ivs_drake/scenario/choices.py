@@ -46,7 +46,7 @@ ARM_MODELS = get_args(ArmModel)
 
 #: The render engine of a rendered run's camera: "vtk", Drake's RenderEngineVtk (the
 #: default: headless, needs nothing else), or "gl", RenderEngineGl (a frame in 0.3-0.6
-#: times VTK's time on these machines: README "Benchmarks"; needs an X display, e.g. Xvfb).
+#: times VTK's time on these machines: docs/benchmarks.md; needs an X display, e.g. Xvfb).
 Renderer = Literal["vtk", "gl"]
 RENDERERS = get_args(Renderer)
 

@@ -70,7 +70,7 @@ class TruthConfig:
     rendered beside the colour one at every frame, pixel-exact (each mark's visible fraction
     of its expected area, logged as ``visible_fraction``; a mark is hidden below half of
     it); it costs a second render pass, a fifth to a third of a rendered frame
-    (README "Benchmarks").
+    (docs/benchmarks.md).
 
     renderer: the render engine of a rendered run (the true camera's images):
     "vtk" (the default, headless) or "gl", Drake's RenderEngineGl: faster, but it needs an
