@@ -49,6 +49,7 @@ from ..scenario.choices import RENDERERS, check_option
 from .arm import add_arm, camera_frame
 from .kinematics import as_rigid_transform
 from .target import add_target
+from .workcell import add_workcell
 
 #: Name of the render engine added by :func:`add_renderer`.
 RENDERER_NAME = "ivs_renderer"
@@ -206,7 +207,8 @@ def render_images(sensor: RgbdSensor, root_context) -> tuple[np.ndarray, np.ndar
 
 
 class SceneCamera:
-    """The target (and the arm) with one camera, in a diagram of its own, rendered on demand.
+    """The target, the workcell (and the arm) with one camera, in a diagram of its own,
+    rendered on demand.
 
     Teaching by showing: s* is taken from the image rendered at the desired pose, and the
     first image before planning; one scene serves both (one renderer). With
@@ -233,6 +235,7 @@ class SceneCamera:
         self._plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
         self._arm = add_arm(self._plant, X_WBase) if X_WBase is not None else None
         add_target(self._plant, scenario, X_WT, mark_label_base)
+        add_workcell(self._plant, scenario.workcell)
         if extra_geometry is not None:
             extra_geometry(self._plant)
         self._plant.Finalize()

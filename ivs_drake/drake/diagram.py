@@ -63,11 +63,15 @@ from .image_trajectory_source import ImageTrajectorySource
 from .loggers import AbstractLogger
 from .target import add_target
 from .task_setup import exact_camera
+from .workcell import add_workcell
 
 
 @dataclass
 class Station:
-    """The arm and the target on a finalized plant registered with a SceneGraph.
+    """The arm, the target and the workcell on a finalized plant registered with a
+    SceneGraph.
+
+    workcell: the workcell's proximity GeometryIds by name (:func:`.workcell.add_workcell`).
 
     control_plant: with the dynamic arm, the joint controller's model (the arm alone, base
     welded at the same pose, finalized; gravity on unless robot.gravity_compensation is
@@ -81,6 +85,7 @@ class Station:
     X_WT: np.ndarray
     target: dict
     control_plant: MultibodyPlant | None = None
+    workcell: dict = field(default_factory=dict)
 
 
 def make_station(builder: DiagramBuilder, scenario: Scenario) -> Station:
@@ -116,9 +121,10 @@ def make_station(builder: DiagramBuilder, scenario: Scenario) -> Station:
     arm = add_arm(plant, X_WBase)
     X_WT = robot.X_WT.X()
     target = add_target(plant, scenario, X_WT)
+    workcell = add_workcell(plant, scenario.workcell)
     plant.Finalize()
     return Station(plant, scene_graph, arm, camera_frame(plant, arm), X_WT, target,
-                   control_plant)
+                   control_plant, workcell)
 
 
 @dataclass

@@ -90,7 +90,7 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
         status, message = lost_status(
             found, desired.margin_px < 0, desired.hidden, view=desired,
             touching=desired.margin_px < desired.radius_px + BORDER_TOUCH_PX,
-            image_size_px=truth.size, part_names=tuple(scenario.part_names()))
+            image_size_px=truth.size, part_names=tuple(scenario.occluder_names()))
         return status, f"the desired image: {message}"
 
     s_initial, found_initial = first_image(scenario, X_WT, q_initial,

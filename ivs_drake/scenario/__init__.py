@@ -7,7 +7,8 @@ frozen dataclasses whose fields are checked with a message naming the file and t
   :func:`load_scenario`, :func:`with_overrides`, :func:`scenario_from_dict`;
 - :mod:`.robot_config`: the arm (``robot``); :mod:`.sensor_config`: the feature extraction
   (``vision``) and the true camera (``truth``); :mod:`.reconstruction_config`: what decides
-  a planar target's reconstruction (``reconstruction``);
+  a planar target's reconstruction (``reconstruction``); :mod:`.workcell_config`: the table
+  and obstacles around the arm and the target (``workcell``);
 - :mod:`.types`: the target (marks, parts), the camera and the poses (explicit or look-at);
 - :mod:`.presets`: targets written in a few lines (planar_grid, box, paper; docs/targets.md);
 - :mod:`.planner_config`: the planner's path constraints and global stage;
@@ -28,7 +29,8 @@ from .scenario import (
     with_overrides,
 )
 from .sensor_config import TruthConfig, VisionConfig
+from .workcell_config import WorkcellConfig
 
 __all__ = ["ControlConfig", "PlannerConfig", "ReconstructionConfig", "RobotConfig", "Scenario",
-           "TruthConfig", "VisionConfig", "builtin_scenarios", "load_scenario", "scenario_from_dict",
-           "with_overrides"]
+           "TruthConfig", "VisionConfig", "WorkcellConfig", "builtin_scenarios", "load_scenario",
+           "scenario_from_dict", "with_overrides"]

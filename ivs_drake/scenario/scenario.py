@@ -48,6 +48,7 @@ from .types import (  # noqa: F401 (re-exported: the scenario's data types)
     Vec3,
     check_positive,
 )
+from .workcell_config import WorkcellConfig
 
 MAX_TIMEOUT_S = 3600.0  # control.timeout_s
 MAX_CONVERGED_FRACTION = 0.05  # control.converged_error_px, of the smaller image side
@@ -136,7 +137,8 @@ class Scenario:
     ``robot`` (the arm's placement) is needed by the Drake diagram only; without a robot
     section it is the default :class:`RobotConfig` (the base placed automatically), and
     ``robot: null`` says there is no arm. ``reconstruction``: what decides a planar
-    target's reconstruction (:class:`ReconstructionConfig`). ``truth``: how
+    target's reconstruction (:class:`ReconstructionConfig`). ``workcell``: the table and
+    obstacles around the arm and the target (:class:`WorkcellConfig`). ``truth``: how
     the real camera differs from ``camera`` and the nominal frame (default: not at all);
     the desired and initial poses are validated with the model camera.
 
@@ -164,6 +166,7 @@ class Scenario:
     vision: VisionConfig = VisionConfig()  # noqa: RUF009 (frozen)
     truth: TruthConfig = TruthConfig()  # noqa: RUF009 (frozen)
     reconstruction: ReconstructionConfig = ReconstructionConfig()  # noqa: RUF009 (frozen)
+    workcell: WorkcellConfig = WorkcellConfig()  # noqa: RUF009 (frozen)
 
     def __post_init__(self):
         check_positive(self, "d_star_estimate_m")
@@ -205,6 +208,13 @@ class Scenario:
             for part in self.target.parts:
                 if part.normal() @ (X_TC[:3, 3] - part.plate_vertices().mean(axis=0)) <= 0:
                     raise FieldError(("poses", field), f"the camera sees the back of {part.name}")
+        self.workcell.check_clear_of_target(self)
+        for k, obstacle in enumerate(self.workcell.obstacles):
+            if 255 * max(obstacle.rgba[:3]) >= self.vision.threshold_gray:
+                raise FieldError(("workcell", "obstacles", k, "rgba"), "is as bright as a mark "
+                                 f"(a channel at or above vision.threshold_gray = "
+                                 f"{self.vision.threshold_gray:g} of 255): its image would "
+                                 "be taken for marks")
         d_star = self.d_star_m()
         if not d_star / D_STAR_FACTOR <= self.d_star_estimate_m <= d_star * D_STAR_FACTOR:
             raise FieldError("d_star_estimate_m", f"must be within a factor {D_STAR_FACTOR:g} of "
@@ -246,6 +256,13 @@ class Scenario:
     def part_names(self) -> list[str]:
         return [part.name for part in self.target.parts]
 
+    def occluder_names(self) -> list[str]:
+        """What may hide a mark, in the order of the true camera's ``hidden_by`` indices:
+        the parts' names, then "obstacle NAME" for each obstacle and "the table"."""
+        cell = self.workcell
+        return (self.part_names() + [f"obstacle {o.name}" for o in cell.obstacles]
+                + (["the table"] if cell.table else []))
+
     def part_points(self) -> list[np.ndarray]:
         """Per part, the 0-based indices of its marks."""
         owner = self.mark_part_index()
@@ -279,6 +296,11 @@ class Scenario:
         ids, parts = self.mark_ids(), self.part_names()
         pairs = self.guarded_pair_indices() if pairs is None else pairs
         return [(ids[j], parts[k]) for j, k in pairs]
+
+    def X_WT(self) -> np.ndarray:
+        """The target's pose in the world W (4, 4): the robot section's, or the identity
+        without an arm (W is then T)."""
+        return np.eye(4) if self.robot is None else self.robot.X_WT.X()
 
     def plates(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per part, (plate vertices (m, 3) in T, unit outward normal (3,) in T)."""

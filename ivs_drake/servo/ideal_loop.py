@@ -117,7 +117,7 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
         if not view.found.all():  # the definitions of the loop (supervisor.lost_status)
             status, message = lost_status(view.found, view.margin_px < 0, view.hidden,
                                           view=view, image_size_px=camera.size,
-                                          part_names=tuple(scenario.part_names()))
+                                          part_names=tuple(scenario.occluder_names()))
             return finish(status, f"the {name} image: {message}")
     task = None
     if controller == "planned":

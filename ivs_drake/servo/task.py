@@ -29,5 +29,5 @@ def supervisor(scenario: Scenario, s_goal, path_duration_s: float,
     distance (divergence_factor times distance0_m, the camera's initial distance to the
     target origin) and video period, for the goal image s_goal (n, 2) and a planned path
     ending at path_duration_s (0 without one)."""
-    return Supervisor.for_task(scenario.control, scenario.camera, scenario.part_names(),
+    return Supervisor.for_task(scenario.control, scenario.camera, scenario.occluder_names(),
                                s_goal, path_duration_s, distance0_m)

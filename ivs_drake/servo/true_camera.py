@@ -2,7 +2,8 @@
 
 Ground truth that the method never sees: the projection of the true mark centres
 (optionally with pixel noise), their depths, which marks are hidden by ray casting
-against the target's plates, and how obliquely the plates are seen. Used by the ideal
+against the target's plates and the workcell's obstacles and table, and how obliquely the
+plates are seen. Used by the ideal
 closed loop, by the Drake IdealCamera system and to judge plans.
 
 The true camera is the scenario's TRUE camera (:class:`ivs_drake.scenario.TruthConfig`):
@@ -24,6 +25,8 @@ from ..core.camera import (
     check_intrinsic_matrix,
     normalized_to_pixels_unchecked,
 )
+from ..core.obstacles import first_hit
+from ..core.pose import invert_pose
 from ..core.potentials import GuardedPairs
 from ..core.raycast import Plate, RayCaster
 from ..scenario import Scenario
@@ -54,8 +57,9 @@ class View(NamedTuple):
     occlusion_distance_px (P,) image distance of each guarded mark to its part (NaN
     when a mark is behind the camera); area_px (n,) the image area of each mark's disk,
     pi radius_px^2 cos(angle) (0 seen edge-on, from behind or behind the camera);
-    hidden_by (n,) the index of the part hiding each hidden mark (its own plate when seen
-    from behind; -1 when not hidden).
+    hidden_by (n,) the index of what hides each hidden mark in scenario.occluder_names():
+    a part (its own plate when seen from behind), else the workcell's obstacle or table
+    (-1 when not hidden).
     """
 
     uv: np.ndarray
@@ -94,6 +98,8 @@ class TrueCamera:
         self.plates = [Plate(name, vertices, normal) for name, (vertices, normal)
                        in zip(scenario.part_names(), scenario.plates())]
         self._ray_caster = RayCaster(self.p_TM, scenario.mark_part_index(), self.plates)
+        # The workcell's obstacles and table, in T: a mark behind one is hidden too.
+        self.obstacles = scenario.workcell.primitives(invert_pose(scenario.X_WT()))
         self.mark_part = self._ray_caster.mark_plate
         self.pairs, self.parts = scenario.guarded_pair_indices(), scenario.part_points()
         self.noise_px = scenario.noise_px
@@ -126,6 +132,8 @@ class TrueCamera:
         segment = self.p_TM - p_TC  # camera to mark, in T
         p_CM = segment @ R_TC  # the marks in the true camera frame
         hidden, hidden_by = self._ray_caster.hidden(p_TC, segment)
+        if self.obstacles:
+            hidden, hidden_by = self._behind_obstacles(p_TC, hidden, hidden_by)
         depth = p_CM[:, 2]
         front = depth > 0
         all_front = bool(front.all())
@@ -153,3 +161,15 @@ class TrueCamera:
         view_angle_deg = math.degrees(math.acos(min(max(float(cos.min()), -1.0), 1.0)))
         return View(uv, depth, hidden, margin, found, view_angle_deg, occlusion, cos, radius,
                     area, hidden_by)
+
+    def _behind_obstacles(self, p_TC, hidden, hidden_by):
+        """(hidden, hidden_by) with the marks the workcell hides from the camera centre p_TC
+        (3,): hidden_by P + k for the workcell's primitive k (P plates; a plate that hides
+        a mark is named first)."""
+        hit = first_hit(self.obstacles, p_TC, self.p_TM)
+        behind = (hit >= 0) & ~hidden
+        if not behind.any():
+            return hidden, hidden_by
+        hidden_by = hidden_by.copy()
+        hidden_by[behind] = len(self.plates) + hit[behind]
+        return hidden | behind, hidden_by

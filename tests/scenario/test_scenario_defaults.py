@@ -20,6 +20,7 @@ from ivs_drake.scenario.reconstruction_config import ReconstructionConfig
 from ivs_drake.scenario.robot_config import RobotConfig
 from ivs_drake.scenario.typed_yaml import to_data
 from ivs_drake.scenario.types import CameraConfig
+from ivs_drake.scenario.workcell_config import WorkcellConfig
 
 HERE = Path(__file__).parent
 PAPER_YAML = HERE.parents[1] / "ivs_drake" / "scenarios" / "paper.yaml"
@@ -103,12 +104,14 @@ def _contains(recorded, now, path=""):
 def test_builtin_scenarios_load_as_before(name):
     """A built-in file keeps its meaning: to_dict() equals the recorded one
     (tests/scenario/builtin_to_dict.json) exactly, but for defaulted fields that the file
-    does not write: the robot section's new fields and the reconstruction section, which
-    must hold their defaults."""
+    does not write: the robot section's new fields and the reconstruction and workcell
+    sections, which must hold their defaults (an empty workcell)."""
     recorded = json.loads((HERE / "builtin_to_dict.json").read_text())[name]
     now = load_scenario(name).to_dict()
     _contains(recorded.pop("robot"), now.pop("robot"), "robot")
     assert now.pop("reconstruction") == to_data(ReconstructionConfig())
+    assert now.pop("workcell") == to_data(WorkcellConfig())
+    assert WorkcellConfig().empty
     assert now == recorded
 
 
