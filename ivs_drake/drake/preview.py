@@ -56,9 +56,8 @@ from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
 from .base_placement import place_scenario_base, with_placed_base
 from .camera import check_renderer
-from .joint_path_check import joint_path_verdict
+from .plan_tests import arm_plan_tests
 from .pose_ik import solve_pose, solve_task_poses
-from .reach import reach_test
 from .task_setup import true_camera_image
 
 PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
@@ -203,21 +202,13 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
     task = None
     if found["desired"].all() and found["initial"].all():
         accepted = []
-
-        def accept(Y):
-            if "initial" not in q:
-                return None
-            verdict = joint_path_verdict(kin, scenario.robot, scenario.d_star_estimate_m, Y,
-                                         X_WC["initial"], q["initial"])
-            accepted.append((len(Y), verdict))
-            return verdict
-
-        reachable = None if "initial" not in q else reach_test(
-            kin, scenario.robot, scenario.d_star_estimate_m, X_WC["initial"], q["initial"])
+        tests = None if "initial" not in q else arm_plan_tests(
+            scenario, kin, q["initial"], X_WC["initial"],
+            on_verdict=lambda Y, verdict: accepted.append((len(Y), verdict)))
         prior = (kin.displacement(q["desired"], q["initial"]) if "initial" in q
                  and "desired" in q else None)
         task = plan_task(scenario, features["desired"], features["initial"], potentials,
-                         method=planner, accept=accept, reachable=reachable, X_DC_prior=prior)
+                         method=planner, robot_tests=tests, X_DC_prior=prior)
     pairs = (list(task.plan.guarded_pairs) if task is not None and task.recon is not None
              else scenario.guarded_pair_indices())
     for which in ("desired", "initial"):

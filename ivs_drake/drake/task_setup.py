@@ -4,8 +4,9 @@
 teaching by showing (the desired image s*, as the TRUE camera sees it at the desired pose:
 rendered, or projected in ideal mode); the first image, taken at the initial pose; then,
 for the planned law, the plan from the two images (reconstruction, planning, timing law)
-with the joint-path check (phase b) as its acceptance test, the arm's elbow reach
-(:mod:`.reach`) as the global stage's reach test, and the camera displacement the arm
+with the arm's tests (:mod:`.plan_tests`: the joint-path check of phase b and the workcell
+check as its acceptance test, the elbow reach and the workcell check as the global stage's
+reach test), and the camera displacement the arm
 measures between the taught and the first joint readings as the reconstruction's prior
 for a planar target (:func:`ivs_drake.servo.planning.reconstruct_task`). The diagram is built after
 this, with the plan (:func:`ivs_drake.drake.diagram.make_servo_diagram`).
@@ -26,9 +27,8 @@ from ..servo.supervisor import lost_status
 from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
 from .arm import ArmKinematics
 from .camera import SceneCamera, render_scene
-from .joint_path_check import joint_path_verdict
+from .plan_tests import arm_plan_tests
 from .pose_ik import solve_task_poses
-from .reach import reach_test
 
 #: The pixel noise of the taught image s* is drawn from default_rng([noise_seed, this]):
 #: a stream no video frame k (default_rng([noise_seed, k])) uses. (Beware:
@@ -101,10 +101,7 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
     if controller == "planned" and found_initial.all():
         setup.task = plan_task(
             scenario, s_star, s_initial, potentials, method=planner,
-            accept=lambda Y: joint_path_verdict(kin, robot, scenario.d_star_estimate_m, Y,
-                                                X_WC_initial, q_initial),
-            reachable=reach_test(kin, robot, scenario.d_star_estimate_m, X_WC_initial,
-                                 q_initial),
+            robot_tests=arm_plan_tests(scenario, kin, q_initial, X_WC_initial),
             X_DC_prior=kin.displacement(q_desired, q_initial))
     return setup
 

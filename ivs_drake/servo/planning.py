@@ -83,7 +83,7 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
               method: str | None = None,
               accept: Callable[[np.ndarray], tuple[str, str] | None] | None = None,
               reachable: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-              X_DC_prior=None) -> PlannedTask:
+              X_DC_prior=None, robot_tests: Callable | None = None) -> PlannedTask:
     """Reconstruct (sec. 3.1), plan (sec. 3.2-3.5, two stages) and time (sec. 4).
 
     Args:
@@ -108,6 +108,10 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
             (in a Drake run: the arm's forward kinematics at the taught and the first joint
             readings, through the camera mount estimate); it only chooses between the two
             decompositions of a planar homography (:func:`reconstruct_task`).
+        robot_tests: optional callable(recon) -> (accept, reachable), for tests that need
+            the reconstruction (in a Drake run, the arm's and its workcell's,
+            :func:`ivs_drake.drake.plan_tests.arm_plan_tests`); they replace ``accept`` and
+            ``reachable``.
 
     Two images that already agree (RMS distance <= control.converged_error_px) need no
     plan: the plan is the goal alone (one configuration, Y = 0) and the trajectory holds s*
@@ -120,6 +124,8 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
     recon, failure = reconstruct_task(scenario, s_star, s_initial, X_DC_prior)
     if failure is not None:
         return PlannedTask(None, failure, None)
+    if robot_tests is not None:
+        accept, reachable = robot_tests(recon)
     pairs = _guarded_pairs(scenario, recon, K)
     task = constraint_params(scenario, potentials, pairs)
     constraints = PathConstraints(recon, K, task, Y_of(recon))

@@ -1,0 +1,191 @@
+"""What the robot knows of its cell, as the planner asks it: reach, limits, collisions, sight.
+
+The plan lives in Y = [t; theta*u] with t = p_DC / d* (docs/method.md sec. 9), so a
+configuration has a camera pose in W only once a d* is chosen; the robot knows d* only
+roughly (d_star_estimate_m, robot.d_star_uncertainty). :class:`WorkcellCheck` judges a
+configuration as the arm would meet it:
+
+- at the d* the reach test places the path at (the estimate, or the nearest scale placing
+  the start and the goal in reach: :func:`.reach.reach_test`): the arm's closed-form
+  inverse kinematics on the branch of its joints at the start (:mod:`.analytic_ik`), the
+  joint limits (robot.joint_limit_margin_rad), and no collision (Drake's
+  SceneGraphCollisionChecker on the robot's own model: the arm, its camera and the
+  workcell, padded by workcell.planning_clearance_m; never the target's geometry);
+- at every d* scale of the joint-path check's range (:func:`.joint_path_check.d_star_scales`)
+  that the images and the arm do not rule out: no collision with the workcell where the arm
+  reaches, and no line of sight from the camera to a mark crossing an obstacle or the table
+  (grown by workcell.sight_margin_m), the marks placed by the reconstruction
+  (X_j = d* rho*_j m*_j in D, eqs. 15-16).
+
+A scale is ruled out when, placed at it, the start or the goal would put the arm in
+collision or hide a mark behind the workcell: the arm is at the start, and was taught at
+the goal, and both images show every mark, so at the true d* neither can happen. With no
+workcell only the reach, the limits and the arm's own links are checked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
+
+from ..core.obstacles import first_hit
+from ..core.pose import invert_pose
+from ..scenario import Scenario
+from ..servo.ideal_loop import planned_camera_poses
+from .analytic_ik import AnalyticIK
+from .arm import ArmKinematics, add_arm
+from .joint_path_check import d_star_scales
+from .workcell import add_workcell
+
+#: The joint-space step (rad) at which the collision checker samples an edge between two
+#: joint vectors of a checked path.
+EDGE_STEP_RAD = 0.02
+
+
+def collision_checker(scenario: Scenario, padding_m: float) -> SceneGraphCollisionChecker:
+    """Drake's collision checker of the robot's model of its cell: the arm (its base at
+    robot.X_WBase) with its camera, and the workcell (no target), every robot-environment
+    and robot-robot pair padded by padding_m (m)."""
+    builder = RobotDiagramBuilder(time_step=0.0)
+    arm = add_arm(builder.plant(), scenario.robot.X_WBase.X())
+    add_workcell(builder.plant(), scenario.workcell, perception=False)
+    builder.plant().Finalize()
+    return SceneGraphCollisionChecker(
+        model=builder.Build(), robot_model_instances=[arm], edge_step_size=EDGE_STEP_RAD,
+        env_collision_padding=padding_m, self_collision_padding=padding_m)
+
+
+class WorkcellCheck:
+    """The configuration test and the path test of the module docstring for one task.
+
+    Args:
+        scenario: the robot, the workcell and the d* estimate.
+        kin: the arm's kinematics; q_initial (6,): its joints at the start, X_WC_initial
+            (4, 4) the camera there (the branch and the anchor of every placement).
+        recon_marks_D: (n, 3) the reconstructed marks X_j / d* = rho*_j m*_j in D.
+        checker: the collision checker (:func:`collision_checker`; made here if None).
+    """
+
+    def __init__(self, scenario: Scenario, kin: ArmKinematics, q_initial, X_WC_initial,
+                 recon_marks_D, checker=None):
+        robot, cell = scenario.robot, scenario.workcell
+        self.ik = AnalyticIK(kin)
+        self.q_ref = np.asarray(q_initial, dtype=float)
+        self.X_WC_initial = np.asarray(X_WC_initial, dtype=float)
+        self.marks_D = np.asarray(recon_marks_D, dtype=float)
+        self.margin_rad = robot.joint_limit_margin_rad
+        self.clearance_m = cell.planning_clearance_m
+        self.checker = checker or collision_checker(scenario, self.clearance_m)
+        self.sight = cell.primitives()
+        self.sight_margin_m = cell.sight_margin_m
+        self.names = cell.names()
+        self.mark_ids = scenario.mark_ids()
+        self.has_cell = not cell.empty
+        factors = sorted(d_star_scales(*robot.d_star_uncertainty),
+                         key=lambda f: (abs(np.log(f)), f))  # the estimate first, then nearest
+        self.scales = [f * scenario.d_star_estimate_m for f in factors]
+        self._ends = {}  # Y_start's bytes -> (planning d* or None, the d* not ruled out)
+
+    # --- placements ---------------------------------------------------------------------
+    def _placed(self, Y, Y_start, d_star_m):
+        """(X_WC (N, 4, 4), p_WM (n, 3)): the configurations Y (N, 6) and the marks placed
+        with the distance d_star_m, the camera at X_WC_initial at Y_start."""
+        X_DC = planned_camera_poses(np.eye(4), np.vstack([Y_start, Y]), d_star_m)
+        X_WD = self.X_WC_initial @ invert_pose(X_DC[0])
+        p_WM = (d_star_m * self.marks_D) @ X_WD[:3, :3].T + X_WD[:3, 3]
+        return np.einsum("ij,kjl->kil", X_WD, X_DC[1:]), p_WM
+
+    def placement(self, Y_start) -> tuple[float | None, list[float]]:
+        """(planning d*, consistent d*) in m for a start Y_start (6,). The planning d* is
+        the first of the range (the estimate, then by ratio from it) that places the start
+        and the goal within the arm's reach and limits, collision-free; None when none
+        does (the reach and the limits then go unchecked: the joint-path check judges).
+        The consistent d* are those of the range at which neither the start nor the goal
+        collides or has a mark hidden by the workcell (module docstring); all of them
+        without a workcell."""
+        key = np.asarray(Y_start, dtype=float).tobytes()
+        if key not in self._ends:
+            ends = np.vstack([Y_start, np.zeros(6)])
+            planning = next((d for d in self.scales if self._arm_ok(ends, Y_start, d).all()),
+                            None)
+            consistent = [d for d in self.scales if not self.has_cell
+                          or self._cell_clear(ends, Y_start, d).all()]
+            self._ends[key] = (planning, consistent)
+        return self._ends[key]
+
+    # --- tests --------------------------------------------------------------------------
+    def joints(self, Y, Y_start, d_star_m):
+        """(q (N, 6), ok (N,)): the arm's joints on its start branch at the configurations
+        Y placed with d_star_m, and whether they exist within the joint limits."""
+        X_WC, _ = self._placed(Y, Y_start, d_star_m)
+        return self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad)
+
+    def configurations_ok(self, Y, Y_start) -> np.ndarray:
+        """(N,) bool: the configurations Y (N, 6) the planner may use (module docstring)."""
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        planning, consistent = self.placement(Y_start)
+        ok = np.ones(len(Y), dtype=bool) if planning is None else \
+            self._arm_ok(Y, Y_start, planning)
+        for d_star_m in consistent if self.has_cell else ():
+            if not ok.any():
+                break
+            ok[ok] = self._cell_clear(Y[ok], Y_start, d_star_m)
+        return ok
+
+    def _arm_ok(self, Y, Y_start, d_star_m) -> np.ndarray:
+        """(N,) bool: the arm reaches the configurations Y placed with d_star_m within its
+        limits, collision-free."""
+        q, ok = self.joints(Y, Y_start, d_star_m)
+        if ok.any():
+            ok[ok] = self._collision_free(q[ok])
+        return ok
+
+    def _cell_clear(self, Y, Y_start, d_star_m) -> np.ndarray:
+        """(N,) bool: at the configurations Y placed with d_star_m, no line of sight crosses
+        the workcell and, where the arm reaches, it collides with nothing."""
+        X_WC, p_WM = self._placed(Y, Y_start, d_star_m)
+        ok = (first_hit(self.sight, X_WC[:, None, :3, 3], p_WM[None],
+                        self.sight_margin_m) < 0).all(axis=1)
+        if ok.any():
+            q, reach = self.ik.solve_branch(X_WC[ok], self.q_ref,
+                                            limit_margin_rad=self.margin_rad)
+            free = np.ones(len(q), dtype=bool)
+            if reach.any():
+                free[reach] = self._collision_free(q[reach])
+            ok[ok] = free
+        return ok
+
+    def _collision_free(self, Q) -> np.ndarray:
+        return np.array(self.checker.CheckConfigsCollisionFree(list(Q), parallelize=False),
+                        dtype=bool)
+
+    # --- a whole path -------------------------------------------------------------------
+    def path_verdict(self, Y, Y_start) -> tuple[str, str] | None:
+        """None when the planned path Y (N, 6) clears the cell, else (status, why): a line
+        of sight crossing the workcell at a d* not ruled out ("occluded"), or the arm, on
+        the joint-space edges between the closed-form joints of consecutive poses, within
+        the planning clearance of the cell or of itself ("collision") at the planning d*
+        or, with a workcell, at a d* not ruled out."""
+        planning, consistent = self.placement(Y_start)
+        scales = sorted(set(consistent if self.has_cell else ()) | (
+            {planning} if planning is not None else set()))
+        for d_star_m in scales:
+            X_WC, p_WM = self._placed(Y, Y_start, d_star_m)
+            if self.has_cell:
+                hit = first_hit(self.sight, X_WC[:, None, :3, 3], p_WM[None],
+                                self.sight_margin_m)
+                if (hit >= 0).any():
+                    k, j = np.argwhere(hit >= 0)[0]
+                    return "occluded", (f"mark {self.mark_ids[j]} would be hidden by "
+                                        f"{self.names[hit[k, j]]} at step {k} of the plan "
+                                        f"(d* {d_star_m:.3g} m)")
+            q, ok = self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad)
+            both = ok[:-1] & ok[1:]
+            edges = [(q[k], q[k + 1]) for k in np.flatnonzero(both)]
+            free = self.checker.CheckEdgesCollisionFree(edges, parallelize=False)
+            if not all(free):
+                k = int(np.flatnonzero(both)[int(np.argmin(free))])
+                return "collision", (f"the arm comes within the planning clearance "
+                                     f"({self.clearance_m:g} m) between steps {k} and {k + 1} "
+                                     f"of the plan (d* {d_star_m:.3g} m)")
+        return None
