@@ -91,3 +91,17 @@ def check_rotation(R, name: str = "R", tol: float = 1e-6) -> np.ndarray:
     if not orthonormal or det <= 0:
         raise ValueError(f"{name} is not a rotation matrix (R^T R != I or det(R) <= 0)")
     return R
+
+
+def check_rigid_poses(X: np.ndarray, name: str) -> None:
+    """ValueError naming ``name`` (or ``name[k]``, ``name[j, k]``) when a pose of the finite
+    X (4, 4), (N, 4, 4) or (K, N, 4, 4) has a rotation block not orthonormal (R^T R = I
+    within 1e-6) with det +1, or a last row not [0, 0, 0, 1]."""
+    R = X[..., :3, :3]
+    gram = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+    bad = (gram > 1e-6) | (np.linalg.det(R) <= 0) | np.any(X[..., 3, :] != [0.0, 0.0, 0.0, 1.0],
+                                                           axis=-1)
+    if np.any(bad):
+        which = name if X.ndim == 2 else f"{name}[{', '.join(map(str, np.argwhere(bad)[0]))}]"
+        raise ValueError(f"{which} is not a rigid transform (rotation block not orthonormal "
+                         "with det +1, or last row not [0, 0, 0, 1])")

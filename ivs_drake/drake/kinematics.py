@@ -28,7 +28,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from ..core._checks import as_finite_array
+from ..core._checks import as_finite_array, check_rigid_poses
 
 PATH_STATUSES = ("ok", "unreachable", "joint_limit")
 
@@ -253,20 +253,6 @@ def _pose_error_C(X_WC: RigidTransform, X_WCd: RigidTransform) -> np.ndarray:
     return np.concatenate([X_CCd.translation(), angle_axis.angle() * angle_axis.axis()])
 
 
-def _check_rigid(X: np.ndarray, name: str) -> None:
-    """ValueError naming ``name`` (or ``name[k]``, ``name[j, k]``) when a pose of the finite
-    X (4, 4), (N, 4, 4) or (K, N, 4, 4) has a rotation block not orthonormal (R^T R = I within 1e-6) with det +1, or
-    a last row not [0, 0, 0, 1]."""
-    R = X[..., :3, :3]
-    gram = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
-    bad = (gram > 1e-6) | (np.linalg.det(R) <= 0) | np.any(X[..., 3, :] != [0.0, 0.0, 0.0, 1.0],
-                                                           axis=-1)
-    if np.any(bad):
-        which = name if X.ndim == 2 else f"{name}[{', '.join(map(str, np.argwhere(bad)[0]))}]"
-        raise ValueError(f"{which} is not a rigid transform (rotation block not orthonormal "
-                         "with det +1, or last row not [0, 0, 0, 1])")
-
-
 def as_rigid_transform(X, name: str) -> RigidTransform:
     """``X`` (RigidTransform or (4, 4) array) as a RigidTransform; ValueError naming ``name``
     if it is not finite, its rotation block not a rotation, or its last row not
@@ -274,7 +260,7 @@ def as_rigid_transform(X, name: str) -> RigidTransform:
     if isinstance(X, RigidTransform):
         return X
     X = as_finite_array(X, name, (4, 4))
-    _check_rigid(X, name)
+    check_rigid_poses(X, name)
     return RigidTransform(X)
 
 
@@ -385,7 +371,7 @@ def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_
     Returns (q_path, status, message).
     """
     X_path = as_finite_array(X_WC_path, "X_WC_path", (None, 4, 4))
-    _check_rigid(X_path, "X_WC_path")
+    check_rigid_poses(X_path, "X_WC_path")
     return _joint_paths(plant, plant_context, frame_C, X_path[None], *_path_arguments(
         plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, limit_margin_rad,
         max_joint_step_rad, follow_tol_m, follow_tol_rad))[0]
@@ -401,7 +387,7 @@ def joint_paths(plant, plant_context, frame_C, X_WC_paths, q_start, *, tol_m, to
     call per iteration for them all); a path drops out at its first failure. ValueError
     naming a bad argument."""
     X = as_finite_array(X_WC_paths, "X_WC_paths", (None, None, 4, 4))
-    _check_rigid(X, "X_WC_paths")
+    check_rigid_poses(X, "X_WC_paths")
     return _joint_paths(plant, plant_context, frame_C, X, *_path_arguments(
         plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, limit_margin_rad,
         max_joint_step_rad, follow_tol_m, follow_tol_rad))

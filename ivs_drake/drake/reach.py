@@ -11,114 +11,54 @@ pose, placed at the d* estimate, leaves the elbow bent by at least
 ``robot.min_elbow_bend_rad`` (at the nearest d* of the joint-path check's range that places
 the taught goal in reach when the estimate does not: :func:`reach_test`).
 
-The arm is UR-type (models/ur5e.urdf): a vertical shoulder-pan axis z0; the shoulder-lift,
-elbow and wrist-1 axes parallel (n), the links a2 (shoulder to elbow) and a3 (elbow to
-wrist-1) in the plane normal to n through the shoulder point p1; the wrist-2 centre p4 =
-p3 + d4 n (p3 the wrist-1 centre); the wrist-3 centre p5 = p4 + d5 z4 (z4 the wrist-2 axis,
-normal to n and to the wrist-3 axis z6). From a camera pose, p5 and z6 follow (fixed in the
-camera frame C). Then n is the horizontal unit vector with n . (p5 - p1) = d4 (two shoulder
-branches), z4 = +-(n x z6) / |n x z6| (two wrist branches), p3 = p5 - d5 z4 - d4 n, and the
-elbow's bend beta (0: straight) from |p3 - p1|^2 = a2^2 + a3^2 + 2 a2 a3 cos(beta). The
-branches are those of the arm's joints at the start (a path that switches branch is refused
-by the joint-path check anyway). A pose the arm cannot reach at all (p5 within d4 of the
-pan axis, or |p3 - p1| > a2 + a3) has no bend (NaN).
+The bend is the elbow joint's |q3| of the arm's closed-form inverse kinematics
+(:class:`.analytic_ik.AnalyticIK`, :mod:`ivs_drake.core.ur_ik`) on the shoulder and wrist
+branches of the arm's joints at the start (a path that switches branch is refused by the
+joint-path check anyway): from the distance |O3 - O1| the camera pose needs from the
+shoulder O1 to the wrist-1 centre O3, |O3 - O1|^2 = a2^2 + a3^2 + 2 a2 a3 cos(q3). A pose the
+arm cannot reach at all (the wrist-3 centre within d4 of the pan axis, |O3 - O1| > |a2| +
+|a3|, or the wrist singular) has no bend (NaN).
 """
 
 from __future__ import annotations
 
-import copy
-import itertools
-
 import numpy as np
 
-from ..core.pose import invert_pose
+from ..core.ur_ik import BRANCH_SIGNS
+from .analytic_ik import AnalyticIK
 from .arm import ArmKinematics
 from .joint_path_check import d_star_scales, planned_world_poses
 
-#: The bodies whose frames give the geometry (URDF joint i's child link: its origin on, and
-#: its z along, joint i's axis): shoulder, upper arm, forearm, wrist 1, 2 and 3.
-LINKS = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
-         "wrist_3_link")
-
 
 class ElbowReach:
-    """The elbow bend of the arm at camera poses (module docstring), its branches those of
-    the joints ``q`` (6,) (rad).
+    """The elbow bend of the arm at camera poses (module docstring), on the shoulder and
+    wrist branches of the joints ``q`` (6,) (rad).
 
-    Raises ValueError when the arm is not UR-type (the shoulder-lift, elbow and wrist-1 axes
-    not parallel, or the geometry not reproducing the elbow at q).
+    Attributes: ik (the arm's :class:`.analytic_ik.AnalyticIK`); a2, a3, d4, d5 the lengths
+    |a2|, |a3|, |d4|, |d5| of its DH parameters (m). Raises ValueError when the arm is not
+    UR-type (:class:`.analytic_ik.AnalyticIK`).
     """
 
     def __init__(self, kin: ArmKinematics, q):
-        frames = {name: _body_pose(kin, name, q) for name in LINKS}
-        X_WC = kin.camera_pose(q)
-        self.z0 = frames["shoulder_link"][:3, 2]
-        self.p1 = frames["upper_arm_link"][:3, 3]
-        n = frames["upper_arm_link"][:3, 2]
-        for name in ("forearm_link", "wrist_1_link"):
-            if abs(frames[name][:3, 2] @ n) < 1 - 1e-9:
-                raise ValueError(f"ElbowReach: {name}'s axis is not parallel to the shoulder "
-                                 f"lift's (not a UR-type arm)")
-        origin = {name: frames[name][:3, 3] for name in LINKS}
-        self.a2 = float(np.linalg.norm(origin["forearm_link"] - self.p1))
-        self.a3 = float(np.linalg.norm(origin["wrist_1_link"] - origin["forearm_link"]))
-        self.d4 = float(np.linalg.norm(origin["wrist_2_link"] - origin["wrist_1_link"]))
-        self.d5 = float(np.linalg.norm(origin["wrist_3_link"] - origin["wrist_2_link"]))
-        X_CW3 = invert_pose(X_WC) @ frames["wrist_3_link"]
-        self.p5_C, self.z6_C = X_CW3[:3, 3], X_CW3[:3, 2]  # fixed in C
-        h, root = self._horizontal(origin["wrist_3_link"][None])
-        self.shoulder = 1.0 if np.cross(self.z0, h[0]) @ n >= 0 else -1.0
-        n_found = self._axis_n(h, root)[0]
-        z4 = np.cross(n_found, frames["wrist_3_link"][:3, 2])
-        self.wrist = 1.0 if z4 @ frames["wrist_2_link"][:3, 2] >= 0 else -1.0
-        rho = np.linalg.norm(origin["wrist_1_link"] - self.p1)
-        if abs(self._rho(X_WC[None])[0] - rho) > 1e-6:
-            raise ValueError("ElbowReach: the arm's geometry does not reproduce its elbow at q "
-                             "(not a UR-type arm)")
+        self.ik = AnalyticIK(kin)
+        shoulder, _, wrist = BRANCH_SIGNS[self.ik.branch_of(q)]
+        self._branch = (int(shoulder < 0), int(wrist < 0))  # wrist_distance_m's indices
+        self.a2, self.a3, self.d4, self.d5 = (abs(x) for x in (
+            self.ik.a2_m, self.ik.a3_m, self.ik.d4_m, self.ik.d5_m))
 
     def bend_rad(self, X_WC) -> np.ndarray:
         """(N,) the elbow's bend (rad, 0 straight) at the camera poses X_WC (N, 4, 4), NaN
         where the arm cannot reach."""
-        cos = (self._rho(X_WC) ** 2 - self.a2**2 - self.a3**2) / (2 * self.a2 * self.a3)
-        return np.arccos(np.where(cos <= 1.0 + 1e-12, np.minimum(cos, 1.0), np.nan))
+        return self.ik.elbow_angle_rad(self.ik.wrist_distance_m(X_WC)[:, self._branch[0],
+                                                                      self._branch[1]])
 
     def wrist_distance_m(self, X_WC) -> np.ndarray:
-        """(N, 4) |p3 - p1| (m): the distance from the shoulder to wrist 1 the camera poses
+        """(N, 4) |O3 - O1| (m): the distance from the shoulder to wrist 1 the camera poses
         X_WC (N, 4, 4) need on each of the four shoulder and wrist branches (shoulder +1,
-        -1 by wrist +1, -1), NaN where p5 is within d4 of the pan axis. The pose is within
-        the reach of the upper arm and forearm on a branch where this lies in
-        [|a2 - a3|, a2 + a3]."""
-        rows = []
-        for shoulder, wrist in itertools.product((1.0, -1.0), repeat=2):
-            branch = copy.copy(self)
-            branch.shoulder, branch.wrist = shoulder, wrist
-            rows.append(branch._rho(X_WC))
-        return np.stack(rows, axis=1)
-
-    def _horizontal(self, p5) -> tuple[np.ndarray, np.ndarray]:
-        """(h (N, 3) the part of p5 - p1 normal to z0, sqrt(|h|^2 - d4^2) (N,), NaN where
-        p5 is within d4 of the pan axis)."""
-        d = p5 - self.p1
-        h = d - (d @ self.z0)[:, None] * self.z0
-        square = np.sum(h * h, axis=1) - self.d4**2
-        return h, np.sqrt(np.where(square > 0, square, np.nan))
-
-    def _axis_n(self, h, root) -> np.ndarray:
-        """(N, 3) the parallel axes' direction n on the shoulder branch."""
-        hh = np.sum(h * h, axis=1)[:, None]
-        return (self.d4 * h + self.shoulder * root[:, None] * np.cross(self.z0, h)) / hh
-
-    def _rho(self, X_WC) -> np.ndarray:
-        """(N,) |p3 - p1|, the shoulder to wrist-1 distance, at camera poses X_WC (N, 4, 4)."""
-        X_WC = np.asarray(X_WC, dtype=float)
-        R, p = X_WC[:, :3, :3], X_WC[:, :3, 3]
-        p5, z6 = R @ self.p5_C + p, R @ self.z6_C
-        h, root = self._horizontal(p5)
-        n = self._axis_n(h, root)
-        z4 = np.cross(n, z6)
-        norm = np.linalg.norm(z4, axis=1, keepdims=True)
-        z4 = self.wrist * z4 / np.where(norm > 1e-9, norm, np.nan)
-        return np.linalg.norm(p5 - self.d5 * z4 - self.d4 * n - self.p1, axis=1)
+        -1 by wrist +1, -1), NaN where the wrist-3 centre is within d4 of the pan axis or
+        the wrist is singular. The pose is within the reach of the upper arm and forearm on
+        a branch where this lies in [|a2 - a3|, a2 + a3]."""
+        return self.ik.wrist_distance_m(X_WC).reshape(-1, 4)
 
 
 def reach_test(kin: ArmKinematics, robot, d_star_est_m: float, X_WC_initial, q_initial):
@@ -170,11 +110,4 @@ def reach_test(kin: ArmKinematics, robot, d_star_est_m: float, X_WC_initial, q_i
         return np.isfinite(bend) & (bend >= needed)
 
     return reachable
-
-
-def _body_pose(kin: ArmKinematics, name: str, q) -> np.ndarray:
-    """X_WB (4, 4) of the arm's body ``name`` at the joints q."""
-    kin.plant.SetPositions(kin.context, q)
-    return kin.plant.EvalBodyPoseInWorld(
-        kin.context, kin.plant.GetBodyByName(name, kin.arm)).GetAsMatrix4()
 
