@@ -158,11 +158,14 @@ class URInverseKinematics:
         valid (bool)."""
         x6, y6, z6 = (X_06[:, None, None, :3, i] for i in range(3))  # (N, 1, 1, 3)
         O5 = X_06[:, None, None, :3, 3] - self.d6_m * z6
+        r2 = O5[..., 0] ** 2 + O5[..., 1] ** 2
         with np.errstate(invalid="ignore"):
-            root = np.sqrt(O5[..., 0] ** 2 + O5[..., 1] ** 2 - self.d4_m**2)
-        q1 = (np.arctan2(O5[..., 1], O5[..., 0]) + np.pi / 2
-              + shoulders[:, None] * np.arctan2(root, self.d4_m))  # (N, S, 1)
-        c1, s1 = np.cos(q1), np.sin(q1)
+            root = shoulders[:, None] * np.sqrt(r2 - self.d4_m**2)  # (N, S, 1)
+        # cos q1, sin q1 of q1 = psi + pi/2 + s atan2(|root|, d4), written out (no angle
+        # summed: z1 to rounding, which the wrist's q6 divides by sin q5)
+        c1 = -(O5[..., 1] * self.d4_m + O5[..., 0] * root) / r2
+        s1 = (O5[..., 0] * self.d4_m - O5[..., 1] * root) / r2
+        q1 = np.arctan2(s1, c1)
 
         def along_x1(p):
             return c1 * p[..., 0] + s1 * p[..., 1]
