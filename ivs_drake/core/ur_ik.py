@@ -37,7 +37,7 @@ The eight solutions are ordered by their signs (shoulder, elbow, wrist): solutio
 signs BRANCH_SIGNS[k], k = 4 [s = -1] + 2 [e = -1] + [w = -1]. A joint vector's branch
 (:meth:`URInverseKinematics.branch_of`) follows from the joints alone: s = +1 when
 x1 . (O5 - O1) = a2 cos q2 + a3 cos(q2 + q3) + d5 sin(q2 + q3 + q4) <= 0, e = +1 when
-sin q3 >= 0, w = +1 when sin q5 >= 0. The solutions' joints are in [-pi, pi); near a
+sin q3 >= 0, w = +1 when sin q5 >= 0. The solutions' joints are in [-pi, pi]; near a
 singularity their accuracy falls as rounding / |sin q5| (wrist), / |sin q3| (elbow) and
 / sqrt(r^2 - d4^2) (shoulder), while their forward kinematics stays at rounding level.
 """
@@ -63,8 +63,8 @@ _ALL = np.array([1.0, -1.0])
 
 
 def _wrap(angle):
-    """angle (rad) wrapped into [-pi, pi)."""
-    return (angle + np.pi) % (2 * np.pi) - np.pi
+    """angle (rad) moved by whole turns into [-pi, pi]."""
+    return angle - 2 * np.pi * np.round(angle / (2 * np.pi))
 
 
 class URInverseKinematics:
@@ -96,7 +96,7 @@ class URInverseKinematics:
     def solve(self, X_WC) -> tuple[np.ndarray, np.ndarray]:
         """The eight solutions of the camera poses X_WC (N, 4, 4) in W.
 
-        Returns (Q (N, 8, 6) joints (rad, in [-pi, pi)) in BRANCH_SIGNS order, valid (N, 8)
+        Returns (Q (N, 8, 6) joints (rad, in [-pi, pi]) in BRANCH_SIGNS order, valid (N, 8)
         bool): invalid (NaN rows) where the pose is out of the branch's reach or the wrist
         is singular. ValueError when X_WC is not (N, 4, 4) finite rigid transforms.
         """
@@ -155,49 +155,60 @@ class URInverseKinematics:
         """Steps 1-4 of the module docstring for the flange poses X_06 (N, 4, 4) and the
         shoulder and wrist signs (S,), (W,): q1 (N, S, 1), then (N, S, W) arrays q5, q6,
         (u, v) the wrist-1 centre in the shoulder's plane (m), q234 = q2 + q3 + q4, and
-        valid (bool)."""
-        x6, y6, z6 = (X_06[:, None, None, :3, i] for i in range(3))  # (N, 1, 1, 3)
-        O5 = X_06[:, None, None, :3, 3] - self.d6_m * z6
-        r2 = O5[..., 0] ** 2 + O5[..., 1] ** 2
+        valid (N, S, 1) bool. Only projections on x1, z1 and z0 are formed."""
+        x6, y6, z6 = X_06[:, :3, 0], X_06[:, :3, 1], X_06[:, :3, 2]  # (N, 3)
+        O5 = X_06[:, :3, 3] - self.d6_m * z6
+        r2 = O5[:, 0] ** 2 + O5[:, 1] ** 2
         with np.errstate(invalid="ignore"):
-            root = shoulders[:, None] * np.sqrt(r2 - self.d4_m**2)  # (N, S, 1)
+            root = np.sqrt(r2 - self.d4_m**2)[:, None] * shoulders  # (N, S)
         # cos q1, sin q1 of q1 = psi + pi/2 + s atan2(|root|, d4), written out (no angle
         # summed: z1 to rounding, which the wrist's q6 divides by sin q5)
-        c1 = -(O5[..., 1] * self.d4_m + O5[..., 0] * root) / r2
-        s1 = (O5[..., 0] * self.d4_m - O5[..., 1] * root) / r2
-        q1 = np.arctan2(s1, c1)
+        c1 = -(O5[:, 1, None] * self.d4_m + O5[:, 0, None] * root) / r2[:, None]
+        s1 = (O5[:, 0, None] * self.d4_m - O5[:, 1, None] * root) / r2[:, None]
 
-        def along_x1(p):
-            return c1 * p[..., 0] + s1 * p[..., 1]
+        def on_x1(p):  # (N, S, 1): p (N, 3) . x1
+            return (c1 * p[:, 0, None] + s1 * p[:, 1, None])[..., None]
 
-        def along_z1(p):
-            return s1 * p[..., 0] - c1 * p[..., 1]
+        def on_z1(p):
+            return (s1 * p[:, 0, None] - c1 * p[:, 1, None])[..., None]
 
-        sin5 = np.hypot(along_x1(z6), z6[..., 2])
-        q5 = np.arctan2(wrists * sin5, along_z1(z6))  # (N, S, W)
-        q6 = np.arctan2(-wrists * along_z1(y6), wrists * along_z1(x6))
-        c5, s5, c6, s6 = (f(a)[..., None] for a in (q5, q6) for f in (np.cos, np.sin))
-        x4 = c5 * (c6 * x6 - s6 * y6) - s5 * z6
-        O4 = O5 - self.d5_m * (-s6 * x6 - c6 * y6)
-        u, v = along_x1(O4), O4[..., 2] - self.d1_m
-        q234 = np.arctan2(x4[..., 2], along_x1(x4))
-        valid = np.isfinite(root) & (sin5 >= WRIST_SINGULARITY_SIN)
-        return q1, q5, q6, u, v, q234, valid
+        def on_z0(p):
+            return p[:, 2, None, None]
+
+        z6_x1 = on_x1(z6)
+        sin5 = np.hypot(z6_x1, on_z0(z6))  # |sin q5|, (N, S, 1)
+        c5, s5 = on_z1(z6), wrists * sin5  # (N, S, 1), (N, S, W)
+        x6_z1, y6_z1 = on_z1(x6), on_z1(y6)  # sin q5 (cos q6, -sin q6)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            h = wrists / np.hypot(x6_z1, y6_z1)
+        c6, s6 = x6_z1 * h, -y6_z1 * h  # (N, S, W)
+
+        def on_x4(p):  # x4 . p for the projections p(x6), p(y6), p(z6) on one axis
+            return c5 * (c6 * p(x6) - s6 * p(y6)) - s5 * p(z6)
+
+        def on_O4(p):  # O4 = O5 - d5 z4, z4 = -sin q6 x6 - cos q6 y6
+            return p(O5) + self.d5_m * (s6 * p(x6) + c6 * p(y6))
+
+        valid = np.isfinite(root)[..., None] & (sin5 >= WRIST_SINGULARITY_SIN)
+        return (np.arctan2(s1, c1)[..., None], np.arctan2(s5, c5), np.arctan2(s6, c6),
+                on_O4(on_x1), on_O4(on_z0) - self.d1_m, np.arctan2(on_x4(on_z0), on_x4(on_x1)),
+                valid)
 
     def _solve(self, X_06, shoulders, wrists, elbows):
         """All five steps for the signs (S,), (W,), (E,): (Q (N, S, W, E, 6) rad in
-        [-pi, pi), NaN where not valid; valid (N, S, W, E))."""
+        [-pi, pi], NaN where not valid; valid (N, S, W, E))."""
         q1, q5, q6, u, v, q234, valid = self._wrist(X_06, shoulders, wrists)
         bend = self.elbow_angle_rad(np.hypot(u, v))[..., None]  # (N, S, W, 1)
-        q3 = elbows * bend
-        q2 = (np.arctan2(v, u)[..., None]
-              - np.arctan2(self.a3_m * np.sin(q3), self.a2_m + self.a3_m * np.cos(q3)))
-        q4 = q234[..., None] - q2 - q3
-        shape = q3.shape
-        Q = np.stack([np.broadcast_to(q, shape) for q in
-                      (q1[..., None], q2, q3, q4, q5[..., None], q6[..., None])], axis=-1)
-        valid = valid[..., None] & np.isfinite(q3)
-        return np.where(valid[..., None], _wrap(Q), np.nan), valid
+        q3, s3, c3 = elbows * bend, elbows * np.sin(bend), np.cos(bend)
+        q2 = _wrap(np.arctan2(v, u)[..., None]
+                   - np.arctan2(self.a3_m * s3, self.a2_m + self.a3_m * c3))
+        Q = np.empty(q2.shape + (6,))
+        Q[..., 0], Q[..., 1], Q[..., 2] = q1[..., None], q2, q3
+        Q[..., 3] = _wrap(q234[..., None] - q2 - q3)
+        Q[..., 4], Q[..., 5] = q5[..., None], q6[..., None]
+        valid = np.broadcast_to(valid[..., None] & np.isfinite(bend), q2.shape)
+        Q[~valid] = np.nan
+        return Q, valid
 
     def _signs(self, q) -> tuple[float, float, float]:
         """(shoulder, elbow, wrist) signs of the joints q (6,) (module docstring)."""
