@@ -37,16 +37,17 @@ The eight solutions are ordered by their signs (shoulder, elbow, wrist): solutio
 signs BRANCH_SIGNS[k], k = 4 [s = -1] + 2 [e = -1] + [w = -1]. A joint vector's branch
 (:meth:`URInverseKinematics.branch_of`) follows from the joints alone: s = +1 when
 x1 . (O5 - O1) = a2 cos q2 + a3 cos(q2 + q3) + d5 sin(q2 + q3 + q4) <= 0, e = +1 when
-sin q3 >= 0, w = +1 when sin q5 >= 0. The solutions' joints are in [-pi, pi]; near a
-singularity their accuracy falls as rounding / |sin q5| (wrist), / |sin q3| (elbow) and
-/ sqrt(r^2 - d4^2) (shoulder), while their forward kinematics stays at rounding level.
+sin q3 >= 0, w = +1 when sin q5 >= 0. The solutions' joints are in [-pi, pi]. Their forward
+kinematics gives the pose back to rounding everywhere; their joints are as accurate as the
+pose determines them: to rounding far from the singularities, within a few eps over the
+camera Jacobian's smallest singular value near one (along its singular direction).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._checks import as_finite_array, check_rigid_poses
+from ._checks import as_finite_array, check_positive_scalar, check_rigid_poses
 from .pose import invert_pose
 
 #: The signs (shoulder s, elbow e, wrist w) of the eight solutions, (8, 3), in their order.
@@ -56,7 +57,7 @@ BRANCH_SIGNS = np.array([(s, e, w) for s in (1.0, -1.0) for e in (1.0, -1.0)
 #: |sin q5| below which the wrist is singular (q4 and q6 not determined apart): no solution.
 WRIST_SINGULARITY_SIN = 1e-9
 
-#: Slack on the bound |cos q3| <= 1 (and r >= |d4|) for a pose at the edge of the reach.
+#: Slack on the bound |cos q3| <= 1 for a pose at the edge of the reach (the elbow straight).
 _EDGE_TOL = 1e-12
 
 _ALL = np.array([1.0, -1.0])
@@ -122,8 +123,8 @@ class URInverseKinematics:
         limit_margin_rad not finite and >= 0.
         """
         q_ref = as_finite_array(q_ref, "q_ref", (6,))
-        if not 0 <= limit_margin_rad < np.inf:
-            raise ValueError(f"limit_margin_rad must be finite and >= 0, got {limit_margin_rad}")
+        limit_margin_rad = check_positive_scalar(limit_margin_rad, "limit_margin_rad",
+                                                 allow_zero=True)
         s, e, w = (np.array([sign]) for sign in self._signs(q_ref))
         Q, valid = self._solve(self._flange(X_WC), s, w, e)
         q = q_ref + _wrap(Q.reshape(-1, 6) - q_ref)

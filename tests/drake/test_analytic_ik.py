@@ -151,7 +151,7 @@ def test_every_valid_solution_puts_the_camera_at_the_pose(arm):
     X_WC = np.array([arm.camera_pose(qi) for qi in q])
     Q, valid = AnalyticIK(arm).solve(X_WC)
     assert valid.sum() > 4 * len(q)  # most poses have many solutions
-    assert np.isnan(Q[~valid]).all() and np.isfinite(Q[valid]).all()
+    assert np.isnan(Q[~valid]).all() and np.abs(Q[valid]).max() <= np.pi  # finite, [-pi, pi]
     errors = np.array([_pose_errors(arm.camera_pose(Q[i, k]), X_WC[i])
                        for i, k in np.argwhere(valid)])
     assert errors[:, 0].max() < 1e-9 and errors[:, 1].max() < 1e-9
