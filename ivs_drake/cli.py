@@ -176,6 +176,10 @@ def _add_campaign(commands) -> None:
                                f"{sampling.ROLL_BIN_DEG:g} deg up to --roll-deg, each trial's "
                                "|roll| uniform in its bin, either sign (default: roll uniform "
                                "in [-ROLL, ROLL])")
+    campaign.add_argument("--obstacles", type=int, default=0, metavar="K",
+                          help="draw K obstacles into each trial's workcell where they matter: "
+                               "across the lines of sight of the straight-line camera path or "
+                               "near the arm's straight-line joint path (seeded; default 0)")
     campaign.add_argument("--max-attempts", type=int, default=defaults.max_attempts,
                           help="candidate poses per trial before the trial fails "
                                f"(default: {defaults.max_attempts})")
@@ -490,7 +494,7 @@ def _campaign(args) -> int:
             None if args.controllers is None
             else [name for item in args.controllers for name in item.split(",") if name])
         ranges = PoseRanges(args.radius_m, args.tilt_deg, args.roll_deg, args.max_attempts,
-                            args.stratify_roll)
+                            args.stratify_roll, args.obstacles)
         levels = None if args.sweep is None else sweep_levels(scenario, args.sweep)
     except ValueError as error:
         raise _UsageError(str(error)) from None

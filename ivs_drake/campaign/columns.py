@@ -37,6 +37,10 @@ COLUMN_DEFINITIONS = {
     "redraws": "candidate poses refused before the accepted one (empty: none accepted)",
     "redraw_reasons": "the kinds of those refusals with their counts, 'kind:count;...' "
                       "(the kinds of the redraws table)",
+    "obstacles": "the obstacles drawn into the trial's workcell where they matter (--obstacles), "
+                 "each one's placement: 'sight' (across a line of sight of the straight-line "
+                 "camera path) or 'arm' (near the arm's straight-line joint path), "
+                 "comma-separated (empty: none)",
     "status": "the run's outcome (converged is success; error: the trial crashed)",
     "success": "status converged, every mark visible in every frame, none ever hidden, every "
                "joint kept off its limits",
@@ -74,4 +78,4 @@ COLUMN_DEFINITIONS = {
 COLUMNS = tuple(COLUMN_DEFINITIONS)
 #: Columns added since the first trials.csv files (a file without them cannot be resumed).
 LATER_COLUMNS = ("initial_rotation_deg", "redraw_reasons", "plan_stage", "global_stage_ran",
-                 "stage_one_status", "reconstruction_chosen_by")
+                 "stage_one_status", "reconstruction_chosen_by", "obstacles")

@@ -107,7 +107,8 @@ def run_trial(task: TrialTask) -> dict:
         row.update(offset_m=pose.offset_m, tilt_deg=pose.tilt_deg, roll_deg=pose.roll_deg,
                    initial_rotation_deg=math.degrees(np.linalg.norm(
                        thetau_from_rotation(R_DC))),
-                   redraws=pose.redraws, redraw_reasons=reasons_text(pose.refusals))
+                   redraws=pose.redraws, redraw_reasons=reasons_text(pose.refusals),
+                   obstacles=",".join(pose.obstacles) or None)
         potentials = scenario.planner.potentials if task.controller == "planned" else None
         row["potentials"] = potentials
         run = (task.simulate or simulate_drake)(scenario, task.mode, task.controller,

@@ -55,6 +55,8 @@ from ..core.rotation import rotation_from_thetau, thetau_from_rotation
 from ..scenario import Scenario, TruthConfig, with_overrides
 from ..servo.true_camera import TrueCamera, seen_whole
 
+#: The most obstacles a trial may draw (PoseRanges.obstacles).
+MAX_OBSTACLES = 10
 #: Width of the |roll| bins (deg) of --stratify-roll and of summary.md's tables.
 ROLL_BIN_DEG = 45.0
 
@@ -93,6 +95,8 @@ class PoseRanges:
     max_attempts: candidates drawn per trial before giving up (>= 1).
     stratify_roll: draw every trial's |roll| in its bin (:func:`trial_roll_bin`) instead
     of uniform in [-roll_deg, roll_deg].
+    obstacles: obstacles drawn into each trial's workcell where they matter (0 to
+    MAX_OBSTACLES; CLI: --obstacles; :mod:`ivs_drake.drake.obstacle_draws`).
     """
 
     radius_m: float = 0.05
@@ -100,6 +104,7 @@ class PoseRanges:
     roll_deg: float = 170.0
     max_attempts: int = 100
     stratify_roll: bool = False
+    obstacles: int = 0
 
     def __post_init__(self):
         for name, low, high in (("radius_m", 0.0, math.inf), ("tilt_deg", 0.0, 90.0),
@@ -111,6 +116,10 @@ class PoseRanges:
                 raise ValueError(f"{name} must be finite, >= {low} and {bound}, got {value!r}")
         if not (isinstance(self.max_attempts, int) and self.max_attempts >= 1):
             raise ValueError(f"max_attempts must be an int >= 1, got {self.max_attempts!r}")
+        if not (isinstance(self.obstacles, int) and not isinstance(self.obstacles, bool)
+                and 0 <= self.obstacles <= MAX_OBSTACLES):
+            raise ValueError(f"obstacles must be an int in [0, {MAX_OBSTACLES}], got "
+                             f"{self.obstacles!r}")
         if not isinstance(self.stratify_roll, bool):
             raise ValueError(  # noqa: TRY004 (bad input is a ValueError here)
                 f"stratify_roll must be a bool, got {self.stratify_roll!r}")
@@ -122,7 +131,8 @@ class PoseRanges:
 class DrawnPose(NamedTuple):
     """An accepted initial pose: X_TC (4, 4) in T; the drawn offset_m = |p_TC -
     p_TC_initial|, tilt_deg and roll_deg; redraws: candidates refused before it;
-    refusals: the kind (a key of :data:`REDRAW_REASONS`) of each, in order."""
+    refusals: the kind (a key of :data:`REDRAW_REASONS`) of each, in order; obstacles: the
+    placement ("sight" or "arm") of each obstacle drawn for the trial."""
 
     X_TC: np.ndarray
     offset_m: float
@@ -130,6 +140,7 @@ class DrawnPose(NamedTuple):
     roll_deg: float
     redraws: int
     refusals: tuple[str, ...] = ()
+    obstacles: tuple[str, ...] = ()
 
 
 def roll_bins(roll_deg: float, width_deg: float = ROLL_BIN_DEG) -> list[tuple[float, float]]:
@@ -250,10 +261,16 @@ def reasons_of(text: str | None) -> dict[str, int]:
 
 def trial_scenario(scenario: Scenario, seed: int, trial: int, ranges: PoseRanges,
                    truths=None) -> tuple[Scenario, DrawnPose]:
-    """Trial ``trial``'s scenario (drawn initial pose, its noise_seed) and the pose;
+    """Trial ``trial``'s scenario (drawn initial pose, its noise_seed and, with
+    ranges.obstacles, its drawn obstacles) and the pose;
     ``truths``: the true cameras its first image is judged with (:func:`draw_initial_pose`)."""
     drawn, pose = draw_initial_pose(scenario, trial_rng(seed, trial), ranges, truths,
                                     trial_roll_bin(trial, ranges))
+    if ranges.obstacles:
+        from ..drake.obstacle_draws import with_drawn_obstacles
+
+        drawn, placements = with_drawn_obstacles(drawn, seed, trial, ranges.obstacles)
+        pose = pose._replace(obstacles=tuple(placements))
     return with_overrides(drawn, noise_seed=trial_noise_seed(seed, trial)), pose
 
 

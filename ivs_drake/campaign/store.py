@@ -38,11 +38,11 @@ RESUMABLE_DIFFERENCES = ("workers", "scheduler", "scenario_source")
 OUTPUT_KEYS = ("complete", "redraws", "summary", "sweep_summary", "breakdown")
 #: Parameters added since the first campaign.json files, with the value a file without
 #: them means (the campaigns drawn before the option existed).
-LATER_PARAMS = {("ranges", "stratify_roll"): False}
+LATER_PARAMS = {("ranges", "stratify_roll"): False, ("ranges", "obstacles"): 0}
 #: Columns read back as text (the others: empty -> None, True/False, int, float).
 TEXT_COLUMNS = frozenset({"controller", "sweep", "level", "mode", "potentials", "status",
                           "plan_status", "plan_stage", "stage_one_status", "redraw_reasons",
-                          "reconstruction_chosen_by",
+                          "reconstruction_chosen_by", "obstacles",
                           "message", "error"})
 #: Room the disk must have for a campaign: a base (the figures) plus some per run.
 BASE_BYTES, BYTES_PER_RUN = 2_000_000, 2_000

@@ -205,7 +205,7 @@ class _Sampler:
         if rng.random() < self.p.look_at_fraction:
             thetau = thetau_from_rotation(self._looking_at(t))
         else:
-            thetau = _random_thetau(rng)
+            thetau = random_thetau(rng)
         theta = np.linalg.norm(thetau)
         if theta > 1e-9 and rng.random() < 0.5:  # the other form of the same rotation
             thetau = thetau * (theta - 2 * np.pi) / theta
@@ -240,7 +240,7 @@ def _cross(a, b) -> np.ndarray:
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
-def _random_thetau(rng) -> np.ndarray:
+def random_thetau(rng) -> np.ndarray:
     """A uniformly random rotation as theta*u, theta in [0, pi] (unit quaternion method)."""
     q = rng.normal(size=4)
     q /= np.linalg.norm(q)

@@ -83,18 +83,19 @@ class Primitive:
 
     def entry(self, p_a, p_b, margin_m: float = 0.0) -> np.ndarray:
         """(...,) the fraction lam in [0, 1] at which the segment p_a -> p_b (..., 3 each,
-        broadcast) first enters the primitive grown by margin_m, or inf where it does not
-        (0 where p_a is inside)."""
+        broadcast) first enters the primitive grown by margin_m (a number, or an array
+        broadcast with the segments' shape), or inf where it does not (0 where p_a is
+        inside)."""
         a, b = np.broadcast_arrays(self.in_frame_O(p_a), self.in_frame_O(p_b))
         d = b - a
-        h = self.half_m + margin_m
+        h = self.half_m + np.asarray(margin_m, dtype=float)[..., None]
         if self.shape == "box":
             low, high = _slab(a, d, h)
         elif self.shape == "sphere":
-            low, high = _ball(a, d, h[0])
+            low, high = _ball(a, d, h[..., 0])
         else:  # the disk's slab along z, met with the infinite cylinder about z
             low, high = _slab(a[..., 2:], d[..., 2:], h[2:])
-            low_r, high_r = _ball(a[..., :2], d[..., :2], h[0])
+            low_r, high_r = _ball(a[..., :2], d[..., :2], h[..., 0])
             low, high = np.maximum(low, low_r), np.minimum(high, high_r)
         low = np.maximum(low, 0.0)
         return np.where((low <= high) & (low <= 1.0), low, np.inf)
@@ -131,13 +132,16 @@ def _ball(a, d, r) -> tuple[np.ndarray, np.ndarray]:
 
 def first_hit(primitives, p_a, p_b, margin_m: float = 0.0) -> np.ndarray:
     """(...,) int: the index in ``primitives`` of the first one the segment p_a -> p_b
-    (..., 3 each, broadcast) enters (grown by margin_m), -1 where none does.
+    (..., 3 each, broadcast) enters (grown by margin_m: a number, or one array per
+    primitive broadcast with the segments' shape), -1 where none does.
 
     Example: the obstacle hiding each of n marks p_FM (n, 3) from a camera at p_FC (3,) is
     first_hit(primitives, p_FC, p_FM)."""
     shape = np.broadcast_shapes(np.shape(p_a), np.shape(p_b))[:-1]
     if not len(primitives):
         return np.full(shape, -1, dtype=np.intp)
-    lam = np.stack([np.broadcast_to(o.entry(p_a, p_b, margin_m), shape) for o in primitives])
+    margins = margin_m if np.ndim(margin_m) else [margin_m] * len(primitives)
+    lam = np.stack([np.broadcast_to(o.entry(p_a, p_b, m), shape)
+                    for o, m in zip(primitives, margins, strict=True)])
     index = lam.argmin(axis=0)
     return np.where(np.isfinite(lam.min(axis=0)), index, -1)

@@ -4,9 +4,9 @@ The planner (:func:`ivs_drake.servo.planning.plan_task`) knows the images only; 
 what a robot knows of itself and of its cell. :func:`arm_plan_tests` gives the planner,
 once the reconstruction is made, its two tests:
 
-- ``reachable(Y, Y_start)``: the configurations the global stage may search, the elbow reach
-  (:func:`.reach.reach_test`) and the workcell check (:class:`.workcell_check.WorkcellCheck`:
-  reach and limits by the closed-form inverse kinematics, collisions, lines of sight);
+- ``reachable(Y, Y_start)``: the configurations the global stage may search, by the workcell
+  check (:class:`.workcell_check.WorkcellCheck`: reach, limits and the elbow's bend by the
+  closed-form inverse kinematics, collisions, lines of sight);
 - ``accept(Y)``: a planned path's verdict, the joint-path check over the d* range
   (:func:`.joint_path_check.joint_path_verdict`) and then the workcell check of the
   whole path (collision, occluded).
@@ -23,7 +23,6 @@ from ..core.reconstruction import Reconstruction
 from ..scenario import Scenario
 from .arm import ArmKinematics
 from .joint_path_check import joint_path_verdict
-from .reach import reach_test
 from .workcell_check import WorkcellCheck, collision_checker
 
 
@@ -40,19 +39,12 @@ def arm_plan_tests(scenario: Scenario, kin: ArmKinematics, q_initial, X_WC_initi
     (module docstring): the arm at the joints q_initial (6,), its camera at X_WC_initial
     (4, 4) in W. on_verdict(Y, verdict), if given, sees every verdict of ``accept``."""
     robot, d_est = scenario.robot, scenario.d_star_estimate_m
-    elbow = reach_test(kin, robot, d_est, X_WC_initial, q_initial)
     checker = collision_checker(scenario, scenario.workcell.planning_clearance_m)
     K = scenario.camera.intrinsics().K
 
     def tests(recon: Reconstruction):
         cell = WorkcellCheck(scenario, kin, q_initial, X_WC_initial,
                              reconstructed_marks_D(recon, K), checker=checker)
-
-        def reachable(Y, Y_start) -> np.ndarray:
-            ok = np.asarray(elbow(Y, Y_start), dtype=bool)
-            if ok.any():
-                ok[ok] = cell.configurations_ok(np.atleast_2d(Y)[ok], Y_start)
-            return ok
 
         def accept(Y):
             verdict = joint_path_verdict(kin, robot, d_est, Y, X_WC_initial, q_initial)
@@ -62,6 +54,6 @@ def arm_plan_tests(scenario: Scenario, kin: ArmKinematics, q_initial, X_WC_initi
                 on_verdict(Y, verdict)
             return verdict
 
-        return accept, reachable
+        return accept, cell.configurations_ok
 
     return tests

@@ -13,9 +13,11 @@ configuration as the arm would meet it:
   workcell, padded by workcell.planning_clearance_m; never the target's geometry);
 - at every d* scale of the joint-path check's range (:func:`.joint_path_check.d_star_scales`)
   that the images and the arm do not rule out: no collision with the workcell where the arm
-  reaches, and no line of sight from the camera to a mark crossing an obstacle or the table
-  (grown by workcell.sight_margin_m), the marks placed by the reconstruction
-  (X_j = d* rho*_j m*_j in D, eqs. 15-16).
+  reaches, and no line of sight from the camera to a mark crossing an obstacle (grown by
+  workcell.sight_margin_m), the marks placed by the reconstruction (X_j = d* rho*_j m*_j in
+  D, eqs. 15-16). The table is not in the lines of sight: it carries the target, and a
+  camera below its top collides with it first (placed at too large a d*, the marks would
+  sink into it and rule that d* out for nothing).
 
 A scale is ruled out when, placed at it, the start or the goal would put the arm in
 collision or hide a mark behind the workcell: the arm is at the start, and was taught at
@@ -25,7 +27,11 @@ workcell only the reach, the limits and the arm's own links are checked.
 
 from __future__ import annotations
 
+import logging
+from contextlib import contextmanager
+
 import numpy as np
+from pydrake.common import Parallelism
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
 from ..core.obstacles import first_hit
@@ -45,14 +51,32 @@ EDGE_STEP_RAD = 0.02
 def collision_checker(scenario: Scenario, padding_m: float) -> SceneGraphCollisionChecker:
     """Drake's collision checker of the robot's model of its cell: the arm (its base at
     robot.X_WBase) with its camera, and the workcell (no target), every robot-environment
-    and robot-robot pair padded by padding_m (m)."""
+    and robot-robot pair padded by padding_m (m). One context: the planner asks in series."""
+    with _quiet_drake():
+        return _collision_checker(scenario, padding_m)
+
+
+@contextmanager
+def _quiet_drake():
+    """Drake's INFO log (the checker's context allocation) kept off the run's output."""
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(max(level, logging.WARNING))
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def _collision_checker(scenario: Scenario, padding_m: float) -> SceneGraphCollisionChecker:
     builder = RobotDiagramBuilder(time_step=0.0)
     arm = add_arm(builder.plant(), scenario.robot.X_WBase.X())
     add_workcell(builder.plant(), scenario.workcell, perception=False)
     builder.plant().Finalize()
     return SceneGraphCollisionChecker(
         model=builder.Build(), robot_model_instances=[arm], edge_step_size=EDGE_STEP_RAD,
-        env_collision_padding=padding_m, self_collision_padding=padding_m)
+        env_collision_padding=padding_m, self_collision_padding=padding_m,
+        implicit_context_parallelism=Parallelism(1))
 
 
 class WorkcellCheck:
@@ -74,11 +98,12 @@ class WorkcellCheck:
         self.X_WC_initial = np.asarray(X_WC_initial, dtype=float)
         self.marks_D = np.asarray(recon_marks_D, dtype=float)
         self.margin_rad = robot.joint_limit_margin_rad
+        self.min_bend_rad = robot.min_elbow_bend_rad
         self.clearance_m = cell.planning_clearance_m
         self.checker = checker or collision_checker(scenario, self.clearance_m)
-        self.sight = cell.primitives()
+        self.sight = [o.primitive() for o in cell.obstacles]  # lines of sight: not the table
         self.sight_margin_m = cell.sight_margin_m
-        self.names = cell.names()
+        self.names = [f"obstacle {o.name}" for o in cell.obstacles]
         self.mark_ids = scenario.mark_ids()
         self.has_cell = not cell.empty
         factors = sorted(d_star_scales(*robot.d_star_uncertainty),
@@ -95,23 +120,45 @@ class WorkcellCheck:
         p_WM = (d_star_m * self.marks_D) @ X_WD[:3, :3].T + X_WD[:3, 3]
         return np.einsum("ij,kjl->kil", X_WD, X_DC[1:]), p_WM
 
-    def placement(self, Y_start) -> tuple[float | None, list[float]]:
-        """(planning d*, consistent d*) in m for a start Y_start (6,). The planning d* is
-        the first of the range (the estimate, then by ratio from it) that places the start
-        and the goal within the arm's reach and limits, collision-free; None when none
-        does (the reach and the limits then go unchecked: the joint-path check judges).
-        The consistent d* are those of the range at which neither the start nor the goal
-        collides or has a mark hidden by the workcell (module docstring); all of them
-        without a workcell."""
+    def placement(self, Y_start) -> tuple[float | None, float, dict]:
+        """(planning d*, elbow bend, {consistent d*: sight margins}) for a start Y_start (6,),
+        in m and rad.
+
+        The planning d* is the first of the range (the estimate, then by ratio from it) that
+        places the start and the goal within the arm's reach and limits, collision-free;
+        None when none does (the reach and the limits then go unchecked: the joint-path
+        check judges). The elbow bend is the least the planner keeps: robot.min_elbow_bend_rad,
+        or what the start or the goal has when less (relaxed at the ends as the image
+        constraints are; near a straight elbow the arm lags the plan). The consistent d* are those of the range at which neither the start
+        nor the goal collides or has a mark hidden by the workcell (module docstring); each
+        with its sight margins (K, n): workcell.sight_margin_m for each obstacle and mark,
+        0 where the start's or the goal's line of sight already passes closer (held only
+        to staying clear, as the image constraints are relaxed at the ends)."""
         key = np.asarray(Y_start, dtype=float).tobytes()
         if key not in self._ends:
             ends = np.vstack([Y_start, np.zeros(6)])
-            planning = next((d for d in self.scales if self._arm_ok(ends, Y_start, d).all()),
-                            None)
-            consistent = [d for d in self.scales if not self.has_cell
-                          or self._cell_clear(ends, Y_start, d).all()]
-            self._ends[key] = (planning, consistent)
+            planning, bend = None, 0.0
+            for d in self.scales:
+                q, ok = self.joints(ends, Y_start, d)
+                if ok.all() and self._collision_free(q).all():
+                    planning, bend = d, min(self.min_bend_rad, *np.abs(q[:, 2]))
+                    break
+            consistent = {}
+            for d in self.scales if self.has_cell else ():
+                if self._cell_clear(ends, Y_start, d, 0.0).all():
+                    consistent[d] = self._sight_margins(ends, Y_start, d)
+            self._ends[key] = (planning, bend, consistent)
         return self._ends[key]
+
+    def _sight_margins(self, ends, Y_start, d_star_m) -> np.ndarray:
+        """(K, n) the sight margins of :meth:`placement` at d_star_m."""
+        X_WC, p_WM = self._placed(ends, Y_start, d_star_m)
+        margins = np.full((len(self.sight), len(p_WM)), self.sight_margin_m)
+        for k, obstacle in enumerate(self.sight):
+            close = np.isfinite(obstacle.entry(X_WC[:, None, :3, 3], p_WM[None],
+                                               self.sight_margin_m)).any(axis=0)
+            margins[k, close] = 0.0
+        return margins
 
     # --- tests --------------------------------------------------------------------------
     def joints(self, Y, Y_start, d_star_m):
@@ -123,29 +170,41 @@ class WorkcellCheck:
     def configurations_ok(self, Y, Y_start) -> np.ndarray:
         """(N,) bool: the configurations Y (N, 6) the planner may use (module docstring)."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
-        planning, consistent = self.placement(Y_start)
+        planning, bend, consistent = self.placement(Y_start)
         ok = np.ones(len(Y), dtype=bool) if planning is None else \
-            self._arm_ok(Y, Y_start, planning)
-        for d_star_m in consistent if self.has_cell else ():
-            if not ok.any():
-                break
-            ok[ok] = self._cell_clear(Y[ok], Y_start, d_star_m)
+            self._arm_ok(Y, Y_start, planning, bend)
+        if consistent and ok.any():
+            ok[ok] = self._sight_clear(Y[ok], Y_start, consistent)
         return ok
 
-    def _arm_ok(self, Y, Y_start, d_star_m) -> np.ndarray:
+    def _sight_clear(self, Y, Y_start, consistent: dict) -> np.ndarray:
+        """(N,) bool: at every consistent d* (with its margins), no line of sight from the
+        configurations Y crosses an obstacle (the search's test; the arm's collisions at
+        those d* are the path verdict's)."""
+        ok = np.ones(len(Y), dtype=bool)
+        for d_star_m, margins in consistent.items():
+            rows = np.flatnonzero(ok)
+            if not len(rows):
+                break
+            X_WC, p_WM = self._placed(Y[rows], Y_start, d_star_m)
+            ok[rows] = (self._hidden_by(X_WC, p_WM, margins) < 0).all(axis=1)
+        return ok
+
+    def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0) -> np.ndarray:
         """(N,) bool: the arm reaches the configurations Y placed with d_star_m within its
-        limits, collision-free."""
+        limits, its elbow bent by at least min_bend_rad (|q3|, 0: straight), collision-free."""
         q, ok = self.joints(Y, Y_start, d_star_m)
+        ok &= np.abs(np.nan_to_num(q[:, 2])) >= min_bend_rad
         if ok.any():
             ok[ok] = self._collision_free(q[ok])
         return ok
 
-    def _cell_clear(self, Y, Y_start, d_star_m) -> np.ndarray:
+    def _cell_clear(self, Y, Y_start, d_star_m, margins) -> np.ndarray:
         """(N,) bool: at the configurations Y placed with d_star_m, no line of sight crosses
-        the workcell and, where the arm reaches, it collides with nothing."""
+        an obstacle grown by ``margins`` (a number or (K, n), :meth:`placement`) and, where
+        the arm reaches, it collides with nothing."""
         X_WC, p_WM = self._placed(Y, Y_start, d_star_m)
-        ok = (first_hit(self.sight, X_WC[:, None, :3, 3], p_WM[None],
-                        self.sight_margin_m) < 0).all(axis=1)
+        ok = (self._hidden_by(X_WC, p_WM, margins) < 0).all(axis=1)
         if ok.any():
             q, reach = self.ik.solve_branch(X_WC[ok], self.q_ref,
                                             limit_margin_rad=self.margin_rad)
@@ -154,6 +213,12 @@ class WorkcellCheck:
                 free[reach] = self._collision_free(q[reach])
             ok[ok] = free
         return ok
+
+    def _hidden_by(self, X_WC, p_WM, margins) -> np.ndarray:
+        """(N, n) the obstacle each mark p_WM (n, 3) is hidden by from the cameras X_WC
+        (N, 4, 4) (grown by ``margins``: a number or (K, n)), -1 where none."""
+        margins = margins if np.ndim(margins) == 0 else [m[None] for m in margins]
+        return first_hit(self.sight, X_WC[:, None, :3, 3], p_WM[None], margins)
 
     def _collision_free(self, Q) -> np.ndarray:
         return np.array(self.checker.CheckConfigsCollisionFree(list(Q), parallelize=False),
@@ -166,14 +231,12 @@ class WorkcellCheck:
         the joint-space edges between the closed-form joints of consecutive poses, within
         the planning clearance of the cell or of itself ("collision") at the planning d*
         or, with a workcell, at a d* not ruled out."""
-        planning, consistent = self.placement(Y_start)
-        scales = sorted(set(consistent if self.has_cell else ()) | (
-            {planning} if planning is not None else set()))
+        planning, _, consistent = self.placement(Y_start)
+        scales = sorted(set(consistent) | ({planning} if planning is not None else set()))
         for d_star_m in scales:
             X_WC, p_WM = self._placed(Y, Y_start, d_star_m)
-            if self.has_cell:
-                hit = first_hit(self.sight, X_WC[:, None, :3, 3], p_WM[None],
-                                self.sight_margin_m)
+            if d_star_m in consistent:
+                hit = self._hidden_by(X_WC, p_WM, consistent[d_star_m])
                 if (hit >= 0).any():
                     k, j = np.argwhere(hit >= 0)[0]
                     return "occluded", (f"mark {self.mark_ids[j]} would be hidden by "
