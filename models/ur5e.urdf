@@ -32,9 +32,30 @@
   camera frame of Drake's RgbdSensor and of the vision code: +z optical axis (tool0's +z),
   +x image right, +y image down (tool0's +x, +y). Its box visual lies behind the optical centre
   (z in [-0.045, -0.005] m) so that it never enters its own image.
-  No collision geometry: the simulation is kinematic (or dynamic without contact).
+
+  Collision geometry (proximity role): every visual primitive is also a collision shape, the
+  same cylinder or box at the same place (no inflation: the run's clearance
+  robot.collision_clearance_m is the margin), named for the part it models (base,
+  shoulder_pan_housing, shoulder_lift_housing, upper_arm_tube, elbow_housing, forearm_tube,
+  wrist_1_housing, wrist_2_housing, wrist_3_housing, flange, camera_body). Cylinders and a box
+  only: Drake's signed-distance queries support every pair of them, and each of them with
+  the target's plates (convex prisms). Neighbouring links overlap where their housings meet (e.g. wrist_1 and
+  wrist_2 by 0.042 m, the elbow housing and the forearm tube by 0.04 m): those pairs are
+  joined by a joint, and Drake filters them, as it filters bodies welded together
+  (wrist_3_link, tool0, camera_link). The drake:collision_filter_group elements below the
+  joints filter four more pairs, which cannot touch at any joint position: their gap is
+  fixed by the links' geometry (checked over random joint positions in
+  tests/drake/test_collision.py), and would otherwise only hide the clearance that depends on
+  the arm's configuration: forearm/wrist_2 (the wrist_2 housing lies 0.0483 m beyond the
+  forearm tube along the joints' parallel axes), wrist_1/wrist_3 and wrist_1/camera_link
+  (wrist_3's housing, flange and the camera body all lie within 0.04 m of wrist_3's axis,
+  which stays in the plane 0.0997 m off wrist_1's axis: >= 0.0197 m and >= 0.0237 m),
+  wrist_2/camera_link (the camera body lies 0.1046-0.1446 m along wrist_3's axis, the wrist_2
+  housing within 0.04 m of it: >= 0.0646 m). The other pairs are watched: e.g. the upper arm
+  swung down onto the base, the elbow folded onto the upper arm, the wrist onto the forearm.
+  ivs_drake.drake.arm.arm_collision_filters reads these pairs back from this file.
 -->
-<robot name="ur5e">
+<robot name="ur5e" xmlns:drake="http://drake.mit.edu">
   <material name="ur_grey"><color rgba="0.75 0.75 0.78 1"/></material>
   <material name="ur_blue"><color rgba="0.30 0.55 0.80 1"/></material>
   <material name="ur_dark"><color rgba="0.20 0.20 0.22 1"/></material>
@@ -51,6 +72,10 @@
       <geometry><cylinder radius="0.075" length="0.09"/></geometry>
       <material name="ur_dark"/>
     </visual>
+    <collision name="base">
+      <origin xyz="0 0 0.045"/>
+      <geometry><cylinder radius="0.075" length="0.09"/></geometry>
+    </collision>
   </link>
 
   <!-- Link 1: DH frame 0 turned by q1. Next joint at (a1, 0, d1) = (0, 0, 0.1625), Rx(pi/2):
@@ -66,11 +91,19 @@
       <geometry><cylinder radius="0.06" length="0.08"/></geometry>
       <material name="ur_grey"/>
     </visual>
+    <collision name="shoulder_pan_housing">
+      <origin xyz="0 0 0.13"/>
+      <geometry><cylinder radius="0.06" length="0.08"/></geometry>
+    </collision>
     <visual>
       <origin xyz="0 -0.06 0.1625" rpy="1.5707963267948966 0 0"/>
       <geometry><cylinder radius="0.06" length="0.12"/></geometry>
       <material name="ur_blue"/>
     </visual>
+    <collision name="shoulder_lift_housing">
+      <origin xyz="0 -0.06 0.1625" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.12"/></geometry>
+    </collision>
   </link>
 
   <!-- Link 2: DH frame 1 turned by q2. Next joint at (a2, 0, d2) = (-0.425, 0, 0).
@@ -86,11 +119,19 @@
       <geometry><cylinder radius="0.045" length="0.425"/></geometry>
       <material name="ur_grey"/>
     </visual>
+    <collision name="upper_arm_tube">
+      <origin xyz="-0.2125 0 0.138" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.045" length="0.425"/></geometry>
+    </collision>
     <visual>
       <origin xyz="-0.425 0 0.085"/>
       <geometry><cylinder radius="0.05" length="0.16"/></geometry>
       <material name="ur_blue"/>
     </visual>
+    <collision name="elbow_housing">
+      <origin xyz="-0.425 0 0.085"/>
+      <geometry><cylinder radius="0.05" length="0.16"/></geometry>
+    </collision>
   </link>
 
   <!-- Link 3: DH frame 2 turned by q3. Next joint at (a3, 0, d3) = (-0.3922, 0, 0). -->
@@ -105,6 +146,10 @@
       <geometry><cylinder radius="0.038" length="0.3922"/></geometry>
       <material name="ur_grey"/>
     </visual>
+    <collision name="forearm_tube">
+      <origin xyz="-0.1961 0 0.007" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.038" length="0.3922"/></geometry>
+    </collision>
   </link>
 
   <!-- Link 4: DH frame 3 turned by q4. Next joint at (a4, 0, d4) = (0, 0, 0.1333), Rx(pi/2). -->
@@ -119,6 +164,10 @@
       <geometry><cylinder radius="0.04" length="0.13"/></geometry>
       <material name="ur_blue"/>
     </visual>
+    <collision name="wrist_1_housing">
+      <origin xyz="0 0 0.07"/>
+      <geometry><cylinder radius="0.04" length="0.13"/></geometry>
+    </collision>
   </link>
 
   <!-- Link 5: DH frame 4 turned by q5. Next joint at (a5, 0, d5) = (0, 0, 0.0997), Rx(-pi/2). -->
@@ -133,6 +182,10 @@
       <geometry><cylinder radius="0.04" length="0.12"/></geometry>
       <material name="ur_blue"/>
     </visual>
+    <collision name="wrist_2_housing">
+      <origin xyz="0 0 0.03"/>
+      <geometry><cylinder radius="0.04" length="0.12"/></geometry>
+    </collision>
   </link>
 
   <!-- Link 6: DH frame 5 turned by q6. tool0 at (a6, 0, d6) = (0, 0, 0.0996). -->
@@ -147,11 +200,19 @@
       <geometry><cylinder radius="0.04" length="0.08"/></geometry>
       <material name="ur_blue"/>
     </visual>
+    <collision name="wrist_3_housing">
+      <origin xyz="0 0 0.05"/>
+      <geometry><cylinder radius="0.04" length="0.08"/></geometry>
+    </collision>
     <visual>
       <origin xyz="0 0 0.0923"/>
       <geometry><cylinder radius="0.032" length="0.0146"/></geometry>
       <material name="ur_dark"/>
     </visual>
+    <collision name="flange">
+      <origin xyz="0 0 0.0923"/>
+      <geometry><cylinder radius="0.032" length="0.0146"/></geometry>
+    </collision>
   </link>
 
   <link name="tool0"/>
@@ -167,6 +228,10 @@
       <geometry><box size="0.06 0.04 0.04"/></geometry>
       <material name="camera_black"/>
     </visual>
+    <collision name="camera_body">
+      <origin xyz="0 0 -0.025"/>
+      <geometry><box size="0.06 0.04 0.04"/></geometry>
+    </collision>
   </link>
 
   <joint name="shoulder_pan_joint" type="revolute">
@@ -227,6 +292,29 @@
     <child link="camera_link"/>
     <origin xyz="0 0 0.05" rpy="0 0 0"/>
   </joint>
+
+  <!-- Collision filters: pairs of links that cannot touch at any joint position (see the
+       header), each a group of two that ignores itself. -->
+  <drake:collision_filter_group name="forearm_link__wrist_2_link">
+    <drake:member link="forearm_link"/>
+    <drake:member link="wrist_2_link"/>
+    <drake:ignored_collision_filter_group name="forearm_link__wrist_2_link"/>
+  </drake:collision_filter_group>
+  <drake:collision_filter_group name="wrist_1_link__wrist_3_link">
+    <drake:member link="wrist_1_link"/>
+    <drake:member link="wrist_3_link"/>
+    <drake:ignored_collision_filter_group name="wrist_1_link__wrist_3_link"/>
+  </drake:collision_filter_group>
+  <drake:collision_filter_group name="wrist_1_link__camera_link">
+    <drake:member link="wrist_1_link"/>
+    <drake:member link="camera_link"/>
+    <drake:ignored_collision_filter_group name="wrist_1_link__camera_link"/>
+  </drake:collision_filter_group>
+  <drake:collision_filter_group name="wrist_2_link__camera_link">
+    <drake:member link="wrist_2_link"/>
+    <drake:member link="camera_link"/>
+    <drake:ignored_collision_filter_group name="wrist_2_link__camera_link"/>
+  </drake:collision_filter_group>
 
   <transmission name="shoulder_pan_transmission">
     <type>transmission_interface/SimpleTransmission</type>

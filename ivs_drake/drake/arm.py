@@ -9,6 +9,15 @@ comment at its top); it needs no ``package://`` lookup, so loading works offline
 ``base_link`` is DH frame 0, ``tool0`` the flange (DH frame 6), ``camera_link`` the camera
 frame C (+z optical axis, +x image right, +y image down), 0.05 m along tool0's +z.
 
+Collision geometry: every link's visual primitives are also its proximity shapes. Drake
+filters the collisions of bodies joined by a joint and of bodies welded together
+(wrist_3_link, tool0, camera_link); the URDF's ``drake:collision_filter_group`` elements
+filter four more pairs of links, which cannot touch at any joint position (their gap is fixed
+by the links' geometry; the URDF's header gives each bound). Any plant that parses the URDF
+applies them (Drake's parser does); :func:`arm_collision_filters` lists them, for a collision
+checker that needs them by name (e.g. ``SceneGraphCollisionChecker``'s
+``SetCollisionFilteredBetween``).
+
 Example::
 
     from pydrake.multibody.plant import MultibodyPlant
@@ -20,6 +29,8 @@ Example::
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+from functools import cache
 from importlib.resources import as_file, files
 
 import numpy as np
@@ -70,6 +81,32 @@ def add_arm(plant, X_WBase: RigidTransform | np.ndarray | None = None) -> ModelI
         (arm,) = Parser(plant).AddModels(str(path))
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_FRAME, arm), X_WBase)
     return arm
+
+
+#: The XML namespace of Drake's URDF extensions (drake:collision_filter_group, ...).
+DRAKE_XMLNS = "http://drake.mit.edu"
+
+
+@cache
+def arm_collision_filters() -> frozenset[tuple[str, str]]:
+    """The pairs of the arm's links (link names, the one nearer the base first) whose
+    collisions the URDF filters, beyond Drake's own filters of the bodies joined by a joint
+    or welded together: read from its ``drake:collision_filter_group`` elements (a group
+    ignoring a group filters every pair of a member of one with a member of the other, a
+    group ignoring itself every pair of its members)."""
+    root = ET.fromstring(UR5E_URDF.read_text())
+    tag = f"{{{DRAKE_XMLNS}}}"
+    links = [link.get("name") for link in root.iter("link")]  # base first, chain order
+    groups = {group.get("name"): group for group in root.iter(f"{tag}collision_filter_group")}
+    members = {name: [member.get("link") for member in group.iter(f"{tag}member")]
+               for name, group in groups.items()}
+    pairs = set()
+    for name, group in groups.items():
+        for ignored in group.iter(f"{tag}ignored_collision_filter_group"):
+            for a in members[name]:
+                pairs.update(tuple(sorted((a, b), key=links.index))
+                             for b in members[ignored.get("name")] if b != a)
+    return frozenset(pairs)
 
 
 def camera_frame(plant, arm: ModelInstanceIndex) -> Frame:
