@@ -1,9 +1,14 @@
-"""The target object as visual geometry: dark plates carrying white disk marks.
+"""The target object: dark plates carrying white disk marks.
 
 :func:`add_target` registers, on the plant's world body, one dark plate per part of the
 scenario's target (a thin prism of the exact plate polygon) and one white disk per mark,
 each with its own RenderLabel so that the label image gives per-mark ground truth
-(robot links get their body index as label). Geometry (model data, not tunables), in the part's frame:
+(robot links get their body index as label). Each plate's prism is also registered with the
+proximity role (Drake's signed-distance queries support a Convex against the arm's
+cylinders and box), so that the arm or the camera sweeping through a plate is a collision
+(:mod:`.clearance`); the marks' disks, inside the plate's outline and at most
+``mark_proud_m`` in front of it, have none. Geometry (model data, not tunables), in the
+part's frame:
 
 - the visible (front) face of mark k's disk lies in its part's plane, centred on the
   scenario's mark centre p_TM[k] (so a pinhole projection of p_TM[k] is the centre of the
@@ -30,6 +35,7 @@ from pydrake.geometry import (
     Rgba,
 )
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import CoulombFriction
 
 from ..core._checks import check_positive_scalar
 from ..scenario import Scenario
@@ -46,6 +52,9 @@ MARK_THICKNESS_M = 1e-3
 MARK_PROUD_M = 2e-4
 #: Thickness of a plate (metres), behind its front face.
 PLATE_THICKNESS_M = 4e-3
+#: Friction of the plates' proximity geometry (static, dynamic), as Drake's parser gives the
+#: arm's links by default: used only if the dynamic arm touches a plate.
+PLATE_FRICTION = (1.0, 1.0)
 
 
 def _instance(X_WG, shape, name: str, rgba, label: int) -> GeometryInstance:
@@ -86,7 +95,8 @@ def add_target(
     plate_thickness_m: float = PLATE_THICKNESS_M,
     name_prefix: str = "target",
 ) -> dict:
-    """Register the scenario's target on ``plant``'s world body (visual geometry only).
+    """Register the scenario's target on ``plant``'s world body: plates and marks with the
+    illustration and perception roles, the plates with the proximity role too.
 
     Args:
         plant: a MultibodyPlant, not finalized, registered as a SceneGraph source
@@ -102,7 +112,9 @@ def add_target(
 
     Returns:
         dict with ``mark_labels`` (n,) ints, ``plate_label`` int, ``mark_geometry_ids`` and
-        ``plate_geometry_ids`` (lists of GeometryId), ``X_WT`` (RigidTransform) and ``X_WM``
+        ``plate_geometry_ids`` (lists of GeometryId, visual), ``plate_collision_ids`` (list of
+        GeometryId, proximity: named ``<name_prefix>/<part>_plate`` like the visual),
+        ``X_WT`` (RigidTransform) and ``X_WM``
         (list of n RigidTransform: frame of each mark's visible face, origin at its centre,
         +z the part's outward normal, in W).
     """
@@ -128,13 +140,16 @@ def add_target(
         raise ValueError("mark_proud_m must be < mark_thickness_m (the disk goes into the plate)")
     world = plant.world_body()
 
-    plate_ids = []
+    plate_ids, collision_ids = [], []
     for (vertices_T, normal_T), part in zip(scenario.plates(), scenario.part_names()):
         corners_T = plate_prism_vertices(vertices_T, normal_T, front_offset_m=mark_proud_m,
                                          thickness_m=plate_thickness_m)
         shape = Convex(corners_T.T.copy(), f"{name_prefix}_{part}_plate")
+        name = f"{name_prefix}/{part}_plate"
         plate_ids.append(plant.RegisterVisualGeometry(world, _instance(
-            X_WT, shape, f"{name_prefix}/{part}_plate", plate_rgba, plate_label)))
+            X_WT, shape, name, plate_rgba, plate_label)))
+        collision_ids.append(plant.RegisterCollisionGeometry(
+            world, X_WT, shape, name, CoulombFriction(*PLATE_FRICTION)))
 
     normals_T = np.array([normal for _, normal in scenario.plates()])
     disk = Cylinder(scenario.target.mark_radius_m, mark_thickness_m)
@@ -152,6 +167,7 @@ def add_target(
         "plate_label": plate_label,
         "mark_geometry_ids": mark_ids,
         "plate_geometry_ids": plate_ids,
+        "plate_collision_ids": collision_ids,
         "X_WT": X_WT,
         "X_WM": X_WM,
     }
