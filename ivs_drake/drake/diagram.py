@@ -28,7 +28,11 @@ limits (the plant clamps the actuation at the URDF's effort limits):
                                                                    q ─> camera, controller
 
 The arm's measured q feeds the camera, the IdealCamera and the controller. In "ideal" mode
-the IdealCamera's features replace rendering plus extraction (no renderer is added).
+the IdealCamera's features replace rendering plus extraction (no renderer is added). With
+either arm a ClearanceMonitor (:mod:`.clearance`) reads the SceneGraph's query port: the
+smallest signed distance between the arm (links, camera body) and any other proximity
+geometry (the arm's unfiltered links, the target's plates), which ends the run below
+robot.collision_clearance_m.
 """
 
 from __future__ import annotations
@@ -55,6 +59,7 @@ from ..scenario import Scenario
 from ..scenario.choices import MODES, check_option
 from .arm import add_arm, camera_frame
 from .camera import add_camera
+from .clearance import NO_CONTACT, ClearanceMonitor
 from .feature_extractor import FeatureExtractor
 from .ground_truth import LabelVisibility
 from .ibvs_controller import IbvsController, JointCommandParams
@@ -195,8 +200,9 @@ class ServoDiagram:
 
     loggers: the per-frame records, by exported port name: Drake's VectorLogSink for the
     vector ports (``features``, ``found``, ``s_star``, ``T_c``, ``qdot``, ``q``, and
-    ``visible_fraction`` with the label image), :class:`~.loggers.AbstractLogger` for ``view``
-    and ``X_WC``; all sample at the video rate from t = 0.
+    ``visible_fraction`` with the label image), :class:`~.loggers.AbstractLogger` for ``view``,
+    ``X_WC`` and ``clearance`` (the distance and the pair); all sample at the video rate from
+    t = 0.
     """
 
     diagram: object
@@ -239,6 +245,8 @@ class ServoDiagram:
 
 #: The vector ports logged every video frame (ServoDiagram.loggers).
 LOGGED_VECTORS = ("features", "found", "s_star", "T_c", "qdot", "q", "visible_fraction")
+#: The abstract ports logged every video frame, with a model value of each.
+LOGGED_ABSTRACT = (("view", None), ("X_WC", RigidTransform()), ("clearance", NO_CONTACT))
 
 
 def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_uv,
@@ -263,7 +271,11 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
     camera frame), ``view`` (abstract View: the ground truth), ``depth`` (n, m),
     ``features`` (2n px, NaN missing), ``found`` (n), ``s_star``, ``s_star_dot`` (2n),
     ``rho_star`` (n), ``T_c`` (6, [v; w] in C), ``qdot`` (6, rad/s), ``failure``
-    (abstract str), ``joint_limit`` (6); rendered: ``color_image`` and ``label_image``
+    (abstract str), ``joint_limit`` (6), ``min_clearance`` (1, m: the smallest signed
+    distance of the arm to any other proximity geometry, +inf beyond
+    :data:`.clearance.CLEARANCE_RANGE_M`), ``clearance`` (abstract
+    :class:`.clearance.Clearance`: that distance and the pair's names); rendered:
+    ``color_image`` and ``label_image``
     (each renders when evaluated), and with scenario.truth.label_image
     ``visible_fraction`` (n; a LabelVisibility, which renders the label image every
     frame); dynamic arm: ``tau`` (6, N m).
@@ -281,6 +293,11 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
         X_WD=X_WD))
     drive = add_arm_drive(builder, station, ibvs.GetOutputPort("qdot_held"), robot)
     exported["q"] = drive.q
+    monitor = builder.AddSystem(ClearanceMonitor(plant, [station.arm]))
+    monitor.set_name("clearance_monitor")
+    builder.Connect(scene_graph.get_query_output_port(), monitor.get_input_port())
+    for name in ("min_clearance", "clearance"):
+        exported[name] = monitor.GetOutputPort(name)
 
     ideal = builder.AddSystem(IdealCamera(
         exact_camera(scenario), plant, station.frame_C, station.X_WT, period_s=period_s,
@@ -328,7 +345,7 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
 
     loggers = {name: LogVectorOutput(exported[name], builder, period_s)
                for name in LOGGED_VECTORS if name in exported}
-    for name, model in (("view", None), ("X_WC", RigidTransform())):
+    for name, model in LOGGED_ABSTRACT:
         loggers[name] = builder.AddSystem(AbstractLogger(model, period_s))
         loggers[name].set_name(f"{name}_logger")
         builder.Connect(exported[name], loggers[name].get_input_port())

@@ -7,8 +7,9 @@ the first image, the plan and its joint-path check); the diagram is built with t
 runs it, and the simulator's monitor asks the :class:`~ivs_drake.servo.supervisor.Supervisor`
 at every video frame, ending the run with its status. The per-frame record comes from the
 diagram's loggers. Ground truth for the status and the log: the IdealCamera (projection,
-ray casting) and, in a rendered run with scenario.truth.label_image, the label image
-(:mod:`.ground_truth`).
+ray casting), in a rendered run with scenario.truth.label_image the label image
+(:mod:`.ground_truth`), and the SceneGraph's signed distances (:mod:`.clearance`: the
+status "collision").
 """
 
 from __future__ import annotations
@@ -188,7 +189,8 @@ def _frame_status(system: ServoDiagram, context, watch, X_TW, t, frame):
     X_TC = X_TW @ system.port("X_WC", context).GetAsMatrix4()
     status, message = watch.check(t, s, found, truth.outside, truth.hidden,
                                   np.linalg.norm(X_TC[:3, 3]), touching=truth.touching,
-                                  partly_hidden=truth.partly, view=view)
+                                  partly_hidden=truth.partly, view=view,
+                                  clearance=system.port("clearance", context))
     if status is None:  # the controller could not compute a command (it stopped the arm)
         failure = system.port("failure", context)
         if failure:
@@ -201,6 +203,7 @@ def _record(system: ServoDiagram, context, X_TW, log) -> None:
     """Fill the run's log from the diagram's loggers (one sample per frame)."""
     times, views = system.log("view", context)
     _, poses = system.log("X_WC", context)
+    _, clearances = system.log("clearance", context)
     labelled = system.label_image
     vectors = {name: system.log(name, context)[1].T for name in (
         "features", "s_star", "T_c", "qdot", "q") + (("visible_fraction",) if labelled else ())}
@@ -212,6 +215,8 @@ def _record(system: ServoDiagram, context, X_TW, log) -> None:
         log.T_c.append(vectors["T_c"][k])
         log.qdot.append(vectors["qdot"][k])
         log.q.append(vectors["q"][k])
+        log.clearance_m.append(clearances[k].distance_m)
+        log.clearance_pair.append((clearances[k].name_A, clearances[k].name_B))
         if labelled:
             log.visible_fraction.append(visible)
 

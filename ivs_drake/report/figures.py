@@ -55,6 +55,7 @@ OUTCOMES = {
     "occluded": "stopped: a mark was hidden by the object",
     "feature_lost": "stopped: a mark was lost", "local_minimum": "the plan stalled",
     "unreachable": "refused: unreachable", "joint_limit": "stopped at a joint limit",
+    "collision": "stopped: the arm came too close to something",
     "diverged": "diverged", "timeout": "timed out",
     "reconstruction_failed": "the reconstruction failed",
     "reconstruction_ambiguous": "the planar reconstruction was ambiguous",

@@ -94,6 +94,12 @@ cannot reach it: then every quantity of the log is null, and ``hidden_mark_frame
 - ``max_joint_speed_rad_s``: largest |qdot_i| of any joint at any frame;
   ``min_joint_limit_margin_rad``: smallest distance of any joint to its nearer limit
   (``RunResult.joint_limits_rad``) at any frame. Both null for runs without an arm.
+- ``min_clearance_m``: the arm's smallest signed distance (links, camera body) to any other
+  collision shape (its own unfiltered links, the target's plates) at any frame, m (<= 0:
+  touching or overlapping; the run ends ``collision`` below robot.collision_clearance_m);
+  ``min_clearance_pair``: [the arm's body, the other geometry] of that frame, e.g.
+  ["camera_link", "target/P2_plate"]. Both null without an arm, or when nothing came
+  within ``drake.clearance.CLEARANCE_RANGE_M`` (0.25 m) of the arm.
 - ``max_camera_acceleration_m_s2``, ``max_camera_acceleration_deg_s2``: the largest change
   of the commanded twist T_c = [v; w] between two consecutive frames over the video period
   T, |v(k+1) - v(k)| / T (m/s^2) and |w(k+1) - w(k)| / T (deg/s^2), the camera at rest
@@ -220,7 +226,8 @@ def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
              "max_tracking_error_px", "min_border_margin_px", "min_occlusion_distance_px",
              "frames_all_marks_visible", "camera_path_length_m", "sim_time_s",
              "real_time_factor", "loop_real_time_factor", "max_joint_speed_rad_s",
-             "min_joint_limit_margin_rad", *ACCELERATION_FIELDS)
+             "min_joint_limit_margin_rad", "min_clearance_m", "min_clearance_pair",
+             *ACCELERATION_FIELDS)
     out.update(dict.fromkeys(empty))
     if frames == 0:
         return out
@@ -246,6 +253,7 @@ def loop_metrics(run: RunResult, scenario: Scenario) -> dict:
     out["real_time_factor"] = _ratio(sim, run.wall_time_s)
     out["loop_real_time_factor"] = _ratio(sim, run.loop_time_s)
     out.update(_joint_metrics(log, run.joint_limits_rad))
+    out.update(_clearance_metrics(log))
     out.update(camera_acceleration_metrics(log["T_c"], t_s, scenario.camera.period_s))
     return out
 
@@ -301,6 +309,17 @@ def _joint_metrics(log, joint_limits_rad) -> dict:
         q_min, q_max = (np.asarray(limit, dtype=float) for limit in joint_limits_rad)
         out["min_joint_limit_margin_rad"] = _min(np.minimum(q - q_min, q_max - q))
     return out
+
+
+def _clearance_metrics(log) -> dict:
+    """``min_clearance_m`` and ``min_clearance_pair`` from the log's clearance_m (F,) and
+    clearance_pair (F, 2) (both null when no frame had a pair within range)."""
+    distance = np.asarray(log.get("clearance_m", []), dtype=float)
+    if not np.isfinite(distance).any():
+        return {"min_clearance_m": None, "min_clearance_pair": None}
+    k = int(np.argmin(distance))  # +inf: no pair within range
+    return {"min_clearance_m": float(distance[k]),
+            "min_clearance_pair": [str(name) for name in log["clearance_pair"][k]]}
 
 
 def _per_pair_min(distances, pairs) -> dict:

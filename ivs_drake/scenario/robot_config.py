@@ -9,6 +9,10 @@ from .choices import ArmModel
 from .typed_yaml import FieldError, short
 from .types import Pose, check_positive
 
+#: Largest robot.collision_clearance_m (m): below the range of the clearance monitor
+#: (ivs_drake.drake.clearance.CLEARANCE_RANGE_M, 0.25 m), which sees no farther.
+MAX_COLLISION_CLEARANCE_M = 0.1
+
 
 @dataclass(frozen=True)
 class RobotConfig:
@@ -58,6 +62,11 @@ class RobotConfig:
     pose, placed at the d* estimate, leaves the elbow bent by at least this (rad, in [0,
     pi/2]; 0: up to straight, the edge of the arm's reach), or by what the start or the
     goal does when less (:mod:`ivs_drake.drake.reach`, docs/method.md sec. 10.3).
+    collision_clearance_m: a Drake run ends with the status "collision" at the first frame
+    where the arm (its links, the camera body) comes closer than this to anything with a
+    collision shape: its own links (those not filtered, models/ur5e.urdf), the target's
+    plates (m, in [0, MAX_COLLISION_CLEARANCE_M]; 0: only on contact;
+    :mod:`ivs_drake.drake.clearance`).
     """
 
     X_WBase: Pose | None = None
@@ -83,6 +92,7 @@ class RobotConfig:
     follow_tol_m: float = 0.005
     follow_tol_rad: float = 0.01
     min_elbow_bend_rad: float = 0.2
+    collision_clearance_m: float = 0.005
 
     def __post_init__(self):
         check_positive(self, "damping", "sigma_threshold", "ik_tol_m", "ik_tol_rad", "ik_max_iters",
@@ -92,7 +102,8 @@ class RobotConfig:
             raise FieldError("joint_limit_margin_rad",
                              f"must be >= 0, got {self.joint_limit_margin_rad}")
         for name, high in (("follow_tol_m", 0.05), ("follow_tol_rad", 0.1),
-                           ("min_elbow_bend_rad", math.pi / 2)):
+                           ("min_elbow_bend_rad", math.pi / 2),
+                           ("collision_clearance_m", MAX_COLLISION_CLEARANCE_M)):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 <= value <= high):
                 raise FieldError(name, f"must be in [0, {high:g}], got {value}")

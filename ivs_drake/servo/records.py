@@ -21,6 +21,10 @@ class RunLog:
     moves: at the desired pose X_TC = X_TD); hidden (F, n) ground-truth occlusion; border_margin_px (F,);
     occlusion_distance_px (F, P) true image distance of each guarded mark to its part;
     q (F, 6), qdot (F, 6) the arm's joints in a Drake run (empty otherwise);
+    clearance_m (F,) the arm's smallest signed distance to any other collision shape (m,
+    +inf when none is within :data:`ivs_drake.drake.clearance.CLEARANCE_RANGE_M`) and
+    clearance_pair (F, 2) the names of that pair, the arm's first ('' when none), in a Drake
+    run (empty otherwise);
     visible_fraction (F, n) label pixels of each mark over its expected area (rendered
     with scenario.truth.label_image; empty otherwise);
     view_angle_deg (F,) the largest angle between a mark's plate normal and the direction
@@ -39,6 +43,8 @@ class RunLog:
     view_angle_deg: list = field(default_factory=list)
     q: list = field(default_factory=list)
     qdot: list = field(default_factory=list)
+    clearance_m: list = field(default_factory=list)
+    clearance_pair: list = field(default_factory=list)
     visible_fraction: list = field(default_factory=list)
 
     def add_frame(self, t_s: float, s, s_star, X_TC, hidden, view) -> None:

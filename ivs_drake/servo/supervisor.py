@@ -14,10 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 
 # Outcomes of a run: "converged" is success, every other one a failure.
-# "border_margin" comes from a refused plan only (core.planner.PLAN_STATUSES).
+# "border_margin" comes from a refused plan only (core.planner.PLAN_STATUSES); "joint_limit"
+# and "collision" from Drake runs only (the ideal loop has no arm).
 RUN_STATUSES = ("converged", "fov_exit", "border_margin", "occluded", "feature_lost",
-                "local_minimum", "unreachable", "joint_limit", "diverged", "timeout",
-                "reconstruction_failed", "reconstruction_ambiguous")
+                "local_minimum", "unreachable", "joint_limit", "collision", "diverged",
+                "timeout", "reconstruction_failed", "reconstruction_ambiguous")
 
 
 @dataclass
@@ -34,6 +35,9 @@ class Supervisor:
         period_s: the video period.
         image_size_px: (width, height), to name the border a mark left by (optional);
         part_names: the parts' names, to name the part hiding a mark (optional).
+        collision_clearance_m: a frame whose clearance (the arm's smallest signed distance
+            to anything, :meth:`check`) is below this ends the run with "collision"
+            (None: no arm, never).
     """
 
     s_star: np.ndarray
@@ -45,14 +49,17 @@ class Supervisor:
     period_s: float
     image_size_px: tuple[float, float] | None = None
     part_names: tuple[str, ...] = ()
+    collision_clearance_m: float | None = None
     _held_s: float = 0.0
 
     def check(self, t_s, s, found, outside, hidden, distance_m, *, touching=None,
-              partly_hidden=None, view=None):
+              partly_hidden=None, view=None, clearance=None):
         """(status, message) after the frame at t_s, or (None, "") to go on.
 
-        The run stops when a mark is not found, or the ground truth says it is outside
-        the image or hidden (:func:`lost_status`: one definition for both loops).
+        The run stops when the arm comes closer to something than collision_clearance_m
+        ("collision", before anything else: the motion itself is at fault), when a mark is
+        not found, or the ground truth says it is outside the image or hidden
+        (:func:`lost_status`: one definition for both loops).
 
         Args:
             s: (n, 2) extracted features (NaN where not found); found: (n,) bool.
@@ -64,7 +71,16 @@ class Supervisor:
                 hidden (default: outside / hidden), to explain a lost mark.
             view: the true camera's View of the frame (optional), to say in the message
                 which border, which part, how small.
+            clearance: (distance_m, name_A, name_B) the arm's smallest signed distance
+                to anything (m; <= 0 touching or overlapping) and the two geometries'
+                names, the arm's first (e.g. :class:`ivs_drake.drake.clearance.Clearance`);
+                None: not watched.
         """
+        if clearance is not None and self.collision_clearance_m is not None:
+            distance, name_A, name_B = clearance
+            if distance < self.collision_clearance_m:
+                return "collision", f"{self._when(t_s)}: " + collision_message(
+                    distance, name_A, name_B, self.collision_clearance_m)
         status, message = lost_status(
             found, outside, hidden, touching=touching, partly_hidden=partly_hidden, view=view,
             image_size_px=self.image_size_px, part_names=self.part_names)
@@ -88,15 +104,18 @@ class Supervisor:
 
     @classmethod
     def for_task(cls, control, camera, part_names, s_star, path_duration_s: float,
-                 distance0_m: float) -> Supervisor:
+                 distance0_m: float, collision_clearance_m: float | None = None
+                 ) -> Supervisor:
         """The supervisor of a run: ``control`` (a scenario's ControlConfig: convergence
         test, timeout, divergence factor), ``camera`` (its CameraConfig: video period,
         image size), the parts' names, the goal image s* (n, 2), the end of the planned
-        path (0 s without one) and the camera's initial distance to the target (m)."""
+        path (0 s without one), the camera's initial distance to the target (m) and the
+        arm's collision clearance (m; robot.collision_clearance_m, None without an arm)."""
         return cls(np.asarray(s_star, dtype=float), path_duration_s,
                    control.converged_error_px, control.converged_hold_s, control.timeout_s,
                    control.divergence_factor * distance0_m, camera.period_s,
-                   (camera.width_px, camera.height_px), tuple(part_names))
+                   (camera.width_px, camera.height_px), tuple(part_names),
+                   collision_clearance_m)
 
     @property
     def frame_budget(self) -> int:
@@ -112,6 +131,16 @@ class Supervisor:
 
     def _when(self, t_s: float) -> str:
         return f"t = {t_s:.2f} s (frame {round(t_s / self.period_s)})"
+
+
+def collision_message(distance_m: float, name_A: str, name_B: str,
+                      clearance_m: float) -> str:
+    """'camera_link within 0.003 m of target/P2_plate (clearance 0.005 m)', or
+    '... overlaps ... by 0.002 m' for a negative signed distance."""
+    if distance_m < 0:
+        return (f"{name_A} overlaps {name_B} by {-distance_m:.4f} m (clearance "
+                f"{clearance_m:g} m)")
+    return f"{name_A} within {distance_m:.4f} m of {name_B} (clearance {clearance_m:g} m)"
 
 
 def lost_status(found, outside, hidden, *, touching=None, partly_hidden=None, view=None,

@@ -28,6 +28,9 @@ def supervisor(scenario: Scenario, s_goal, path_duration_s: float,
     """The run's :class:`Supervisor`: the scenario's convergence test, timeout, divergence
     distance (divergence_factor times distance0_m, the camera's initial distance to the
     target origin) and video period, for the goal image s_goal (n, 2) and a planned path
-    ending at path_duration_s (0 without one)."""
+    ending at path_duration_s (0 without one); with an arm (scenario.robot), its collision
+    clearance robot.collision_clearance_m."""
+    robot = scenario.robot
     return Supervisor.for_task(scenario.control, scenario.camera, scenario.part_names(),
-                               s_goal, path_duration_s, distance0_m)
+                               s_goal, path_duration_s, distance0_m,
+                               None if robot is None else robot.collision_clearance_m)

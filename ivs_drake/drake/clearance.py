@@ -1,0 +1,115 @@
+"""ClearanceMonitor: how close the arm and its camera come to anything, every frame.
+
+It asks the SceneGraph for the signed distance of every unfiltered pair of proximity
+geometries (``QueryObject.ComputeSignedDistancePairwiseClosestPoints``) and keeps the
+smallest over the pairs that involve a watched body (the arm's links and camera body):
+arm against arm (the pairs Drake and the URDF do not filter, :mod:`.arm`), arm against the
+target's plates (:mod:`.target`) and against anything else given the proximity role. The
+run ends with the status ``collision`` when it falls below robot.collision_clearance_m
+(:meth:`ivs_drake.servo.supervisor.Supervisor.check`).
+
+Drake's signed-distance query supports every pair of shapes used here (the arm's cylinders
+and box, the plates' convex prisms): the distance is > 0 between separated shapes, <= 0 when
+they touch or overlap (minus the penetration depth).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+#: Pairs farther apart than this are not computed (Drake's broad phase culls them); the
+#: smallest distance is +inf when no watched pair comes this close (metres).
+CLEARANCE_RANGE_M = 0.25
+
+
+class Clearance(NamedTuple):
+    """The closest watched pair of a frame: its signed distance (m; +inf when no pair is
+    within range), the watched geometry's name first, then the other's ("" when none).
+    A geometry is named by its body (e.g. ``camera_link``), or, fixed to the world, by its
+    own name (e.g. ``target/P2_plate``)."""
+
+    distance_m: float
+    name_A: str
+    name_B: str
+
+
+#: The Clearance of a frame where no watched pair is within range.
+NO_CONTACT = Clearance(math.inf, "", "")
+
+
+class ClearanceMonitor(LeafSystem):
+    """The smallest signed distance between a watched body and any other geometry.
+
+    .. code-block:: text
+
+                         ┌──────────────────┐
+        geometry_query ─>│ ClearanceMonitor │──> min_clearance (1: m, +inf out of range)
+                         │                  │──> clearance (abstract Clearance)
+                         └──────────────────┘
+
+    Args:
+        plant: the finalized MultibodyPlant registered with the SceneGraph whose query
+            port feeds ``geometry_query``.
+        model_instances: the watched bodies are those of these model instances (the arm).
+        max_distance_m: CLEARANCE_RANGE_M by default (> 0).
+
+    One query per evaluation of the context (both outputs share a cache entry).
+    """
+
+    def __init__(self, plant, model_instances, *, max_distance_m: float = CLEARANCE_RANGE_M):
+        super().__init__()
+        if not max_distance_m > 0:
+            raise ValueError(f"max_distance_m must be > 0, got {max_distance_m}")
+        self._plant, self._max_distance_m = plant, float(max_distance_m)
+        self._watched = {
+            geometry: plant.get_body(body).name()
+            for instance in model_instances for body in plant.GetBodyIndices(instance)
+            for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body))}
+        self._query = self.DeclareAbstractInputPort("geometry_query",
+                                                    AbstractValue.Make(QueryObject()))
+        self._cache = self.DeclareCacheEntry(
+            "clearance", ValueProducer(allocate=AbstractValue.Make(NO_CONTACT).Clone,
+                                       calc=self._calc),
+            {self.input_port_ticket(self._query.get_index())})
+        self.DeclareVectorOutputPort("min_clearance", 1, self._calc_distance)
+        self.DeclareAbstractOutputPort("clearance", lambda: AbstractValue.Make(NO_CONTACT),
+                                       self._calc_clearance)
+
+    @property
+    def watched_geometries(self) -> dict:
+        """GeometryId -> body name of every watched proximity geometry."""
+        return dict(self._watched)
+
+    def _calc(self, context, value) -> None:
+        query = self._query.Eval(context)
+        best = None
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(self._max_distance_m):
+            if (pair.id_A in self._watched or pair.id_B in self._watched) and (
+                    best is None or pair.distance < best.distance):
+                best = pair
+        if best is None:
+            value.set_value(NO_CONTACT)
+            return
+        id_A, id_B = best.id_A, best.id_B
+        if id_A not in self._watched:
+            id_A, id_B = id_B, id_A
+        value.set_value(Clearance(float(best.distance), self._watched[id_A],
+                                  self._name(query.inspector(), id_B)))
+
+    def _name(self, inspector, geometry) -> str:
+        """A geometry's body name, or its own name when it is fixed to the world."""
+        body = self._plant.GetBodyFromFrameId(inspector.GetFrameId(geometry))
+        if body is None or body.index() == self._plant.world_body().index():
+            return inspector.GetName(geometry)
+        return self._watched.get(geometry, body.name())
+
+    def _calc_distance(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, self._cache.Eval(context).distance_m)
+
+    def _calc_clearance(self, context, output) -> None:
+        output.set_value(self._cache.Eval(context))
