@@ -94,7 +94,7 @@ class Primitive:
         elif self.shape == "sphere":
             low, high = _ball(a, d, h[..., 0])
         else:  # the disk's slab along z, met with the infinite cylinder about z
-            low, high = _slab(a[..., 2:], d[..., 2:], h[2:])
+            low, high = _slab(a[..., 2:], d[..., 2:], h[..., 2:])
             low_r, high_r = _ball(a[..., :2], d[..., :2], h[..., 0])
             low, high = np.maximum(low, low_r), np.minimum(high, high_r)
         low = np.maximum(low, 0.0)

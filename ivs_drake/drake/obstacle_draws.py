@@ -9,7 +9,7 @@ must reckon with it:
 - "sight" (probability 1/2): on a line of sight of the straight-line camera path, at a
   point p = p_C(lam) + mu (p_WM_j - p_C(lam)) with p_C(lam) the camera centre at a fraction
   lam ~ U(0.15, 0.85) of the straight line from the initial to the desired camera, a mark j
-  drawn uniformly, mu ~ U(0.3, 0.7);
+  drawn uniformly, mu ~ U(SIGHT_FRACTION) = U(0.1, 0.3);
 - "arm": near the arm's straight-line joint path, at the origin of the forearm, wrist 1 or
   wrist 2 link (drawn uniformly) at the joints (1 - lam) q_initial + lam q_desired, moved
   by the obstacle's size plus U(0, 0.06) m in a uniformly random direction.
@@ -36,6 +36,10 @@ from .workcell_check import collision_checker
 #: The size ranges (m): a sphere's radius, a cylinder's radius and length, a box's sides.
 SIZES_M = {"sphere": (0.01, 0.025), "cylinder_radius": (0.005, 0.015),
            "cylinder_length": (0.04, 0.15), "box": (0.015, 0.05)}
+#: Where on a line of sight a "sight" obstacle is drawn, as a fraction of the way from the
+#: camera to the mark: near the camera path, whose view it cuts across. (Midway, an obstacle's
+#: shadows from the 11 marks join into a wall as wide as the target's spread.)
+SIGHT_FRACTION = (0.1, 0.3)
 #: The links an "arm" obstacle is drawn near.
 NEAR_LINKS = ("forearm_link", "wrist_1_link", "wrist_2_link")
 #: The obstacles' stream: default_rng([seed, trial, OBSTACLE_STREAM]).
@@ -92,7 +96,7 @@ def _draw(rng, name, where, X_WC_i, X_WC_d, p_WM, kin, q) -> dict:
     lam = rng.uniform(0.15, 0.85)
     if where == "sight":
         p_C = (1 - lam) * X_WC_i[:3, 3] + lam * X_WC_d[:3, 3]
-        centre = p_C + rng.uniform(0.3, 0.7) * (p_WM[rng.integers(len(p_WM))] - p_C)
+        centre = p_C + rng.uniform(*SIGHT_FRACTION) * (p_WM[rng.integers(len(p_WM))] - p_C)
     else:
         joints = (1 - lam) * q[0] + lam * q[1]
         link = NEAR_LINKS[rng.integers(len(NEAR_LINKS))]

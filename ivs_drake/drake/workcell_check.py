@@ -12,8 +12,8 @@ configuration as the arm would meet it:
   SceneGraphCollisionChecker on the robot's own model: the arm, its camera and the
   workcell, padded by workcell.planning_clearance_m; never the target's geometry);
 - at every d* scale of the joint-path check's range (:func:`.joint_path_check.d_star_scales`)
-  that the images and the arm do not rule out: no collision with the workcell where the arm
-  reaches, and no line of sight from the camera to a mark crossing an obstacle (grown by
+  that the images and the arm do not rule out: no line of sight from the camera to a mark
+  crossing an obstacle (grown by
   workcell.sight_margin_m), the marks placed by the reconstruction (X_j = d* rho*_j m*_j in
   D, eqs. 15-16). The table is not in the lines of sight: it carries the target, and a
   camera below its top collides with it first (placed at too large a d*, the marks would
@@ -230,7 +230,7 @@ class WorkcellCheck:
         of sight crossing the workcell at a d* not ruled out ("occluded"), or the arm, on
         the joint-space edges between the closed-form joints of consecutive poses, within
         the planning clearance of the cell or of itself ("collision") at the planning d*
-        or, with a workcell, at a d* not ruled out."""
+        (the clearance absorbs a d* off by a few per cent; docs/workcell.md)."""
         planning, _, consistent = self.placement(Y_start)
         scales = sorted(set(consistent) | ({planning} if planning is not None else set()))
         for d_star_m in scales:
@@ -242,6 +242,8 @@ class WorkcellCheck:
                     return "occluded", (f"mark {self.mark_ids[j]} would be hidden by "
                                         f"{self.names[hit[k, j]]} at step {k} of the plan "
                                         f"(d* {d_star_m:.3g} m)")
+            if d_star_m != planning:
+                continue
             q, ok = self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad)
             both = ok[:-1] & ok[1:]
             edges = [(q[k], q[k + 1]) for k in np.flatnonzero(both)]

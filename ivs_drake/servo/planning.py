@@ -273,6 +273,8 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
             weak = weak or _accepted(plan, check, verdict, potentials)
         status = "unreachable" if verdict[0] == "weak" else verdict[0]
         reasons.append(verdict[1])
+    if status == "collision":  # a refused plan: no arm moved, nothing collided
+        status = "unreachable"
     if weak is not None:  # no path the arm follows at the d* estimate: the best there is
         return replace(weak, global_stage=figures, time_s=time.perf_counter() - t0 +
                        (stage_one.time_s if stage_one is not None else 0.0))

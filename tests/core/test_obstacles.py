@@ -69,6 +69,17 @@ def test_cylinder_axis_and_caps():
     assert float(cyl.entry([-1, 0, 0.05], [1, 0, 0.05], 0.05)) == pytest.approx(0.45)
 
 
+def test_margins_per_segment_grow_each_primitive_for_its_own_segments():
+    """An array of margins, one per segment, grows each primitive for its own segment only:
+    the same segment past a cylinder's cap (1 cm off) hits with a 2 cm margin, misses with 0."""
+    cyl = Primitive.cylinder("c", np.eye(4), 0.05, 0.2)
+    p_a = np.array([[-1, 0, 0.11], [-1, 0, 0.11]])
+    p_b = np.array([[1, 0, 0.11], [1, 0, 0.11]])
+    lam = cyl.entry(p_a, p_b, np.array([0.0, 0.02]))
+    assert not np.isfinite(lam[0]) and np.isfinite(lam[1])
+    assert first_hit([cyl], p_a, p_b, [np.array([0.02, 0.0])]).tolist() == [0, -1]
+
+
 def test_bad_primitives_are_refused():
     with pytest.raises(ValueError, match="half size"):
         Primitive.box("b", np.eye(4), [0.1, -0.1, 0.1])
