@@ -22,9 +22,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-#: Pairs farther apart than this are not computed (Drake's broad phase culls them); the
-#: smallest distance is +inf when no watched pair comes this close (metres).
-CLEARANCE_RANGE_M = 0.25
+#: Pairs farther apart than this are not computed (Drake's broad phase culls them; each
+#: pair within range costs a narrow-phase query): the smallest distance is +inf when no
+#: watched pair comes this close (metres).
+CLEARANCE_RANGE_M = 0.1
 
 
 class Clearance(NamedTuple):
@@ -70,6 +71,7 @@ class ClearanceMonitor(LeafSystem):
             geometry: plant.get_body(body).name()
             for instance in model_instances for body in plant.GetBodyIndices(instance)
             for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body))}
+        self._names = dict(self._watched)  # every geometry met so far -> its name
         self._query = self.DeclareAbstractInputPort("geometry_query",
                                                     AbstractValue.Make(QueryObject()))
         self._cache = self.DeclareCacheEntry(
@@ -98,15 +100,16 @@ class ClearanceMonitor(LeafSystem):
         id_A, id_B = best.id_A, best.id_B
         if id_A not in self._watched:
             id_A, id_B = id_B, id_A
-        value.set_value(Clearance(float(best.distance), self._watched[id_A],
-                                  self._name(query.inspector(), id_B)))
+        if id_B not in self._names:
+            self._names[id_B] = self._name(query.inspector(), id_B)
+        value.set_value(Clearance(float(best.distance), self._names[id_A], self._names[id_B]))
 
     def _name(self, inspector, geometry) -> str:
         """A geometry's body name, or its own name when it is fixed to the world."""
         body = self._plant.GetBodyFromFrameId(inspector.GetFrameId(geometry))
         if body is None or body.index() == self._plant.world_body().index():
             return inspector.GetName(geometry)
-        return self._watched.get(geometry, body.name())
+        return body.name()
 
     def _calc_distance(self, context, output: BasicVector) -> None:
         output.SetAtIndex(0, self._cache.Eval(context).distance_m)

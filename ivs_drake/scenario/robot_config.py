@@ -10,8 +10,8 @@ from .typed_yaml import FieldError, short
 from .types import Pose, check_positive
 
 #: Largest robot.collision_clearance_m (m): below the range of the clearance monitor
-#: (ivs_drake.drake.clearance.CLEARANCE_RANGE_M, 0.25 m), which sees no farther.
-MAX_COLLISION_CLEARANCE_M = 0.1
+#: (ivs_drake.drake.clearance.CLEARANCE_RANGE_M, 0.1 m), which sees no farther.
+MAX_COLLISION_CLEARANCE_M = 0.05
 
 
 @dataclass(frozen=True)
