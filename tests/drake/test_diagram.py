@@ -14,7 +14,7 @@ from ivs_drake.drake.task_setup import exact_camera, set_up_run
 from ivs_drake.servo.task import servo_law
 
 PORTS = {"q", "X_WC", "view", "depth", "features", "found", "s_star", "s_star_dot", "rho_star",
-         "T_c", "qdot", "failure", "joint_limit"}
+         "T_c", "qdot", "failure", "joint_limit", "min_clearance", "clearance"}
 
 
 @pytest.fixture(scope="module")
