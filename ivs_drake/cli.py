@@ -5,8 +5,11 @@ Exit codes of ``run``: 0 when the task converged, 3 when it ran and failed (any 
 status: the run's or the plan's); of ``campaign``: 0 when it ran, whatever the trials'
 outcomes; of ``preview``: 0 when a run could start, 3 when it could not. 2 for bad usage
 or bad input (one line on stderr, no traceback; ``ivs-drake`` alone prints the usage),
-130 / 143 when interrupted by SIGINT (Ctrl-C) / SIGTERM (``run --meshcat`` keeps the run's
-code when its viewer is closed with Ctrl-C after the run).
+1 when the output could not be written once the work was done (a disk that filled up, an
+unwritable stdout: one line saying so; ``--out`` is then as it was), 141 when stdout's
+reader left (``| head``, silently), 130 / 143 when interrupted by SIGINT (Ctrl-C) /
+SIGTERM (``run --meshcat`` keeps the run's code when its viewer is closed with Ctrl-C after
+the run). Messages show names and paths with their control characters escaped.
 
 ``run`` and ``preview`` replace ``--out`` whole once their results are all written, or leave
 it as it was; every command holds ``--out``'s lock while it runs (:mod:`.results_folder`).
@@ -24,16 +27,19 @@ import threading
 import time
 from pathlib import Path
 
-from .progress import CampaignBar, RunProgress
+from .progress import CampaignBar, RunProgress, StatusLine
 from .scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, RENDERERS
 
-EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
+EXIT_OK, EXIT_OUTPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
 FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.figures.FORMATS (not imported here)
 MAX_DPI = 1200  # run --dpi
 MAX_TRIALS = 100_000  # campaign --trials (each trial is kept in memory until the summary)
 MAX_WORKERS = 256  # campaign --workers (local processes)
 MAX_ATTEMPTS = 100_000  # campaign --max-attempts (candidate poses per trial)
 MAX_RADIUS_M = 10.0  # campaign --radius-m (the arm reaches less than a metre)
+#: Room --out's disk must have (bytes): a run writes 5-15 MB (replay.html grows with the
+#: frames), its video up to about 100 MB more, a preview about 0.2 MB.
+RUN_BYTES, VIDEO_BYTES, PREVIEW_BYTES = 20_000_000, 100_000_000, 1_000_000
 OVERWRITE_HELP = ("replace --out whole even when it is not this command's results folder "
                   "(its files are deleted); without it such a non-empty folder is refused")
 
@@ -47,6 +53,22 @@ class _Parser(argparse.ArgumentParser):
 
 class _UsageError(Exception):
     pass
+
+
+class _OutputError(Exception):
+    """The command's output could not be written after its work was done (exit 1)."""
+
+
+class _PipeClosed(Exception):
+    """stdout's reader has gone (exit 128 + SIGPIPE, silently, as a shell tool does)."""
+
+
+def _out_path(text: str) -> Path:
+    """--out's value; an empty one is refused (it would be the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"an empty folder name, got {text!r}: give a "
+                                         "folder, or leave --out out for the default")
+    return Path(text)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -70,7 +92,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", choices=CONTROLLERS, default=None,
                      help="planned (the paper's method) or a classic IBVS baseline; "
                           "default: the scenario's")
-    run.add_argument("--out", type=Path, default=None,
+    run.add_argument("--out", type=_out_path, default=None,
                      help="results folder, replaced whole when the run has written everything "
                           "(default: out/SCENARIO-MODE-POTENTIALS-CONTROLLER)")
     run.add_argument("--meshcat", action="store_true",
@@ -122,7 +144,7 @@ def _add_preview(commands) -> None:
                          help="the planner's repulsive potentials (default: the scenario's)")
     preview.add_argument("--planner", choices=PLANNERS, default=None,
                          help="the planner's stages (default: the scenario's)")
-    preview.add_argument("--out", type=Path, default=None,
+    preview.add_argument("--out", type=_out_path, default=None,
                          help="folder of the images and preview.json (default: "
                               "out/SCENARIO-preview)")
     preview.add_argument("--renderer", choices=RENDERERS, default=None,
@@ -191,7 +213,7 @@ def _add_campaign(commands) -> None:
                           help="robustness sweep, repeatable or a comma list: intrinsics, "
                           "dstar, noise, mount (levels: ivs_drake.campaign.sweeps); every "
                           "trial and controller runs at every level")
-    campaign.add_argument("--out", type=Path, default=None,
+    campaign.add_argument("--out", type=_out_path, default=None,
                           help="results folder (default: out/campaign-SCENARIO-MODE-seedSEED)")
     campaign.add_argument("--resume", action="store_true",
                           help="continue the campaign in --out (the same parameters): the "
@@ -216,13 +238,62 @@ def main(argv: list[str] | None = None) -> int:
             return _preview(args)
         return _run(args)
     except _UsageError as error:
-        print(f"ivs-drake: error: {error}", file=sys.stderr)
+        _say(f"error: {error}")
         return EXIT_USAGE
+    except _OutputError as error:
+        _say(f"error: {error}")
+        return EXIT_OUTPUT
+    except _PipeClosed:
+        return 128 + signal.SIGPIPE
+    except OSError as error:  # a file the command reads or writes (named in the message)
+        _say(f"error: {_reason(error)}")
+        return EXIT_OUTPUT
     except KeyboardInterrupt as interrupt:  # _Interrupted too: SIGINT or SIGTERM
         if not getattr(interrupt, "reported", False):
             name = getattr(interrupt, "name", None)
-            print("ivs-drake: interrupted" + (f" by {name}" if name else ""), file=sys.stderr)
+            _say("interrupted" + (f" by {name}" if name else ""))
         return 128 + getattr(interrupt, "signum", signal.SIGINT)
+
+
+def _print(line: str) -> None:
+    """A line of the command's results on stdout; _OutputError when stdout cannot be
+    written (a full disk, a closed pipe)."""
+    try:
+        print(line, flush=True)
+    except BrokenPipeError:  # the reader left (e.g. | head): nothing to say
+        _silence_stdout()
+        raise _PipeClosed from None
+    except OSError as error:
+        _silence_stdout()
+        raise _OutputError(f"cannot write to stdout ({_reason(error)})") from None
+
+
+def _say(message: str) -> None:
+    """One line "ivs-drake: MESSAGE" on stderr, its control characters (a path's, a
+    name's, a line break) escaped; nothing when stderr cannot be written."""
+    from .scenario.typed_yaml import printable
+
+    try:
+        print(f"ivs-drake: {printable(message)}", file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+def _reason(error: OSError) -> str:
+    """'No space left on device: /path' of an OSError."""
+    reason = error.strerror or type(error).__name__
+    return f"{reason}: {error.filename}" if error.filename else reason
+
+
+def _silence_stdout() -> None:
+    """Send what is left of stdout to /dev/null: the interpreter's last flush at exit
+    would fail again (and print a traceback of its own)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 def _list_scenarios() -> int:
@@ -232,7 +303,7 @@ def _list_scenarios() -> int:
 
     for name in builtin_scenarios():
         description = " ".join(load_scenario(name).description.split())
-        print(textwrap.fill(description, width=100, initial_indent=f"{name:<12} ",
+        _print(textwrap.fill(description, width=100, initial_indent=f"{name:<12} ",
                             subsequent_indent=" " * 13, break_long_words=False,
                             break_on_hyphens=False))
     return EXIT_OK
@@ -242,7 +313,11 @@ def _drake_scenario(name: str):
     """The scenario SCENARIO names (built-in or a YAML file), with the robot section the
     Drake diagram needs; _UsageError naming the file and the field otherwise."""
     from .scenario import load_scenario
+    from .scenario.scenario import shadows_builtin
 
+    if shadows_builtin(name):
+        _say(f"{name}: read the file {os.path.join('.', name)}, not the built-in scenario "
+             f"{name} (a file of that name is here)")
     try:
         scenario = load_scenario(name)
     except ValueError as error:  # names the file and the field
@@ -260,7 +335,8 @@ def _placed(scenario):
     from .drake.base_placement import place_scenario_base, with_placed_base
 
     try:
-        placement = place_scenario_base(scenario)
+        with StatusLine().ticking("placing the arm's base"):
+            placement = place_scenario_base(scenario)
     except ValueError as error:
         raise _UsageError(str(error)) from None
     if placement.placed:
@@ -283,7 +359,7 @@ def _hold_lock(stack: contextlib.ExitStack, out: Path) -> None:
 
 
 @contextlib.contextmanager
-def _results_folder(out: Path, marker: str, *, overwrite: bool):
+def _results_folder(out: Path, marker: str, *, overwrite: bool, need_bytes: int, what: str):
     """Lock ``out`` and yield its partial folder (:class:`.results_folder.StagedFolder`,
     whose ``commit()`` replaces ``out`` whole) with SIGINT and SIGTERM raising _Interrupted;
     _UsageError when ``out`` is locked or refused. An exception or a signal before the
@@ -293,25 +369,31 @@ def _results_folder(out: Path, marker: str, *, overwrite: bool):
     with contextlib.ExitStack() as stack:
         _hold_lock(stack, out)
         try:
-            staged = StagedFolder(out, marker, overwrite=overwrite)
+            staged = StagedFolder(out, marker, overwrite=overwrite, need_bytes=need_bytes,
+                                  what=what)
         except ValueError as error:
             raise _UsageError(f"--out {error}") from None
         except OSError as error:
             raise _UsageError(f"--out {out}: cannot write there ({error.strerror})") from None
         if staged.restored:
-            print(f"ivs-drake: {out}: put back the earlier results (their replace was cut "
-                  "short by a kill)", file=sys.stderr)
+            _say(f"{out}: put back the earlier results (their replace was cut short by a "
+                 "kill)")
         try:
             with _signals_interrupt():
                 yield staged
+        except OSError as error:  # e.g. the disk filled up while writing the results
+            if staged.committed:
+                raise
+            staged.discard()
+            raise _OutputError(f"{_reason(error)}; its partial output was removed and {out} "
+                               "is as it was") from None
         except BaseException as error:
             if not staged.committed:
                 staged.discard()
                 why = (f"interrupted by {error.name}" if isinstance(error, _Interrupted)
                        else "interrupted" if isinstance(error, KeyboardInterrupt)
                        else f"stopped by {type(error).__name__}")
-                print(f"ivs-drake: {why}; its partial output was removed and {out} is as it "
-                      "was", file=sys.stderr)
+                _say(f"{why}; its partial output was removed and {out} is as it was")
                 error.reported = True  # the one line main would print otherwise
             raise
         finally:
@@ -332,6 +414,10 @@ def _with_renderer(scenario, renderer: str | None, mode: str):
     if mode == "rendered":
         from .drake.camera import check_renderer
 
+        if scenario.camera.skew_px != 0:
+            raise _UsageError(f"{scenario.name}: camera.skew_px: must be 0 for a rendered run "
+                              f"(Drake's cameras have no skew; --mode ideal takes it), got "
+                              f"{scenario.camera.skew_px:g}")
         try:
             check_renderer(scenario.truth.renderer)
         except ValueError as error:
@@ -360,7 +446,9 @@ def _run(args) -> int:
     placement, scenario = _placed(scenario)
     final = args.out or Path("out") / "-".join(
         part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part)
-    with _results_folder(final, "metrics.json", overwrite=args.overwrite) as staged:
+    with _results_folder(final, "metrics.json", overwrite=args.overwrite,
+                         need_bytes=RUN_BYTES + (VIDEO_BYTES if args.video else 0),
+                         what="a run" + (" with --video" if args.video else "")) as staged:
         return _run_into(args, scenario, placement, controller, potentials, staged, final)
 
 
@@ -373,6 +461,7 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final) 
     from .drake.visualization import save_recording, start_meshcat
     from .report.figures import save_figures
     from .report.metrics import run_metrics, write_metrics
+    from .servo.supervisor import honest_metrics
 
     meshcat = start_meshcat(quiet=True)  # it records replay.html; the viewer: --meshcat
     if args.meshcat:
@@ -387,15 +476,16 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final) 
         video = CameraVideo(out / "camera", 1.0 / scenario.camera.period_s,
                             ids=scenario.mark_ids())
     try:
-        run = run_drake(scenario, mode=args.mode, controller=controller, potentials=potentials,
-                        planner=args.planner, meshcat=meshcat, progress=progress,
-                        on_frame=None if video is None else video.add)
+        with progress.ticking("before the first frame (the plan and its checks)"):
+            run = run_drake(scenario, mode=args.mode, controller=controller,
+                            potentials=potentials, planner=args.planner, meshcat=meshcat,
+                            progress=progress, on_frame=None if video is None else video.add)
     finally:
         progress.end()
         if video is not None:
             video.close()
-    metrics = run_metrics(run, scenario, mode=args.mode, potentials=potentials,
-                          controller=controller)
+    metrics = honest_metrics(run_metrics(run, scenario, mode=args.mode, potentials=potentials,
+                                         controller=controller))
     metrics["base_placement"] = placement.to_dict()  # where the base is, and how it got there
     save_figures(run, scenario, out, dpi=args.dpi, fmt=args.figure_format)
     save_recording(meshcat, out / "replay.html")
@@ -408,8 +498,11 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final) 
             print(f"warning: {warning}", file=sys.stderr)
         elif args.verbose:
             print(f"d* range: {warning}", file=sys.stderr)
-    print(_summary(metrics, final))
-    code = EXIT_OK if run.status == "converged" else EXIT_FAILED
+    try:
+        _print(_summary(metrics, final))
+    except _OutputError as error:
+        raise _OutputError(f"{error}; the run's results are in {final}") from None
+    code = EXIT_OK if metrics["run"]["status"] == "converged" else EXIT_FAILED
     if args.meshcat:
         try:  # (the message inside: a Ctrl-C right after it must not become exit 130)
             print("Meshcat stays open; Ctrl-C to quit.", file=sys.stderr)
@@ -426,16 +519,18 @@ def _preview(args) -> int:
 
     from .drake.preview import preview_task, write_preview
 
-    with _results_folder(out, "preview.json", overwrite=args.overwrite) as staged:
-        preview = preview_task(scenario, potentials=args.potentials, planner=args.planner)
+    with _results_folder(out, "preview.json", overwrite=args.overwrite,
+                         need_bytes=PREVIEW_BYTES, what="a preview") as staged:
+        with StatusLine().ticking("preview (the images, the plan and its checks)"):
+            preview = preview_task(scenario, potentials=args.potentials, planner=args.planner)
         write_preview(scenario, preview, staged.path)
         staged.commit()
     for line in preview.lines():
-        print(line)
+        _print(line)
     if preview.ready:
-        print(f"ready: a run can start ({preview.time_s:.1f} s) -> {out}")
+        _print(f"ready: a run can start ({preview.time_s:.1f} s) -> {out}")
         return EXIT_OK
-    print(f"not ready: {preview.reason} -> {out}")
+    _print(f"not ready: {preview.reason} -> {out}")
     return EXIT_FAILED
 
 
@@ -481,9 +576,17 @@ def _summary(metrics: dict, out: Path) -> str:
 
 def _campaign(args) -> int:
     from .campaign import PoseRanges
-    from .campaign.runner import check_controllers
+    from .campaign.runner import check_controllers, scheduler_address
     from .campaign.sweeps import sweep_levels
 
+    if args.scheduler is not None:  # before anything runs
+        if args.workers is not None:
+            raise _UsageError("--workers applies to local processes, not with --scheduler "
+                              "(the scheduler's workers run the trials)")
+        try:
+            args.scheduler = scheduler_address(args.scheduler)
+        except ValueError as error:
+            raise _UsageError(str(error)) from None
     scenario = _placed(_drake_scenario(args.scenario))[1]  # once: the trials share it
     try:
         controllers = check_controllers(
@@ -599,12 +702,12 @@ def _campaign_in(args, scenario, controllers, ranges, levels, out) -> int:
         return EXIT_FAILED
     rows = folder.rows
     for controller, stats in summarize(rows).items():
-        print(f"{controller}: {stats['successes']}/{stats['trials']} succeeded")
+        _print(f"{controller}: {stats['successes']}/{stats['trials']} succeeded")
     for sweep, by_level in summarize_sweeps(rows).items():
         for level, cells in by_level.items():
-            print(f"sweep {sweep}, {level}: " + ", ".join(
+            _print(f"sweep {sweep}, {level}: " + ", ".join(
                 f"{c} {cell['successes']}/{cell['trials']}" for c, cell in cells.items()))
-    print(f"-> {out}")
+    _print(f"-> {out}")
     return EXIT_OK
 
 

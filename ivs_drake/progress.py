@@ -1,12 +1,15 @@
 """The command line's progress lines on stderr: a run's simulated time against the end it
 expects, a campaign's bar with the time left (rewritten in place on a terminal, a line every
-few seconds in a log)."""
+few seconds in a log), and the time spent on a step that has no progress of its own (the
+plan and its checks before a run's first frame, a preview): :meth:`StatusLine.ticking`."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
+import threading
 import time
 
 #: Seconds between two progress lines when stderr is not a terminal (a log file, a pipe,
@@ -36,8 +39,14 @@ class StatusLine:
         self.every_s = PROGRESS_TTY_EVERY_S if self.tty else (
             PROGRESS_LOG_EVERY_S if every is None or not every >= 0 else every)
         self.last, self.mid_line, self.width = -math.inf, False, 0
+        self._lock, self._shown = threading.Lock(), False
 
     def show(self, text: str, *, force: bool = False) -> None:
+        with self._lock:
+            self._shown = True  # the caller's own progress: a ticking line stops
+            self._show(text, force)
+
+    def _show(self, text: str, force: bool) -> None:
         now = time.perf_counter()
         if not force and now - self.last < self.every_s:
             return
@@ -48,6 +57,32 @@ class StatusLine:
             self.width, self.mid_line = len(text), True
         else:
             print(text, file=self.stream, flush=True)
+
+    @contextlib.contextmanager
+    def ticking(self, label: str):
+        """While the block runs, "  LABEL: 0:25 elapsed" every interval from a thread (on a
+        terminal every second), the first after an interval (a short step shows nothing),
+        until the block ends (the line is then ended) or :meth:`show` shows the caller's own
+        progress."""
+        stop, start = threading.Event(), time.perf_counter()
+        every_s = min(self.every_s, 1.0) if self.tty else self.every_s
+
+        def tick():
+            while not stop.wait(max(every_s, 0.05)):
+                with self._lock:
+                    if self._shown:
+                        return
+                    self._show(f"  {label}: {duration(time.perf_counter() - start)} elapsed",
+                               True)
+
+        thread = threading.Thread(target=tick, name="ivs-drake-progress", daemon=True)
+        thread.start()
+        try:
+            yield self
+        finally:
+            stop.set()
+            thread.join()
+            self.end()
 
     def end(self) -> None:
         """End the line (before a message) when it is not ended."""

@@ -16,7 +16,8 @@ every rename is atomic (one file system):
    DIR is missing (a kill between steps 4 and 5), else removed (a kill after step 5);
 2. DIR is checked (:func:`check_replaceable`): missing, empty or an earlier result of the
    same command (its marker file: ``metrics.json``, ``preview.json``) is replaced; anything
-   else only with ``--overwrite``;
+   else only with ``--overwrite``; a read-only DIR never; the disk must have room for what
+   the command writes (:func:`check_room`);
 3. the command writes everything into ``.DIR.partial-<pid>``, a fresh folder;
 4. when all is written, with SIGINT and SIGTERM held back: DIR is renamed
    ``.DIR.old-<pid>`` (when it exists),
@@ -26,7 +27,7 @@ every rename is atomic (one file system):
 A crash or a kill before step 4 leaves DIR as it was (and the hidden partial folder, which
 the next command into DIR clears); between 4 and 5, DIR missing and the earlier results
 whole in ``.DIR.old-<pid>`` (the next command into DIR puts them back); after 5, the new
-results in DIR. An exception, SIGINT or SIGTERM before step 4 removes the partial folder
+results in DIR. A rename that fails (an OSError) puts DIR back before the error is raised. An exception, SIGINT or SIGTERM before step 4 removes the partial folder
 (:meth:`StagedFolder.discard`): DIR keeps the earlier results exactly.
 """
 
@@ -103,6 +104,13 @@ def check_replaceable(out: Path, marker: str, *, overwrite: bool) -> None:
         return
     if not out.is_dir():
         raise FolderRefused(f"{out}: exists and is not a folder")
+    if not os.access(out, os.W_OK):  # read-only, or immutable (chattr +i: root too)
+        raise FolderRefused(f"{out}: a read-only folder: it cannot be replaced (make it "
+                            "writable, or choose another --out)")
+    if (out / marker).exists() and not (out / marker).is_file():
+        raise FolderRefused(f"{out}: its {marker} is not a file, so it is not this command's "
+                            "results folder: choose another --out, or --overwrite to replace "
+                            "it whole (its files are deleted)")
     if overwrite or (out / marker).is_file() or not any(out.iterdir()):
         return
     raise FolderRefused(f"{out}: holds files but no {marker}, so it is not this command's "
@@ -110,14 +118,25 @@ def check_replaceable(out: Path, marker: str, *, overwrite: bool) -> None:
                         "it whole (its files are deleted)")
 
 
+def check_room(out: Path, need_bytes: int, what: str) -> None:
+    """FolderRefused unless the disk of ``out``'s parent has ``need_bytes`` free (what
+    ``what``, e.g. "a run", writes at most)."""
+    free = shutil.disk_usage(out.parent).free
+    if free < need_bytes:
+        raise FolderRefused(f"{out}: {free / 1e6:.2f} MB free on its disk; {what} writes up "
+                            f"to about {need_bytes / 1e6:.0f} MB")
+
+
 class StagedFolder:
     """The partial folder a command writes into (``path``) and its replace of ``out``
     (:meth:`commit`) or removal (:meth:`discard`); see the module's steps. Use under
     :func:`lock_folder`."""
 
-    def __init__(self, out, marker: str, *, overwrite: bool = False):
+    def __init__(self, out, marker: str, *, overwrite: bool = False, need_bytes: int = 0,
+                 what: str = "the command"):
         """Steps 1-3: clear a killed writer's leftovers, check ``out``
-        (:func:`check_replaceable`, FolderRefused) and create the partial folder."""
+        (:func:`check_replaceable`, and :func:`check_room` for ``need_bytes``:
+        FolderRefused) and create the partial folder."""
         self.out = Path(os.path.realpath(out))
         if self.out == self.out.parent:
             raise FolderRefused(f"{out}: a file system's root cannot be a results folder")
@@ -127,6 +146,7 @@ class StagedFolder:
         self.committed = False
         self.restored = _recover(self.out)
         check_replaceable(self.out, marker, overwrite=overwrite)
+        check_room(self.out, need_bytes, what)
         self.path.mkdir()
 
     def _sibling(self, kind: str) -> Path:
@@ -138,9 +158,15 @@ class StagedFolder:
         held = {signal.SIGINT, signal.SIGTERM}
         previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
         try:
-            if self.out.exists() or self.out.is_symlink():
+            moved = self.out.exists() or self.out.is_symlink()
+            if moved:
                 os.replace(self.out, self._old)
-            os.replace(self.path, self.out)
+            try:
+                os.replace(self.path, self.out)
+            except OSError:  # the earlier results back in place, the OSError raised
+                if moved:
+                    os.replace(self._old, self.out)
+                raise
             self.committed = True
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, previous)

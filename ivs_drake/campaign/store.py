@@ -30,6 +30,7 @@ from pathlib import Path
 
 from .columns import COLUMNS, LATER_COLUMNS
 from .runner import row_key
+from .sampling import trial_noise_seed
 from .summary import campaign_json, write_csv, write_outputs
 
 #: Parameters that may differ when a campaign is resumed: how it runs, not what it runs.
@@ -46,6 +47,8 @@ TEXT_COLUMNS = frozenset({"controller", "sweep", "level", "mode", "potentials", 
                           "message", "error"})
 #: Room the disk must have for a campaign: a base (the figures) plus some per run.
 BASE_BYTES, BYTES_PER_RUN = 2_000_000, 2_000
+#: The largest campaign.json read back (a campaign of MAX_TRIALS trials writes about 1 MB).
+MAX_RECORD_BYTES = 64 * 2**20
 
 
 def check_writable(out, runs: int) -> Path:
@@ -90,21 +93,19 @@ class CampaignFolder:
         """Check the folder (:func:`check_writable`), then start a new campaign there (it
         must hold none) or, with ``resume``, continue the one it holds (same parameters).
         ValueError with a one-line reason when it cannot."""
+        json_path, csv_path = Path(out) / "campaign.json", Path(out) / "trials.csv"
+        if resume and not json_path.is_file():  # (the folder is not created)
+            raise ValueError(f"{out}: no campaign.json, no campaign to resume")
         out = check_writable(out, runs)
-        json_path, csv_path = out / "campaign.json", out / "trials.csv"
         if resume:
-            if not json_path.is_file():
-                raise ValueError(f"{out}: no campaign.json, no campaign to resume")
-            try:
-                recorded = json.loads(json_path.read_text())
-            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-                raise ValueError(f"{json_path}: unreadable ({error})") from None
+            recorded = _read_record(json_path)
             differences = param_differences(recorded, params)
             if differences:
                 raise ValueError(f"{json_path}: the campaign there differs in "
                                  f"{'; '.join(differences)}: resume it with its own "
                                  "parameters, or choose another --out")
             rows = read_rows(csv_path) if csv_path.exists() else []
+            check_rows(rows, params, csv_path)
         else:
             if _holds_a_campaign(json_path, csv_path):
                 raise ValueError(f"{out}: holds a campaign already (trials.csv, "
@@ -146,6 +147,56 @@ class CampaignFolder:
         return write_outputs(self.rows, {**self.params, "complete": True}, self.out)
 
 
+def _read_record(path: Path) -> dict:
+    """A folder's campaign.json; ValueError when it is unreadable or not a campaign's
+    record (a mapping of its parameters)."""
+    try:
+        with path.open("rb") as stream:
+            data = stream.read(MAX_RECORD_BYTES + 1)
+        if len(data) > MAX_RECORD_BYTES:
+            raise ValueError(f"larger than {MAX_RECORD_BYTES // 2**20} MB")
+        recorded = json.loads(data.decode())
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as error:
+        raise ValueError(f"{path}: unreadable ({_cut(str(error))})") from None
+    if not isinstance(recorded, dict):  # a file's content: bad input, not a type error
+        got = _cut(json.dumps(recorded))
+        raise ValueError(  # noqa: TRY004
+            f"{path}: not a campaign's record, got {got}: choose another --out")
+    return recorded
+
+
+def check_rows(rows: list[dict], params: dict, path) -> None:
+    """ValueError naming the first row of trials.csv (``path``) that is not one of the
+    campaign's ``params``: a trial outside 0..trials-1, a controller or a sweep level it
+    does not run, another campaign seed, mode or noise seed (rows of another campaign
+    would be counted as done)."""
+    levels = [(level["sweep"], level["label"]) for level in params.get("sweeps") or []] \
+        or [(None, None)]
+    trials, seed = int(params["trials"]), int(params["seed"])
+    for row in rows:
+        trial = int(row["trial"])
+        name = (f"the row of trial {trial}, {row['controller']}"
+                + (f", {row['sweep']} {row['level']}" if row["sweep"] is not None else ""))
+        wrong = (f"trial {trial} is not in 0..{trials - 1}" if not 0 <= trial < trials else
+                 f"the controller {row['controller']!r} is not one of the campaign's "
+                 f"{params['controllers']}" if row["controller"] not in params["controllers"]
+                 else f"the sweep level ({row['sweep']}, {row['level']}) is not one of the "
+                 "campaign's" if (row["sweep"], row["level"]) not in levels else
+                 f"its seed {row['seed']} is not the campaign's {seed}" if row["seed"] != seed
+                 else f"its mode {row['mode']!r} is not the campaign's {params['mode']!r}"
+                 if row["mode"] != params["mode"] else
+                 f"its noise seed {row['noise_seed']} is not trial {trial}'s"
+                 if row["noise_seed"] != trial_noise_seed(seed, trial) else None)
+        if wrong:
+            raise ValueError(f"{path}: {_cut(name)}: {_cut(wrong)}: it belongs to another "
+                             "campaign; choose another --out")
+
+
+def _cut(text: str, limit: int = 120) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def param_differences(recorded: dict, params: dict) -> list[str]:
     """What differs between a folder's campaign.json and ``params`` (ignoring
     :data:`RESUMABLE_DIFFERENCES` and :data:`OUTPUT_KEYS`), e.g. ["trials: 20 here, 30 in
@@ -179,6 +230,15 @@ def read_rows(path) -> list[dict]:
     if text and not text.endswith("\n"):
         text = text[:text.rfind("\n") + 1]  # the last line was cut short (a kill)
     lines = csv.reader(text.splitlines(keepends=True))
+    try:
+        return _typed_rows(path, lines)
+    except csv.Error as error:  # e.g. a field longer than csv's limit (131 072 characters)
+        raise ValueError(f"{path}: line {lines.line_num}: not a row of this version's "
+                         f"trials.csv ({_cut(error)})") from None
+
+
+def _typed_rows(path: Path, lines) -> list[dict]:
+    """The rows of :func:`read_rows` from its csv reader."""
     header = next(lines, None)
     if header is None:
         return []

@@ -26,6 +26,12 @@ def _check_range(obj, name: str, low: float, high: float = math.inf, *,
         raise FieldError(name, f"must be finite and {bound}, got {value!r}")
 
 
+STEP_RANGE = (0.01, 10.0)  # global_stage.step (Y units)
+MAX_ITERATIONS = 100_000  # global_stage.max_iterations (the default: 3000)
+MAX_SHORTCUT_ATTEMPTS = 10_000  # global_stage.shortcut_attempts (the default: 40)
+MAX_SMOOTHING_PASSES = 1_000  # global_stage.smoothing_passes (the default: 30)
+
+
 @dataclass(frozen=True)
 class PathConstraintConfig:
     """The constraints of every planned path (docs/method.md, "Constraints").
@@ -69,6 +75,13 @@ class GlobalStageConfig(GlobalParams):
     the search tightens the pixel and angle thresholds by these, the path is accepted on
     the nominal ones. restarts: further searches (seeds seed + 1, ...) when a path is
     refused (e.g. by the arm's joint-path check). seed: of the first search.
+
+    Bounds (a search within them ends in minutes; the defaults take about a second): step
+    within STEP_RANGE (0.01 to 10: a connection toward a sample takes distance / step
+    checked steps), max_iterations <= MAX_ITERATIONS (100 000; each iteration looks for the
+    nearest of every node so far), shortcut_attempts <= MAX_SHORTCUT_ATTEMPTS (10 000),
+    smoothing_passes <= MAX_SMOOTHING_PASSES (1 000; a pass checks every point of the
+    path), max_time_s <= 3600, restarts <= 100.
     """
 
     method: GlobalMethod = "rrt-connect"
@@ -79,7 +92,10 @@ class GlobalStageConfig(GlobalParams):
 
     def __post_init__(self):
         super().__post_init__()
-        _check_range(self, "max_iterations", 1, 10**7)
+        _check_range(self, "step", *STEP_RANGE)
+        _check_range(self, "max_iterations", 1, MAX_ITERATIONS)
+        _check_range(self, "shortcut_attempts", 0, MAX_SHORTCUT_ATTEMPTS)
+        _check_range(self, "smoothing_passes", 0, MAX_SMOOTHING_PASSES)
         if self.max_time_s is not None:
             _check_range(self, "max_time_s", 0.0, 3600.0, low_open=True)
         _check_range(self, "buffer_px", 0.0, 100.0)

@@ -37,7 +37,7 @@ from .planner_config import GlobalStageConfig, PathConstraintConfig
 from .reconstruction_config import ReconstructionConfig
 from .robot_config import RobotConfig
 from .sensor_config import FOCAL_SCALE_RANGE, TruthConfig, VisionConfig  # noqa: F401
-from .typed_yaml import FieldError, from_data, read_yaml, short, to_data
+from .typed_yaml import FieldError, from_data, printable, read_yaml, short, to_data
 from .types import (  # noqa: F401 (re-exported: the scenario's data types)
     CameraConfig,
     Mark,
@@ -46,6 +46,7 @@ from .types import (  # noqa: F401 (re-exported: the scenario's data types)
     Poses,
     Target,
     Vec3,
+    check_name,
     check_positive,
 )
 
@@ -53,6 +54,10 @@ MAX_TIMEOUT_S = 3600.0  # control.timeout_s
 MAX_CONVERGED_FRACTION = 0.05  # control.converged_error_px, of the smaller image side
 MAX_NOISE_PX = 10.0  # noise_px
 D_STAR_FACTOR = 10.0  # d_star_estimate_m within this factor of the true d*
+EPS_RANGE = (1e-4, 1.0)  # planner.eps (a path of length L is resampled at L / eps points)
+MAX_STEPS = 1_000_000  # planner.max_steps
+MAX_HALVINGS = 64  # planner.max_halvings (eps / 2**64 is below a double's resolution of Y)
+MAX_GAIN_PERIODS = 2.0  # control.lambda_per_s * camera.period_s: the sampled loop's stability
 
 
 @dataclass(frozen=True)
@@ -73,8 +78,10 @@ class PlannerConfig(PlannerParams):
     Every field has a default, the paper's values (paper.yaml): alpha_px 40, xi_px 37,
     l_px 20, gamma 1e4, chi 1e3, eps 0.01, max_steps 5000, divergence_factor 3, the core's
     stall test, escape and step control, guarded_pairs "auto", potentials "both".
-    Bounds: alpha_px and constraints.border_margin_px < half the smaller image side (checked
-    by :class:`Scenario`); guarded_pairs name known marks and parts, each pair once.
+    Bounds: constraints.border_margin_px < alpha_px < half the smaller image side (the
+    latter checked by :class:`Scenario`); eps within EPS_RANGE (1e-4 to 1); max_steps <=
+    MAX_STEPS (10**6); max_halvings <= MAX_HALVINGS (64); guarded_pairs name known marks
+    and parts, each pair once.
     """
 
     alpha_px: float = 40.0
@@ -91,13 +98,29 @@ class PlannerConfig(PlannerParams):
     constraints: PathConstraintConfig = PathConstraintConfig()  # noqa: RUF009 (frozen)
     global_stage: GlobalStageConfig = GlobalStageConfig()  # noqa: RUF009 (frozen)
 
+    def __post_init__(self):
+        super().__post_init__()
+        low, high = EPS_RANGE
+        if not low <= self.eps <= high:
+            raise FieldError("eps", f"must be in [{low:g}, {high:g}] (Y units), got {self.eps}")
+        for name, high in (("max_steps", MAX_STEPS), ("max_halvings", MAX_HALVINGS)):
+            if getattr(self, name) > high:
+                raise FieldError(name, f"must be <= {high}, got {getattr(self, name)}")
+        margin = self.constraints.border_margin_px
+        if not self.alpha_px > margin:
+            raise FieldError("alpha_px", "must be > constraints.border_margin_px (the "
+                             f"visibility potential's wall stands there: {margin:g} px), got "
+                             f"{self.alpha_px:g}")
+
 
 @dataclass(frozen=True)
 class ControlConfig:
     """IBVS control (docs/method.md sec. 7): gain, convergence test (RMS error held), timeout.
 
-    converged_error_px: at most MAX_CONVERGED_FRACTION (5 %) of the smaller image side
-    (checked by :class:`Scenario`); converged_hold_s < timeout_s (the run could never
+    lambda_per_s: below MAX_GAIN_PERIODS / camera.period_s (50 1/s at 25 Hz; checked by
+    :class:`Scenario`): the command is held a frame, so the error goes e -> (1 - lambda
+    period_s) e a frame, which diverges beyond. converged_error_px: at most
+    MAX_CONVERGED_FRACTION (5 %) of the smaller image side (checked by :class:`Scenario`); converged_hold_s < timeout_s (the run could never
     converge); timeout_s <= MAX_TIMEOUT_S (an hour: a stalled run ends).
 
     law: "planned" tracks the planned trajectory (sec. 5); "ibvs-current", "ibvs-desired",
@@ -166,12 +189,20 @@ class Scenario:
     reconstruction: ReconstructionConfig = ReconstructionConfig()  # noqa: RUF009 (frozen)
 
     def __post_init__(self):
+        check_name(self, "name")
         check_positive(self, "d_star_estimate_m")
         if not 0 <= self.noise_px <= MAX_NOISE_PX:
             raise FieldError("noise_px", f"must be in [0, {MAX_NOISE_PX:g}] px, got "
                              f"{self.noise_px}")
         if self.noise_seed < 0:
             raise FieldError("noise_seed", f"must be >= 0, got {self.noise_seed}")
+        period_s = self.camera.period_s
+        if not self.control.lambda_per_s * period_s < MAX_GAIN_PERIODS:
+            raise FieldError(("control", "lambda_per_s"), f"must be < {MAX_GAIN_PERIODS:g} / "
+                             f"camera.period_s = {MAX_GAIN_PERIODS / period_s:g} 1/s (the "
+                             "command is held a frame: beyond it the error grows by "
+                             f"|1 - lambda period_s| > 1 a frame), got "
+                             f"{self.control.lambda_per_s}")
         side = min(self.camera.width_px, self.camera.height_px)
         if self.control.converged_error_px > MAX_CONVERGED_FRACTION * side:
             raise FieldError(("control", "converged_error_px"), "must be <= "
@@ -361,22 +392,34 @@ def scenario_from_dict(data, source: str = "<dict>") -> Scenario:
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a built-in scenario by name (see builtin_scenarios()) or a YAML file by path."""
-    if isinstance(name_or_path, str) and name_or_path in builtin_scenarios():
+    """Load a YAML file by path, or a built-in scenario by name (see builtin_scenarios()).
+    A name that is both (a file ``paper`` in the current folder) reads the file
+    (:func:`shadows_builtin` tells)."""
+    if isinstance(name_or_path, str) and name_or_path in builtin_scenarios() \
+            and not shadows_builtin(name_or_path):
         source = f"{name_or_path}.yaml"
         path = resources.files("ivs_drake") / "scenarios" / source
     else:
         source = str(name_or_path)
         source = source if len(source) <= 200 else f"{source[:97]}...{source[-100:]}"
         path = Path(name_or_path)
-        try:
-            exists = path.exists()
-        except (OSError, ValueError):  # a name too long for the file system, a NUL byte
-            exists = False
-        if not exists and path.suffix not in (".yaml", ".yml"):
-            raise ValueError(f"{source}: neither a built-in scenario "
+        if not _exists(path) and path.suffix not in (".yaml", ".yml"):
+            raise ValueError(f"{printable(source)}: neither a built-in scenario "
                              f"({', '.join(builtin_scenarios())}) nor a file")
     return scenario_from_dict(read_yaml(path, source), source)
+
+
+def shadows_builtin(name: str) -> bool:
+    """True when ``name`` is a built-in scenario's name and a file (anything but a folder)
+    there too: :func:`load_scenario` reads the file."""
+    return name in builtin_scenarios() and _exists(Path(name)) and not Path(name).is_dir()
+
+
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists() or path.is_symlink()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+        return False
 
 
 def with_overrides(scenario: Scenario, **dotted) -> Scenario:

@@ -26,11 +26,13 @@ dataclasses to dicts, tuples to lists, so ``yaml.safe_dump`` can write it back.
 
 The YAML reader also takes ``1e4`` as a float (YAML 1.2 style; PyYAML's YAML 1.1 resolver
 would read it as a string). It refuses, with the file named, what a scenario never needs and
-a hostile file could use: a file larger than :data:`MAX_FILE_BYTES`, a binary (NUL bytes) or
+a hostile file could use: anything but a regular file (a FIFO, which would block, a device,
+a directory), a file larger than :data:`MAX_FILE_BYTES`, a binary (NUL bytes) or
 non-UTF-8 file, YAML anchors, aliases and merge keys (no "billion laughs" expansion), nesting
 deeper than :data:`MAX_DEPTH` levels, duplicate keys in a mapping (no silent "last one
 wins"), and integers of 64 bits or more. Values quoted in messages are cut to about
-:data:`SHOW_CHARS` characters (:func:`short`).
+:data:`SHOW_CHARS` characters (:func:`short`); the file's name is shown with its control
+characters escaped (:func:`printable`).
 """
 
 from __future__ import annotations
@@ -40,14 +42,15 @@ import math
 import os
 import re
 import reprlib
+import stat
 import types
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
-__all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "FieldError", "format_path", "from_data", "read_yaml",
-           "short", "to_data"]
+__all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "FieldError", "format_path", "from_data", "printable",
+           "read_yaml", "short", "to_data"]
 
 MAX_FILE_BYTES = 256 * 1024  # a scenario is ~8 KB; PyYAML parses 256 KB in about a second
 MAX_DEPTH = 32  # a scenario nests 6 levels (target.parts[i].marks[j].p_TM_m[k])
@@ -73,7 +76,7 @@ def format_path(path: tuple) -> str:
     text = ""
     for part in path:
         if not isinstance(part, int):
-            part = str(part) if len(str(part)) <= SHOW_CHARS else short(str(part))
+            part = printable(part) if len(str(part)) <= SHOW_CHARS else short(str(part))
         text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else part)
     return text
 
@@ -85,7 +88,7 @@ class FieldError(ValueError):
         self.path = (path,) if isinstance(path, str) else tuple(path)
         self.message = message
         self.source = source
-        prefix = f"{source}: " if source else ""
+        prefix = f"{printable(source)}: " if source else ""
         where = format_path(self.path)
         super().__init__(f"{prefix}{where}: {message}" if where else f"{prefix}{message}")
 
@@ -141,15 +144,21 @@ _Loader.add_implicit_resolver(
 def read_yaml(path: str | Path, source: str | None = None) -> Any:
     """Parse a YAML file; ValueError naming the file when it is missing, larger than
     MAX_FILE_BYTES, not UTF-8 text, or not YAML this loader accepts (see the module doc)."""
-    source = source or str(path)
+    source = printable(source or str(path))
     limit = f"the {MAX_FILE_BYTES // 1024} KB limit of a scenario file"
     try:
-        with open(Path(path), "rb") as file:
-            size = os.fstat(file.fileno()).st_size  # a device or a pipe has none: read
-            data = b"" if size > MAX_FILE_BYTES else file.read(MAX_FILE_BYTES + 1)
+        # O_NONBLOCK: opening a FIFO does not wait for a writer (it is then refused)
+        fd = os.open(Path(path), os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+        with open(fd, "rb") as file:
+            mode, size = os.fstat(fd).st_mode, os.fstat(fd).st_size
+            data = b"" if not stat.S_ISREG(mode) or size > MAX_FILE_BYTES \
+                else file.read(MAX_FILE_BYTES + 1)
     except (OSError, ValueError) as error:  # ValueError: a NUL byte in the path
         reason = getattr(error, "strerror", None) or _cut(str(error), 100)
         raise ValueError(f"{source}: cannot read the file ({reason})") from None
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"{source}: not a regular file ({_file_kind(mode)}): a scenario is "
+                         "read from a file only")
     if size > MAX_FILE_BYTES:
         raise ValueError(f"{source}: the file is {_size(size)}, larger than {limit}")
     if len(data) > MAX_FILE_BYTES:
@@ -168,6 +177,26 @@ def read_yaml(path: str | Path, source: str | None = None) -> Any:
         raise ValueError(f"{source}: invalid YAML: {_one_line(error)}") from None
     except (ValueError, RecursionError) as error:  # e.g. an int of more than 4300 digits
         raise ValueError(f"{source}: invalid YAML: {_cut(str(error), 200)}") from None
+
+
+def _file_kind(mode: int) -> str:
+    """'a directory', 'a FIFO (named pipe)', ... of a file that is not a regular one."""
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "not a regular file"
+
+
+def printable(text) -> str:
+    """``text`` with every character that is not printable (control characters, terminal
+    escape sequences, line breaks, bidirectional overrides) written as its Python escape
+    (``\\x1b``, ``\\n``, ``\\u202e``): what a message shows of a name or a path."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _cut(text: str, limit: int) -> str:

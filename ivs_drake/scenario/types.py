@@ -25,6 +25,7 @@ PERIOD_RANGE_S = (1e-3, 1.0)  # video period: 1 kHz to 1 Hz
 FIELD_OF_VIEW_RANGE_DEG = (1.0, 170.0)  # camera.fx_px, fy_px across the image
 COLLINEAR_TOL = 5e-3  # reference marks within this fraction of their extent of a line: collinear
 MAX_COPLANARITY_FRACTION = 0.05  # coplanarity_tol_m, of the target's size (its plates' extent)
+MAX_NAME_CHARS = 200  # a scenario's and a part's name (shown in every message)
 
 
 def check_positive(obj, *names: str) -> None:
@@ -33,6 +34,22 @@ def check_positive(obj, *names: str) -> None:
     for name in names:
         if not getattr(obj, name) > 0:
             raise FieldError(name, f"must be > 0, got {getattr(obj, name)}")
+
+
+def check_name(obj, name: str) -> None:
+    """FieldError unless obj's field ``name`` is a name a message can show as it is: not
+    empty, at most MAX_NAME_CHARS characters, every one printable (no control character,
+    no terminal escape sequence, no line break, no bidirectional override)."""
+    value = getattr(obj, name)
+    if not value.strip():
+        raise FieldError(name, f"must not be empty, got {value!r}")
+    if len(value) > MAX_NAME_CHARS:
+        raise FieldError(name, f"must be at most {MAX_NAME_CHARS} characters, got "
+                         f"{len(value)}: {short(value)}")
+    if not value.isprintable():
+        bad = next(c for c in value if not c.isprintable())
+        raise FieldError(name, f"must hold printable characters only, got {short(value)} "
+                         f"(the character {bad!r})")
 
 
 def _plane_basis(n: np.ndarray) -> np.ndarray:
@@ -64,6 +81,7 @@ class Part:
     plate_T_m: tuple[Vec3, ...]
 
     def __post_init__(self):
+        check_name(self, "name")
         if not self.marks:
             raise FieldError("marks", "needs at least one mark")
         if len(self.plate_T_m) < 3:

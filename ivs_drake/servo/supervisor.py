@@ -70,6 +70,8 @@ class Supervisor:
             image_size_px=self.image_size_px, part_names=self.part_names)
         if status is not None:
             return status, f"{self._when(t_s)}: {message}"
+        if not math.isfinite(distance_m):
+            return "diverged", f"{self._when(t_s)}: the camera's pose is not finite"
         if distance_m > self.divergence_distance_m:
             return "diverged", (f"{self._when(t_s)}: the camera ran away ({distance_m:.2f} m "
                                 f"from the target, the limit "
@@ -188,6 +190,40 @@ def _smallness_of(view):
         return (f"its disk {view.area_px[j]:.1f} px^2 in the image, seen {angle:.1f} deg "
                 f"from its plate's normal")
     return describe
+
+
+def null_non_finite(tree, path: str = "") -> list[str]:
+    """Replace, in place, every NaN or infinite float of a tree of dicts and lists (a
+    run's metrics) by None (JSON has neither); the dotted paths of those replaced."""
+    found = []
+    items = tree.items() if isinstance(tree, dict) else enumerate(tree) \
+        if isinstance(tree, list) else ()
+    for key, value in items:
+        where = f"{path}[{key}]" if isinstance(tree, list) else \
+            (f"{path}.{key}" if path else str(key))
+        if isinstance(value, (dict, list)):
+            found += null_non_finite(value, where)
+        elif isinstance(value, (float, np.floating)) and not math.isfinite(value):
+            tree[key] = None
+            found.append(where)
+    return found
+
+
+def honest_metrics(metrics: dict) -> dict:
+    """A run's metrics (:func:`ivs_drake.report.metrics.run_metrics`) made finite: a NaN or
+    infinite figure (e.g. a twist that overflowed) becomes null, its path listed in
+    ``run.non_finite``, and a "converged" run with one is "diverged" (its message says
+    which figures): a run whose figures are not numbers did not succeed. Returns
+    ``metrics``, changed in place."""
+    bad = null_non_finite(metrics)
+    run = metrics.get("run")
+    if bad and isinstance(run, dict):
+        run["non_finite"] = bad
+        shown = ", ".join(bad[:4]) + (f" and {len(bad) - 4} more" if len(bad) > 4 else "")
+        if run.get("status") == "converged":
+            run["status"] = "diverged"
+            run["message"] = f"figures not finite (NaN or infinite): {shown}"
+    return metrics
 
 
 def rms_error_px(s, s_star) -> float:
