@@ -137,9 +137,14 @@ def test_a_border_margin_the_image_cannot_hold_is_refused(paper_data, field):
     for key in section.split("."):
         node = node[key]
     node[name] = 239.9  # just inside half of the 480 px side
+    if field != "alpha_px":  # the visibility potential's wall (alpha) beyond the margin
+        data["planner"]["alpha_px"] = 239.95
     scenario_from_dict(data, "x.yaml")
     for value in (240.0, 1e300):
         node[name] = value
-        with pytest.raises(ValueError, match=rf"^x\.yaml: planner\.{field}: must be < half the "
+        if field != "alpha_px":  # alpha_px must stay beyond it: the first refused of the two
+            data["planner"]["alpha_px"] = value + 1.0
+        with pytest.raises(ValueError, match=r"^x\.yaml: planner\.(alpha_px|constraints\."
+                                             r"border_margin_px): must be < half the "
                                              r"image \(240 px: the 640 x 480 px image"):
             scenario_from_dict(data, "x.yaml")

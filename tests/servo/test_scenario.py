@@ -397,7 +397,7 @@ def test_a_directory_and_a_device_are_named(tmp_path):
             load_scenario(tmp_path / name)
         assert words in str(caught.value) and len(str(caught.value)) < 300
     if Path("/dev/zero").exists():
-        with pytest.raises(ValueError, match=r"/dev/zero: the file is larger than the 256 KB"):
+        with pytest.raises(ValueError, match=r"/dev/zero: not a regular file"):
             load_scenario("/dev/zero")
 
 
