@@ -143,7 +143,7 @@ def test_a_border_margin_the_image_cannot_hold_is_refused(paper_data, field):
     for value in (240.0, 1e300):
         node[name] = value
         if field != "alpha_px":  # alpha_px must stay beyond it: the first refused of the two
-            data["planner"]["alpha_px"] = value + 1.0
+            data["planner"]["alpha_px"] = 2 * value + 1.0
         with pytest.raises(ValueError, match=r"^x\.yaml: planner\.(alpha_px|constraints\."
                                              r"border_margin_px): must be < half the "
                                              r"image \(240 px: the 640 x 480 px image"):
