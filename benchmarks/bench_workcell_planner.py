@@ -45,7 +45,7 @@ def plan_both(scenario, compare: bool):
     X_WC_i = kin.camera_pose(initial.q)
     prior = kin.displacement(desired.q, initial.q)
     plans = {"workcell": plan_task(scenario, s_star, s_i, robot_tests=arm_plan_tests(
-        scenario, kin, initial.q, X_WC_i), X_DC_prior=prior).plan}
+        scenario, kin, initial.q, X_WC_i, prior), X_DC_prior=prior).plan}
     if compare:
         d_est, robot = scenario.d_star_estimate_m, scenario.robot
         plans["elbow only"] = plan_task(

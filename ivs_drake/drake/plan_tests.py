@@ -34,17 +34,22 @@ def reconstructed_marks_D(recon: Reconstruction, K) -> np.ndarray:
 
 
 def arm_plan_tests(scenario: Scenario, kin: ArmKinematics, q_initial, X_WC_initial,
-                   on_verdict: Callable | None = None):
+                   X_DC_measured=None, on_verdict: Callable | None = None):
     """callable(recon) -> (accept, reachable) for :func:`~ivs_drake.servo.planning.plan_task`
     (module docstring): the arm at the joints q_initial (6,), its camera at X_WC_initial
-    (4, 4) in W. on_verdict(Y, verdict), if given, sees every verdict of ``accept``."""
+    (4, 4) in W; X_DC_measured (4, 4, optional): the camera displacement the arm measures
+    between the taught and the first joint readings (it bounds d*,
+    :meth:`.workcell_check.WorkcellCheck.d_star_window`). on_verdict(Y, verdict), if
+    given, sees every verdict of ``accept``."""
     robot, d_est = scenario.robot, scenario.d_star_estimate_m
     checker = collision_checker(scenario, scenario.workcell.planning_clearance_m)
     K = scenario.camera.intrinsics().K
 
     def tests(recon: Reconstruction):
         cell = WorkcellCheck(scenario, kin, q_initial, X_WC_initial,
-                             reconstructed_marks_D(recon, K), checker=checker)
+                             reconstructed_marks_D(recon, K),
+                             None if X_DC_measured is None else X_DC_measured[:3, 3],
+                             checker=checker)
 
         def accept(Y):
             verdict = joint_path_verdict(kin, robot, d_est, Y, X_WC_initial, q_initial)

@@ -202,11 +202,11 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
     task = None
     if found["desired"].all() and found["initial"].all():
         accepted = []
-        tests = None if "initial" not in q else arm_plan_tests(
-            scenario, kin, q["initial"], X_WC["initial"],
-            on_verdict=lambda Y, verdict: accepted.append((len(Y), verdict)))
         prior = (kin.displacement(q["desired"], q["initial"]) if "initial" in q
                  and "desired" in q else None)
+        tests = None if "initial" not in q else arm_plan_tests(
+            scenario, kin, q["initial"], X_WC["initial"], prior,
+            on_verdict=lambda Y, verdict: accepted.append((len(Y), verdict)))
         task = plan_task(scenario, features["desired"], features["initial"], potentials,
                          method=planner, robot_tests=tests, X_DC_prior=prior)
     pairs = (list(task.plan.guarded_pairs) if task is not None and task.recon is not None

@@ -99,10 +99,11 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
                      s_initial, found_initial, images=images)
     del scene  # its renderer, before the loop's
     if controller == "planned" and found_initial.all():
+        X_DC = kin.displacement(q_desired, q_initial)
         setup.task = plan_task(
             scenario, s_star, s_initial, potentials, method=planner,
-            robot_tests=arm_plan_tests(scenario, kin, q_initial, X_WC_initial),
-            X_DC_prior=kin.displacement(q_desired, q_initial))
+            robot_tests=arm_plan_tests(scenario, kin, q_initial, X_WC_initial, X_DC),
+            X_DC_prior=X_DC)
     return setup
 
 

@@ -43,6 +43,9 @@ from .arm import ArmKinematics, add_arm
 from .joint_path_check import d_star_scales
 from .workcell import add_workcell
 
+#: The smallest |t| = |p_DC| / d* from which the arm's displacement measures d*
+#: (:meth:`WorkcellCheck.d_star_window`): a smaller motion measures it too poorly.
+MIN_T_FOR_D_STAR = 0.05
 #: The joint-space step (rad) at which the collision checker samples an edge between two
 #: joint vectors of a checked path.
 EDGE_STEP_RAD = 0.02
@@ -87,11 +90,14 @@ class WorkcellCheck:
         kin: the arm's kinematics; q_initial (6,): its joints at the start, X_WC_initial
             (4, 4) the camera there (the branch and the anchor of every placement).
         recon_marks_D: (n, 3) the reconstructed marks X_j / d* = rho*_j m*_j in D.
+        p_DC_measured_m: optional (3,) the camera's displacement the arm measures between the
+            taught and the first joint readings (m, in D): with the reconstruction's t it
+            measures d* (:meth:`d_star_window`).
         checker: the collision checker (:func:`collision_checker`; made here if None).
     """
 
     def __init__(self, scenario: Scenario, kin: ArmKinematics, q_initial, X_WC_initial,
-                 recon_marks_D, checker=None):
+                 recon_marks_D, p_DC_measured_m=None, checker=None):
         robot, cell = scenario.robot, scenario.workcell
         self.ik = AnalyticIK(kin)
         self.q_ref = np.asarray(q_initial, dtype=float)
@@ -109,7 +115,12 @@ class WorkcellCheck:
         factors = sorted(d_star_scales(*robot.d_star_uncertainty),
                          key=lambda f: (abs(np.log(f)), f))  # the estimate first, then nearest
         self.scales = [f * scenario.d_star_estimate_m for f in factors]
-        self._ends = {}  # Y_start's bytes -> (planning d* or None, the d* not ruled out)
+        self.d_star_range_m = (robot.d_star_uncertainty[0] * scenario.d_star_estimate_m,
+                               robot.d_star_uncertainty[1] * scenario.d_star_estimate_m)
+        self.tolerance = cell.d_star_tolerance
+        self.p_DC_measured_m = None if p_DC_measured_m is None else np.asarray(
+            p_DC_measured_m, dtype=float)
+        self._ends = {}  # Y_start's bytes -> (planning d*, bend, {d* not ruled out: margins})
 
     # --- placements ---------------------------------------------------------------------
     def _placed(self, Y, Y_start, d_star_m):
@@ -120,17 +131,35 @@ class WorkcellCheck:
         p_WM = (d_star_m * self.marks_D) @ X_WD[:3, :3].T + X_WD[:3, 3]
         return np.einsum("ij,kjl->kil", X_WD, X_DC[1:]), p_WM
 
+    def d_star_window(self, Y_start) -> list[float]:
+        """The d* (m) the lines of sight are checked at, for a start Y_start (6,): the scales
+        of the joint-path check's range (the estimate first, then by ratio from it); or,
+        when the arm measured the displacement p_DC and the reconstruction's t = p_DC / d*
+        is not small (|t| >= MIN_T_FOR_D_STAR), the window d*_arm (1 - tol), d*_arm,
+        d*_arm (1 + tol) around the arm's d*_arm = |p_DC| / |t| (tol:
+        workcell.d_star_tolerance: the arm's kinematic and camera-mount errors), kept
+        within the joint-path check's range."""
+        t = np.linalg.norm(np.asarray(Y_start, dtype=float)[:3])
+        if self.p_DC_measured_m is None or t < MIN_T_FOR_D_STAR:
+            return list(self.scales)
+        d_arm = float(np.linalg.norm(self.p_DC_measured_m)) / t
+        low, high = self.d_star_range_m
+        window = [d_arm, d_arm * (1 - self.tolerance), d_arm * (1 + self.tolerance)]
+        return [d for d in window if low <= d <= high] or list(self.scales)
+
     def placement(self, Y_start) -> tuple[float | None, float, dict]:
         """(planning d*, elbow bend, {consistent d*: sight margins}) for a start Y_start (6,),
         in m and rad.
 
-        The planning d* is the first of the range (the estimate, then by ratio from it) that
-        places the start and the goal within the arm's reach and limits, collision-free;
+        The planning d* is the first of the arm's d* (:meth:`d_star_window`) and the
+        range (the estimate, then by ratio from it) that places the start and the goal
+        within the arm's reach and limits, collision-free;
         None when none does (the reach and the limits then go unchecked: the joint-path
         check judges). The elbow bend is the least the planner keeps: robot.min_elbow_bend_rad,
         or what the start or the goal has when less (relaxed at the ends as the image
-        constraints are; near a straight elbow the arm lags the plan). The consistent d* are those of the range at which neither the start
-        nor the goal collides or has a mark hidden by the workcell (module docstring); each
+        constraints are; near a straight elbow the arm lags the plan). The consistent d* are
+        those of the window (:meth:`d_star_window`) at which neither the start nor the goal
+        collides or has a mark hidden by the workcell (module docstring); each
         with its sight margins (K, n): workcell.sight_margin_m for each obstacle and mark,
         0 where the start's or the goal's line of sight already passes closer (held only
         to staying clear, as the image constraints are relaxed at the ends)."""
@@ -138,13 +167,14 @@ class WorkcellCheck:
         if key not in self._ends:
             ends = np.vstack([Y_start, np.zeros(6)])
             planning, bend = None, 0.0
-            for d in self.scales:
+            window = self.d_star_window(Y_start)
+            for d in dict.fromkeys([window[0], *self.scales]):
                 q, ok = self.joints(ends, Y_start, d)
                 if ok.all() and self._collision_free(q).all():
                     planning, bend = d, min(self.min_bend_rad, *np.abs(q[:, 2]))
                     break
             consistent = {}
-            for d in self.scales if self.has_cell else ():
+            for d in window if self.has_cell else ():
                 if self._cell_clear(ends, Y_start, d, 0.0).all():
                     consistent[d] = self._sight_margins(ends, Y_start, d)
             self._ends[key] = (planning, bend, consistent)

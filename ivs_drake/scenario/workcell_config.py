@@ -128,13 +128,18 @@ class WorkcellConfig:
     and camera) and the workcell, and between the arm's own links (m): a plan must clear
     the cell by more than the run's collision clearance (robot.collision_clearance_m),
     as the arm lags a plan a little. sight_margin_m: how far a planned line of sight from
-    the camera to a mark must pass from every obstacle and the table (m).
+    the camera to a mark must pass from every obstacle (m). d_star_tolerance: how far off
+    (a fraction, in [0, 1)) the d* the arm measures may be (the camera displacement its
+    joints give between the taught and the first readings, over the reconstruction's
+    |t| = |p_DC| / d*): the lines of sight are checked over that window of d*
+    (:meth:`ivs_drake.drake.workcell_check.WorkcellCheck.d_star_window`).
     """
 
     table: TableConfig | None = None
     obstacles: tuple[ObstacleConfig, ...] = ()
     planning_clearance_m: float = 0.02
     sight_margin_m: float = 0.005
+    d_star_tolerance: float = 0.1
 
     def __post_init__(self):
         seen = {}
@@ -145,6 +150,9 @@ class WorkcellConfig:
                 raise FieldError(("obstacles", k, "name"), f"{short(obstacle.name)} is the "
                                  f"name of {other}")
             seen[obstacle.name] = k
+        if not (math.isfinite(self.d_star_tolerance) and 0 <= self.d_star_tolerance < 1):
+            raise FieldError("d_star_tolerance", f"must be in [0, 1), got "
+                             f"{short(self.d_star_tolerance)}")
         for name in ("planning_clearance_m", "sight_margin_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 <= value <= MAX_MARGIN_M):
