@@ -46,6 +46,10 @@ from .workcell import add_workcell
 #: The smallest |t| = |p_DC| / d* from which the arm's displacement measures d*
 #: (:meth:`WorkcellCheck.d_star_window`): a smaller motion measures it too poorly.
 MIN_T_FOR_D_STAR = 0.05
+#: The spacing (m) of the configurations the search's test judges along a densely sampled
+#: segment, a rotation counted as its angle times LEVER_ARM_M (the arm's links move about
+#: that far from the camera): :meth:`WorkcellCheck.configurations_ok`.
+SAMPLE_SPACING_M, LEVER_ARM_M = 0.003, 0.5
 #: The joint-space step (rad) at which the collision checker samples an edge between two
 #: joint vectors of a checked path.
 EDGE_STEP_RAD = 0.02
@@ -198,8 +202,38 @@ class WorkcellCheck:
         return self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad)
 
     def configurations_ok(self, Y, Y_start) -> np.ndarray:
-        """(N,) bool: the configurations Y (N, 6) the planner may use (module docstring)."""
+        """(N,) bool: the configurations Y (N, 6) the planner may use (module docstring).
+
+        Consecutive rows closer than SAMPLE_SPACING_M (the camera's move, its rotation
+        counted at LEVER_ARM_M) are judged by the nearest rows before and after them that
+        are not (both must pass): the planner's dense samples of a segment are a fraction of
+        a millimetre apart, far finer than the clearances."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        keep = self._thinned(Y)
+        if len(keep) == len(Y):
+            return self._configurations_ok(Y, Y_start)
+        ok_kept = self._configurations_ok(Y[keep], Y_start)
+        after = np.minimum(np.searchsorted(keep, np.arange(len(Y))), len(keep) - 1)
+        before = np.maximum(np.searchsorted(keep, np.arange(len(Y)), side="right") - 1, 0)
+        return ok_kept[before] & ok_kept[after]
+
+    def _thinned(self, Y) -> np.ndarray:
+        """Indices of the rows of Y kept by :meth:`configurations_ok`: the first, the last,
+        and each one SAMPLE_SPACING_M along the polyline from the previous kept one."""
+        if len(Y) < 3:
+            return np.arange(len(Y))
+        d_star = self.scales[0]
+        step = (d_star * np.linalg.norm(np.diff(Y[:, :3], axis=0), axis=1)
+                + LEVER_ARM_M * np.linalg.norm(np.diff(Y[:, 3:], axis=0), axis=1))
+        keep, since = [0], 0.0
+        for k, length in enumerate(step.tolist(), start=1):
+            since += length
+            if since >= SAMPLE_SPACING_M or k == len(Y) - 1:
+                keep.append(k)
+                since = 0.0
+        return np.array(keep)
+
+    def _configurations_ok(self, Y, Y_start) -> np.ndarray:
         planning, bend, consistent = self.placement(Y_start)
         ok = np.ones(len(Y), dtype=bool) if planning is None else \
             self._arm_ok(Y, Y_start, planning, bend)

@@ -1,0 +1,156 @@
+"""The workcell in Drake runs and in the plan, against geometry the code under test did not
+make: hand-placed obstacles on the lines of sight and on the camera's straight path, the
+true camera's poses, and core ray casting of the logged poses."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from ivs_drake.core.obstacles import Primitive, first_hit
+from ivs_drake.drake.arm import ArmKinematics
+from ivs_drake.drake.plan_tests import reconstructed_marks_D
+from ivs_drake.drake.pose_ik import solve_task_poses
+from ivs_drake.drake.run import run_drake
+from ivs_drake.drake.workcell_check import WorkcellCheck
+from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.servo.planning import reconstruct_task
+from ivs_drake.servo.true_camera import TrueCamera
+
+
+def _obstacle(name, shape, p_W, **size):
+    return {"name": name, "shape": shape, **size,
+            "X_WO": {"translation_m": [float(x) for x in p_W], "thetau_rad": [0, 0, 0]}}
+
+
+def _world(scenario):
+    """(p_WC initial (3,), p_WD (3,), p_WM (n, 3)) of the scenario's true geometry."""
+    X_WT = scenario.X_WT()
+    return ((X_WT @ scenario.X_TC_initial())[:3, 3], (X_WT @ scenario.X_TD())[:3, 3],
+            scenario.p_TM() @ X_WT[:3, :3].T + X_WT[:3, 3])
+
+
+@pytest.fixture(scope="module")
+def ball_on_a_line_of_sight():
+    """The paper task with a 3 cm ball halfway between the straight camera path's midpoint
+    and mark index 0: the first and desired images show every mark."""
+    paper = load_scenario("paper")
+    p_WC, p_WD, p_WM = _world(paper)
+    mid = 0.5 * (p_WC + p_WD)
+    centre = mid + 0.5 * (p_WM[0] - mid)
+    return with_overrides(paper, **{"workcell.obstacles": [
+        _obstacle("ball", "sphere", centre, radius_m=0.03)]})
+
+
+def test_an_obstacle_on_the_way_hides_a_mark_from_a_classic_law_and_is_named(
+        ball_on_a_line_of_sight):
+    """IBVS to s* alone walks the camera into the ball's shadow: the run ends occluded, the
+    message naming the ball; at the last logged pose, core ray casting of the segment from
+    the camera to the hidden mark meets the ball."""
+    s = ball_on_a_line_of_sight
+    run = run_drake(s, mode="ideal", controller="ibvs-current")
+    assert run.status == "occluded" and "by obstacle ball" in run.message
+    hidden = np.flatnonzero(np.asarray(run.log["hidden"])[-1])
+    assert len(hidden)
+    X_WT = s.X_WT()
+    p_WC = X_WT[:3, :3] @ np.asarray(run.log["p_TC"])[-1] + X_WT[:3, 3]
+    _, _, p_WM = _world(s)
+    ball = s.workcell.primitives()[0]
+    assert (first_hit([ball], p_WC, p_WM[hidden]) == 0).all()
+
+
+def test_the_planned_law_goes_round_an_obstacle_stage_one_does_not_know(
+        ball_on_a_line_of_sight):
+    """Stage one (the paper's potentials) does not know the ball: its path is refused as
+    occluded and the global stage's path converges with every mark seen in every frame and
+    the arm never within the run's clearance of anything (Drake's distance queries)."""
+    s = ball_on_a_line_of_sight
+    run = run_drake(s, mode="ideal", controller="planned")
+    plan = run.task.plan
+    assert plan.stage == "global" and plan.stage_one["status"] == "occluded"
+    assert "obstacle ball" in plan.stage_one["message"]
+    assert run.status == "converged"
+    assert not np.asarray(run.log["hidden"]).any()
+    assert np.min(run.log["clearance_m"]) > s.robot.collision_clearance_m
+
+
+def test_a_classic_law_driven_into_a_box_ends_in_collision():
+    """PBVS moves the camera centre along the straight line to the desired pose: a 4 cm box
+    on that line, off every line of sight of the first and desired images, is hit. The run
+    ends with the status collision naming the box, at a frame where the camera centre is
+    within 0.15 m of the box (its own geometry: no collision shape is that large)."""
+    paper = load_scenario("paper")
+    p_WC, p_WD, _ = _world(paper)
+    centre = p_WC + 0.35 * (p_WD - p_WC)
+    s = with_overrides(paper, **{"workcell.obstacles": [
+        _obstacle("crate", "box", centre, size_m=[0.04, 0.04, 0.04])]})
+    truth = TrueCamera(s)
+    assert not truth.view(s.X_TC_initial()).hidden.any()
+    assert not truth.view(s.X_TD()).hidden.any()
+    run = run_drake(s, mode="ideal", controller="pbvs")
+    assert run.status == "collision", run.message
+    assert "crate" in run.message
+    X_WT = s.X_WT()
+    p_WC_end = X_WT[:3, :3] @ np.asarray(run.log["p_TC"])[-1] + X_WT[:3, 3]
+    assert s.workcell.primitives()[0].contains(p_WC_end, 0.15)
+    free = run_drake(paper, mode="ideal", controller="pbvs")
+    assert free.status != "collision"
+
+
+def test_lines_of_sight_are_checked_at_the_d_star_the_arm_measures_not_the_estimate():
+    """The estimate d* is 0.71 times the true one. A 1.6 cm ball on a line of sight of the
+    straight path placed at the TRUE d* hides a mark there (the true camera says so); placed
+    at the estimate, the same path is clear. The workcell check, told the displacement the
+    arm measures, refuses the path (occluded); checked at the estimate alone, it would
+    accept it."""
+    paper = with_overrides(load_scenario("paper"), d_star_estimate_m=0.35)
+    X_WT = paper.X_WT()
+    X_WC_i, X_WC_d = X_WT @ paper.X_TC_initial(), X_WT @ paper.X_TD()
+    kin = ArmKinematics(paper.robot.X_WBase.X())
+    initial, desired = solve_task_poses(kin, paper.robot, X_WC_i, X_WC_d)
+    recon, failure = reconstruct_task(paper, paper.desired_image(), paper.initial_image())
+    assert failure is None
+    Y_start = np.concatenate([recon.t, _thetau(recon.R_DC)])
+    Y = np.linspace(Y_start, np.zeros(6), 41)
+    d_true = paper.d_star_m()
+    # The true camera path, placed at the true d*, and a ball on its middle line of sight.
+    cell_free = WorkcellCheck(paper, kin, initial.q, X_WC_i,
+                              reconstructed_marks_D(recon, paper.camera.intrinsics().K))
+    X_WC_true, p_WM_true = cell_free._placed(Y, Y_start, d_true)
+    X_WC_est, p_WM_est = cell_free._placed(Y, Y_start, paper.d_star_estimate_m)
+    s = None
+    for k, j, fraction in itertools.product(range(2, 40, 2), range(len(p_WM_true)),
+                                            np.linspace(0.05, 0.95, 19)):
+        centre = X_WC_true[k, :3, 3] + fraction * (p_WM_true[j] - X_WC_true[k, :3, 3])
+        ball = Primitive.sphere("ball", _translation(centre), 0.008)
+        clear_ends = (first_hit([ball], X_WC_true[[0, -1], None, :3, 3], p_WM_true[None]) < 0)
+        if clear_ends.all() and (first_hit([ball], X_WC_est[:, None, :3, 3], p_WM_est[None],
+                                           0.006) < 0).all():
+            s = with_overrides(paper, **{"workcell.obstacles": [
+                _obstacle("ball", "sphere", centre, radius_m=0.008)]})
+            break
+    assert s is not None  # a ball on a true line of sight, clear of every estimated one
+    truth = TrueCamera(s)
+    truth.noise_px = 0.0
+    X_TW = np.linalg.inv(X_WT)
+    hidden_true = [truth.view(X_TW @ X).hidden.any() for X in X_WC_true]
+    assert hidden_true[k] and not hidden_true[0] and not hidden_true[-1]
+    K = paper.camera.intrinsics().K
+    p_DC = kin.displacement(desired.q, initial.q)[:3, 3]
+    measured = WorkcellCheck(s, kin, initial.q, X_WC_i, reconstructed_marks_D(recon, K), p_DC)
+    verdict = measured.path_verdict(Y, Y_start)
+    assert verdict is not None and verdict[0] == "occluded" and "obstacle ball" in verdict[1]
+    at_estimate = WorkcellCheck(with_overrides(s, **{"robot.d_star_uncertainty": [1, 1]}),
+                                kin, initial.q, X_WC_i, reconstructed_marks_D(recon, K))
+    assert at_estimate.path_verdict(Y, Y_start) is None
+
+
+def _thetau(R):
+    from ivs_drake.core.rotation import thetau_from_rotation
+    return thetau_from_rotation(R)
+
+
+def _translation(p):
+    X = np.eye(4)
+    X[:3, 3] = p
+    return X
