@@ -56,9 +56,10 @@ from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
 from .base_placement import place_scenario_base, with_placed_base
 from .camera import check_renderer
-from .plan_tests import arm_plan_tests
+from .plan_tests import arm_plan_tests, reconstructed_marks_D
 from .pose_ik import solve_pose, solve_task_poses
 from .task_setup import true_camera_image
+from .workcell_check import WorkcellCheck
 
 PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
 #: How the preview says what chose a reconstruction (Reconstruction.chosen_by), when it
@@ -220,6 +221,9 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
                                                        "joint path")]
     else:
         checks += _plan_checks(scenario, task, potentials, "initial" in q, accepted)
+        if task.plan.ok and "initial" in q and not scenario.workcell.empty:
+            checks.append(_workcell_check(scenario, task, kin, q["initial"], X_WC["initial"],
+                                          prior))
     return Preview(scenario.name, potentials, planner, checks, images, features, found, task,
                    time.perf_counter() - t0)
 
@@ -312,6 +316,26 @@ def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> l
             checks.append(Check("joint path", FAIL, f"{verdict[0]}: {verdict[1]}",
                                 {"poses": poses, "status": verdict[0]}))
     return checks
+
+
+def _workcell_check(scenario, task: PlannedTask, kin, q_initial, X_WC_initial, X_DC) -> Check:
+    """The plan against the workcell: the arm's smallest clearance along it (at the d* the
+    planner placed it with) and any obstacle that would hide a mark
+    (:class:`.workcell_check.WorkcellCheck`)."""
+    cell = WorkcellCheck(scenario, kin, q_initial, X_WC_initial, reconstructed_marks_D(
+        task.recon, scenario.camera.intrinsics().K), None if X_DC is None else X_DC[:3, 3])
+    Y = task.plan.Y
+    verdict = cell.path_verdict(Y, Y[0])
+    nearest = cell.clearance_along(Y, Y[0])
+    data = {"min_clearance_m": None if nearest is None else nearest[0],
+            "min_clearance_pair": None if nearest is None else nearest[1]}
+    near = ("no geometry within 0.5 m of the arm" if nearest is None else
+            f"smallest clearance {100 * nearest[0]:.1f} cm ({nearest[1]}) at step "
+            f"{nearest[2]} of {len(Y) - 1}")
+    if verdict is not None:
+        return Check("workcell", FAIL, f"{verdict[0]}: {verdict[1]}; {near}", data)
+    low = nearest is not None and nearest[0] < scenario.workcell.planning_clearance_m
+    return Check("workcell", WARN if low else PASS, f"{near}; no obstacle hides a mark", data)
 
 
 def _constraints_check(plan, potentials) -> Check:

@@ -27,8 +27,9 @@ from .target import MARK_LABEL_BASE, _instance
 
 #: Render label of every workcell geometry (the plates' is MARK_LABEL_BASE - 1).
 WORKCELL_LABEL = MARK_LABEL_BASE - 2
-#: The table's colour (RGBA in [0, 1]): darker than any mark's threshold.
-TABLE_RGBA = (0.30, 0.30, 0.32, 1.0)
+#: The table's colour (RGBA in [0, 1]): dark, as the plates (lit, it renders about twice
+#: as bright: :data:`ivs_drake.scenario.workcell_config.RENDER_GAIN`).
+TABLE_RGBA = (0.14, 0.14, 0.15, 1.0)
 
 
 def drake_shape(primitive: Primitive):

@@ -50,6 +50,8 @@ MIN_T_FOR_D_STAR = 0.05
 #: segment, a rotation counted as its angle times LEVER_ARM_M (the arm's links move about
 #: that far from the camera): :meth:`WorkcellCheck.configurations_ok`.
 SAMPLE_SPACING_M, LEVER_ARM_M = 0.003, 0.5
+#: How far (m) :meth:`WorkcellCheck.clearance_along` looks for the nearest geometry.
+INFLUENCE_M = 0.5
 #: The joint-space step (rad) at which the collision checker samples an edge between two
 #: joint vectors of a checked path.
 EDGE_STEP_RAD = 0.02
@@ -289,6 +291,29 @@ class WorkcellCheck:
                         dtype=bool)
 
     # --- a whole path -------------------------------------------------------------------
+    def clearance_along(self, Y, Y_start) -> tuple[float, str, int] | None:
+        """(smallest distance (m), 'BODY to BODY', step) of the arm to the workcell or to
+        itself along the planned path Y (N, 6) at the planning d* (Drake's signed distances,
+        the planning clearance not subtracted); None when the arm is not placed (no planning
+        d*) or nothing lies within INFLUENCE_M."""
+        planning, _, _ = self.placement(Y_start)
+        if planning is None:
+            return None
+        X_WC, _ = self._placed(Y, Y_start, planning)
+        q, ok = self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=0.0)
+        plant, best = self.checker.plant(), None
+        for k in np.flatnonzero(ok):
+            clearance = self.checker.CalcRobotClearance(q[k], INFLUENCE_M)
+            if not clearance.size():
+                continue
+            i = int(np.argmin(clearance.distances()))
+            distance = float(clearance.distances()[i]) + self.clearance_m
+            if best is None or distance < best[0]:
+                names = (plant.get_body(clearance.robot_indices()[i]).name(),
+                         plant.get_body(clearance.other_indices()[i]).name())
+                best = (distance, " to ".join(names), int(k))
+        return best
+
     def path_verdict(self, Y, Y_start) -> tuple[str, str] | None:
         """None when the planned path Y (N, 6) clears the cell, else (status, why): a line
         of sight crossing the workcell at a d* not ruled out ("occluded"), or the arm, on

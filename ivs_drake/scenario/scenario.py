@@ -49,7 +49,7 @@ from .types import (  # noqa: F401 (re-exported: the scenario's data types)
     check_name,
     check_positive,
 )
-from .workcell_config import WorkcellConfig
+from .workcell_config import RENDER_GAIN, WorkcellConfig
 
 MAX_TIMEOUT_S = 3600.0  # control.timeout_s
 MAX_CONVERGED_FRACTION = 0.05  # control.converged_error_px, of the smaller image side
@@ -241,11 +241,11 @@ class Scenario:
                     raise FieldError(("poses", field), f"the camera sees the back of {part.name}")
         self.workcell.check_clear_of_target(self)
         for k, obstacle in enumerate(self.workcell.obstacles):
-            if 255 * max(obstacle.rgba[:3]) >= self.vision.threshold_gray:
+            if RENDER_GAIN * 255 * max(obstacle.rgba[:3]) >= self.vision.threshold_gray:
                 raise FieldError(("workcell", "obstacles", k, "rgba"), "is as bright as a mark "
-                                 f"(a channel at or above vision.threshold_gray = "
-                                 f"{self.vision.threshold_gray:g} of 255): its image would "
-                                 "be taken for marks")
+                                 f"once lit (a channel times {RENDER_GAIN:g} at or above "
+                                 f"vision.threshold_gray = {self.vision.threshold_gray:g} of "
+                                 "255): its image would be taken for marks")
         d_star = self.d_star_m()
         if not d_star / D_STAR_FACTOR <= self.d_star_estimate_m <= d_star * D_STAR_FACTOR:
             raise FieldError("d_star_estimate_m", f"must be within a factor {D_STAR_FACTOR:g} of "

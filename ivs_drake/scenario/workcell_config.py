@@ -32,6 +32,9 @@ from .types import Pose, Vec3
 
 #: The largest size of an obstacle or the table (m): a workcell, not a building.
 MAX_SIZE_M = 20.0
+#: How much brighter than its diffuse colour a surface facing the scene's lights renders
+#: (measured: the 0.1 grey plates render at about 0.18, a 0.3 grey at about 0.6).
+RENDER_GAIN = 2.0
 #: The largest clearance and sight margin (m).
 MAX_MARGIN_M = 0.5
 #: The target's plates are checked against the obstacles at this many steps along each
@@ -78,7 +81,8 @@ class ObstacleConfig:
     length_m along O's z) or a sphere (radius_m), centred on the origin of its frame O,
     whose pose in W is X_WO. rgba: its colour in the images and in Meshcat (a colour a
     mark's white would not be mistaken for: the extractor thresholds brightness,
-    vision.threshold_gray)."""
+    vision.threshold_gray, and the scene's lights render a colour up to RENDER_GAIN times
+    brighter)."""
 
     name: str
     shape: Literal["box", "cylinder", "sphere"]
@@ -86,7 +90,7 @@ class ObstacleConfig:
     size_m: Vec3 | None = None
     radius_m: float | None = None
     length_m: float | None = None
-    rgba: tuple[float, float, float, float] = (0.45, 0.35, 0.25, 1.0)
+    rgba: tuple[float, float, float, float] = (0.22, 0.16, 0.10, 1.0)
 
     def __post_init__(self):
         if not self.name or not self.name.isprintable():
