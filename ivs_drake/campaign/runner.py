@@ -49,6 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.laws import law_spec
 from ..core.rotation import thetau_from_rotation
 from ..scenario import Scenario, choices
 from .columns import COLUMNS, POSE_COLUMNS
@@ -108,7 +109,8 @@ def run_trial(task: TrialTask) -> dict:
                    initial_rotation_deg=math.degrees(np.linalg.norm(
                        thetau_from_rotation(R_DC))),
                    redraws=pose.redraws, redraw_reasons=reasons_text(pose.refusals))
-        potentials = scenario.planner.potentials if task.controller == "planned" else None
+        potentials = scenario.planner.potentials if law_spec(task.controller).tracks_plan \
+            else None
         row["potentials"] = potentials
         run = (task.simulate or simulate_drake)(scenario, task.mode, task.controller,
                                                 potentials)

@@ -2,15 +2,8 @@
 
 The ideal loop (ivs_drake.servo.ideal_loop) and the Drake controller system
 (ivs_drake.drake.ibvs_controller.IbvsController) both call :meth:`ServoLaw.twist`, so
-the laws are dispatched in one place:
-
-- ``planned``: the tracking law of sec. 5 on the reference s*(t), ds*/dt, rho*(t) with the
-  estimate of d* (:func:`~ivs_drake.core.control.tracking_law`);
-- ``ibvs-current`` | ``ibvs-desired`` | ``ibvs-mean``: classic IBVS to the goal image s*
-  with L at the current, the desired or the mean features and their TRUE depths (the
-  baselines' most favourable case, :func:`~ivs_drake.core.control.ibvs_law`);
-- ``pbvs``: position-based servoing on the pose reconstructed from s* and s at every frame
-  (sec. 3.1, :func:`~ivs_drake.core.control.pbvs_from_images`).
+the laws are dispatched in one place: the law registered under the run's ``controller``
+name (:mod:`ivs_drake.core.laws`; the built-in ones: :mod:`ivs_drake.core.builtin_laws`).
 
 Safe stop: a frame with a mark missing gives the zero twist (never servo on a guess).
 """
@@ -29,13 +22,7 @@ from ._checks import (
     same_count,
 )
 from .camera import check_intrinsic_matrix
-from .control import (
-    IBVS_LAWS,
-    InteractionModels,
-    ibvs_law_unchecked,
-    pbvs_from_images,
-    tracking_law_unchecked,
-)
+from .laws import LawFailure, LawSpec, law_spec
 
 
 @dataclass(frozen=True)
@@ -57,16 +44,17 @@ class Reference:
 
 @dataclass(frozen=True)
 class ServoLaw:
-    """A control law with its parameters, fixed for a run.
+    """A control law with its parameters, fixed for a run: what a law's factory is given
+    (:mod:`ivs_drake.core.laws`).
 
     Attributes:
-        law: "planned", "pbvs" or "ibvs-" + one of core.control.IBVS_LAWS (the run
-            option ivs_drake.scenario.choices.CONTROLLERS).
+        law: the name of a registered law (:func:`ivs_drake.core.laws.law_names`: the
+            built-in "planned", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs").
         K: (3, 3) the model intrinsics (pixels) the method uses.
         lambda_per_s: the gain lambda (1/s) of every law.
-        d_star_est_m: the estimate of d* (metres): planned and pbvs.
+        d_star_est_m: the estimate of d* (metres).
         s_goal: (n, 2) the desired image s*, taught by showing (pixels).
-        Z_goal: (n,) its true depths (metres): classic IBVS only.
+        Z_goal: (n,) its true depths (metres): for the laws that use true depths.
         reference_indices: the marks on the reference plane Pi (pbvs's reconstruction).
     """
 
@@ -77,13 +65,10 @@ class ServoLaw:
     s_goal: np.ndarray
     Z_goal: np.ndarray
     reference_indices: tuple[int, ...] = ()
-    _models: InteractionModels = field(init=False, repr=False, compare=False)
+    _impl: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        laws = ("planned", "pbvs", *(f"ibvs-{law}" for law in IBVS_LAWS))
-        if self.law not in laws:
-            raise ValueError(f"law must be one of {', '.join(map(repr, laws))}, "
-                             f"got {self.law!r}")
+        spec = law_spec(self.law, "law")
         # Validated once: twist() runs the laws' unchecked kernels at every frame.
         for name in ("lambda_per_s", "d_star_est_m"):
             object.__setattr__(self, name, check_positive_scalar(getattr(self, name), name))
@@ -94,21 +79,22 @@ class ServoLaw:
         same_count("s_goal", s_goal, "Z_goal", Z_goal)
         object.__setattr__(self, "s_goal", s_goal)
         object.__setattr__(self, "Z_goal", Z_goal)
-        object.__setattr__(self, "_models", InteractionModels(self.K))
-        if self.law == "ibvs-desired":  # L at the goal: one model for the whole run
-            self._models.prepare(s_goal[None], Z_goal[None])
+        object.__setattr__(self, "_impl", spec.factory(self))
+
+    @property
+    def spec(self) -> LawSpec:
+        """The registered law's :class:`~ivs_drake.core.laws.LawSpec` (what it is given)."""
+        return law_spec(self.law, "law")
 
     def prepare(self, references) -> None:
-        """Factor the tracking law's model L^+ at the references it will be asked for,
-        e.g. a :class:`~ivs_drake.core.timing.SampledReference`'s ``references`` (the
-        plan's video frames and its final hold): one batched SVD for them all, known
-        before the run starts. :meth:`twist` is bit for bit the same, with or without;
-        it is faster at a prepared reference. Nothing to do for the other laws."""
-        if self.law != "planned" or not references:
-            return
-        self._models.prepare(np.array([reference.s_star for reference in references]),
-                             np.array([reference.rho_star * self.d_star_est_m
-                                       for reference in references]))
+        """Let the law factor its models at the references it will be asked for, e.g. a
+        :class:`~ivs_drake.core.timing.SampledReference`'s ``references`` (the plan's video
+        frames and its final hold): the tracking law's L^+ in one batched SVD, known before
+        the run starts. :meth:`twist` is bit for bit the same, with or without; it is
+        faster at a prepared reference. Nothing to do for a law without ``prepare``."""
+        prepare = getattr(self._impl, "prepare", None)
+        if prepare is not None and references:
+            prepare(references)
 
     def twist(self, s, found, reference: Reference, Z=None, X_DC_prior=None
               ) -> tuple[np.ndarray, str]:
@@ -117,37 +103,30 @@ class ServoLaw:
         Args:
             s: (n, 2) the features of the frame (pixels; NaN where not found); found (n,).
             reference: the law's reference at the frame's time (:class:`Reference`).
-            Z: (n,) the true depths of the frame (metres): classic IBVS only.
-            X_DC_prior: (4, 4) the camera displacement C in D the robot measures (pbvs
-                only, optional): it chooses between the two decompositions of a planar
-                target's homography (:func:`.planar_choice.choose_planar`).
+            Z: (n,) the true depths of the frame (metres): the laws that use them
+                (``spec.uses_depths``, classic IBVS).
+            X_DC_prior: (4, 4) the camera displacement C in D the robot measures (the laws
+                with ``spec.uses_pose_prior``, pbvs; optional): it chooses between the two
+                decompositions of a planar target's homography
+                (:func:`.planar_choice.choose_planar`).
 
-        failure is "" or why no twist could be computed (pbvs: the reconstruction
-        failed); T_c is then zero, as on a frame with a mark missing.
+        failure is "" or why no twist could be computed (the law raised
+        :class:`~ivs_drake.core.laws.LawFailure`, e.g. pbvs: the reconstruction failed);
+        T_c is then zero, as on a frame with a mark missing.
 
         The laws run unchecked (the parameters were validated when the law was made);
-        ValueError when the twist is not finite: a NaN or inf in s, the reference or Z
-        for a mark said to be found.
+        ValueError when the twist is not a finite (6,) vector: e.g. a NaN or inf in s, the
+        reference or Z for a mark said to be found.
         """
         if not np.all(found):
             return np.zeros(6), ""  # safe stop
-        if self.law == "planned":
-            T_c = tracking_law_unchecked(s, reference.s_star, reference.s_star_dot,
-                                         reference.rho_star, self.d_star_est_m, self.K,
-                                         self.lambda_per_s, self._models)
-        elif self.law == "pbvs":
-            try:
-                T_c, _ = pbvs_from_images(s, self.s_goal, self.K, self.reference_indices,
-                                          self.d_star_est_m, self.lambda_per_s,
-                                          X_DC_prior=X_DC_prior)
-            except ValueError as error:
-                return np.zeros(6), f"reconstruction: {error}"
-        else:
-            if Z is None:
-                raise ValueError(f"the {self.law} law needs the frame's depths Z")
-            T_c = ibvs_law_unchecked(s, self.s_goal, Z, self.Z_goal, self.K,
-                                     self.lambda_per_s, self.law.removeprefix("ibvs-"),
-                                     self._models)
+        try:
+            T_c = self._impl.twist(s, reference, Z, X_DC_prior)
+        except LawFailure as failure:
+            return np.zeros(6), str(failure) or f"the {self.law} law gave no twist"
+        T_c = np.asarray(T_c, dtype=float)
+        if T_c.shape != (6,):
+            raise ValueError(f"the {self.law} law gave a twist of shape {T_c.shape}, not (6,)")
         if not np.isfinite(T_c).all():
             raise ValueError(f"the {self.law} law gave a non-finite twist {T_c}: the "
                              f"features s, the reference or the depths Z hold NaN or inf")

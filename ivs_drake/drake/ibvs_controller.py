@@ -69,7 +69,9 @@ class IbvsController(LeafSystem):
     (NaN where a mark is missing), ``found`` and ``rho_star`` n-vectors. ``T_c`` and
     ``failure`` are read from ``command`` (abstract (T_c, failure): the law computed once
     per input change, Drake's output cache), ``qdot`` and ``joint_limit`` from
-    ``joint_command`` (abstract (qdot, limit_hit)).
+    ``joint_command`` (abstract (qdot, limit_hit)). The law is given ``depth`` when it
+    uses true depths and X_DC when it uses the arm's measure (its
+    :class:`~ivs_drake.core.laws.LawSpec`).
 
     Args:
         law: the control law and its parameters (:class:`ivs_drake.core.servo.ServoLaw`).
@@ -77,7 +79,7 @@ class IbvsController(LeafSystem):
             J_C only; this system keeps its own plant context).
         params: :class:`JointCommandParams`.
         X_WD: (4, 4) the camera pose at the taught joints (forward kinematics), or None.
-            Given, a pbvs law gets the displacement the arm measures, X_DC = X_WD^-1
+            Given, a law that uses a pose prior (pbvs) gets the displacement the arm measures, X_DC = X_WD^-1
             X_WC(q), at every frame (it tells a planar target's two reconstructions
             apart, as the plan's does).
     """
@@ -85,7 +87,9 @@ class IbvsController(LeafSystem):
     def __init__(self, law: ServoLaw, plant, frame_C, params: JointCommandParams, *,
                  X_WD=None):
         super().__init__()
-        self._X_DW = None if X_WD is None or law.law != "pbvs" else invert_pose(X_WD)
+        spec = law.spec
+        self._X_DW = None if X_WD is None or not spec.uses_pose_prior else invert_pose(X_WD)
+        self._uses_depths = spec.uses_depths
         n = len(law.s_goal)
         self._law, self._params = law, params
         self._plant, self._frame_C = plant, frame_C
@@ -140,7 +144,7 @@ class IbvsController(LeafSystem):
         reference = Reference(self._read(context, "s_star").reshape(-1, 2),
                               self._read(context, "s_star_dot").reshape(-1, 2),
                               self._read(context, "rho_star"))
-        Z = self._read(context, "depth") if self._law.law.startswith("ibvs-") else None
+        Z = self._read(context, "depth") if self._uses_depths else None
         X_DC = None
         if self._X_DW is not None:
             self._plant.SetPositions(self._plant_context, self._read(context, "q"))

@@ -19,9 +19,10 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
+from ..core.laws import law_spec
 from ..core.pose import invert_pose, make_pose, transform_points
 from ..scenario import Scenario
-from ..scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, check_option
+from ..scenario.choices import MODES, PLANNERS, POTENTIALS, check_option
 from ..servo.records import RunRecorder, RunResult
 from ..servo.task import servo_law, supervisor
 from .arm import ArmKinematics
@@ -53,8 +54,9 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             the colour image, the features found, the reference s*(t) and the taught s*
             (each (n, 2)), e.g. :meth:`ivs_drake.report.video.CameraVideo.add`. Nothing
             else is kept.
-        controller: "planned", "ibvs-current" | "ibvs-desired" | "ibvs-mean" or "pbvs"
-            (None: scenario.control.law). A pbvs frame whose reconstruction fails ends
+        controller: a registered law (:mod:`ivs_drake.core.laws`): "planned",
+            "ibvs-current" | "ibvs-desired" | "ibvs-mean", "pbvs" or one registered by a
+            plugin (None: scenario.control.law). A pbvs frame whose reconstruction fails ends
             the run with the status "reconstruction_failed". potentials: "both" |
             "visibility" | "none".
         planner: "auto" | "potential-field" | "global" (None: scenario.planner.method); the
@@ -69,7 +71,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     """
     controller = scenario.control.law if controller is None else controller
     check_option("mode", mode, MODES)
-    check_option("controller", controller, CONTROLLERS)
+    law_spec(controller)  # a registered law (ValueError "controller must be one of ...")
     check_option("potentials", potentials, (None, *POTENTIALS))
     check_option("planner", planner, (None, *PLANNERS))
     if scenario.robot is None:

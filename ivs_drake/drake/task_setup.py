@@ -19,6 +19,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from ..core.features import extract_blobs, match_marks
+from ..core.laws import law_spec
 from ..core.pose import invert_pose
 from ..scenario import Scenario
 from ..servo.planning import PlannedTask, plan_task
@@ -98,7 +99,7 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
     setup = RunSetup(q_initial, q_desired, X_WC_initial, X_WC_desired, s_star, desired.depth,
                      s_initial, found_initial, images=images)
     del scene  # its renderer, before the loop's
-    if controller == "planned" and found_initial.all():
+    if law_spec(controller).tracks_plan and found_initial.all():
         setup.task = plan_task(
             scenario, s_star, s_initial, potentials, method=planner,
             accept=lambda Y: joint_path_verdict(kin, robot, scenario.d_star_estimate_m, Y,

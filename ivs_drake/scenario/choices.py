@@ -3,6 +3,8 @@
 Each option is declared once, as a ``Literal`` type (the annotation of the scenario's field,
 which the YAML loader checks) whose values are the tuple beside it (the command line's
 choices); :func:`check_option` refuses any other value with the same message everywhere.
+The control laws are the exception: they are registered (:mod:`ivs_drake.core.laws`), so
+that a law is one file and one registration line.
 """
 
 from __future__ import annotations
@@ -10,18 +12,21 @@ from __future__ import annotations
 import reprlib
 from typing import Literal, get_args
 
+from ..core.laws import builtin_law_names
+
 #: The planner's repulsive potentials: both (the paper's Fig. 7), the visibility potential
 #: only (Fig. 6), none: attraction only (Fig. 5).
 Potentials = Literal["both", "visibility", "none"]
 POTENTIALS = get_args(Potentials)
 
-#: The control laws: the paper's tracking of the planned trajectories, and classic IBVS
-#: to s* with the interaction matrix at the current features, at the desired ones, or
-#: their mean (the baselines), and position-based servoing on the pose reconstructed from
-#: s* and s at every frame (sec. 3.1; baseline, :func:`ivs_drake.core.control.pbvs_law`):
-#: the laws the core's one servo step dispatches (:class:`ivs_drake.core.servo.ServoLaw`).
-Controller = Literal["planned", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs"]
-CONTROLLERS = get_args(Controller)
+#: The built-in control laws (:mod:`ivs_drake.core.builtin_laws`): the paper's tracking of
+#: the planned trajectories, and classic IBVS to s* with the interaction matrix at the
+#: current features, at the desired ones, or their mean (the baselines), and
+#: position-based servoing on the pose reconstructed from s* and s at every frame (sec.
+#: 3.1; baseline, :func:`ivs_drake.core.control.pbvs_law`): "planned", "ibvs-current",
+#: "ibvs-desired", "ibvs-mean", "pbvs". A run may also name a law registered later (a
+#: plugin: :func:`ivs_drake.core.laws.law_names`); a campaign runs built-in laws.
+CONTROLLERS = builtin_law_names()
 
 #: How the camera is simulated in the Drake diagram: rendered images and OpenCV feature
 #: extraction, or the ideal camera (exact projections, ray-cast occlusion).

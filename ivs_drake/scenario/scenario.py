@@ -31,8 +31,9 @@ import numpy as np
 import yaml
 
 from ..core.camera import Intrinsics, border_margin, project
+from ..core.laws import law_spec
 from ..core.planner import PlannerParams
-from .choices import Controller, Planner, Potentials
+from .choices import Planner, Potentials
 from .planner_config import GlobalStageConfig, PathConstraintConfig
 from .reconstruction_config import ReconstructionConfig
 from .robot_config import RobotConfig
@@ -103,7 +104,8 @@ class ControlConfig:
     law: "planned" tracks the planned trajectory (sec. 5); "ibvs-current", "ibvs-desired",
     "ibvs-mean" are classic IBVS to s* with L at the current features, the desired ones or
     their mean; "pbvs": position-based servoing from the same scaled reconstruction (the
-    baselines). A run has diverged when the camera is farther from the
+    baselines); or a law registered by a plugin (:mod:`ivs_drake.core.laws`, loaded before
+    the scenario). A run has diverged when the camera is farther from the
     target's origin than divergence_factor times its initial distance.
 
     Defaults (paper.yaml's): lambda_per_s 10 1/s, converged_error_px 0.5 px held
@@ -114,10 +116,14 @@ class ControlConfig:
     converged_error_px: float = 0.5
     converged_hold_s: float = 1.0
     timeout_s: float = 60.0
-    law: Controller = "planned"
+    law: str = "planned"
     divergence_factor: float = 3.0
 
     def __post_init__(self):
+        try:
+            law_spec(self.law)
+        except ValueError as error:
+            raise FieldError("law", str(error).removeprefix("controller ")) from None
         check_positive(self, "lambda_per_s", "converged_error_px", "timeout_s")
         if not self.divergence_factor > 1:
             raise FieldError("divergence_factor", f"must be > 1, got {self.divergence_factor}")

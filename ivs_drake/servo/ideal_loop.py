@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core._checks import as_finite_array, check_rotation
 from ..core.camera import project
+from ..core.laws import law_spec
 from ..core.pose import twist_displacement
 from ..core.potentials import border_margins
 from ..core.raycast import RayCaster
@@ -25,7 +26,6 @@ from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.servo import Reference
 from ..core.timing import SampledReference
 from ..scenario import Scenario
-from ..scenario.choices import CONTROLLERS, check_option
 from .planning import plan_task
 from .records import RunRecorder, RunResult
 from .supervisor import RUN_STATUSES, lost_status  # noqa: F401 (re-exported)
@@ -91,11 +91,13 @@ def outside_along_plan(scenario: Scenario, Y) -> np.ndarray:
 
 def run_ideal(scenario: Scenario, controller: str | None = None,
               potentials: str | None = None) -> RunResult:
-    """Plan (for "planned") and servo with an ideal camera until a status is reached.
+    """Plan (for a law that tracks a plan: "planned") and servo with an ideal camera until
+    a status is reached.
 
     Args:
-        scenario: the task; controller overrides scenario.control.law and potentials
-            scenario.planner.potentials ("both", "visibility", "none").
+        scenario: the task; controller (a registered law, :mod:`ivs_drake.core.laws`)
+            overrides scenario.control.law and potentials scenario.planner.potentials
+            ("both", "visibility", "none").
 
     The classic IBVS baselines use the true depths Z (current) and Z* (desired) in L: the
     most favourable case for them. The planned law and "pbvs" (which reconstructs R_DC
@@ -104,7 +106,7 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
     "reconstruction_failed".
     """
     controller = scenario.control.law if controller is None else controller
-    check_option("controller", controller, CONTROLLERS)
+    spec = law_spec(controller)
     recorder = RunRecorder(controller)
     log, finish = recorder.log, recorder.finish
     camera = TrueCamera(scenario)
@@ -120,7 +122,7 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
                                           part_names=tuple(scenario.part_names()))
             return finish(status, f"the {name} image: {message}")
     task = None
-    if controller == "planned":
+    if spec.tracks_plan:
         task = plan_task(scenario, s_star, s_initial, potentials)
         if not task.plan.ok:
             return finish(task.plan.status, f"plan failed: {task.plan.message}", task)
@@ -132,6 +134,7 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
     """The video-rate loop: observe, check, command (:meth:`ServoLaw.twist`), move."""
     T = scenario.camera.period_s
     law = servo_law(scenario, controller, s_star, Z_star)
+    depths = law.spec.uses_depths
     duration = task.trajectory.duration_s if task else 0.0
     watch = supervisor(scenario, s_star, duration, np.linalg.norm(X_TC[:3, 3]))
     if task:
@@ -151,7 +154,8 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
         status, message = watch.check(t, s, view.found, view.margin_px < 0, view.hidden,
                                       np.linalg.norm(X_TC[:3, 3]), view=view)
         if status is None:
-            T_c, failure = law.twist(s, view.found, reference, view.depth)
+            T_c, failure = law.twist(s, view.found, reference,
+                                     view.depth if depths else None)
             if failure:
                 status, message = "reconstruction_failed", \
                     f"t = {t:.2f} s (frame {frame}): {failure}"

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.laws import law_spec
 from .planning import PlannedTask
 from .supervisor import rms_error_px
 
@@ -97,9 +98,10 @@ class RunResult:
 
     @property
     def tracked_trajectory(self) -> bool:
-        """True when the controller tracked a planned trajectory s*(t) (the planned law
-        with a timed plan); classic IBVS and PBVS regulate to s* and track nothing."""
-        return (self.controller == "planned" and self.task is not None
+        """True when the controller tracked a planned trajectory s*(t) (a law that tracks
+        a plan, the planned law, with a timed plan); classic IBVS and PBVS regulate to s*
+        and track nothing."""
+        return (law_spec(self.controller).tracks_plan and self.task is not None
                 and self.task.trajectory is not None)
 
     @property
