@@ -194,7 +194,8 @@ class ServoDiagram:
     """The built diagram and handles on its systems (sensor and extractor None in ideal).
 
     loggers: the per-frame records, by exported port name: Drake's VectorLogSink for the
-    vector ports (``features``, ``found``, ``s_star``, ``T_c``, ``qdot``, ``q``, and
+    vector ports (``features``, ``found``, ``s_star``, ``s_star_dot``, ``rho_star``,
+    ``T_c``, ``qdot``, ``q``, and
     ``visible_fraction`` with the label image), :class:`~.loggers.AbstractLogger` for ``view``
     and ``X_WC``; all sample at the video rate from t = 0.
     """
@@ -238,7 +239,8 @@ class ServoDiagram:
 
 
 #: The vector ports logged every video frame (ServoDiagram.loggers).
-LOGGED_VECTORS = ("features", "found", "s_star", "T_c", "qdot", "q", "visible_fraction")
+LOGGED_VECTORS = ("features", "found", "s_star", "s_star_dot", "rho_star", "T_c", "qdot", "q",
+                  "visible_fraction")
 
 
 def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_uv,

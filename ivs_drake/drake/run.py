@@ -21,6 +21,7 @@ from pydrake.systems.framework import EventStatus
 
 from ..core.laws import law_spec
 from ..core.pose import invert_pose, make_pose, transform_points
+from ..core.servo import Reference
 from ..scenario import Scenario
 from ..scenario.choices import MODES, PLANNERS, POTENTIALS, check_option
 from ..servo.records import RunRecorder, RunResult
@@ -205,12 +206,14 @@ def _record(system: ServoDiagram, context, X_TW, log) -> None:
     _, poses = system.log("X_WC", context)
     labelled = system.label_image
     vectors = {name: system.log(name, context)[1].T for name in (
-        "features", "s_star", "T_c", "qdot", "q") + (("visible_fraction",) if labelled else ())}
+        "features", "s_star", "s_star_dot", "rho_star", "T_c", "qdot", "q")
+        + (("visible_fraction",) if labelled else ())}
     for k, (t, view) in enumerate(zip(times, views)):
         visible = vectors["visible_fraction"][k] if labelled else None
-        log.add_frame(float(t), vectors["features"][k].reshape(-1, 2),
-                      vectors["s_star"][k].reshape(-1, 2), X_TW @ poses[k].GetAsMatrix4(),
-                      frame_truth(view, visible).hidden, view)
+        reference = Reference(vectors["s_star"][k].reshape(-1, 2),
+                              vectors["s_star_dot"][k].reshape(-1, 2), vectors["rho_star"][k])
+        log.add_frame(float(t), vectors["features"][k].reshape(-1, 2), reference,
+                      X_TW @ poses[k].GetAsMatrix4(), frame_truth(view, visible).hidden, view)
         log.T_c.append(vectors["T_c"][k])
         log.qdot.append(vectors["qdot"][k])
         log.q.append(vectors["q"][k])

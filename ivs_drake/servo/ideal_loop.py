@@ -149,7 +149,7 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
         view = camera.view(X_TC)
         s = np.where(view.found[:, None], view.uv, np.nan)  # as Drake's
         reference = reference_at(t)
-        log.add_frame(t, s, reference.s_star, X_TC, view.hidden, view)
+        log.add_frame(t, s, reference, X_TC, view.hidden, view)
         # A mark behind the camera is outside the image (margin -inf): fov_exit, as in Drake.
         status, message = watch.check(t, s, view.found, view.margin_px < 0, view.hidden,
                                       np.linalg.norm(X_TC[:3, 3]), view=view)

@@ -16,10 +16,15 @@ from .supervisor import rms_error_px
 class RunLog:
     """Per-frame record of a run (F frames, n marks, P guarded pairs).
 
-    t_s (F,); s (F, n, 2) measured features; s_star (F, n, 2) the reference s*(t);
-    T_c (F, 6) commanded twist [v; w] in C; p_TC (F, 3) camera position in the target
+    t_s (F,); s (F, n, 2) measured features; s_star (F, n, 2) the reference s*(t),
+    s_star_dot (F, n, 2) its time derivative ds*/dt (px/s) and rho_star (F, n) the depth
+    ratios rho*(t) = Z / d* the law was given (the goal image held, at rest, ones, for a law
+    that tracks no plan); T_c (F, 6) commanded twist [v; w] in C; p_TC (F, 3) camera position in the target
     frame and R_TC (F, 3, 3) its rotation (the nominal camera frame C, the one the robot
-    moves: at the desired pose X_TC = X_TD); hidden (F, n) ground-truth occlusion; border_margin_px (F,);
+    moves: at the desired pose X_TC = X_TD); hidden (F, n) ground-truth occlusion;
+    depth_m (F, n) the true depth Z of each mark in the true camera (m; negative behind it);
+    margin_px (F, n) the true distance of each mark's projection to the image border
+    (negative outside, -inf behind the camera) and border_margin_px (F,) its smallest;
     occlusion_distance_px (F, P) true image distance of each guarded mark to its part;
     q (F, 6), qdot (F, 6) the arm's joints in a Drake run (empty otherwise);
     visible_fraction (F, n) label pixels of each mark over its expected area (rendered
@@ -31,10 +36,14 @@ class RunLog:
     t_s: list = field(default_factory=list)
     s: list = field(default_factory=list)
     s_star: list = field(default_factory=list)
+    s_star_dot: list = field(default_factory=list)
+    rho_star: list = field(default_factory=list)
     T_c: list = field(default_factory=list)
     p_TC: list = field(default_factory=list)
     R_TC: list = field(default_factory=list)
     hidden: list = field(default_factory=list)
+    depth_m: list = field(default_factory=list)
+    margin_px: list = field(default_factory=list)
     border_margin_px: list = field(default_factory=list)
     occlusion_distance_px: list = field(default_factory=list)
     view_angle_deg: list = field(default_factory=list)
@@ -42,16 +51,21 @@ class RunLog:
     qdot: list = field(default_factory=list)
     visible_fraction: list = field(default_factory=list)
 
-    def add_frame(self, t_s: float, s, s_star, X_TC, hidden, view) -> None:
-        """Record one frame: the features s and the reference s*(t) (n, 2), the camera
-        pose X_TC (4, 4), the ground-truth occlusion (n,) and the true camera's View (its
-        border margin, guarded distances and view angle)."""
+    def add_frame(self, t_s: float, s, reference, X_TC, hidden, view) -> None:
+        """Record one frame: the features s (n, 2), the law's reference (s*(t), ds*/dt,
+        rho*(t): a :class:`~ivs_drake.core.servo.Reference`), the camera pose X_TC (4, 4),
+        the ground-truth occlusion (n,) and the true camera's View (its depths, border
+        margins, guarded distances and view angle)."""
         self.t_s.append(t_s)
         self.s.append(s)
-        self.s_star.append(s_star)
+        self.s_star.append(reference.s_star)
+        self.s_star_dot.append(reference.s_star_dot)
+        self.rho_star.append(reference.rho_star)
         self.p_TC.append(X_TC[:3, 3].copy())
         self.R_TC.append(X_TC[:3, :3].copy())
         self.hidden.append(hidden)
+        self.depth_m.append(view.depth)
+        self.margin_px.append(view.margin_px)
         self.border_margin_px.append(view.margin_px.min())
         self.occlusion_distance_px.append(view.occlusion_distance_px)
         self.view_angle_deg.append(view.view_angle_deg)
