@@ -1,9 +1,11 @@
 """The command line: ``ivs-drake run [SCENARIO] ...``, ``ivs-drake preview [SCENARIO] ...``,
-``ivs-drake campaign [SCENARIO] ...`` and ``ivs-drake scenarios``.
+``ivs-drake campaign [SCENARIO] ...``, ``ivs-drake plot RUN_DIR``, ``ivs-drake compare
+RUN_DIR RUN_DIR...`` and ``ivs-drake scenarios``.
 
 Exit codes of ``run``: 0 when the task converged, 3 when it ran and failed (any failure
 status: the run's or the plan's); of ``campaign``: 0 when it ran, whatever the trials'
-outcomes; of ``preview``: 0 when a run could start, 3 when it could not. 2 for bad usage
+outcomes; of ``preview``: 0 when a run could start, 3 when it could not; of ``plot`` and
+``compare``: 0 when the figures are written. 2 for bad usage
 or bad input (one line on stderr, no traceback; ``ivs-drake`` alone prints the usage),
 130 / 143 when interrupted by SIGINT (Ctrl-C) / SIGTERM (``run --meshcat`` keeps the run's
 code when its viewer is closed with Ctrl-C after the run).
@@ -28,7 +30,7 @@ from .progress import CampaignBar, RunProgress
 from .scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, RENDERERS
 
 EXIT_OK, EXIT_USAGE, EXIT_FAILED = 0, 2, 3
-FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.figures.FORMATS (not imported here)
+FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.style.FORMATS (not imported here)
 MAX_DPI = 1200  # run --dpi
 MAX_TRIALS = 100_000  # campaign --trials (each trial is kept in memory until the summary)
 MAX_WORKERS = 256  # campaign --workers (local processes)
@@ -67,9 +69,14 @@ def _parser() -> argparse.ArgumentParser:
                      help="auto: the paper's potential field, then the global stage when it "
                           "fails; potential-field: the paper's method alone; global: the "
                           "global stage alone; default: the scenario's (planner.method)")
-    run.add_argument("--controller", choices=CONTROLLERS, default=None,
-                     help="planned (the paper's method) or a classic IBVS baseline; "
+    run.add_argument("--controller", default=None, metavar="LAW",
+                     help=f"the control law: {', '.join(CONTROLLERS)} (planned: the paper's "
+                          "method; the others: baselines) or a law a --plugin registers; "
                           "default: the scenario's")
+    run.add_argument("--plugin", action="append", default=None, metavar="FILE",
+                     help="a Python file registering control laws "
+                          "(ivs_drake.core.laws.register_law; docs/extending.md), loaded "
+                          "before the scenario; repeatable")
     run.add_argument("--out", type=Path, default=None,
                      help="results folder, replaced whole when the run has written everything "
                           "(default: out/SCENARIO-MODE-POTENTIALS-CONTROLLER)")
@@ -80,11 +87,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="also print the plan's d*-range findings: d* scales of "
                           "robot.d_star_uncertainty at which the arm could not follow the "
                           "plan, though it can at the estimate (always in metrics.json)")
-    run.add_argument("--figure-format", choices=FIGURE_FORMATS, default="png",
-                     help="file format of the figures (pdf and svg: vector; default png)")
-    run.add_argument("--dpi", type=int, default=110,
-                     help=f"resolution of the figures, 1 to {MAX_DPI} (PNG, and the images "
-                          "inside PDF/SVG; default 110)")
+    _add_figure_options(run)
     run.add_argument("--video", action="store_true",
                      help="write camera.webm (VP8; camera.mp4 where OpenCV encodes H.264, "
                           "camera.gif where no browser format opens): the rendered "
@@ -100,8 +103,45 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     _add_campaign(commands)
     _add_preview(commands)
+    _add_plot(commands)
     commands.add_parser("scenarios", help="list the built-in scenarios")
     return parser
+
+
+def _add_figure_options(parser) -> None:
+    """--format, --figure-size and --dpi (run, plot, compare)."""
+    parser.add_argument("--format", "--figure-format", dest="formats", default="png",
+                        metavar="LIST",
+                        help=f"file formats of the figures, a comma list of "
+                             f"{', '.join(FIGURE_FORMATS)} (pdf and svg: vector, TrueType "
+                             "fonts; default png)")
+    parser.add_argument("--figure-size", default=None, metavar="SIZE",
+                        help="column (3.5 in wide), page (7.16 in wide: IEEE's two columns) "
+                             "or WxH in inches, the text 8 pt; default: each figure's own")
+    parser.add_argument("--dpi", type=int, default=110,
+                        help=f"resolution of the figures, 1 to {MAX_DPI} (PNG, and the images "
+                             "inside PDF/SVG; default 110)")
+
+
+def _add_plot(commands) -> None:
+    plot = commands.add_parser(
+        "plot", help="remake every figure of a run from its time series",
+        description="Remake every figure of the run in RUN_DIR (an ivs-drake run's results "
+        "folder) from its time series (timeseries.npz, run_data.npz), e.g. in another "
+        "format or size.")
+    plot.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    plot.add_argument("--out", type=Path, default=None,
+                      help="folder of the figures (default: RUN_DIR, replacing its figures)")
+    _add_figure_options(plot)
+    compare = commands.add_parser(
+        "compare", help="overlay runs: image error, camera path, camera velocities",
+        description="Overlay the runs of the RUN_DIRs (ivs-drake run's results folders): "
+        "the image error over time, the camera's path and the camera's velocities, each "
+        "run labelled by its folder's name and its controller.")
+    compare.add_argument("run_dirs", type=Path, nargs="+", metavar="RUN_DIR")
+    compare.add_argument("--out", type=Path, default=Path("out") / "compare",
+                         help="folder of the figures (default: out/compare)")
+    _add_figure_options(compare)
 
 
 def _add_preview(commands) -> None:
@@ -205,8 +245,8 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_usage(sys.stderr)
-            print("ivs-drake: error: a command is required: run, preview, campaign or scenarios "
-                  "(ivs-drake -h for help)", file=sys.stderr)
+            print("ivs-drake: error: a command is required: run, preview, campaign, plot, "
+                  "compare or scenarios (ivs-drake -h for help)", file=sys.stderr)
             return EXIT_USAGE
         if args.command == "scenarios":
             return _list_scenarios()
@@ -214,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
             return _campaign(args)
         if args.command == "preview":
             return _preview(args)
+        if args.command in ("plot", "compare"):
+            return _plot(args)
         return _run(args)
     except _UsageError as error:
         print(f"ivs-drake: error: {error}", file=sys.stderr)
@@ -339,16 +381,52 @@ def _with_renderer(scenario, renderer: str | None, mode: str):
     return scenario
 
 
-def _run(args) -> int:
-    scenario = _drake_scenario(args.scenario)
-    controller = args.controller or scenario.control.law
-    for flag, value in (("--potentials", args.potentials), ("--planner", args.planner)):
-        if controller != "planned" and value:
-            raise _UsageError(f"{flag} applies to the planned controller, not {controller}")
-    potentials = (args.potentials or scenario.planner.potentials) if controller == "planned" \
-        else None
+def _figure_options(args) -> dict:
+    """The figure options of run, plot and compare (formats, size, dpi); _UsageError for a
+    bad one."""
     if not 1 <= args.dpi <= MAX_DPI:
         raise _UsageError(f"--dpi must be in [1, {MAX_DPI}], got {args.dpi}")
+    from .report.style import parse_figure_size, parse_formats
+
+    try:
+        return {"formats": parse_formats(args.formats), "dpi": args.dpi,
+                "size": parse_figure_size(args.figure_size)}
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+
+
+def _law(args, scenario):
+    """The run's law (:class:`ivs_drake.core.laws.LawSpec`): --controller or the scenario's,
+    after the --plugin files registered theirs; _UsageError for an unknown one."""
+    from .core.laws import law_spec
+
+    try:
+        return law_spec(args.controller or scenario.control.law, "--controller")
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+
+
+def _load_plugins(paths) -> None:
+    from .core.laws import load_plugin
+
+    for path in paths or ():
+        try:
+            load_plugin(path)
+        except ValueError as error:
+            raise _UsageError(f"--plugin {error}") from None
+
+
+def _run(args) -> int:
+    _load_plugins(args.plugin)
+    scenario = _drake_scenario(args.scenario)
+    law = _law(args, scenario)
+    controller = law.name
+    for flag, value in (("--potentials", args.potentials), ("--planner", args.planner)):
+        if not law.tracks_plan and value:
+            raise _UsageError(f"{flag} applies to a controller that tracks a plan (planned), "
+                              f"not {controller}")
+    potentials = (args.potentials or scenario.planner.potentials) if law.tracks_plan else None
+    figures = _figure_options(args)
     for flag, value in (("--video", args.video), ("--label-image", args.label_image)):
         if value and args.mode != "rendered":
             raise _UsageError(f"{flag} needs --mode rendered (an ideal run renders no image)")
@@ -361,10 +439,12 @@ def _run(args) -> int:
     final = args.out or Path("out") / "-".join(
         part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part)
     with _results_folder(final, "metrics.json", overwrite=args.overwrite) as staged:
-        return _run_into(args, scenario, placement, controller, potentials, staged, final)
+        return _run_into(args, scenario, placement, controller, potentials, staged, final,
+                         figures)
 
 
-def _run_into(args, scenario, placement, controller, potentials, staged, final) -> int:
+def _run_into(args, scenario, placement, controller, potentials, staged, final,
+              figures) -> int:
     """The run of :func:`_run`, its results written to ``staged.path`` and moved to
     ``final`` (``staged.commit()``) once they are all written."""
     out = staged.path
@@ -373,6 +453,7 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final) 
     from .drake.visualization import save_recording, start_meshcat
     from .report.figures import save_figures
     from .report.metrics import run_metrics, write_metrics
+    from .report.timeseries import run_series, write_series
 
     meshcat = start_meshcat(quiet=True)  # it records replay.html; the viewer: --meshcat
     if args.meshcat:
@@ -397,7 +478,9 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final) 
     metrics = run_metrics(run, scenario, mode=args.mode, potentials=potentials,
                           controller=controller)
     metrics["base_placement"] = placement.to_dict()  # where the base is, and how it got there
-    save_figures(run, scenario, out, dpi=args.dpi, fmt=args.figure_format)
+    series = run_series(run, scenario, mode=args.mode, potentials=potentials)
+    write_series(series, out)  # the figures' data: ivs-drake plot draws them again
+    save_figures(series, out, **figures)
     save_recording(meshcat, out / "replay.html")
     write_metrics(metrics, out / "metrics.json")  # the folder's marker: written last
     staged.commit()
@@ -418,6 +501,32 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final) 
         except KeyboardInterrupt:  # closing the viewer: the run's own exit code
             print("Meshcat closed.", file=sys.stderr)
     return code
+
+
+def _plot(args) -> int:
+    """``plot RUN_DIR`` (:func:`ivs_drake.report.replot.replot`) and ``compare RUN_DIR...``
+    (:func:`ivs_drake.report.compare.compare_runs`), holding --out's lock."""
+    figures = _figure_options(args)
+    from .report.timeseries import SeriesError
+
+    out = args.out if args.out is not None else args.run_dir
+    with contextlib.ExitStack() as stack:
+        _hold_lock(stack, out)
+        try:
+            if args.command == "plot":
+                from .report.replot import replot
+
+                written = replot(args.run_dir, out, **figures)
+            else:
+                from .report.compare import compare_runs
+
+                written = compare_runs(args.run_dirs, out, **figures)
+        except SeriesError as error:
+            raise _UsageError(str(error)) from None
+        except OSError as error:
+            raise _UsageError(f"--out {out}: cannot write there ({error.strerror})") from None
+    print(f"{len(written)} files -> {out}")
+    return EXIT_OK
 
 
 def _preview(args) -> int:
