@@ -27,8 +27,9 @@ an object with
 
 A frame with a mark missing never reaches the law: the twist is zero (the safe stop).
 The built-in laws are registered by :func:`ivs_drake.core.builtin_laws.register` (one line
-each), before any other; a law outside the package is a Python file that calls :func:`register_law`, loaded with :func:`load_plugin`
-(``ivs-drake run --plugin FILE``); docs/extending.md walks through one.
+each), before any other; a law outside the package is a Python file that calls
+:func:`register_law`, loaded with :func:`load_plugin` (``ivs-drake run --plugin FILE``);
+docs/extending.md walks through one.
 """
 
 from __future__ import annotations
@@ -100,6 +101,21 @@ def register_law(name: str, factory: Callable, *, tracks_plan: bool = False,
                    caption if caption is not None else f"the law {name!r}", str(description))
     _LAWS[name] = spec
     return spec
+
+
+def unregister_law(name: str) -> None:
+    """Forget the law ``name`` (one registered after the built-in laws, which stay);
+    ValueError for a built-in law or an unknown name."""
+    law_spec(name, "law")
+    if name in _BUILTIN:
+        raise ValueError(f"law {name!r} is built in: it cannot be unregistered")
+    del _LAWS[name]
+    for path, names in list(_PLUGINS.items()):
+        left = tuple(other for other in names if other != name)
+        if left:
+            _PLUGINS[path] = left
+        else:  # load_plugin imports the file again
+            del _PLUGINS[path]
 
 
 def _ensure_builtins() -> None:

@@ -90,11 +90,11 @@ OUTCOMES = {
 }
 
 
-def figure(default_in, narrow_in=None):
+def figure(default_in, narrow_in=None, tall: bool = False):
     """Make ``build(series, fig, ...)`` a figure function ``f(series, ..., size=None)``
     (also ``f(run, scenario, ...)``): a constrained-layout Figure of its own size
     ``default_in`` (w, h inches, or a function of the series and the arguments giving
-    it) or ``size``'s (narrow_in: its aspect in one column, :meth:`.style.FigureSize.inches`),
+    it) or ``size``'s (narrow_in, tall: :meth:`.style.FigureSize.inches`),
     captioned by :func:`run_caption`, made under :func:`.style.rc`, its titles wrapped."""
 
     def decorate(build):
@@ -104,7 +104,7 @@ def figure(default_in, narrow_in=None):
             size = size or style.FigureSize()
             own = default_in(series, *args, **kwargs) if callable(default_in) else default_in
             with style.rc(size):
-                fig = style.new_figure(size.inches(own, narrow_in),
+                fig = style.new_figure(size.inches(own, narrow_in, tall),
                                        run_caption(series, short=size.journal))
                 build(series, fig, *args, **kwargs)
                 style.wrap_titles(fig)
@@ -216,7 +216,7 @@ def figure_desired_image(series, fig):
     plot_camera_image(series, _rows(fig, 1)[0], which="desired")
 
 
-@figure((13.0, 15.0), narrow_in=(3.5, 9.0))
+@figure((13.0, 15.0), narrow_in=(3.5, 9.0), tall=True)
 def figure_combined_panels(series, fig):
     """The six panels of the paper's Fig. 7 in one figure, lettered: (a) planned and (b)
     followed image trajectories, (c) the guarded pair's distance along the plan (mark 7 to

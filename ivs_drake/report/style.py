@@ -2,7 +2,9 @@
 
 - Sizes (:func:`parse_figure_size`): each figure has its own size (inches); ``column``
   (3.5 in wide) and ``page`` (7.16 in wide, IEEE's two columns) keep its aspect ratio,
-  ``WxH`` sets both (inches); with a journal size the text is 8 pt.
+  ``WxH`` sets both (inches; the six panels of ``combined_panels`` are never made lower
+  than their aspect asks at that width); with a journal size the text is 8 pt. A figure
+  narrower than :data:`NARROW_IN` lays out its panels in one column.
 - Fonts: TrueType (Type 42) in PDF and PostScript, never Type 3 (``pdf.fonttype`` and
   ``ps.fonttype`` 42 while a figure is made and saved: :func:`rc`); SVG text as paths.
 - Titles and captions are wrapped to the width they have (:func:`wrap_titles`) and the
@@ -55,17 +57,20 @@ class FigureSize:
     def journal(self) -> bool:
         return self.width_in is not None
 
-    def inches(self, default_in, narrow_in=None) -> tuple[float, float]:
+    def inches(self, default_in, narrow_in=None, tall: bool = False) -> tuple[float, float]:
         """(width, height) of a figure whose own size is default_in (w, h); narrow_in
         (w, h), if given, is its aspect when narrower than :data:`NARROW_IN` (a layout of
-        its own: one column of panels)."""
+        its own: one column of panels). ``tall``: a figure of many panels, whose height
+        is never less than its aspect asks at that width (with WxH: at least H)."""
         w, h = default_in
         if self.width_in is None:
             return float(w), float(h)
+        if narrow_in is not None and self.width_in < NARROW_IN:
+            w, h = narrow_in
         if self.height_in is None:
-            if narrow_in is not None and self.width_in < NARROW_IN:
-                w, h = narrow_in
             return self.width_in, self.width_in * h / w
+        if tall:
+            return self.width_in, max(self.height_in, self.width_in * h / w)
         return self.width_in, self.height_in
 
     @property

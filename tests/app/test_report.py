@@ -1,4 +1,5 @@
-"""Reports: metrics of runs checked against the logs, figures written and not blank."""
+"""Reports: metrics of runs checked against the logs; figures written, not blank, drawing
+the logged data, their text inside them at journal sizes, their PDF fonts TrueType."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from ivs_drake.report.figures import (
     plot_planned_image_trajectories,
     synthetic_image,
 )
+from ivs_drake.report.timeseries import run_series
 from ivs_drake.scenario import load_scenario, with_overrides
 from ivs_drake.servo.ideal_loop import run_ideal
 from ivs_drake.servo.supervisor import RUN_STATUSES
@@ -129,7 +131,7 @@ def test_save_figures_fig7(scenario, fig7, tmp_path):
     pairs = scenario.guarded_pair_names(fig7.task.plan.guarded_pairs)
     assert len(pairs) == 7 and (7, "P1") in pairs
     pair_files = [f"distance_mark{m}_{p}.png" for m, p in pairs]
-    fixed = [f"{stem}.png" for stem in FIGURES]
+    fixed = [f"{stem}.png" for stem in FIGURES if stem != "joint_trajectories"]  # no arm
     k = fixed.index("followed_image_trajectories.png") + 1
     assert [p.name for p in written] == fixed[:k] + pair_files + fixed[k:]
     for path in written:
@@ -195,7 +197,7 @@ def test_combined_figure_has_six_lettered_panels_and_captions(scenario, fig7):
     assert len(faint) == len(scenario.mark_ids())
 
 
-def test_mark_numbers_do_not_overlap(scenario):
+def test_mark_numbers_do_not_overlap(scenario, fig7):
     """Marks whose starts nearly coincide get their numbers apart, inside the axes."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -209,7 +211,7 @@ def test_mark_numbers_do_not_overlap(scenario):
     fig = Figure(figsize=(7.0, 5.6), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()
-    plot_image_trajectories(uv, scenario, ax, title="cluster")
+    plot_image_trajectories(uv, run_series(fig7, scenario), ax, title="cluster")
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     boxes = [Text.get_window_extent(t, renderer) for t in ax.texts]  # the text, no leader
@@ -304,3 +306,194 @@ def test_smooth_start_and_hand_over(scenario, fig7, monkeypatch):
                          controller="planned")["run"]
     assert before["max_camera_acceleration_m_s2"] > 2 * run["max_camera_acceleration_m_s2"]
     _json_round_trip(m)
+
+
+# --- the figures draw the logged data, at journal sizes, with TrueType fonts -----------
+@pytest.fixture(scope="module")
+def drake_run(scenario):
+    """A Drake run (ideal camera): it has the arm's joints."""
+    from ivs_drake.drake.run import run_drake
+
+    return run_drake(scenario, mode="ideal", controller="ibvs-mean")
+
+
+def _curves(ax):
+    """The data curves of an axes: its lines but the constant reference lines (axhline)."""
+    return [line for line in ax.get_lines() if len(line.get_xdata()) > 2]
+
+
+def test_figures_draw_the_logged_data(scenario, fig7):
+    """What is drawn, read back from the artists, is the run's log (poses recomputed with
+    scipy, condition numbers with numpy's cond)."""
+    from scipy.spatial.transform import Rotation
+
+    from ivs_drake.core.interaction import interaction_matrix_pixels
+    from ivs_drake.report import figures
+
+    log, t = fig7.log, fig7.log["t_s"]
+    ax = figures.figure_image_error(fig7, scenario).axes[0]
+    lines = _curves(ax)
+    assert len(lines) == 2 * len(scenario.mark_ids())
+    for j in range(len(scenario.mark_ids())):
+        for k in (0, 1):  # u solid, v dashed
+            np.testing.assert_array_equal(lines[2 * j + k].get_xdata(), t)
+            np.testing.assert_allclose(lines[2 * j + k].get_ydata(),
+                                       log["s"][:, j, k] - fig7.s_goal[j, k], atol=1e-12)
+    v, w = figures.figure_camera_velocities(fig7, scenario).axes
+    for i in range(3):
+        np.testing.assert_allclose(_curves(v)[i].get_ydata(), 100.0 * log["T_c"][:, i])
+        np.testing.assert_allclose(_curves(w)[i].get_ydata(), np.degrees(log["T_c"][:, 3 + i]))
+    p, r = figures.figure_camera_pose(fig7, scenario).axes
+    X_DT = np.linalg.inv(scenario.X_TD())
+    p_DC = log["p_TC"] @ X_DT[:3, :3].T + X_DT[:3, 3]
+    thetau = Rotation.from_matrix(X_DT[:3, :3] @ log["R_TC"]).as_rotvec()
+    for i in range(3):
+        np.testing.assert_allclose(_curves(p)[i].get_ydata(), 100.0 * p_DC[:, i], atol=1e-10)
+        np.testing.assert_allclose(_curves(r)[i].get_ydata(), np.degrees(thetau[:, i]),
+                                   atol=1e-7)
+    cond = _curves(figures.figure_condition_number(fig7, scenario).axes[0])[0].get_ydata()
+    K = scenario.camera.intrinsics().K
+    for k in (0, len(t) // 2, len(t) - 1):
+        L = interaction_matrix_pixels(log["s"][k], log["depth_m"][k], K)
+        assert cond[k] == pytest.approx(np.linalg.cond(L), rel=1e-9)
+    path = figures.figure_camera_path(fig7, scenario).axes[0]
+    x, y, z = path.get_lines()[0].get_data_3d()
+    np.testing.assert_allclose(np.stack([x, y, z], axis=1), 100.0 * log["p_TC"])
+
+
+def test_joint_figure_draws_the_joints_against_their_limits(scenario, drake_run):
+    from ivs_drake.report.figures import figure_joint_trajectories
+
+    q, (q_min, q_max) = drake_run.log["q"], drake_run.joint_limits_rad
+    absolute, in_range = figure_joint_trajectories(drake_run, scenario).axes
+    for i in range(6):
+        np.testing.assert_array_equal(_curves(absolute)[i].get_ydata(), q[:, i])
+        np.testing.assert_allclose(_curves(in_range)[i].get_ydata(),
+                                   (q[:, i] - q_min[i]) / (q_max[i] - q_min[i]))
+    limits = sorted({line.get_ydata()[0] for line in in_range.get_lines()
+                     if line.get_linestyle() == "-" and len(line.get_xdata()) == 2})
+    assert limits == [0.0, 1.0]
+
+
+def _texts_outside(fig) -> list[str]:
+    """The texts drawn (titles, labels, legends, annotations; tick labels through the
+    figure's tight box) that leave the figure, by more than a pixel."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    texts = [fig._suptitle] if fig._suptitle is not None else []
+    for legend in fig.legends:
+        texts += legend.get_texts()
+    for ax in fig.axes:
+        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label,
+                  *ax.texts, *([ax.get_legend().get_title(), *ax.get_legend().get_texts()]
+                               if ax.get_legend() else [])]
+    box = fig.bbox.padded(1.0)
+    outside = []
+    for text in texts:
+        if text.get_visible() and text.get_text().strip():
+            extent = text.get_window_extent(renderer)
+            if not (box.contains(*extent.p0) and box.contains(*extent.p1)):
+                outside.append(text.get_text()[:40])
+    tight = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)
+    if not (box.contains(*tight.p0) and box.contains(*tight.p1)):
+        outside.append(f"the tick labels: tight box {tight.extents.round(1)}")
+    return outside
+
+
+@pytest.mark.parametrize("size, inches", [("column", (3.5, None)), ("page", (7.16, None)),
+                                          ("5x3.5", (5.0, 3.5))])  # combined: taller
+def test_no_text_leaves_the_figure_at_journal_sizes(scenario, fig7, drake_run, size, inches):
+    from ivs_drake.report.figures import figure_joint_trajectories, figure_stems
+    from ivs_drake.report.style import parse_figure_size
+
+    figure_size = parse_figure_size(size)
+    stems = figure_stems(run_series(fig7, scenario), size=figure_size)
+    if size != "column":  # every figure at the column width, a few at the others
+        stems = [(stem, make) for stem, make in stems if stem in (
+            "combined_panels", "camera_path", "image_error", "planned_image_trajectories")]
+    stems.append(("joint_trajectories",
+                  lambda: figure_joint_trajectories(drake_run, scenario, size=figure_size)))
+    for stem, make in stems:
+        fig = make()
+        width, height = fig.get_size_inches()
+        assert width == pytest.approx(inches[0])
+        if inches[1] is not None:  # the six panels are never made lower than 1.15 x 5 in
+            expected = 5.0 * 15.0 / 13.0 if stem == "combined_panels" else inches[1]
+            assert height == pytest.approx(expected), stem
+        assert _texts_outside(fig) == [], stem
+
+
+def test_pdf_fonts_are_truetype(scenario, fig7, tmp_path):
+    """pdffonts (poppler-utils) lists the fonts of every PDF: TrueType (Type 42), never
+    Type 3 (which journals refuse); titles, bold letters and math text included."""
+    import shutil
+    import subprocess
+
+    assert shutil.which("pdffonts"), "pdffonts missing: apt-get install poppler-utils"
+    only = ("combined_panels", "camera_pose", "condition_number")
+    pdfs = save_figures(fig7, scenario, tmp_path, formats="pdf,png", only=only, size="column")
+    assert [p.name for p in pdfs] == [f"{s}.{f}" for s in only for f in ("pdf", "png")]
+    for path in pdfs[::2]:
+        header, dashes, *listing = subprocess.run(
+            ["pdffonts", str(path)], capture_output=True, text=True, check=True).stdout.splitlines()
+        start = dashes.index(" ") + 1  # the columns: name, type, encoding, ...
+        end = dashes.index(" ", start)
+        assert header[start:end].strip() == "type"
+        kinds = {line[start:end].strip() for line in listing}
+        assert listing and kinds <= {"CID TrueType", "TrueType"}, (path.name, listing)
+
+
+def test_figure_sizes_and_formats_are_checked():
+    from ivs_drake.report.style import FigureSize, parse_figure_size, parse_formats
+
+    assert parse_figure_size("column").inches((7.0, 5.6)) == (3.5, pytest.approx(2.8))
+    assert parse_figure_size("PAGE").inches((7.5, 4.6))[0] == 7.16
+    assert parse_figure_size("3.5x2.6").inches((13.0, 15.0)) == (3.5, 2.6)
+    assert parse_figure_size(None) == FigureSize() and FigureSize().inches((7, 5)) == (7, 5)
+    for bad in ("wide", "3x", "0.2x3", "3x100", "-3x2"):
+        with pytest.raises(ValueError, match="--figure-size"):
+            parse_figure_size(bad)
+    assert parse_formats("pdf, PNG,pdf") == ("pdf", "png")
+    for bad in ("jpg", ",", "png,eps"):
+        with pytest.raises(ValueError, match="--format"):
+            parse_formats(bad)
+
+
+def test_many_marks_get_a_legend_of_their_parts(scenario, fig7):
+    """22 curves (u and v of 11 marks): one colour family per part, named in the legend."""
+    from matplotlib.colors import rgb_to_hsv
+
+    from ivs_drake.report.figures import figure_image_error
+
+    ax = figure_image_error(fig7, scenario).axes[0]
+    labels = [text.get_text() for text in ax.get_legend().get_texts()]
+    assert labels == ["P1: marks 1-4", "P2: marks 5-8", "P3: marks 9-11", "u", "v"]
+    hues = [rgb_to_hsv(line.get_color()[:3])[0] for line in _curves(ax)[::2]]
+    part = scenario.mark_part_index()
+    for k in range(3):  # a part's marks: close hues, far from the other parts'
+        mine = [h for h, p in zip(hues, part) if p == k]
+        others = [h for h, p in zip(hues, part) if p != k]
+        assert max(mine) - min(mine) < 0.05
+        assert min(abs(a - b) for a in mine for b in others) > 0.05
+
+
+def test_captions_name_the_law_the_outcome_and_the_plans_stage(scenario, fig7, drake_run):
+    import dataclasses
+
+    from ivs_drake.report.figures import run_caption
+
+    series = run_series(fig7, scenario)
+    assert run_caption(series).endswith("converged at t = 17.2 s (431 frames); plan: stage one")
+    assert run_caption(series, short=True) == ("'paper', planned: converged at t = 17.2 s; "
+                                               "stage one")
+    plan = {**series.info["plan"], "stage": "global", "stage_one_status": "local_minimum"}
+    rescued = dataclasses.replace(series, info={**series.info, "plan": plan})
+    assert run_caption(rescued).endswith("; plan: global stage (stage one: local_minimum)")
+    title = plot_planned_image_trajectories.__wrapped__  # the panel names the stage too
+    from matplotlib.figure import Figure
+
+    ax = Figure().subplots()
+    title(rescued, ax)
+    assert "global stage (stage one: local_minimum)" in ax.get_title()
+    classic = run_caption(run_series(drake_run, scenario))
+    assert "classic IBVS (mean)" in classic and "plan" not in classic
