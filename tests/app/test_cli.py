@@ -1,12 +1,14 @@
 """The command line, run as a user runs it (a subprocess), on good and bad input."""
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -360,3 +362,189 @@ def test_a_signal_landing_in_a_destructor_still_interrupts(capfd):
             raised += interrupt.signum == signal.SIGTERM
     assert raised == 20
     assert "Exception ignored" not in capfd.readouterr().err
+
+
+# --- the time series, plot and compare -------------------------------------------------
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """Two runs of ivs-drake run (ideal mode): the planned law, its figures as PNG and PDF
+    at the column width, and classic IBVS with the defaults."""
+    root = tmp_path_factory.mktemp("runs")
+    planned = ivs_drake("run", "paper", "--mode", "ideal", "--format", "png,pdf",
+                        "--figure-size", "column", "--out", root / "fig7")
+    assert planned.returncode == 0, planned.stderr
+    classic = ivs_drake("run", "paper", "--mode", "ideal", "--controller", "ibvs-mean",
+                        "--out", root / "mean")
+    assert classic.returncode in (0, 3), classic.stderr
+    return root / "fig7", root / "mean"
+
+
+def _csv_columns(path):
+    import csv
+
+    with open(path, newline="") as stream:
+        header, *rows = list(csv.reader(stream))
+    return {name: [row[k] for row in rows] for k, name in enumerate(header)}
+
+
+def test_run_writes_its_time_series(two_runs):
+    run = two_runs[0]
+    metrics = json.loads((run / "metrics.json").read_text())["run"]
+    columns = _csv_columns(run / "timeseries.csv")
+    assert len(columns["t_s"]) == metrics["frames"] > 100
+    assert columns["status"][-1] == metrics["status"] == "converged"
+    assert float(columns["t_s"][-1]) == metrics["sim_time_s"]
+    assert float(columns["error_rms_px"][-1]) == pytest.approx(metrics["final_error_px"])
+    assert max(float(x) for name, values in columns.items()
+               if name.startswith("tracking_error_px_M") for x in values) == pytest.approx(
+        metrics["max_tracking_error_px"])
+    assert {"q1_rad", "x_WC_m", "u_star_px_M7", "vx_mps"} <= set(columns)
+    assert (run / "timeseries.npz").is_file() and (run / "run_data.npz").is_file()
+
+
+def test_plot_redraws_the_runs_figures_byte_for_byte(two_runs, tmp_path):
+    """ivs-drake plot draws from the time series what the run drew: the same files, PNG
+    and PDF, bit for bit; into the run folder itself by default, in another format."""
+    run = two_runs[0]
+    figures = sorted(p.name for p in run.iterdir() if p.suffix in (".png", ".pdf"))
+    assert len(figures) == 2 * 20 and "condition_number.pdf" in figures
+    out = ivs_drake("plot", run, "--out", tmp_path / "again", "--format", "png,pdf",
+                    "--figure-size", "column")
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in (tmp_path / "again").iterdir()) == figures
+    for name in figures:
+        assert (tmp_path / "again" / name).read_bytes() == (run / name).read_bytes(), name
+    copy = tmp_path / "copy"
+    shutil.copytree(two_runs[1], copy)
+    out = ivs_drake("plot", copy, "--format", "svg")
+    assert out.returncode == 0, out.stderr
+    svgs = {p.stem for p in copy.glob("*.svg")}
+    assert svgs == {p.stem for p in copy.glob("*.png")} and "camera_velocities" in svgs
+
+
+def test_compare_overlays_the_runs(two_runs, tmp_path):
+    from matplotlib.figure import Figure
+
+    from ivs_drake.report.compare import compare_runs, draw_image_error, run_labels
+    from ivs_drake.report.timeseries import read_run_folder
+
+    out = ivs_drake("compare", *two_runs, "--out", tmp_path / "cmp", "--format", "pdf,png")
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in (tmp_path / "cmp").iterdir()) == sorted(
+        f"compare_{kind}.{ext}" for kind in ("image_error", "camera_path", "velocities")
+        for ext in ("pdf", "png"))
+    assert len(compare_runs(two_runs, tmp_path / "cmp2", size="column")) == 3
+    series = [read_run_folder(run) for run in two_runs]
+    fig = Figure()
+    draw_image_error(fig, series, run_labels(two_runs, series))
+    lines = fig.axes[0].get_lines()
+    assert [line.get_label() for line in lines] == ["fig7 (planned)", "mean (ibvs-mean)"]
+    for line, run in zip(lines, two_runs):  # each run's error, as its CSV has it
+        columns = _csv_columns(run / "timeseries.csv")
+        assert list(line.get_xdata()) == [float(x) for x in columns["t_s"]]
+        assert list(line.get_ydata()) == [float(x) for x in columns["error_rms_px"]]
+
+
+def test_plot_and_compare_refuse_what_is_not_a_run_with_one_line(two_runs, tmp_path):
+    no_series = tmp_path / "old"
+    shutil.copytree(two_runs[0], no_series)
+    (no_series / "timeseries.npz").unlink()
+    for args, words in (
+            (("plot", tmp_path / "missing"), "missing: not a folder"),
+            (("plot", tmp_path), "no metrics.json"),
+            (("compare", two_runs[0], no_series, "--out", tmp_path / "c"), "no timeseries.npz"),
+            (("plot", two_runs[0], "--out", tmp_path / "p", "--figure-size", "huge"),
+             "--figure-size must be"),
+            (("plot", two_runs[0], "--out", tmp_path / "p", "--format", "png,gif"),
+             "'gif' is not one of"),
+            (("run", "--mode", "ideal", "--figure-size", "0x1"), "--figure-size"),
+            (("compare",), "RUN_DIR")):
+        out = ivs_drake(*args)
+        assert out.returncode == 2, (args, out.stderr)
+        assert len(out.stderr.strip().splitlines()) == 1 and words in out.stderr, out.stderr
+    assert not (tmp_path / "c").exists() and not (tmp_path / "p").exists()
+
+
+# --- a control law from outside the package ---------------------------------------------
+GENTLE_LAW = '''"""Classic IBVS at half the scenario's gain, L at the current features."""
+import numpy as np
+
+from ivs_drake.core.interaction import interaction_matrix_pixels
+from ivs_drake.core.laws import register_law
+
+
+class GentleIbvs:
+    def __init__(self, params):
+        self.params = params
+
+    def twist(self, s, reference, Z=None, X_DC_prior=None):
+        L = interaction_matrix_pixels(s, Z, self.params.K)
+        error = (s - self.params.s_goal).ravel()
+        return -0.5 * self.params.lambda_per_s * np.linalg.pinv(L) @ error
+
+
+register_law("gentle-ibvs", GentleIbvs, uses_depths=True, caption="gentle IBVS")
+'''
+
+
+def _pixel_interaction(uv, Z, K):
+    """L_p (2n, 6) of eq. 20, written out here: the pixel rows of each point."""
+    x = (uv[:, 0] - K[0, 2]) / K[0, 0]
+    y = (uv[:, 1] - K[1, 2]) / K[1, 1]
+    rows = []
+    for xj, yj, Zj in zip(x, y, Z):
+        rows.append(K[0, 0] * np.array([-1 / Zj, 0, xj / Zj, xj * yj, -(1 + xj**2), yj]))
+        rows.append(K[1, 1] * np.array([0, -1 / Zj, yj / Zj, 1 + yj**2, -xj * yj, -xj]))
+    return np.array(rows)
+
+
+def test_a_law_registered_outside_the_package_runs(tmp_path):
+    """A plugin file registers a law; the scenario names it (control.law) or --controller
+    does; the twists the run logged are the law's formula, recomputed here."""
+    plugin = tmp_path / "gentle.py"
+    plugin.write_text(GENTLE_LAW)
+    data = yaml.safe_load(load_scenario("paper").to_yaml())
+    data["control"]["law"] = "gentle-ibvs"
+    data["name"] = "gentle"
+    scenario_file = tmp_path / "gentle.yaml"
+    scenario_file.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = ivs_drake("run", scenario_file, "--mode", "ideal", "--plugin", plugin,
+                    "--out", tmp_path / "run")
+    assert out.returncode in (0, 3), out.stderr
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["controller"] == "gentle-ibvs" and metrics["plan"]["status"] is None
+    assert metrics["run"]["frames"] > 5
+    columns = _csv_columns(tmp_path / "run" / "timeseries.csv")
+    ids, K = load_scenario("paper").mark_ids(), load_scenario("paper").camera.intrinsics().K
+    goal = np.load(tmp_path / "run" / "run_data.npz")["s_goal_px"]
+    gain = 0.5 * load_scenario("paper").control.lambda_per_s
+    twist = ("vx_mps", "vy_mps", "vz_mps", "wx_radps", "wy_radps", "wz_radps")
+    for k in (0, 1, 5):
+        s = np.array([[float(columns[f"{c}_px_M{i}"][k]) for c in "uv"] for i in ids])
+        Z = np.array([float(columns[f"Z_m_M{i}"][k]) for i in ids])
+        expected = -gain * np.linalg.pinv(_pixel_interaction(s, Z, K)) @ (s - goal).ravel()
+        logged = np.array([float(columns[name][k]) for name in twist])
+        np.testing.assert_allclose(logged, expected, rtol=1e-6, atol=1e-9)
+    assert np.linalg.norm(expected) > 1e-3  # a moving camera: the twist is not zero
+    by_flag = ivs_drake("run", "paper", "--mode", "ideal", "--plugin", plugin,
+                        "--controller", "gentle-ibvs", "--out", tmp_path / "flag")
+    assert by_flag.returncode in (0, 3), by_flag.stderr
+    assert json.loads((tmp_path / "flag" / "metrics.json").read_text())["controller"] == \
+        "gentle-ibvs"
+
+
+def test_unknown_laws_and_bad_plugins_exit_2_with_one_line(tmp_path):
+    scenario_file = tmp_path / "gentle.yaml"
+    data = yaml.safe_load(load_scenario("paper").to_yaml())
+    data["control"]["law"] = "gentle-ibvs"
+    scenario_file.write_text(yaml.safe_dump(data))
+    broken = tmp_path / "broken.py"
+    broken.write_text("import no_such_module\n")
+    for args, words in (
+            ((scenario_file,), "control.law: must be one of 'planned'"),
+            (("paper", "--plugin", tmp_path / "missing.py"), "missing.py: no such plugin file"),
+            (("paper", "--plugin", broken), "ModuleNotFoundError"),
+            (("paper", "--controller", "gentle-ibvs"), "--controller must be one of")):
+        out = ivs_drake("run", *args, "--mode", "ideal", "--out", tmp_path / "out")
+        assert out.returncode == 2, (args, out.stderr)
+        assert len(out.stderr.strip().splitlines()) == 1 and words in out.stderr, out.stderr

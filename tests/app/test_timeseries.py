@@ -20,7 +20,7 @@ from ivs_drake.report.timeseries import (
     run_series,
     write_series,
 )
-from ivs_drake.scenario import load_scenario
+from ivs_drake.scenario import load_scenario, with_overrides
 from ivs_drake.servo.ideal_loop import run_ideal
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -79,15 +79,19 @@ def test_poses_are_the_logged_camera_in_three_frames(scenario, ideal):
     run, series = ideal
     X_TC = np.tile(np.eye(4), (series.frames, 1, 1))
     X_TC[:, :3, :3], X_TC[:, :3, 3] = run.log["R_TC"], run.log["p_TC"]
-    X_WT = scenario.robot.X_WT.X()
-    for frame, X in (("TC", X_TC), ("DC", np.linalg.inv(scenario.X_TD()) @ X_TC),
+    final = series.stack([f"{a}_DC_m" for a in "xyz"])[-1]
+    assert np.linalg.norm(final) < 2e-3  # converged: at the desired pose
+    # the paper's R_TD and R_WT are the identity: the log placed in frames that are not
+    tilted = with_overrides(scenario, **{"poses.X_TD.thetau_rad": [0.03, -0.02, 0.3],
+                                         "robot.X_WT.thetau_rad": [0.0, 0.3, 1.2]})
+    series = run_series(run, tilted)
+    X_WT = tilted.robot.X_WT.X()
+    for frame, X in (("TC", X_TC), ("DC", np.linalg.inv(tilted.X_TD()) @ X_TC),
                      ("WC", X_WT @ X_TC)):
         pose = series.stack([f"{a}_{frame}_m" for a in "xyz"]
                             + [f"thetau{a}_{frame}_rad" for a in "xyz"])
         np.testing.assert_allclose(pose[:, :3], X[:, :3, 3], atol=1e-12)
         np.testing.assert_allclose(pose[:, 3:], _thetau(X[:, :3, :3]), atol=1e-9)
-    final = series.stack([f"{a}_DC_m" for a in "xyz"])[-1]
-    assert np.linalg.norm(final) < 2e-3  # converged: at the desired pose
 
 
 def test_condition_numbers_brute_force(scenario, ideal):
