@@ -1,7 +1,9 @@
-"""Reports of runs: figures of merit (metrics.py) and the paper's plots (figures.py).
+"""Reports of runs: figures of merit (metrics.py), the time series (timeseries.py), the
+figures (figures.py and its panels, drawn from the time series), ``ivs-drake plot``
+(replot.py) and ``ivs-drake compare`` (compare.py), the video (video.py).
 
-Neither imports pydrake: both work on RunResults of the ideal loop and of the Drake runs.
-The figures need matplotlib, which takes about 0.6 s to import: ``FIGURES`` and
+None imports pydrake: they work on RunResults of the ideal loop and of the Drake runs. The
+figures need matplotlib, which takes about 0.6 s to import: ``FIGURES`` and
 ``save_figures`` load them when first asked for, so that a campaign's worker (metrics
 only) does not pay for it.
 """

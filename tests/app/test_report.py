@@ -264,6 +264,16 @@ def test_rendered_run_images(scenario, tmp_path):
     assert [p.name for p in written] == ["first_image.png", "last_image.png"]
     for path in written:
         _check_png(path)
+    # the time series of a rendered run: the three frames, the marks lost in the last one
+    from ivs_drake.report.timeseries import read_series, write_series
+
+    write_series(run_series(run, scenario, mode="rendered", potentials="none"), tmp_path)
+    series = read_series(tmp_path)
+    for which in ("first", "last", "desired"):
+        np.testing.assert_array_equal(series.arrays[f"image_{which}"], run.images[which])
+    found = series.per_mark("found_M{}")
+    np.testing.assert_array_equal(found, np.all(np.isfinite(run.log["s"]), axis=2))
+    assert not found[-1].all() and series.columns["status"][-1] == "fov_exit"
 
 
 def test_smooth_start_and_hand_over(scenario, fig7, monkeypatch):
