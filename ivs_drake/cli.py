@@ -108,13 +108,13 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_figure_options(parser) -> None:
+def _add_figure_options(parser, default_format: str = "default png") -> None:
     """--format, --figure-size and --dpi (run, plot, compare)."""
-    parser.add_argument("--format", "--figure-format", dest="formats", default="png",
+    parser.add_argument("--format", "--figure-format", dest="formats", default=None,
                         metavar="LIST",
                         help=f"file formats of the figures, a comma list of "
                              f"{', '.join(FIGURE_FORMATS)} (pdf and svg: vector, TrueType "
-                             "fonts; default png)")
+                             f"fonts; {default_format})")
     parser.add_argument("--figure-size", default=None, metavar="SIZE",
                         help="column (3.5 in wide), page (7.16 in wide: IEEE's two columns) "
                              "or WxH in inches, the text 8 pt; default: each figure's own")
@@ -132,7 +132,7 @@ def _add_plot(commands) -> None:
     plot.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     plot.add_argument("--out", type=Path, default=None,
                       help="folder of the figures (default: RUN_DIR, replacing its figures)")
-    _add_figure_options(plot)
+    _add_figure_options(plot, "default: the formats of RUN_DIR's figures")
     compare = commands.add_parser(
         "compare", help="overlay runs: image error, camera path, camera velocities",
         description="Overlay the runs of the RUN_DIRs (ivs-drake run's results folders): "
@@ -389,8 +389,8 @@ def _figure_options(args) -> dict:
     from .report.style import parse_figure_size, parse_formats
 
     try:
-        return {"formats": parse_formats(args.formats), "dpi": args.dpi,
-                "size": parse_figure_size(args.figure_size)}
+        formats = None if args.formats is None else parse_formats(args.formats)
+        return {"formats": formats, "dpi": args.dpi, "size": parse_figure_size(args.figure_size)}
     except ValueError as error:
         raise _UsageError(str(error)) from None
 
@@ -427,6 +427,7 @@ def _run(args) -> int:
                               f"not {controller}")
     potentials = (args.potentials or scenario.planner.potentials) if law.tracks_plan else None
     figures = _figure_options(args)
+    figures["formats"] = figures["formats"] or ("png",)
     for flag, value in (("--video", args.video), ("--label-image", args.label_image)):
         if value and args.mode != "rendered":
             raise _UsageError(f"{flag} needs --mode rendered (an ideal run renders no image)")
@@ -507,9 +508,14 @@ def _plot(args) -> int:
     """``plot RUN_DIR`` (:func:`ivs_drake.report.replot.replot`) and ``compare RUN_DIR...``
     (:func:`ivs_drake.report.compare.compare_runs`), holding --out's lock."""
     figures = _figure_options(args)
-    from .report.timeseries import SeriesError
+    from .report.timeseries import SeriesError, check_run_folder
 
     out = args.out if args.out is not None else args.run_dir
+    try:  # before the lock, which creates --out's parent (read again under the lock)
+        for folder in [args.run_dir] if args.command == "plot" else args.run_dirs:
+            check_run_folder(folder)
+    except SeriesError as error:
+        raise _UsageError(str(error)) from None
     with contextlib.ExitStack() as stack:
         _hold_lock(stack, out)
         try:
@@ -520,7 +526,8 @@ def _plot(args) -> int:
             else:
                 from .report.compare import compare_runs
 
-                written = compare_runs(args.run_dirs, out, **figures)
+                written = compare_runs(args.run_dirs, out, **{
+                    **figures, "formats": figures["formats"] or ("png",)})
         except SeriesError as error:
             raise _UsageError(str(error)) from None
         except OSError as error:

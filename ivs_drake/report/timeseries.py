@@ -308,28 +308,33 @@ def _csv_text(values: np.ndarray) -> list[str]:
     return [str(v) for v in values]
 
 
-def read_run_folder(folder) -> RunSeries:
-    """The RunSeries of an ``ivs-drake run`` results folder (its metrics.json and its
-    time series); SeriesError naming the folder when it is not one."""
+def check_run_folder(folder, marker: str | None = "metrics.json") -> Path:
+    """``folder`` as a Path when it is the results folder of an ``ivs-drake run`` (its
+    ``marker``, None: not asked for) holding a time series; SeriesError naming the folder
+    and what it lacks otherwise."""
     folder = Path(folder)
     if not folder.is_dir():
         raise SeriesError(f"{folder}: not a folder")
-    if not (folder / "metrics.json").is_file():
+    if marker is not None and not (folder / marker).is_file():
         raise SeriesError(f"{folder}: not the results folder of an ivs-drake run (no "
-                          "metrics.json)")
-    return read_series(folder)
+                          f"{marker})")
+    for name in (NPZ_NAME, RUN_DATA_NAME):
+        if not (folder / name).is_file():
+            raise SeriesError(f"{folder}: no {name} (not the results folder of an ivs-drake "
+                              "run that wrote its time series)")
+    return folder
+
+
+def read_run_folder(folder) -> RunSeries:
+    """The RunSeries of an ``ivs-drake run`` results folder (its metrics.json and its
+    time series); SeriesError naming the folder when it is not one."""
+    return read_series(check_run_folder(folder))
 
 
 def read_series(folder) -> RunSeries:
     """The RunSeries a run wrote into ``folder`` (:func:`write_series`); SeriesError naming
     the folder when it holds none or one that cannot be read."""
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise SeriesError(f"{folder}: not a folder")
-    for name in (NPZ_NAME, RUN_DATA_NAME):
-        if not (folder / name).is_file():
-            raise SeriesError(f"{folder}: no {name} (not the results folder of an ivs-drake "
-                              "run that wrote its time series)")
+    folder = check_run_folder(folder, marker=None)
     try:
         with np.load(folder / NPZ_NAME, allow_pickle=False) as data:
             columns = {name: data[name] for name in data.files}

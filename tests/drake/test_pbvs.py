@@ -4,7 +4,7 @@ straight line), closed-loop runs (ideal loop and Drake), reconstruction failure 
 import numpy as np
 import pytest
 
-from ivs_drake.core import servo
+from ivs_drake.core import builtin_laws
 from ivs_drake.core.control import pbvs_from_images, pbvs_law
 from ivs_drake.core.pose import invert_pose, make_pose, twist_displacement
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
@@ -146,7 +146,7 @@ def _failing_after(frames):
 
 
 def test_reconstruction_failure_stops_the_ideal_loop(moderate, monkeypatch):
-    monkeypatch.setattr(servo, "pbvs_from_images", _failing_after(3))
+    monkeypatch.setattr(builtin_laws, "pbvs_from_images", _failing_after(3))
     run = run_ideal(moderate, "pbvs")
     assert run.status == "reconstruction_failed"
     assert "behind a camera" in run.message and run.message.startswith("t = 0.12 s")
@@ -161,7 +161,7 @@ def test_drake_pbvs_converges_and_reports_reconstruction_failure(moderate, monke
     assert run.status == "converged", run.message
     X_DT = invert_pose(moderate.X_TD())
     assert np.linalg.norm(X_DT[:3, :3] @ run.log["p_TC"][-1] + X_DT[:3, 3]) < 2e-3
-    monkeypatch.setattr(servo, "pbvs_from_images", _failing_after(3))  # one law, both loops
+    monkeypatch.setattr(builtin_laws, "pbvs_from_images", _failing_after(3))  # one law, both loops
     failed = run_drake(moderate, mode="ideal", controller="pbvs")
     assert failed.status == "reconstruction_failed", failed.message
     assert "behind a camera" in failed.message
