@@ -205,10 +205,10 @@ class ServoDiagram:
     """The built diagram and handles on its systems (sensor and extractor None in ideal).
 
     loggers: the per-frame records, by exported port name: Drake's VectorLogSink for the
-    vector ports (``features``, ``found``, ``s_star``, ``T_c``, ``qdot``, ``q``, and
-    ``visible_fraction`` with the label image), :class:`~.loggers.AbstractLogger` for ``view``,
-    ``X_WC`` and ``clearance`` (the distance and the pair); all sample at the video rate from
-    t = 0.
+    vector ports (``features``, ``found``, ``s_star``, ``s_star_dot``, ``rho_star``,
+    ``T_c``, ``qdot``, ``q``, and ``visible_fraction`` with the label image),
+    :class:`~.loggers.AbstractLogger` for ``view``, ``X_WC`` and ``clearance`` (the distance
+    and the pair); all sample at the video rate from t = 0.
     """
 
     diagram: object
@@ -250,7 +250,8 @@ class ServoDiagram:
 
 
 #: The vector ports logged every video frame (ServoDiagram.loggers).
-LOGGED_VECTORS = ("features", "found", "s_star", "T_c", "qdot", "q", "visible_fraction")
+LOGGED_VECTORS = ("features", "found", "s_star", "s_star_dot", "rho_star", "T_c", "qdot", "q",
+                  "visible_fraction")
 #: The abstract ports logged every video frame, with a model value of each.
 LOGGED_ABSTRACT = (("view", None), ("X_WC", RigidTransform()), ("clearance", NO_CONTACT))
 

@@ -20,9 +20,11 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
+from ..core.laws import law_spec
 from ..core.pose import invert_pose, make_pose, transform_points
+from ..core.servo import Reference
 from ..scenario import Scenario
-from ..scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, check_option
+from ..scenario.choices import MODES, PLANNERS, POTENTIALS, check_option
 from ..servo.records import RunRecorder, RunResult
 from ..servo.task import servo_law, supervisor
 from .arm import ArmKinematics
@@ -54,8 +56,9 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             the colour image, the features found, the reference s*(t) and the taught s*
             (each (n, 2)), e.g. :meth:`ivs_drake.report.video.CameraVideo.add`. Nothing
             else is kept.
-        controller: "planned", "ibvs-current" | "ibvs-desired" | "ibvs-mean" or "pbvs"
-            (None: scenario.control.law). A pbvs frame whose reconstruction fails ends
+        controller: a registered law (:mod:`ivs_drake.core.laws`): "planned",
+            "ibvs-current" | "ibvs-desired" | "ibvs-mean", "pbvs" or one registered by a
+            plugin (None: scenario.control.law). A pbvs frame whose reconstruction fails ends
             the run with the status "reconstruction_failed". potentials: "both" |
             "visibility" | "none".
         planner: "auto" | "potential-field" | "global" (None: scenario.planner.method); the
@@ -70,7 +73,7 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
     """
     controller = scenario.control.law if controller is None else controller
     check_option("mode", mode, MODES)
-    check_option("controller", controller, CONTROLLERS)
+    law_spec(controller)  # a registered law (ValueError "controller must be one of ...")
     check_option("potentials", potentials, (None, *POTENTIALS))
     check_option("planner", planner, (None, *PLANNERS))
     if scenario.robot is None:
@@ -206,12 +209,14 @@ def _record(system: ServoDiagram, context, X_TW, log) -> None:
     _, clearances = system.log("clearance", context)
     labelled = system.label_image
     vectors = {name: system.log(name, context)[1].T for name in (
-        "features", "s_star", "T_c", "qdot", "q") + (("visible_fraction",) if labelled else ())}
+        "features", "s_star", "s_star_dot", "rho_star", "T_c", "qdot", "q")
+        + (("visible_fraction",) if labelled else ())}
     for k, (t, view) in enumerate(zip(times, views)):
         visible = vectors["visible_fraction"][k] if labelled else None
-        log.add_frame(float(t), vectors["features"][k].reshape(-1, 2),
-                      vectors["s_star"][k].reshape(-1, 2), X_TW @ poses[k].GetAsMatrix4(),
-                      frame_truth(view, visible).hidden, view)
+        reference = Reference(vectors["s_star"][k].reshape(-1, 2),
+                              vectors["s_star_dot"][k].reshape(-1, 2), vectors["rho_star"][k])
+        log.add_frame(float(t), vectors["features"][k].reshape(-1, 2), reference,
+                      X_TW @ poses[k].GetAsMatrix4(), frame_truth(view, visible).hidden, view)
         log.T_c.append(vectors["T_c"][k])
         log.qdot.append(vectors["qdot"][k])
         log.q.append(vectors["q"][k])
