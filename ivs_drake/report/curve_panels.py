@@ -59,6 +59,23 @@ def plot_image_error(series, ax):
         raise ValueError("run has no desired image s_goal")
     _coordinate_curves(ax, series, series.points() - series.s_goal, "s - s* (px)",
                        "Image error s - s* (u solid, v dashed)")
+    mark_close_frames(series, ax)
+
+
+def mark_close_frames(series, ax) -> None:
+    """Shade the frames where the arm came within the workcell's planning clearance of
+    something (the time series' clearance_m, Drake runs), with a legend entry."""
+    if "clearance_m" not in series.columns:
+        return
+    close = series.columns["clearance_m"] < series.info.get("planning_clearance_m", 0.0)
+    if not close.any():
+        return
+    t, period = series.t_s, series.info["period_s"]
+    for k in np.flatnonzero(close):
+        ax.axvspan(t[k] - period / 2, t[k] + period / 2, color="0.8", lw=0, zorder=0,
+                   label="arm within the planning clearance" if k == np.argmax(close)
+                   else None)
+    ax.legend(loc="best", fontsize="small")
 
 
 @accepts_run

@@ -180,6 +180,10 @@ def frame_columns(run: RunResult, scenario: Scenario) -> dict:
     if len(log["q"]):
         for names, key in ((JOINTS, "q"), (JOINT_SPEEDS, "qdot")):
             columns.update(zip(names, np.asarray(log[key], dtype=float).reshape(F, 6).T.copy()))
+    if len(log.get("clearance_m", [])):
+        columns["clearance_m"] = np.asarray(log["clearance_m"], dtype=float).reshape(F)
+        columns["clearance_pair"] = np.array([" to ".join(pair) if pair[0] else ""
+                                              for pair in log["clearance_pair"]], dtype=str)
     columns["border_margin_px"] = np.asarray(log["border_margin_px"], dtype=float).reshape(F)
     columns["view_angle_deg"] = np.asarray(log["view_angle_deg"], dtype=float).reshape(F)
     pairs = scenario.guarded_pair_names()
@@ -275,6 +279,7 @@ def _info(run: RunResult, scenario: Scenario, mode, potentials) -> dict:
         "guarded_pairs": [[int(m), str(part)] for m, part in scenario.guarded_pair_names()],
         "xi_px": scenario.planner.xi_px, "d_star_estimate_m": scenario.d_star_estimate_m,
         "joint_limit_margin_rad": None if robot is None else robot.joint_limit_margin_rad,
+        "planning_clearance_m": scenario.workcell.planning_clearance_m,
         "plan": plan,
     }
 

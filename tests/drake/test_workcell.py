@@ -95,6 +95,19 @@ def test_a_classic_law_driven_into_a_box_ends_in_collision():
     assert s.workcell.primitives()[0].contains(p_WC_end, 0.15)
     free = run_drake(paper, mode="ideal", controller="pbvs")
     assert free.status != "collision"
+    # The image-error figure shades the frames within the planning clearance: the last one.
+    from matplotlib.figure import Figure
+
+    from ivs_drake.report.curve_panels import plot_image_error
+    from ivs_drake.report.timeseries import run_series
+
+    series = run_series(run, s, mode="ideal")
+    ax = Figure().subplots()
+    plot_image_error(series, ax)
+    close = np.flatnonzero(series.columns["clearance_m"] < s.workcell.planning_clearance_m)
+    spans = [patch.get_x() + patch.get_width() / 2 for patch in ax.patches]
+    assert len(close) and len(spans) == len(close)
+    assert np.allclose(spans, series.t_s[close])
 
 
 def test_lines_of_sight_are_checked_at_the_d_star_the_arm_measures_not_the_estimate():
