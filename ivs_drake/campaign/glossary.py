@@ -12,11 +12,17 @@ FIGURE_DEFINITIONS = {
     "95 % Wilson interval": "the Wilson score interval of the success rate k/n at 95 %: "
                             "(p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), "
                             "p = k/n, z = 1.96",
-    "median / worst final error": "median and largest final_error_px of the rows that have one",
+    "median final error, successes / failures": "median final_error_px of the successful "
+                                                "rows, and of the failed rows, apart",
+    "worst final error": "largest final_error_px of the rows that have one",
     "median max tracking error": "median of max_tracking_error_px (planned law only)",
     "final position / rotation error": "median and largest final_translation_error_m (in mm) "
                                        "and final_rotation_error_deg",
-    "median path ratio": "median of path_ratio",
+    "median path ratio": "median of path_ratio (the camera centre's path length over the "
+                         "straight line from its initial to its desired position)",
+    "summary.png": "left, the rows per outcome of each controller; right, each row's final "
+                   "error on a log axis in its outcome's colour (the same colours), errors "
+                   "below 1e-4 px drawn at 1e-4 as triangles and counted",
     "failures by status": "the failed rows counted by status (a run that converged but hid a "
                           "mark, lost one or touched a joint limit counts as converged)",
     "refused candidates": "candidate initial poses refused and redrawn, by reason (one pose "

@@ -48,6 +48,10 @@ def summarize(rows: list[dict]) -> dict[str, dict]:
             "success_interval_95": list(wilson_interval(successes, len(mine))),
             "median_final_error_px": _median(final),
             "worst_final_error_px": max(final) if final else None,
+            "median_final_error_success_px": _median(_values(
+                [row for row in mine if row["success"]], "final_error_px")),
+            "median_final_error_failure_px": _median(_values(
+                [row for row in mine if not row["success"]], "final_error_px")),
             "median_max_tracking_error_px": _median(_values(mine, "max_tracking_error_px")),
             **_pose_figures(mine),
             "median_path_ratio": _median(_values(mine, "path_ratio")),
@@ -222,7 +226,7 @@ def summary_markdown(stats: dict, params: dict, rows: list[dict],
              "biased (see 'Initial poses as sampled'; ivs_drake.campaign.sampling)."
              ).format(**ranges) if ranges else ""
     header = ("| controller | trials | success | 95 % Wilson interval | median final "
-              "error (px) | worst final "
+              "error (px), successes / failures | worst final "
               "error (px) | median max tracking error (px) | median / worst final position "
               "error (mm) | median / worst final rotation error (deg) | median path ratio | "
               "failures by status |")
@@ -233,7 +237,8 @@ def summary_markdown(stats: dict, params: dict, rows: list[dict],
         lines.append(f"| {controller} | {s['trials']} | {s['successes']} "
                      f"({100 * s['success_rate']:.0f} %) | "
                      f"{interval_text(s['successes'], s['trials'])} | "
-                     f"{_fmt(s['median_final_error_px'])} "
+                     f"{_fmt(s['median_final_error_success_px'])} / "
+                     f"{_fmt(s['median_final_error_failure_px'])} "
                      f"| {_fmt(s['worst_final_error_px'])} | "
                      f"{_fmt(s['median_max_tracking_error_px'])} | "
                      f"{_fmt(_mm(s['median_final_translation_error_m']))} / "
@@ -249,8 +254,28 @@ def summary_markdown(stats: dict, params: dict, rows: list[dict],
         breakdown(rows, params) if figures is None else figures, params)
 
 
+#: The final errors below this are drawn at it (a log axis), as a triangle, and counted.
+ERROR_FLOOR_PX = 1e-4
+#: One colour per outcome in both panels of summary.png: success green, each failure status
+#: its own (a status not listed: grey).
+OUTCOME_COLOURS = {"success": "tab:green", "fov_exit": "tab:red", "occluded": "tab:purple",
+                   "collision": "black", "feature_lost": "tab:brown",
+                   "border_margin": "tab:pink", "unreachable": "tab:orange",
+                   "joint_limit": "tab:olive", "diverged": "tab:cyan",
+                   "timeout": "tab:blue", "local_minimum": "gold",
+                   "reconstruction_failed": "darkslategray",
+                   "reconstruction_ambiguous": "slategray", "error": "magenta"}
+
+
+def outcome_colour(outcome: str) -> str:
+    """The colour of an outcome in summary.png (:data:`OUTCOME_COLOURS`)."""
+    return OUTCOME_COLOURS.get(outcome, "tab:gray")
+
+
 def save_summary_figure(stats: dict, rows: list[dict], path) -> Path:
-    """Two panels: outcomes per controller (stacked bars), final errors per controller."""
+    """Two panels in one colour per outcome (:data:`OUTCOME_COLOURS`): outcomes per
+    controller (stacked bars), and each row's final error (o a success, x a failure, v an
+    error below ERROR_FLOOR_PX drawn at it, their count written)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -258,27 +283,33 @@ def save_summary_figure(stats: dict, rows: list[dict], path) -> Path:
 
     names = list(stats)
     outcomes = ["success", *sorted({k for s in stats.values() for k in s["failures_by_status"]})]
+    colours = {outcome: outcome_colour(outcome) for outcome in outcomes}
     fig, (ax_bar, ax_err) = plt.subplots(1, 2, figsize=(11, 4.2))
     bottom = np.zeros(len(names))
     for outcome in outcomes:
         counts = np.array([stats[c]["successes"] if outcome == "success"
                            else stats[c]["failures_by_status"].get(outcome, 0) for c in names])
-        ax_bar.bar(names, counts, bottom=bottom, label=outcome)
+        ax_bar.bar(names, counts, bottom=bottom, label=outcome, color=colours[outcome])
         bottom += counts
     ax_bar.set_ylim(0, 1.4 * max(bottom.max(), 1))  # room for the legend
     ax_bar.set_ylabel("trials")
     ax_bar.set_title("outcome per controller")
     ax_bar.legend(fontsize=8)
-    plotted = 0
+    plotted, clipped, shown = 0, 0, set()
     for k, controller in enumerate(names):
-        mine = [row for row in rows if row["controller"] == controller]
-        for ok, marker in ((True, "o"), (False, "x")):
-            errors = _values([row for row in mine if bool(row["success"]) == ok],
-                             "final_error_px")
-            plotted += len(errors)
-            ax_err.scatter(np.full(len(errors), k), np.maximum(errors, 1e-4), marker=marker,
-                           color="tab:green" if ok else "tab:red",
-                           label=("success" if ok else "failure") if k == 0 else None)
+        for row in (row for row in rows if row["controller"] == controller):
+            error = row.get("final_error_px")
+            if error is None or not np.isfinite(float(error)):
+                continue
+            outcome = "success" if row["success"] else row["status"]
+            low = float(error) < ERROR_FLOOR_PX
+            clipped += low
+            ax_err.scatter([k], [max(float(error), ERROR_FLOOR_PX)],
+                           marker="v" if low else ("o" if row["success"] else "x"),
+                           color=colours.get(outcome, outcome_colour(outcome)),
+                           label=outcome if outcome not in shown else None)
+            shown.add(outcome)
+            plotted += 1
     ax_err.set_xticks(range(len(names)), names)
     if plotted:
         ax_err.set_yscale("log")
@@ -287,6 +318,9 @@ def save_summary_figure(stats: dict, rows: list[dict], path) -> Path:
         ax_err.set_yticks([])
         ax_err.text(0.5, 0.5, "no trial has a final error", ha="center",
                     va="center", transform=ax_err.transAxes)
+    if clipped:
+        ax_err.text(0.02, 0.02, f"v: {clipped} errors below {ERROR_FLOOR_PX:g} px, drawn at it",
+                    transform=ax_err.transAxes, fontsize=8)
     ax_err.set_ylabel("final error (px RMS)")
     ax_err.set_title("final error per trial")
     for ax in (ax_bar, ax_err):
