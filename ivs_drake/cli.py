@@ -385,8 +385,8 @@ def _results_folder(out: Path, marker: str, *, overwrite: bool, need_bytes: int,
             if staged.committed:
                 raise
             staged.discard()
-            raise _OutputError(f"{_reason(error)}; its partial output was removed and {out} "
-                               "is as it was") from None
+            raise _OutputError(f"the results could not be written ({_reason(error)}); its "
+                               f"partial output was removed and {out} is as it was") from None
         except BaseException as error:
             if not staged.committed:
                 staged.discard()

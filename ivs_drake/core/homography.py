@@ -130,7 +130,8 @@ def _check_distinct(points: np.ndarray, name: str, min_separation_px: float) -> 
     d[np.diag_indices_from(d)] = np.inf
     if np.min(d) < min_separation_px:
         i, j = np.unravel_index(np.argmin(d), d.shape)
-        raise ValueError(f"{name} holds repeated points: {min(i, j)} and {max(i, j)}")
+        raise ValueError(f"{name} holds repeated points: marks {min(i, j) + 1} and "
+                         f"{max(i, j) + 1} (1-based, the paper's numbering)")
 
 
 def _check_not_collinear(points: np.ndarray, name: str, tol: float) -> None:

@@ -221,7 +221,8 @@ class GuardedPairs:
             try:
                 edges = hull_edges(hull_of_list(hull_pts))
             except ValueError as error:
-                raise ValueError(f"uv: the images of the marks {part_marks} coincide") from error
+                numbers = [int(i) + 1 for i in part_marks]  # 1-based, the paper's numbering
+                raise ValueError(f"uv: the images of the marks {numbers} coincide") from error
             found = nearest_edges([pts[mark] for _, mark in members], hull_pts, edges)
             for (row, mark), record in zip(members, found):
                 records[row] = (mark, part_marks, record)

@@ -48,7 +48,7 @@ def predict_image(Y, recon, K) -> tuple[np.ndarray, np.ndarray]:
     m_star_h = homogeneous(pixels_to_normalized_unchecked(recon.uv_star, K))
     uv, rho, _, _ = predict_unchecked(Y, m_star_h, recon.n_star, recon.kappa, recon.rho_star, K)
     if np.any(rho <= 0):
-        bad = np.flatnonzero(rho <= 0).tolist()
+        bad = (np.flatnonzero(rho <= 0) + 1).tolist()  # 1-based, the paper's numbering
         raise ValueError(f"Y puts marks {bad} behind the camera (rho <= 0)")
     return uv, rho
 

@@ -345,7 +345,8 @@ def _assemble(model, uv_star, uv, plane, K) -> Reconstruction:
     R_DC, t, n_star, kappa, m_star = model
     depths = _depths(model, K)
     if np.any(depths <= 0):
-        bad = np.flatnonzero((depths[:len(kappa)] <= 0) | (depths[len(kappa):] <= 0)).tolist()
+        bad = (np.flatnonzero((depths[:len(kappa)] <= 0) | (depths[len(kappa):] <= 0))
+               + 1).tolist()  # 1-based, the paper's numbering
         raise ValueError(f"marks {bad} are reconstructed behind a camera")
     residuals = _residuals(model, uv_star, uv, K).reshape(-1, 2)
     H = R_DC.T - np.outer(R_DC.T @ t, n_star)

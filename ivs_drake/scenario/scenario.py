@@ -78,8 +78,8 @@ class PlannerConfig(PlannerParams):
     Every field has a default, the paper's values (paper.yaml): alpha_px 40, xi_px 37,
     l_px 20, gamma 1e4, chi 1e3, eps 0.01, max_steps 5000, divergence_factor 3, the core's
     stall test, escape and step control, guarded_pairs "auto", potentials "both".
-    Bounds: constraints.border_margin_px < alpha_px < half the smaller image side (the
-    latter checked by :class:`Scenario`); eps within EPS_RANGE (1e-4 to 1); max_steps <=
+    Bounds: constraints.border_margin_px < alpha_px < half the smaller image side (checked
+    by :class:`Scenario`); eps within EPS_RANGE (1e-4 to 1); max_steps <=
     MAX_STEPS (10**6); max_halvings <= MAX_HALVINGS (64); guarded_pairs name known marks
     and parts, each pair once.
     """
@@ -106,11 +106,6 @@ class PlannerConfig(PlannerParams):
         for name, high in (("max_steps", MAX_STEPS), ("max_halvings", MAX_HALVINGS)):
             if getattr(self, name) > high:
                 raise FieldError(name, f"must be <= {high}, got {getattr(self, name)}")
-        margin = self.constraints.border_margin_px
-        if not self.alpha_px > margin:
-            raise FieldError("alpha_px", "must be > constraints.border_margin_px (the "
-                             f"visibility potential's wall stands there: {margin:g} px), got "
-                             f"{self.alpha_px:g}")
 
 
 @dataclass(frozen=True)
@@ -222,6 +217,11 @@ class Scenario:
                 raise FieldError(where, f"must be < half the image ({half:g} px: the "
                                  f"{cam.width_px} x {cam.height_px} px image has no point "
                                  f"farther from its border), got {margin_px:g}")
+        margin = self.planner.constraints.border_margin_px
+        if not self.planner.alpha_px > margin:
+            raise FieldError(("planner", "alpha_px"), "must be > constraints.border_margin_px "
+                             f"(the visibility potential's wall stands there: {margin:g} px), "
+                             f"got {self.planner.alpha_px:g}")
         self._check_guarded_pairs()
         ids = self.mark_ids()
         for field, X_TC in (("X_TD", self.X_TD()), ("X_TC_initial", self.X_TC_initial())):

@@ -25,7 +25,7 @@ PERIOD_RANGE_S = (1e-3, 1.0)  # video period: 1 kHz to 1 Hz
 FIELD_OF_VIEW_RANGE_DEG = (1.0, 170.0)  # camera.fx_px, fy_px across the image
 COLLINEAR_TOL = 5e-3  # reference marks within this fraction of their extent of a line: collinear
 MAX_COPLANARITY_FRACTION = 0.05  # coplanarity_tol_m, of the target's size (its plates' extent)
-MAX_NAME_CHARS = 200  # a scenario's and a part's name (shown in every message)
+MAX_NAME_CHARS = 64  # a scenario's and a part's name (in every message, in file names)
 
 
 def check_positive(obj, *names: str) -> None:

@@ -1,6 +1,7 @@
 """The command line, run as a user runs it (a subprocess), on good and bad input."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -248,11 +249,12 @@ def test_a_scenario_name_cannot_write_outside_out(tmp_path, name):
     assert not Path("/tmp/ivs-drake-escape-ideal-none-planned").exists()
 
 
-def _run_and_interrupt(args, when, timeout_s=300):
-    """Start `ivs-drake *args`, send a real SIGINT once when(stderr_line) is true; return
-    (exit code, stderr)."""
+def _run_and_interrupt(args, when, timeout_s=300, env=None):
+    """Start `ivs-drake *args` (with the environment variables ``env`` added), send a real
+    SIGINT once when(stderr_line) is true; return (exit code, stderr)."""
     process = subprocess.Popen([sys.executable, "-m", "ivs_drake", *map(str, args)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env={**os.environ, **(env or {})})
     seen = []
     try:
         for line in process.stderr:
@@ -360,3 +362,81 @@ def test_a_signal_landing_in_a_destructor_still_interrupts(capfd):
             raised += interrupt.signum == signal.SIGTERM
     assert raised == 20
     assert "Exception ignored" not in capfd.readouterr().err
+
+
+def test_a_named_pipe_as_the_scenario_exits_2_at_once(tmp_path):
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    try:
+        out = subprocess.run([sys.executable, "-m", "ivs_drake", "run", str(fifo)],
+                             capture_output=True, text=True, timeout=60, check=False)
+    except subprocess.TimeoutExpired:
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("ivs-drake blocked on a named pipe")
+    assert out.returncode == 2
+    assert out.stderr == (f"ivs-drake: error: {fifo}: not a regular file (a named pipe): a "
+                          "scenario is read from a file only\n")
+
+
+def test_a_file_named_like_a_builtin_scenario_is_read_and_said(tmp_path):
+    data = load_scenario("paper").to_dict()
+    data["name"] = "mine"
+    (tmp_path / "paper").write_text(yaml.safe_dump(data))
+    out = ivs_drake("run", "paper", "--mode", "ideal", "--dpi", "0", cwd=tmp_path)
+    assert out.returncode == 2
+    note = ("ivs-drake: paper: read the file ./paper, not the built-in scenario paper (a file "
+            "of that name is here)")
+    assert out.stderr.splitlines() == [note, "ivs-drake: error: --dpi must be in [1, 1200], got 0"]
+
+
+@pytest.mark.parametrize("args", [("run", "--mode", "ideal"), ("preview",),
+                                  ("campaign", "--trials", "1")])
+def test_an_empty_out_is_refused(tmp_path, args):
+    out = ivs_drake(*args, "--out", "", cwd=tmp_path)
+    assert out.returncode == 2
+    assert out.stderr == ("ivs-drake: error: argument --out: an empty folder name, got '': "
+                          "give a folder, or leave --out out for the default\n")
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("command", ["run", "preview"])
+def test_a_skewed_camera_is_refused_for_a_rendered_run(tmp_path, command):
+    path = _scenario_file(tmp_path, _set("camera.skew_px", 1.5))
+    out = ivs_drake(command, path, "--out", tmp_path / "out")
+    assert out.returncode == 2
+    assert out.stderr == ("ivs-drake: error: paper: camera.skew_px: must be 0 for a rendered "
+                          "run (Drake's cameras have no skew; --mode ideal takes it), got "
+                          "1.5\n")
+    assert not (tmp_path / "out").exists()
+
+
+def test_control_characters_in_a_path_are_escaped_in_the_message(tmp_path):
+    name = tmp_path / "a\x1b[2J\nb.yaml"
+    out = ivs_drake("run", name, "--mode", "ideal")
+    assert out.returncode == 2 and "\x1b" not in out.stderr
+    assert out.stderr == (f"ivs-drake: error: {tmp_path}/a\\x1b[2J\\nb.yaml: cannot read the "
+                          "file (No such file or directory)\n")
+
+
+@pytest.mark.parametrize("command", ["preview", "run"])
+def test_a_long_global_stage_shows_progress_and_stops_on_ctrl_c(tmp_path, command):
+    """An unreachable goal (the search's thresholds tightened by 30 px) and the largest
+    budget: the search would run for many minutes."""
+    path = _scenario_file(tmp_path, lambda data: data["planner"].update(
+        method="global", global_stage={"buffer_px": 30.0, "max_iterations": 100_000,
+                                       "restarts": 100, "goal_bias": 0.0}))
+    out = tmp_path / "out"
+    start = time.monotonic()
+    code, stderr = _run_and_interrupt(
+        (command, path, "--out", out) + (("--mode", "ideal") if command == "run" else ()),
+        lambda line: " elapsed" in line and not line.startswith("  0:00"), timeout_s=30,
+        env={"IVS_DRAKE_PROGRESS_EVERY_S": "0.5"})
+    assert code == 130, stderr
+    label = "preview (the images, the plan and its checks)" if command == "preview" else \
+        "before the first frame (the plan and its checks)"
+    assert f"  {label}: 0:01 elapsed" in stderr.splitlines(), stderr
+    assert stderr.strip().splitlines()[-1] == (
+        f"ivs-drake: interrupted by SIGINT; its partial output was removed and {out} is as "
+        "it was")
+    assert time.monotonic() - start < 30 and "Traceback" not in stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "bad.yaml"]

@@ -114,3 +114,33 @@ def test_scenarios_shows_whole_descriptions():
         name, text = entry.split(None, 1)
         assert " ".join(text.split()) == " ".join(load_scenario(name).description.split())
     assert max(len(line) for line in out.splitlines()) <= 100
+
+
+def test_a_step_without_progress_of_its_own_shows_its_time_until_the_callers_does(
+        monkeypatch):
+    import io
+    import time
+
+    from ivs_drake.progress import RunProgress, StatusLine
+
+    monkeypatch.setenv("IVS_DRAKE_PROGRESS_EVERY_S", "0.1")
+    log = io.StringIO()
+    with StatusLine(log).ticking("planning"):
+        time.sleep(0.05)  # shorter than the interval: nothing
+    assert log.getvalue() == ""
+    with StatusLine(log).ticking("planning"):
+        time.sleep(0.45)
+    lines = log.getvalue().splitlines()
+    assert 2 <= len(lines) <= 5 and set(lines) == {"  planning: 0:00 elapsed"}, lines
+    log = io.StringIO()
+    progress = RunProgress(log)
+    with progress.ticking("planning"):
+        time.sleep(0.25)
+        progress(0.0, 1.0, 5.0)  # the run's own progress: the ticking stops
+        time.sleep(0.35)
+        progress(0.2, 1.0, 5.0)
+    lines = log.getvalue().splitlines()
+    ticks = [k for k, line in enumerate(lines) if line == "  planning: 0:00 elapsed"]
+    runs = [k for k, line in enumerate(lines) if line.startswith("  t =")]
+    assert ticks and runs and sorted(ticks + runs) == list(range(len(lines))), lines
+    assert max(ticks) < min(runs) and lines[-1].startswith("  t =   0.2 s"), lines  # none after

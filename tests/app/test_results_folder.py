@@ -1,14 +1,19 @@
 """The results folder (--out): replaced whole or not at all by run and preview, one writer at
 a time for every command; the real command in a subprocess, stopped, killed, crashed."""
 
+import contextlib
 import hashlib
 import json
 import os
 import random
+import re
+import shlex
+import shutil
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 import yaml
@@ -30,15 +35,29 @@ def digests(folder) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def earlier(tmp_path_factory):
-    """A folder holding an earlier run (potentials none: it fails, fov_exit, and is
-    complete), its digests and the wall time of a whole run of the paper (s)."""
+def short(tmp_path_factory):
+    """A short task: the paper's target from a pose near the desired one (a run of 34
+    frames with a classic IBVS law, whose results have the fewest figures)."""
+    data = load_scenario("paper").to_dict()
+    data["name"] = "short"
+    data["poses"]["X_TC_initial"] = {"translation_m": [0.05, 0.03, -0.52],
+                                     "thetau_rad": [0.05, -0.03, 0.2]}
+    path = tmp_path_factory.mktemp("short") / "short.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.fixture(scope="module")
+def earlier(tmp_path_factory, short):
+    """A folder holding an earlier run of the short task (ibvs-current), its digests and
+    the wall time of a whole run (ibvs-mean, s)."""
     folder = tmp_path_factory.mktemp("earlier") / "run"
     start = time.monotonic()
-    assert ivs_drake("run", "--mode", "ideal", "--out", folder).returncode == 0
+    assert ivs_drake("run", short, "--mode", "ideal", "--controller", "ibvs-mean",
+                     "--out", folder).returncode == 0
     run_s = time.monotonic() - start
-    assert ivs_drake("run", "--mode", "ideal", "--potentials", "none",
-                     "--out", folder).returncode == 3
+    assert ivs_drake("run", short, "--mode", "ideal", "--controller", "ibvs-current",
+                     "--out", folder).returncode == 0
     return folder, digests(folder), run_s
 
 
@@ -49,53 +68,59 @@ def _copy(folder, to):
     return to
 
 
-def _complete_new_run(folder) -> bool:
-    """A converged planned run's results, its figures complete (those the metrics name)."""
+def _complete_new_run(folder, controller="ibvs-mean") -> bool:
+    """A converged run's results, its figures complete."""
     names = {p.name for p in folder.iterdir()}
     metrics = json.loads((folder / "metrics.json").read_text())
-    return (metrics["potentials"] == "both" and metrics["run"]["status"] == "converged"
-            and {"replay.html", "planned_image_trajectories.png", "tracking_error.png",
-                 "combined_panels.png"} <= names)
+    return (metrics["controller"] == controller and metrics["run"]["status"] == "converged"
+            and {"replay.html", "followed_image_trajectories.png", "tracking_error.png",
+                 "camera_velocities.png", "last_image.png"} <= names)
 
 
+#: Stops of a run at random points, per signal.
+STOPS = 20
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL])
 def test_a_run_stopped_at_random_points_keeps_the_earlier_results_or_a_whole_new_set(
-        earlier, tmp_path, signum):
+        earlier, short, tmp_path, signum):
     folder, before, run_s = earlier
     rng = random.Random(20 + signum)
     outcomes = []
-    for attempt in range(3):
+    for attempt in range(STOPS):
         out = _copy(folder, tmp_path / f"run{attempt}")
-        process = subprocess.Popen([*IVS_DRAKE, "run", "--mode", "ideal", "--out", str(out)],
+        process = subprocess.Popen([*IVS_DRAKE, "run", str(short), "--mode", "ideal",
+                                    "--controller", "ibvs-mean", "--out", str(out)],
                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        time.sleep(rng.uniform(0.3, 1.1) * run_s)
-        process.send_signal(signum)
+        try:  # a stop at a random point of the run, or none after its end
+            process.wait(timeout=rng.uniform(0.05, 1.5) * run_s)
+        except subprocess.TimeoutExpired:
+            process.send_signal(signum)
         stderr = process.communicate(timeout=300)[1]
         assert "Traceback" not in stderr, stderr
+        if signum == signal.SIGTERM and process.returncode == 128 + signal.SIGTERM:
+            assert stderr.strip().endswith(f"{out} is as it was"), stderr
+            assert not list(tmp_path.glob(f".{out.name}.partial-*"))  # removed
         if digests(out) == before:
             outcomes.append("earlier")
         else:
             assert _complete_new_run(out), (attempt, sorted(digests(out)), stderr)
             outcomes.append("new")
-        if signum == signal.SIGTERM and process.returncode == 128 + signal.SIGTERM:
-            assert stderr.strip().endswith(f"{out} is as it was"), stderr
-            assert not list(tmp_path.glob(f".{out.name}.partial-*"))  # removed
-    assert "earlier" in outcomes, outcomes  # a stop did land inside the run
+    assert "earlier" in outcomes, outcomes  # stops did land inside the run
 
 
-def test_a_crashing_run_keeps_the_earlier_results(earlier, tmp_path):
+def test_a_crashing_run_keeps_the_earlier_results(earlier, short, tmp_path):
     folder, before, _ = earlier
-    data = load_scenario("paper").to_dict()
-    # a gain whose twists overflow: the run crashes after its figures, writing metrics.json
-    data["control"]["lambda_per_s"] = 1e300
-    scenario = tmp_path / "huge_gain.yaml"
-    scenario.write_text(yaml.safe_dump(data))
     out = _copy(folder, tmp_path / "run")
-    result = ivs_drake("run", scenario, "--mode", "ideal", "--out", out)
+    # a matplotlib that cannot start: the run crashes inside its results folder
+    result = subprocess.run([*IVS_DRAKE, "run", str(short), "--mode", "ideal", "--out",
+                             str(out)], capture_output=True, text=True, timeout=600,
+                            env={**os.environ, "MPLBACKEND": "no-such-backend"}, check=False)
     assert result.returncode not in (0, 2, 3), result.stderr  # a crash, not a status
     assert f"its partial output was removed and {out} is as it was" in result.stderr
     assert digests(out) == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([".run.lock", "run", scenario.name])
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock", "run"]
 
 
 def test_a_pbvs_run_after_a_planned_run_leaves_no_planned_figure(tmp_path):
@@ -194,3 +219,125 @@ def test_a_replace_cut_short_is_finished_by_the_next_writer(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [again.path.name, "run", "x.run.old-1"]
     again.discard()
     assert (out / "metrics.json").read_text() == "new" and not again.path.exists()
+
+
+# ---------------------------------------------------------------- output faults
+@contextlib.contextmanager
+def _immutable(path):
+    """``path`` made immutable (chattr +i: read-only to root too) for the block."""
+    if shutil.which("chattr") is None:
+        pytest.skip("chattr is missing: no folder can be made read-only to root")
+    made = subprocess.run(["chattr", "+i", str(path)], capture_output=True, text=True,
+                          check=False)
+    if made.returncode != 0:
+        reason = "its file system has no immutable flag" if os.geteuid() == 0 else "not root"
+        pytest.skip(f"chattr +i {path} failed ({reason}): {made.stderr.strip()}")
+    try:
+        yield path
+    finally:
+        subprocess.run(["chattr", "-i", str(path)], check=True)
+
+
+@pytest.mark.parametrize("command, marker", [("run", "metrics.json"),
+                                             ("preview", "preview.json")])
+def test_a_read_only_folder_is_refused_and_left_as_it_was(tmp_path, short, command, marker):
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / marker).write_text("{}")
+    args = (command, short, "--out", out) + (("--mode", "ideal") if command == "run" else ())
+    with _immutable(out):
+        refused = ivs_drake(*args)
+    assert refused.returncode == 2, refused.stderr
+    assert refused.stderr == (f"ivs-drake: error: --out {out}: a read-only folder: it cannot "
+                              "be replaced (make it writable, or choose another --out)\n")
+    assert digests(out) == {marker: hashlib.sha256(b"{}").hexdigest()}
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".results.lock", "results"]
+
+
+def test_a_replace_that_fails_puts_the_earlier_results_back(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "metrics.json").write_text("earlier")
+    staged = StagedFolder(out, "metrics.json")
+    (staged.path / "metrics.json").write_text("new")
+    # the earlier folder is moved aside, then the immutable new one cannot be renamed
+    with _immutable(staged.path), pytest.raises(PermissionError):
+        staged.commit()
+    assert not staged.committed and (out / "metrics.json").read_text() == "earlier"
+    staged.discard()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_a_results_file_that_is_a_folder_is_refused(tmp_path, short):
+    out = tmp_path / "run"
+    (out / "metrics.json").mkdir(parents=True)
+    refused = ivs_drake("run", short, "--mode", "ideal", "--out", out)
+    assert refused.returncode == 2, refused.stderr
+    assert refused.stderr.count("\n") == 1, refused.stderr
+    assert f"--out {out}: its metrics.json is not a file" in refused.stderr
+    assert [p.name for p in out.iterdir()] == ["metrics.json"]
+
+
+def _in_a_small_disk(script: str, size: str, tmp_path, **env):
+    """Run the shell ``script`` in a user and mount namespace of its own (no privilege
+    needed), $DISK a fresh tmpfs of ``size``: the real command on a small disk. Its
+    CompletedProcess."""
+    if shutil.which("unshare") is None or subprocess.run(
+            ["unshare", "-rm", "true"], capture_output=True, check=False).returncode != 0:
+        pytest.skip("unshare -rm (user namespaces) is not available here")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    body = f'set -e\nmount -t tmpfs -o size={size} tmpfs "$DISK"\n{script}'
+    return subprocess.run(["unshare", "-rm", "sh", "-c", body], capture_output=True, text=True,
+                          timeout=600, check=False, env={**os.environ, "DISK": str(disk),
+                                                         "IVS": shlex.join(IVS_DRAKE), **env})
+
+
+def test_a_run_into_a_disk_too_small_is_refused_before_it_runs(tmp_path, short):
+    done = _in_a_small_disk('$IVS run "$SHORT" --mode ideal --out "$DISK/run" || echo "rc=$?"',
+                            "2m", tmp_path, SHORT=str(short))
+    assert done.stdout.strip() == "rc=2", (done.stdout, done.stderr)
+    assert re.fullmatch(r"ivs-drake: error: --out \S+/disk/run: 2\.\d\d MB free on its disk; a "
+                        r"run writes up to about 20 MB\n", done.stderr), done.stderr
+
+
+def test_a_disk_that_fills_up_during_a_run_leaves_the_earlier_results(tmp_path, short, earlier):
+    folder, before, _ = earlier
+    kept = tmp_path / "kept"
+    script = f'''
+cp -r "{folder}" "$DISK/run"
+$IVS run "$SHORT" --mode ideal --controller ibvs-mean --out "$DISK/run" 2> "$ERR" &
+pid=$!
+while ! ls -d "$DISK"/.run.partial-* > /dev/null 2>&1; do sleep 0.02; done
+dd if=/dev/zero of="$DISK/filler" bs=1M > /dev/null 2>&1 || true
+code=0; wait $pid || code=$?
+rm "$DISK/filler"
+ls -A "$DISK"
+cp -r "$DISK/run" "{kept}"
+echo "rc=$code"
+'''
+    done = _in_a_small_disk(script, "40m", tmp_path, SHORT=str(short),
+                            ERR=str(tmp_path / "stderr"))
+    stderr = (tmp_path / "stderr").read_text()
+    assert done.stdout.split() == [".run.lock", "run", "rc=1"], (done.stdout, done.stderr, stderr)
+    last = stderr.strip().splitlines()[-1]
+    assert re.fullmatch(r"ivs-drake: error: the results could not be written \(No space left "
+                        r"on device(: \S+\.run\.partial-\d+/\S+)?\); its partial output was "
+                        r"removed and \S+/disk/run is as it was", last), stderr
+    assert "Traceback" not in stderr and stderr.count("error") == 1, stderr
+    assert digests(kept) == before
+
+
+@pytest.mark.parametrize("args", [("scenarios",), ("preview", "--out", "OUT")])
+def test_stdout_on_a_full_disk_ends_with_one_line(tmp_path, args):
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    args = [str(tmp_path / "p") if arg == "OUT" else arg for arg in args]
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([*IVS_DRAKE, *args], stdout=full, stderr=subprocess.PIPE,
+                              text=True, timeout=600, check=False)
+    assert done.returncode == 1, done.stderr
+    assert done.stderr.endswith("ivs-drake: error: cannot write to stdout (No space left on "
+                                "device)\n") and "Traceback" not in done.stderr, done.stderr
+    if args[0] == "preview":  # written before the summary lines
+        assert (tmp_path / "p" / "preview.json").is_file()

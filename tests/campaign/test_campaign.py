@@ -228,6 +228,53 @@ def test_cli_unreachable_scheduler_exits_2_quickly(tmp_path):
     assert "tcp://127.0.0.1:1" in out.stderr
 
 
+@pytest.mark.parametrize("address, words", [
+    ("tls://127.0.0.1:8786", "the scheme 'tls' is not supported: give tcp://HOST:PORT"),
+    ("ucx://127.0.0.1:8786", "the scheme 'ucx' is not supported"),
+    ("ws://127.0.0.1:8786", "the scheme 'ws' is not supported"),
+    ("inproc://x", "the scheme 'inproc' is not supported"),
+    ("", "--scheduler: an empty address, got '': give tcp://HOST:PORT, or leave"),
+    ("tcp://", "not an address: give tcp://HOST:PORT"),
+    ("127.0.0.1", "not an address"),
+    ("tcp://127.0.0.1:99999", "not an address"),
+    ("tcp://user@host:8786", "not an address"),
+])
+def test_cli_a_scheduler_address_that_is_not_one_exits_2_at_once(tmp_path, address, words):
+    out = ivs_drake("--trials", "1", "--scheduler", address, "--out", tmp_path / "c")
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and words in out.stderr, out.stderr
+    assert not (tmp_path / "c").exists()
+
+
+def test_cli_workers_with_a_scheduler_exit_2():
+    out = ivs_drake("--trials", "1", "--scheduler", "tcp://127.0.0.1:8786", "--workers", "2")
+    assert out.returncode == 2
+    assert out.stderr == ("ivs-drake: error: --workers applies to local processes, not with "
+                          "--scheduler (the scheduler's workers run the trials)\n")
+
+
+def test_cli_a_server_that_is_not_a_scheduler_exits_2_within_the_timeout(tmp_path):
+    """A plain HTTP server accepts the connection and never answers Dask's handshake: the
+    Client waited for minutes."""
+    server = subprocess.Popen([sys.executable, "-m", "http.server", "0", "--bind",
+                               "127.0.0.1"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                              text=True)
+    try:
+        port = int(server.stdout.readline().split(" port ")[1].split()[0])
+        start = time.perf_counter()
+        out = ivs_drake("--trials", "1", "--scheduler", f"tcp://127.0.0.1:{port}",
+                        "--scheduler-timeout-s", "3", "--out", tmp_path / "c", timeout=60)
+        elapsed = time.perf_counter() - start
+    finally:
+        server.kill()
+        server.wait()
+    assert out.returncode == 2, out.stderr
+    assert out.stderr == (f"ivs-drake: error: scheduler tcp://127.0.0.1:{port}: not reachable "
+                          "within 3 s (TimeoutError: a server answers there, but not as a Dask "
+                          "scheduler (no handshake))\n")
+    assert elapsed < 3 + 8  # the timeout, and the command's start
+
+
 def test_cli_tiny_campaign_writes_its_files(tmp_path):
     out = ivs_drake("--trials", "2", "--mode", "ideal", "--controllers", "planned",
                     "--workers", "1", "--out", tmp_path / "c")

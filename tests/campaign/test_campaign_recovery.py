@@ -330,3 +330,88 @@ def test_the_folder_api_appends_rows_as_they_come(reference, tmp_path):
     folder.finish()
     with (tmp_path / "trials.csv").open() as stream:
         assert [int(r["trial"]) for r in csv.DictReader(stream)] == [0, 1, 2]  # sorted
+
+
+@pytest.fixture
+def resumable(scenario, reference, tmp_path):
+    """A folder holding the campaign of ``reference`` (3 trials of ibvs-desired), stopped
+    after its first two rows; its parameters."""
+    params = campaign_params(scenario, source="paper", trials=3, seed=SEED, mode="ideal",
+                             controllers=["ibvs-desired"], ranges=PoseRanges(), workers=1,
+                             scheduler=None)
+    folder = CampaignFolder.open(tmp_path, params, resume=False, runs=3)
+    for row in reference[:2]:
+        folder.append(row)
+    folder.close()
+    return tmp_path, params
+
+
+def _append_row(path: Path, row: dict) -> None:
+    with path.open("a", newline="") as stream:
+        csv.DictWriter(stream, fieldnames=COLUMNS).writerow(
+            {key: "" if row.get(key) is None else row[key] for key in COLUMNS})
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"trial": 99}, "the row of trial 99, ibvs-desired: trial 99 is not in 0..2"),
+    ({"trial": 2, "controller": "pbvs"},
+     "the row of trial 2, pbvs: the controller 'pbvs' is not one of the campaign's"),
+    ({"trial": 2, "sweep": "dstar", "level": "x0.5"},
+     "the sweep level (dstar, x0.5) is not one of the campaign's"),
+    ({"trial": 2, "seed": 7}, "its seed 7 is not the campaign's 0"),
+    ({"trial": 2, "mode": "rendered"}, "its mode 'rendered' is not the campaign's 'ideal'"),
+    ({"trial": 2}, "its noise seed"),  # trial 0's noise seed under trial 2's number
+])
+def test_resume_refuses_rows_of_another_campaign(resumable, reference, change, words):
+    """A row that is not one of the campaign's was counted as done ("resumed: 10 of 8")."""
+    out, params = resumable
+    _append_row(out / "trials.csv", {**reference[0], **change})
+    with pytest.raises(ValueError) as refused:
+        CampaignFolder.open(out, params, resume=True, runs=3)
+    message = str(refused.value)
+    assert message.startswith(f"{out / 'trials.csv'}: ") and words in message, message
+    assert message.endswith(": it belongs to another campaign; choose another --out")
+    assert "\n" not in message
+    lines = (out / "trials.csv").read_text().splitlines(keepends=True)
+    (out / "trials.csv").write_text("".join(lines[:3]))  # without that row: it resumes
+    assert CampaignFolder.open(out, params, resume=True, runs=3).resumed == 2
+
+
+def test_resume_refuses_a_field_beyond_the_csv_limit(resumable, reference):
+    out, params = resumable
+    _append_row(out / "trials.csv", {**reference[2], "message": "x" * 200_000})
+    with pytest.raises(ValueError, match=r"trials\.csv: line 4: not a row of this version's "
+                                         r"trials\.csv \(field larger than field limit"):
+        CampaignFolder.open(out, params, resume=True, runs=3)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("null", "not a campaign's record, got null: choose another --out"),
+    ("[1, 2]", "not a campaign's record, got [1, 2]"),
+    ('"paper"', "not a campaign's record, got \"paper\""),
+    ('{"seed": 0,', "unreadable (Expecting property name enclosed in double quotes"),
+    ("[" * 100_000 + "]" * 100_000, "unreadable (maximum recursion depth exceeded"),
+    ("\udcff", "unreadable ("),
+])
+def test_resume_refuses_a_damaged_campaign_json(resumable, text, words):
+    out, params = resumable
+    (out / "campaign.json").write_text(text, errors="surrogateescape")
+    with pytest.raises(ValueError) as refused:
+        CampaignFolder.open(out, params, resume=True, runs=3)
+    message = str(refused.value)
+    assert message.startswith(f"{out / 'campaign.json'}: ") and words in message, message
+    assert "\n" not in message and len(message) < 300
+
+
+def test_the_command_refuses_a_resume_with_a_foreign_row_in_one_line(tmp_path):
+    out = tmp_path / "c"
+    args = ("--trials", 2, "--mode", "ideal", "--controllers", "ibvs-desired", "--workers", 1,
+            "--out", out)
+    assert _run(*args).returncode == 0
+    rows = read_rows(out / "trials.csv")
+    _append_row(out / "trials.csv", {**rows[0], "trial": 99})
+    refused = _run(*args, "--resume")
+    assert refused.returncode == 2, refused.stderr
+    assert refused.stderr == (f"ivs-drake: error: --out {out / 'trials.csv'}: the row of trial "
+                              "99, ibvs-desired: trial 99 is not in 0..1: it belongs to another "
+                              "campaign; choose another --out\n")

@@ -90,7 +90,8 @@ def test_too_few_points():
 def test_repeated_points():
     uv_star, uv, K = _paper()
     uv_star[5] = uv_star[2]
-    with pytest.raises(ValueError, match="uv_star holds repeated points: 2 and 5"):
+    with pytest.raises(ValueError, match=r"uv_star holds repeated points: marks 3 and 6 "
+                       r"\(1-based"):
         estimate_homography(uv_star, uv, K, [0, 1, 2, 3])
     uv_star, uv, K = _paper()
     uv[1] = uv[0]

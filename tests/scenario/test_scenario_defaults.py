@@ -134,6 +134,7 @@ def test_a_border_margin_the_image_cannot_hold_is_refused(paper_data, field):
     for key in section.split("."):
         node = node[key]
     node[name] = 239.9  # just inside half of the 480 px side
+    data["planner"]["alpha_px"] = max(data["planner"]["alpha_px"], 239.95)  # above the margin
     scenario_from_dict(data, "x.yaml")
     for value in (240.0, 1e300):
         node[name] = value

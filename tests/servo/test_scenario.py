@@ -7,8 +7,10 @@ independent pinhole model and scipy's rotation.
 
 import copy
 import dataclasses
+import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -227,6 +229,33 @@ BAD = [
     ("poses.X_TD.thetau_rad", [0.0, 4.0, 0.0], r"poses\.X_TD\.thetau_rad: theta .* <= pi"),
     ("target.parts.2.normal_T", [0.6876829012456406, -0.4526132377467923, 0.5676561321352428],
      r"poses\.X_TD: the camera sees the back of P3"),
+    # values that loaded and then overflowed, hung or crashed a run or a preview
+    ("control.lambda_per_s", 1e300, r"control\.lambda_per_s: must be < 2 / camera\.period_s "
+     r"= 50 1/s \(the command is held a frame"),
+    ("control.lambda_per_s", 50.0, r"control\.lambda_per_s: must be < 2 / camera\.period_s"),
+    ("planner.eps", 1e-300, r"planner\.eps: must be in \[0\.0001, 1\] \(Y units\), got 1e-300"),
+    ("planner.eps", 2.0, r"planner\.eps: must be in \[0\.0001, 1\]"),
+    ("planner.max_steps", 2**62, r"planner\.max_steps: must be <= 1000000, got 4611686018427387904"),
+    ("planner.max_halvings", 2**62, r"planner\.max_halvings: must be <= 64"),
+    ("planner.alpha_px", 10.0, r"planner\.alpha_px: must be > constraints\.border_margin_px \("
+     r"the visibility potential's wall stands there: 10 px\), got 10"),
+    ("planner.global_stage.smoothing_passes", 2**62,
+     r"planner\.global_stage\.smoothing_passes: must be finite and >= 0 and <= 1000, got 4611"),
+    ("planner.global_stage.shortcut_attempts", 2**62,
+     r"planner\.global_stage\.shortcut_attempts: must be finite and >= 0 and <= 10000"),
+    ("planner.global_stage.max_iterations", 10**7,
+     r"planner\.global_stage\.max_iterations: must be finite and >= 1 and <= 100000"),
+    ("planner.global_stage.step", 1e-300,
+     r"planner\.global_stage\.step: must be finite and >= 0\.01 and <= 10\.0, got 1e-300"),
+    ("name", "a\x1b[2Jb\x07", r"name: must hold printable characters only, got 'a\\x1b\[2Jb"
+     r"\\x07' \(the character '\\x1b'\)$"),
+    ("name", "two\nlines", r"name: must hold printable characters only, got 'two\\nlines'"),
+    ("name", "", r"name: must not be empty, got ''$"),
+    ("name", "x" * 65, r"name: must be at most 64 characters, got 65: 'x+"),
+    ("target.parts.1.name", "P\u202e2", r"target\.parts\[1\]\.name: must hold printable "
+     r"characters only, got 'P\\u202e2'"),
+    ("target.parts.1.marks.3.p_TM_m", [-0.1694, -0.1243, 0.1894998],
+     r"target\.parts\[1\]\.marks\[3\]\.p_TM_m: mark 8 is 0 mm from mark 5"),
 ]
 
 
@@ -397,8 +426,54 @@ def test_a_directory_and_a_device_are_named(tmp_path):
             load_scenario(tmp_path / name)
         assert words in str(caught.value) and len(str(caught.value)) < 300
     if Path("/dev/zero").exists():
-        with pytest.raises(ValueError, match=r"/dev/zero: the file is larger than the 256 KB"):
+        with pytest.raises(ValueError, match=r"/dev/zero: not a regular file \(a character "
+                           r"device\): a scenario is read from a file only$"):
             load_scenario("/dev/zero")
+
+
+def test_a_named_pipe_is_refused_at_once(tmp_path):
+    """Opening a FIFO for reading waits for a writer: it blocked forever."""
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    outcome = []
+    reader = threading.Thread(target=lambda: outcome.append(_error_of(load_scenario, fifo)),
+                              daemon=True)
+    reader.start()
+    reader.join(timeout=10)
+    if reader.is_alive():  # let it go before failing
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("load_scenario blocked on a named pipe")
+    assert outcome == [f"{fifo}: not a regular file (a named pipe): a scenario is read from a "
+                       "file only"]
+
+
+def test_a_file_named_like_a_builtin_is_read_rather_than_the_builtin(paper, tmp_path,
+                                                                     monkeypatch):
+    from ivs_drake.scenario.scenario import shadows_builtin
+
+    monkeypatch.chdir(tmp_path)
+    assert not shadows_builtin("paper") and load_scenario("paper").name == "paper"
+    (tmp_path / "paper").mkdir()  # a folder (e.g. an --out) is not a scenario file
+    assert not shadows_builtin("paper") and load_scenario("paper").name == "paper"
+    (tmp_path / "paper").rmdir()
+    (tmp_path / "paper").write_text(paper.to_yaml().replace("name: paper", "name: mine"))
+    assert shadows_builtin("paper") and load_scenario("paper").name == "mine"
+    assert not shadows_builtin("mine")
+
+
+def test_control_characters_of_a_file_name_are_escaped(tmp_path):
+    name = "a\x1b]0;owned\x07\nb.yaml"
+    message = _error_of(load_scenario, tmp_path / name)
+    assert "\x1b" not in message and "\n" not in message and "\x07" not in message
+    assert "a\\x1b]0;owned\\x07\\nb.yaml: cannot read the file" in message, message
+
+
+def _error_of(function, *args) -> str:
+    try:
+        function(*args)
+    except ValueError as error:
+        return str(error)
+    return "no error"
 
 
 # ---------------------------------------------------------------- paper geometry
