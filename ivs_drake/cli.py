@@ -7,9 +7,9 @@ outcomes; of ``preview``: 0 when a run could start, 3 when it could not. 2 for b
 or bad input (one line on stderr, no traceback; ``ivs-drake`` alone prints the usage),
 1 when the output could not be written once the work was done (a disk that filled up, an
 unwritable stdout: one line saying so; ``--out`` is then as it was), 141 when stdout's
-reader left (``| head``, silently), 130 / 143 when interrupted by SIGINT (Ctrl-C) /
-SIGTERM (``run --meshcat`` keeps the run's code when its viewer is closed with Ctrl-C after
-the run). Messages show names and paths with their control characters escaped.
+reader left (``| head``, silently), 130 / 143 / 129 when interrupted by SIGINT (Ctrl-C) /
+SIGTERM / SIGHUP (``run --meshcat`` keeps the run's code when its viewer is closed with
+Ctrl-C after the run). Messages show names and paths with their control characters escaped.
 
 ``run`` and ``preview`` replace ``--out`` whole once their results are all written, or leave
 it as it was; every command holds ``--out``'s lock while it runs (:mod:`.results_folder`).
@@ -25,6 +25,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 from .progress import CampaignBar, RunProgress, StatusLine
@@ -166,7 +167,8 @@ def _add_campaign(commands) -> None:
         "--resume continues an interrupted campaign. Exit code 0 when the campaign ran\n"
         "(whatever the trials' outcomes), 2 for bad input (an unwritable --out, --resume\n"
         "with other parameters), 3 when it could not finish (e.g. no Dask worker left),\n"
-        "130 / 143 when interrupted by SIGINT / SIGTERM (every finished row kept).\n\n"
+        "130 / 143 / 129 when interrupted by SIGINT / SIGTERM / SIGHUP (every finished row\n"
+        "kept).\n\n"
         + distribution,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     campaign.add_argument("scenario", nargs="?", default="paper",
@@ -222,6 +224,9 @@ def _add_campaign(commands) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ivs-drake`` and ``python -m ivs_drake``; returns the exit code."""
+    # a name in a script the figures' font lacks is drawn with boxes: not worth 2 lines each
+    warnings.filterwarnings("ignore", message=r"Glyph \d+ .*missing from font",
+                            category=UserWarning)
     try:
         parser = _parser()
         args = parser.parse_args(argv)
@@ -711,11 +716,13 @@ def _campaign_in(args, scenario, controllers, ranges, levels, out) -> int:
     return EXIT_OK
 
 
+#: The signals that stop a command cleanly (a terminal that closes sends SIGHUP).
+INTERRUPTS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: A signal that landed where Python ignores exceptions is delivered again after this (s).
 SIGNAL_REDELIVERY_S = 0.01
 
 class _Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM, raised in the main thread by :func:`_signals_interrupt`."""
+    """SIGINT, SIGTERM or SIGHUP, raised in the main thread by :func:`_signals_interrupt`."""
 
     def __init__(self, signum: int):
         super().__init__(signum)
@@ -724,8 +731,8 @@ class _Interrupted(KeyboardInterrupt):
 
 @contextlib.contextmanager
 def _signals_interrupt():
-    """SIGINT and SIGTERM raise _Interrupted, once: both are then ignored while the campaign
-    stops its workers and closes its files. A signal this process was started ignoring
+    """SIGINT, SIGTERM and SIGHUP (:data:`INTERRUPTS`) raise _Interrupted, once: they are
+    then ignored while the command stops its workers and closes its files. A signal this process was started ignoring
     (e.g. SIGINT in a background job) stays ignored. A signal that lands in a destructor or
     a weakref callback, where Python ignores (and prints) exceptions, is raised again as soon
     as that code returns: it is never lost."""
@@ -750,7 +757,7 @@ def _signals_interrupt():
 
     sys.unraisablehook = unraisable
 
-    for number in (signal.SIGINT, signal.SIGTERM):
+    for number in INTERRUPTS:
         current = signal.getsignal(number)
         if current is not signal.SIG_IGN:
             previous[number] = current

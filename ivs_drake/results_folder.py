@@ -19,7 +19,7 @@ every rename is atomic (one file system):
    else only with ``--overwrite``; a read-only DIR never; the disk must have room for what
    the command writes (:func:`check_room`);
 3. the command writes everything into ``.DIR.partial-<pid>``, a fresh folder;
-4. when all is written, with SIGINT and SIGTERM held back: DIR is renamed
+4. when all is written, with SIGINT, SIGTERM and SIGHUP held back: DIR is renamed
    ``.DIR.old-<pid>`` (when it exists),
 5. ``.DIR.partial-<pid>`` is renamed DIR,
 6. ``.DIR.old-<pid>`` is removed.
@@ -27,7 +27,8 @@ every rename is atomic (one file system):
 A crash or a kill before step 4 leaves DIR as it was (and the hidden partial folder, which
 the next command into DIR clears); between 4 and 5, DIR missing and the earlier results
 whole in ``.DIR.old-<pid>`` (the next command into DIR puts them back); after 5, the new
-results in DIR. A rename that fails (an OSError) puts DIR back before the error is raised. An exception, SIGINT or SIGTERM before step 4 removes the partial folder
+results in DIR. A rename that fails (an OSError) puts DIR back before the error is raised.
+An exception, SIGINT, SIGTERM or SIGHUP before step 4 removes the partial folder
 (:meth:`StagedFolder.discard`): DIR keeps the earlier results exactly.
 """
 
@@ -68,6 +69,12 @@ def lock_folder(out, command: str | None = None):
     path = lock_path(out)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:  # FileExistsError: a file where a folder should be
+        reason = "a file is in the way" if isinstance(error, (FileExistsError,
+                                                              NotADirectoryError)) \
+            else error.strerror
+        raise ValueError(f"{out}: cannot create its folder {out.parent} ({reason})") from None
+    try:
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as error:
         raise ValueError(f"{out}: cannot create its lock file {path} "
@@ -102,6 +109,8 @@ def check_replaceable(out: Path, marker: str, *, overwrite: bool) -> None:
     anything but a file with ``overwrite``."""
     if not out.exists() and not out.is_symlink():
         return
+    if not out.exists():
+        raise FolderRefused(f"{out}: a symbolic link to nothing (or a loop of them)")
     if not out.is_dir():
         raise FolderRefused(f"{out}: exists and is not a folder")
     if not os.access(out, os.W_OK):  # read-only, or immutable (chattr +i: root too)
@@ -153,9 +162,9 @@ class StagedFolder:
         return self.out.parent / f".{self.out.name}.{kind}"
 
     def commit(self) -> None:
-        """Replace ``out`` whole by the partial folder (steps 4-6), SIGINT and SIGTERM held
-        back until it is done."""
-        held = {signal.SIGINT, signal.SIGTERM}
+        """Replace ``out`` whole by the partial folder (steps 4-6), SIGINT, SIGTERM and
+        SIGHUP held back until it is done."""
+        held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
         previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
         try:
             moved = self.out.exists() or self.out.is_symlink()

@@ -107,8 +107,9 @@ class PoseRanges:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)
                     and low <= value <= high) or (name == "tilt_deg" and value == high):
-                bound = "< 90" if name == "tilt_deg" else f"<= {high}"
-                raise ValueError(f"{name} must be finite, >= {low} and {bound}, got {value!r}")
+                bound = " and < 90" if name == "tilt_deg" else \
+                    f" and <= {high}" if math.isfinite(high) else ""
+                raise ValueError(f"{name} must be finite, >= {low}{bound}, got {value!r}")
         if not (isinstance(self.max_attempts, int) and self.max_attempts >= 1):
             raise ValueError(f"max_attempts must be an int >= 1, got {self.max_attempts!r}")
         if not isinstance(self.stratify_roll, bool):

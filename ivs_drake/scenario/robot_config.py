@@ -9,6 +9,9 @@ from .choices import ArmModel
 from .typed_yaml import FieldError, short
 from .types import Pose, check_positive
 
+MAX_WORLD_M = 10.0  # X_WBase, X_WT, the base search's radii and heights (m)
+MAX_BASE_CELLS = 1000  # cells of the base placement search's grid (the default: 24)
+
 
 @dataclass(frozen=True)
 class RobotConfig:
@@ -46,7 +49,9 @@ class RobotConfig:
     elbow, 28 N m for the wrists (models/ur5e.urdf); the camera and the controller read the
     plant's measured q). gravity_compensation: the joint controller's model includes gravity
     (False: it does not, and the arm sags by about M^-1 tau_g / kp; dynamic arm only).
-    Bounds: damping, sigma_threshold <= 1; ik_max_iters <= 10000; plant_time_step_s in
+    Bounds: X_WBase, X_WT, the search's radii and heights within MAX_WORLD_M (10 m) of W's
+    origin; at most MAX_BASE_CELLS (1000) cells in the search's grid (radii x heights x
+    azimuths); damping, sigma_threshold <= 1; ik_max_iters <= 10000; plant_time_step_s in
     [1e-4, 0.1] s; joint_kp_per_s2, joint_kd_per_s > 0 with joint_kp_per_s2 dt^2 +
     2 joint_kd_per_s dt <= 2 (dt = plant_time_step_s: the discrete joint loop is stable
     below 4; half of that keeps it well damped).
@@ -117,15 +122,30 @@ class RobotConfig:
                              f"(the discrete joint loop), got {loop:.3g}")
 
     def _check_base_search(self) -> None:
-        """The base placement search's grid (class docstring) checked."""
-        for name, low in (("base_search_radii_m", 0.0), ("base_search_heights_m", -math.inf)):
+        """The poses within MAX_WORLD_M of W's origin and the base placement search's grid
+        (class docstring) checked."""
+        for name in ("X_WBase", "X_WT"):
+            pose = getattr(self, name)
+            if pose is not None and not math.hypot(*pose.translation_m) <= MAX_WORLD_M:
+                raise FieldError((name, "translation_m"), f"must be within {MAX_WORLD_M:g} m "
+                                 f"of the world's origin (the arm reaches less than a metre), "
+                                 f"got {short(pose.translation_m)}")
+        for name, low in (("base_search_radii_m", 0.0), ("base_search_heights_m", -MAX_WORLD_M)):
             values = getattr(self, name)
-            if not values or not all(math.isfinite(v) and v > low for v in values):
-                raise FieldError(name, f"must be a non-empty list of finite numbers"
-                                 f"{' > 0' if low == 0 else ''}, got {short(values)}")
+            if not values or not all(math.isfinite(v) and low < v <= MAX_WORLD_M
+                                     for v in values):
+                raise FieldError(name, f"must be a non-empty list of numbers in ({low:g}, "
+                                 f"{MAX_WORLD_M:g}] m, got {short(values)}")
         step = self.base_search_azimuth_step_deg
         if not (math.isfinite(step) and 0 < step <= 360):
             raise FieldError("base_search_azimuth_step_deg", f"must be in (0, 360], got {step}")
+        cells = len(self.base_search_radii_m) * len(self.base_search_heights_m) \
+            * math.ceil(360 / step)
+        if cells > MAX_BASE_CELLS:
+            raise FieldError("base_search_azimuth_step_deg", f"with {len(self.base_search_radii_m)}"
+                             f" radii and {len(self.base_search_heights_m)} heights the search "
+                             f"would grade {cells:.3g} cells; at most {MAX_BASE_CELLS}, got a "
+                             f"step of {step:g} deg")
         if not self.base_search_path_poses >= 2:
             raise FieldError("base_search_path_poses",
                              f"must be >= 2, got {self.base_search_path_poses}")

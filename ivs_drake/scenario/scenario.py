@@ -387,8 +387,11 @@ def builtin_scenarios() -> list[str]:
 
 
 def scenario_from_dict(data, source: str = "<dict>") -> Scenario:
-    """Build and validate a Scenario from plain data; ValueError names source and field."""
-    return from_data(Scenario, data, source)
+    """Build and validate a Scenario from plain data; ValueError names source and field.
+    numpy's floating-point warnings are off while it checks: a huge value that overflows
+    there (a norm, a difference) is refused by the check, not reported twice."""
+    with np.errstate(all="ignore"):
+        return from_data(Scenario, data, source)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

@@ -110,6 +110,28 @@ def test_a_run_stopped_at_random_points_keeps_the_earlier_results_or_a_whole_new
     assert "earlier" in outcomes, outcomes  # stops did land inside the run
 
 
+def test_a_hangup_stops_a_run_like_sigterm(earlier, short, tmp_path):
+    """The terminal of a run closes (SIGHUP): the earlier results are kept, the partial
+    folder removed, exit 129 (before, the run died at once and left its partial folder)."""
+    folder, before, _ = earlier
+    out = _copy(folder, tmp_path / "run")
+    process = subprocess.Popen([*IVS_DRAKE, "run", str(short), "--mode", "ideal", "--out",
+                                str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".run.partial-*")) and process.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    process.send_signal(signal.SIGHUP)
+    stderr = process.communicate(timeout=120)[1]
+    assert process.returncode == 128 + signal.SIGHUP, stderr
+    assert stderr.strip().splitlines()[-1] == (f"ivs-drake: interrupted by SIGHUP; its "
+                                               f"partial output was removed and {out} is as "
+                                               "it was")
+    assert digests(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock", "run"]
+
+
 def test_a_crashing_run_keeps_the_earlier_results(earlier, short, tmp_path):
     folder, before, _ = earlier
     out = _copy(folder, tmp_path / "run")

@@ -230,15 +230,15 @@ BAD = [
     ("target.parts.2.normal_T", [0.6876829012456406, -0.4526132377467923, 0.5676561321352428],
      r"poses\.X_TD: the camera sees the back of P3"),
     # values that loaded and then overflowed, hung or crashed a run or a preview
-    ("control.lambda_per_s", 1e300, r"control\.lambda_per_s: must be < 2 / camera\.period_s "
-     r"= 50 1/s \(the command is held a frame"),
+    ("control.lambda_per_s", 1e300, (r"control\.lambda_per_s: must be < 2 / camera\.period_s "
+     r"= 50 1/s \(the command is held a frame")),
     ("control.lambda_per_s", 50.0, r"control\.lambda_per_s: must be < 2 / camera\.period_s"),
     ("planner.eps", 1e-300, r"planner\.eps: must be in \[0\.0001, 1\] \(Y units\), got 1e-300"),
     ("planner.eps", 2.0, r"planner\.eps: must be in \[0\.0001, 1\]"),
     ("planner.max_steps", 2**62, r"planner\.max_steps: must be <= 1000000, got 4611686018427387904"),
     ("planner.max_halvings", 2**62, r"planner\.max_halvings: must be <= 64"),
-    ("planner.alpha_px", 10.0, r"planner\.alpha_px: must be > constraints\.border_margin_px \("
-     r"the visibility potential's wall stands there: 10 px\), got 10"),
+    ("planner.alpha_px", 10.0, (r"planner\.alpha_px: must be > constraints\.border_margin_px \("
+     r"the visibility potential's wall stands there: 10 px\), got 10")),
     ("planner.global_stage.smoothing_passes", 2**62,
      r"planner\.global_stage\.smoothing_passes: must be finite and >= 0 and <= 1000, got 4611"),
     ("planner.global_stage.shortcut_attempts", 2**62,
@@ -247,15 +247,22 @@ BAD = [
      r"planner\.global_stage\.max_iterations: must be finite and >= 1 and <= 100000"),
     ("planner.global_stage.step", 1e-300,
      r"planner\.global_stage\.step: must be finite and >= 0\.01 and <= 10\.0, got 1e-300"),
-    ("name", "a\x1b[2Jb\x07", r"name: must hold printable characters only, got 'a\\x1b\[2Jb"
-     r"\\x07' \(the character '\\x1b'\)$"),
+    ("name", "a\x1b[2Jb\x07", (r"name: must hold printable characters only, got 'a\\x1b\[2Jb"
+     r"\\x07' \(the character '\\x1b'\)$")),
     ("name", "two\nlines", r"name: must hold printable characters only, got 'two\\nlines'"),
     ("name", "", r"name: must not be empty, got ''$"),
     ("name", "x" * 65, r"name: must be at most 64 characters, got 65: 'x+"),
-    ("target.parts.1.name", "P\u202e2", r"target\.parts\[1\]\.name: must hold printable "
-     r"characters only, got 'P\\u202e2'"),
+    ("target.parts.1.name", "P\u202e2", (r"target\.parts\[1\]\.name: must hold printable "
+     r"characters only, got 'P\\u202e2'")),
     ("target.parts.1.marks.3.p_TM_m", [-0.1694, -0.1243, 0.1894998],
      r"target\.parts\[1\]\.marks\[3\]\.p_TM_m: mark 8 is 0 mm from mark 5"),
+    ("robot.X_WBase.translation_m", [1e300, 0.0, 0.3], (r"robot\.X_WBase\.translation_m: must "
+     r"be within 10 m of the world's origin \(the arm reaches less than a metre\)")),
+    ("robot.X_WT.translation_m", [0.0, 10.5, 0.2], r"robot\.X_WT\.translation_m: must be within"),
+    ("robot.base_search_radii_m", [0.5, 1e300],
+     r"robot\.base_search_radii_m: must be a non-empty list of numbers in \(0, 10\] m"),
+    ("robot.base_search_azimuth_step_deg", 1e-300, (r"robot\.base_search_azimuth_step_deg: "
+     r"with 3 radii and 1 heights the search would grade 1\.08e\+303 cells; at most 1000")),
 ]
 
 
@@ -443,8 +450,8 @@ def test_a_named_pipe_is_refused_at_once(tmp_path):
     if reader.is_alive():  # let it go before failing
         os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
         pytest.fail("load_scenario blocked on a named pipe")
-    assert outcome == [f"{fifo}: not a regular file (a named pipe): a scenario is read from a "
-                       "file only"]
+    assert outcome == [(f"{fifo}: not a regular file (a named pipe): a scenario is read from a "
+                       "file only")]
 
 
 def test_a_file_named_like_a_builtin_is_read_rather_than_the_builtin(paper, tmp_path,
