@@ -23,13 +23,14 @@ import math
 import os
 import signal
 import sys
-import threading
 import time
 import warnings
 from pathlib import Path
 
+from .interrupts import Interrupted, interrupt_in, signals_interrupt
 from .progress import CampaignBar, RunProgress, StatusLine
 from .scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, RENDERERS
+from .terminal import OutputError, PipeClosed, print_line, reason, say
 
 EXIT_OK, EXIT_OUTPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
 FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.figures.FORMATS (not imported here)
@@ -54,14 +55,6 @@ class _Parser(argparse.ArgumentParser):
 
 class _UsageError(Exception):
     pass
-
-
-class _OutputError(Exception):
-    """The command's output could not be written after its work was done (exit 1)."""
-
-
-class _PipeClosed(Exception):
-    """stdout's reader has gone (exit 128 + SIGPIPE, silently, as a shell tool does)."""
 
 
 def _out_path(text: str) -> Path:
@@ -243,62 +236,31 @@ def main(argv: list[str] | None = None) -> int:
             return _preview(args)
         return _run(args)
     except _UsageError as error:
-        _say(f"error: {error}")
+        say(f"error: {error}")
         return EXIT_USAGE
-    except _OutputError as error:
-        _say(f"error: {error}")
+    except OutputError as error:
+        say(f"error: {error}")
         return EXIT_OUTPUT
-    except _PipeClosed:
+    except PipeClosed:
         return 128 + signal.SIGPIPE
     except OSError as error:  # a file the command reads or writes (named in the message)
-        _say(f"error: {_reason(error)}")
+        say(f"error: {reason(error)}")
         return EXIT_OUTPUT
-    except KeyboardInterrupt as interrupt:  # _Interrupted too: SIGINT or SIGTERM
-        if not getattr(interrupt, "reported", False):
-            name = getattr(interrupt, "name", None)
-            _say("interrupted" + (f" by {name}" if name else ""))
-        return 128 + getattr(interrupt, "signum", signal.SIGINT)
+    except KeyboardInterrupt as interrupt:  # Interrupted too: SIGINT, SIGTERM or SIGHUP
+        return _interrupted(interrupt)
+    except Exception as error:  # e.g. an ImportError: a signal during a module's start
+        interrupt = interrupt_in(error)
+        if interrupt is None:
+            raise
+        return _interrupted(interrupt)
 
 
-def _print(line: str) -> None:
-    """A line of the command's results on stdout; _OutputError when stdout cannot be
-    written (a full disk, a closed pipe)."""
-    try:
-        print(line, flush=True)
-    except BrokenPipeError:  # the reader left (e.g. | head): nothing to say
-        _silence_stdout()
-        raise _PipeClosed from None
-    except OSError as error:
-        _silence_stdout()
-        raise _OutputError(f"cannot write to stdout ({_reason(error)})") from None
-
-
-def _say(message: str) -> None:
-    """One line "ivs-drake: MESSAGE" on stderr, its control characters (a path's, a
-    name's, a line break) escaped; nothing when stderr cannot be written."""
-    from .scenario.typed_yaml import printable
-
-    try:
-        print(f"ivs-drake: {printable(message)}", file=sys.stderr, flush=True)
-    except (OSError, ValueError):
-        pass
-
-
-def _reason(error: OSError) -> str:
-    """'No space left on device: /path' of an OSError."""
-    reason = error.strerror or type(error).__name__
-    return f"{reason}: {error.filename}" if error.filename else reason
-
-
-def _silence_stdout() -> None:
-    """Send what is left of stdout to /dev/null: the interpreter's last flush at exit
-    would fail again (and print a traceback of its own)."""
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
-    except (OSError, ValueError, AttributeError):
-        pass
+def _interrupted(interrupt: KeyboardInterrupt) -> int:
+    """The exit code of an interrupted command, said in one line (unless said already)."""
+    if not getattr(interrupt, "reported", False):
+        name = getattr(interrupt, "name", None)
+        say("interrupted" + (f" by {name}" if name else ""))
+    return 128 + getattr(interrupt, "signum", signal.SIGINT)
 
 
 def _list_scenarios() -> int:
@@ -308,7 +270,7 @@ def _list_scenarios() -> int:
 
     for name in builtin_scenarios():
         description = " ".join(load_scenario(name).description.split())
-        _print(textwrap.fill(description, width=100, initial_indent=f"{name:<12} ",
+        print_line(textwrap.fill(description, width=100, initial_indent=f"{name:<12} ",
                             subsequent_indent=" " * 13, break_long_words=False,
                             break_on_hyphens=False))
     return EXIT_OK
@@ -321,7 +283,7 @@ def _drake_scenario(name: str):
     from .scenario.scenario import shadows_builtin
 
     if shadows_builtin(name):
-        _say(f"{name}: read the file {os.path.join('.', name)}, not the built-in scenario "
+        say(f"{name}: read the file {os.path.join('.', name)}, not the built-in scenario "
              f"{name} (a file of that name is here)")
     try:
         scenario = load_scenario(name)
@@ -366,7 +328,7 @@ def _hold_lock(stack: contextlib.ExitStack, out: Path) -> None:
 @contextlib.contextmanager
 def _results_folder(out: Path, marker: str, *, overwrite: bool, need_bytes: int, what: str):
     """Lock ``out`` and yield its partial folder (:class:`.results_folder.StagedFolder`,
-    whose ``commit()`` replaces ``out`` whole) with SIGINT and SIGTERM raising _Interrupted;
+    whose ``commit()`` replaces ``out`` whole) with SIGINT and SIGTERM raising Interrupted;
     _UsageError when ``out`` is locked or refused. An exception or a signal before the
     commit removes the partial folder and says on stderr that ``out`` is as it was."""
     from .results_folder import StagedFolder
@@ -381,25 +343,29 @@ def _results_folder(out: Path, marker: str, *, overwrite: bool, need_bytes: int,
         except OSError as error:
             raise _UsageError(f"--out {out}: cannot write there ({error.strerror})") from None
         if staged.restored:
-            _say(f"{out}: put back the earlier results (their replace was cut short by a "
+            say(f"{out}: put back the earlier results (their replace was cut short by a "
                  "kill)")
         try:
-            with _signals_interrupt():
+            with signals_interrupt():
                 yield staged
         except OSError as error:  # e.g. the disk filled up while writing the results
             if staged.committed:
                 raise
             staged.discard()
-            raise _OutputError(f"the results could not be written ({_reason(error)}); its "
+            raise OutputError(f"the results could not be written ({reason(error)}); its "
                                f"partial output was removed and {out} is as it was") from None
         except BaseException as error:
-            if not staged.committed:
-                staged.discard()
-                why = (f"interrupted by {error.name}" if isinstance(error, _Interrupted)
-                       else "interrupted" if isinstance(error, KeyboardInterrupt)
-                       else f"stopped by {type(error).__name__}")
-                _say(f"{why}; its partial output was removed and {out} is as it was")
-                error.reported = True  # the one line main would print otherwise
+            if staged.committed:
+                raise
+            staged.discard()
+            interrupt = interrupt_in(error)  # a signal, maybe inside a module's start
+            why = (f"interrupted by {interrupt.name}" if isinstance(interrupt, Interrupted)
+                   else "interrupted" if interrupt is not None
+                   else f"stopped by {type(error).__name__}")
+            say(f"{why}; its partial output was removed and {out} is as it was")
+            (interrupt or error).reported = True  # the one line main would print otherwise
+            if interrupt is not None and interrupt is not error:
+                raise interrupt from None
             raise
         finally:
             if not staged.committed:
@@ -504,9 +470,9 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final) 
         elif args.verbose:
             print(f"d* range: {warning}", file=sys.stderr)
     try:
-        _print(_summary(metrics, final))
-    except _OutputError as error:
-        raise _OutputError(f"{error}; the run's results are in {final}") from None
+        print_line(_summary(metrics, final))
+    except OutputError as error:
+        raise OutputError(f"{error}; the run's results are in {final}") from None
     code = EXIT_OK if metrics["run"]["status"] == "converged" else EXIT_FAILED
     if args.meshcat:
         try:  # (the message inside: a Ctrl-C right after it must not become exit 130)
@@ -531,11 +497,11 @@ def _preview(args) -> int:
         write_preview(scenario, preview, staged.path)
         staged.commit()
     for line in preview.lines():
-        _print(line)
+        print_line(line)
     if preview.ready:
-        _print(f"ready: a run can start ({preview.time_s:.1f} s) -> {out}")
+        print_line(f"ready: a run can start ({preview.time_s:.1f} s) -> {out}")
         return EXIT_OK
-    _print(f"not ready: {preview.reason} -> {out}")
+    print_line(f"not ready: {preview.reason} -> {out}")
     return EXIT_FAILED
 
 
@@ -581,7 +547,8 @@ def _summary(metrics: dict, out: Path) -> str:
 
 def _campaign(args) -> int:
     from .campaign import PoseRanges
-    from .campaign.runner import check_controllers, scheduler_address
+    from .campaign.runner import check_controllers
+    from .campaign.scheduler import scheduler_address
     from .campaign.sweeps import sweep_levels
 
     if args.scheduler is not None:  # before anything runs
@@ -671,20 +638,20 @@ def _campaign_in(args, scenario, controllers, ranges, levels, out) -> int:
                     "continues the campaign)")
 
         try:
-            with _signals_interrupt():
+            with signals_interrupt():
                 run_campaign(scenario, trials=args.trials, seed=args.seed, mode=args.mode,
                              controllers=controllers, ranges=ranges, workers=args.workers,
                              client=client, progress=bar, levels=levels,
                              skip=folder.finished_keys(), on_row=folder.append,
                              no_worker_timeout_s=args.scheduler_timeout_s)
-        except _Interrupted as interrupt:
-            print(f"ivs-drake: {stopped(f'interrupted by {interrupt.name}')}", file=sys.stderr)
+        except Interrupted as interrupt:
+            say(stopped(f"interrupted by {interrupt.name}"))
             return 128 + interrupt.signum
         except KeyboardInterrupt:
-            print(f"ivs-drake: {stopped('interrupted')}", file=sys.stderr)
+            say(stopped("interrupted"))
             return 128 + signal.SIGINT
         except CampaignError as error:
-            print(f"ivs-drake: error: {stopped(str(error))}", file=sys.stderr)
+            say(f"error: {stopped(str(error))}")
             return EXIT_FAILED
         except OSError as error:  # e.g. the disk filled up while appending a row
             why = f"cannot write {error.filename or folder.csv_path} ({error.strerror})"
@@ -692,80 +659,31 @@ def _campaign_in(args, scenario, controllers, ranges, levels, out) -> int:
                 message = stopped(why)
             except OSError:
                 message = why
-            print(f"ivs-drake: error: {message}", file=sys.stderr)
+            say(f"error: {message}")
             return EXIT_FAILED
         except ValueError as error:
             raise _UsageError(str(error)) from None
+        except Exception as error:  # e.g. an ImportError: a signal during a module's start
+            interrupt = interrupt_in(error)
+            if not isinstance(interrupt, Interrupted):
+                raise
+            say(stopped(f"interrupted by {interrupt.name}"))
+            return 128 + interrupt.signum
     finally:
         if client is not None:
             client.close()
     try:
         folder.finish()
     except OSError as error:  # e.g. the disk filled up; the rows are all in trials.csv
-        print(f"ivs-drake: error: cannot write the outputs in {out} ({error.strerror}); every "
-              f"run is in {folder.csv_path} (--resume writes them)", file=sys.stderr)
+        say(f"error: cannot write the outputs in {out} ({error.strerror}); every run is in "
+             f"{folder.csv_path} (--resume writes them)")
         return EXIT_FAILED
     rows = folder.rows
     for controller, stats in summarize(rows).items():
-        _print(f"{controller}: {stats['successes']}/{stats['trials']} succeeded")
+        print_line(f"{controller}: {stats['successes']}/{stats['trials']} succeeded")
     for sweep, by_level in summarize_sweeps(rows).items():
         for level, cells in by_level.items():
-            _print(f"sweep {sweep}, {level}: " + ", ".join(
+            print_line(f"sweep {sweep}, {level}: " + ", ".join(
                 f"{c} {cell['successes']}/{cell['trials']}" for c, cell in cells.items()))
-    _print(f"-> {out}")
+    print_line(f"-> {out}")
     return EXIT_OK
-
-
-#: The signals that stop a command cleanly (a terminal that closes sends SIGHUP).
-INTERRUPTS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-#: A signal that landed where Python ignores exceptions is delivered again after this (s).
-SIGNAL_REDELIVERY_S = 0.01
-
-class _Interrupted(KeyboardInterrupt):
-    """SIGINT, SIGTERM or SIGHUP, raised in the main thread by :func:`_signals_interrupt`."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum, self.name = int(signum), signal.Signals(signum).name
-
-
-@contextlib.contextmanager
-def _signals_interrupt():
-    """SIGINT, SIGTERM and SIGHUP (:data:`INTERRUPTS`) raise _Interrupted, once: they are
-    then ignored while the command stops its workers and closes its files. A signal this process was started ignoring
-    (e.g. SIGINT in a background job) stays ignored. A signal that lands in a destructor or
-    a weakref callback, where Python ignores (and prints) exceptions, is raised again as soon
-    as that code returns: it is never lost."""
-    previous = {}
-    unraisable_hook = sys.unraisablehook
-
-    def handler(signum, _frame):
-        for number in previous:
-            signal.signal(number, signal.SIG_IGN)
-        raise _Interrupted(signum)
-
-    def unraisable(info):
-        if isinstance(info.exc_value, _Interrupted):  # ignored there: deliver it again,
-            signum = info.exc_value.signum  # from another thread once this code is left
-            signal.signal(signum, handler)
-            again = threading.Timer(SIGNAL_REDELIVERY_S, signal.pthread_kill,
-                                    (threading.main_thread().ident, signum))
-            again.daemon = True
-            again.start()
-            return
-        unraisable_hook(info)
-
-    sys.unraisablehook = unraisable
-
-    for number in INTERRUPTS:
-        current = signal.getsignal(number)
-        if current is not signal.SIG_IGN:
-            previous[number] = current
-            signal.signal(number, handler)
-    try:
-        yield
-    finally:
-        for number, current in previous.items():
-            signal.signal(number, current)
-        sys.unraisablehook = unraisable_hook
-

@@ -343,7 +343,7 @@ def test_a_signal_landing_in_a_destructor_still_interrupts(capfd):
     import os
     import signal
 
-    from ivs_drake.cli import _Interrupted, _signals_interrupt
+    from ivs_drake.interrupts import Interrupted, signals_interrupt
 
     class Dying:
         def __del__(self):
@@ -354,11 +354,11 @@ def test_a_signal_landing_in_a_destructor_still_interrupts(capfd):
     raised = 0
     for _ in range(20):
         try:
-            with _signals_interrupt():
+            with signals_interrupt():
                 Dying()
                 for _ in range(200):
                     time.sleep(0.001)
-        except _Interrupted as interrupt:
+        except Interrupted as interrupt:
             raised += interrupt.signum == signal.SIGTERM
     assert raised == 20
     assert "Exception ignored" not in capfd.readouterr().err
