@@ -35,7 +35,7 @@ from .scenario.choices import CONTROLLERS, MODES, PLANNERS, POTENTIALS, RENDERER
 from .terminal import OutputError, PipeClosed, print_line, reason, say
 
 EXIT_OK, EXIT_OUTPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
-FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.style.FORMATS (not imported here)
+FIGURE_FORMATS = ("png", "pdf", "svg")  # ivs_drake.report.figure_size.FORMATS (not imported here)
 MAX_DPI = 1200  # run --dpi
 MAX_TRIALS = 100_000  # campaign --trials (each trial is kept in memory until the summary)
 MAX_WORKERS = 256  # campaign --workers (local processes)
@@ -447,7 +447,7 @@ def _figure_options(args) -> dict:
     bad one."""
     if not 1 <= args.dpi <= MAX_DPI:
         raise _UsageError(f"--dpi must be in [1, {MAX_DPI}], got {args.dpi}")
-    from .report.style import parse_figure_size, parse_formats
+    from .report.figure_size import parse_figure_size, parse_formats
 
     try:
         formats = None if args.formats is None else parse_formats(args.formats)
