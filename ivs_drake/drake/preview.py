@@ -52,7 +52,7 @@ from ..core.potentials import occlusion_distances
 from ..scenario import Scenario
 from ..scenario.choices import PLANNERS, POTENTIALS, check_option
 from ..servo.planning import PlannedTask, accepts, plan_task
-from ..servo.true_camera import TrueCamera
+from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
 from .arm import ArmKinematics
 from .base_placement import place_scenario_base, with_placed_base
 from .camera import check_renderer
@@ -75,7 +75,7 @@ CHOSEN_BY_TEXT = {"images": "; planar: the images chose the decomposition",
 REPROJECTION_WARN_PX = 1.0
 #: The files written to the preview's folder.
 FILES = {"initial": "initial_image.png", "desired": "desired_image.png",
-         "report": "preview.json"}
+         "scene": "scene.png", "report": "preview.json"}
 
 
 @dataclass(frozen=True)
@@ -228,6 +228,48 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
                    time.perf_counter() - t0)
 
 
+def why_not_found(scenario: Scenario, which: str, missing) -> list[str]:
+    """Per mark index of ``missing``, why the true camera at the ``which`` pose ("initial"
+    or "desired") does not show it, from its exact view (ray casting, projection, the
+    disk's image), and what to change: e.g. "mark 4 hidden by P2 in the initial image: move
+    the initial pose or drop mark 4"."""
+    ids, names = scenario.mark_ids(), scenario.occluder_names()
+    pose = "initial pose" if which == "initial" else "desired pose"
+    X_TC = scenario.X_TC_initial() if which == "initial" else scenario.X_TD()
+    truth = TrueCamera(scenario)
+    truth.noise_px = 0.0
+    view = truth.view(X_TC)
+    W, H = scenario.camera.width_px, scenario.camera.height_px
+    low, high = scenario.vision.min_area_px, scenario.vision.max_area_px
+    out = []
+    for j in missing:
+        mark = f"mark {ids[j]}"
+        if not view.depth[j] > 0:
+            cause, fix = "is behind the camera", f"turn the {pose} toward the target"
+        elif view.hidden[j]:
+            k, parts = int(view.hidden_by[j]), len(scenario.part_names())
+            if k == scenario.mark_part_index()[j]:
+                cause = f"faces away from the camera (its plate {names[k]} seen from behind)"
+                fix = f"move the {pose} in front of {names[k]} or drop {mark}"
+            elif k < parts:
+                cause, fix = f"is hidden by plate {names[k]}", f"move the {pose} or drop {mark}"
+            else:
+                cause, fix = f"is hidden by {names[k]}", f"move the {pose} or {names[k]}"
+        elif view.margin_px[j] < view.radius_px[j] + BORDER_TOUCH_PX:
+            cause = "is cut by the image border" if view.margin_px[j] >= 0 else \
+                "projects outside the image"
+            fix = f"move the {pose} so the marks sit inside the {W} x {H} px image"
+        elif not low <= view.area_px[j] <= high:
+            cause = (f"makes a {view.area_px[j]:.1f} px^2 disk in the image, outside the "
+                     f"extractor's [{low:g}, {high:g}] px^2")
+            fix = "bring the camera nearer or farther, or change vision.min_area_px / max_area_px"
+        else:
+            cause = "is in view, but no blob of the rendered image was matched to it"
+            fix = "check vision.threshold_gray and vision.gate_px, and the scene's lights"
+        out.append(f"{mark} {cause} in the {which} image: {fix}")
+    return out
+
+
 def _image_check(scenario, which, uv, found, behind, pairs, potentials) -> Check:
     """Every mark found; inside the image; guarded marks outside their parts' hulls."""
     ids = np.asarray(scenario.mark_ids())
@@ -236,8 +278,8 @@ def _image_check(scenario, which, uv, found, behind, pairs, potentials) -> Check
     if behind.any():
         return Check(name, FAIL, f"marks {ids[behind].tolist()} are behind the camera", data)
     if not found.all():
-        return Check(name, FAIL, f"{found.sum()}/{len(found)} marks found: marks "
-                     f"{ids[~found].tolist()} not found", data)
+        return Check(name, FAIL, f"{found.sum()}/{len(found)} marks found: "
+                     + "; ".join(why_not_found(scenario, which, np.flatnonzero(~found))), data)
     W, H = scenario.camera.width_px, scenario.camera.height_px
     margin = border_margin(uv, W, H)
     data["border_margin_px"] = float(margin.min())
@@ -412,6 +454,14 @@ def figure_camera_view(scenario: Scenario, preview: Preview, which: str) -> Figu
             ax.plot(*expected[j], "o", color="red", markersize=12, markerfacecolor="none")
             ax.annotate(f"{mark_id} not found", expected[j], xytext=(7, 7),
                         textcoords="offset points", fontsize=8, color="red")
+    plan = preview.task.plan if preview.task is not None else None
+    if plan is not None and plan.ok and len(plan.s) > 1:  # the planned image trajectories
+        for j, part in enumerate(scenario.mark_part_index()):
+            ax.plot(plan.s[:, j, 0], plan.s[:, j, 1], "-", linewidth=1.0, alpha=0.9,
+                    color=f"C{part % 10}",
+                    label=f"planned, {scenario.part_names()[part]}"
+                    if j == int(np.flatnonzero(scenario.mark_part_index() == part)[0]) else None)
+        ax.legend(loc="lower right", fontsize=7)
     ax.set_xlim(0, W)
     ax.set_ylim(H, 0)
     ax.set_xlabel("u (px)")
@@ -421,13 +471,55 @@ def figure_camera_view(scenario: Scenario, preview: Preview, which: str) -> Figu
     return fig
 
 
+def figure_scene(scenario: Scenario, preview: Preview) -> Figure:
+    """A 3D snapshot in the target frame T: the plates, the marks, the workcell's obstacles
+    (their centres), the initial and desired cameras as frustums, and the planned camera
+    path placed with the d* estimate from the desired pose (when a plan reached the goal)."""
+    from .visualization import frustum_segments
+
+    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(projection="3d")
+    for name, (vertices, _) in zip(scenario.part_names(), scenario.plates()):
+        closed = np.vstack([vertices, vertices[:1]])
+        ax.plot(*closed.T, "-", color="0.3")
+        ax.text(*vertices.mean(axis=0), name, fontsize=8)
+    ax.scatter(*scenario.p_TM().T, s=8, color="k")
+    K, W, H = scenario.camera.intrinsics().K, scenario.camera.width_px, scenario.camera.height_px
+    for label, X_TC, colour in (("initial", scenario.X_TC_initial(), "tab:red"),
+                                ("desired", scenario.X_TD(), "tab:green")):
+        start, end = (transform_points(X_TC, p.T) for p in frustum_segments(K, W, H, 0.08))
+        for k, (a, b) in enumerate(zip(start, end, strict=True)):
+            ax.plot(*np.stack([a, b]).T, "-", color=colour, linewidth=0.8,
+                    label=f"{label} camera" if k == 0 else None)
+    X_TW = invert_pose(scenario.X_WT())
+    for primitive in scenario.workcell.primitives(X_TW):
+        if primitive.name != "table":
+            ax.scatter(*primitive.X_FO[:3, 3], s=40, marker="s", color="tab:brown")
+            ax.text(*primitive.X_FO[:3, 3], primitive.name, fontsize=7, color="tab:brown")
+    plan = preview.task.plan if preview.task is not None else None
+    if plan is not None and plan.ok and len(plan.Y) > 1:
+        from ..servo.ideal_loop import planned_camera_poses
+
+        X_TC = planned_camera_poses(scenario.X_TD(), plan.Y, scenario.d_star_estimate_m)
+        ax.plot(*X_TC[:, :3, 3].T, "-", color="tab:blue", label="planned camera path")
+    ax.set_xlabel("x_T (m)")
+    ax.set_ylabel("y_T (m)")
+    ax.set_zlabel("z_T (m)")
+    ax.legend(loc="upper left", fontsize=7)
+    ax.set_title(f"{scenario.name}: the scene in the target frame T")
+    return fig
+
+
 def write_preview(scenario: Scenario, preview: Preview, out_dir) -> dict:
-    """Write the two images (PNG) and preview.json to out_dir; returns {kind: path}."""
+    """Write the two images and the 3D scene (PNG) and preview.json to out_dir; returns
+    {kind: path}."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {kind: out / name for kind, name in FILES.items()}
     for which in ("initial", "desired"):
         figure_camera_view(scenario, preview, which).savefig(paths[which], dpi=110)
+    figure_scene(scenario, preview).savefig(paths["scene"], dpi=110)
     partial = out / (FILES["report"] + ".partial")
     partial.write_text(json.dumps(preview.to_dict(), indent=2, default=_json_default) + "\n")
     partial.replace(paths["report"])

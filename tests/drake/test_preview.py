@@ -170,3 +170,44 @@ def test_command_line_on_an_unreachable_scenario_exits_3_with_the_reason(tmp_pat
 def test_command_line_bad_input_exits_2(tmp_path):
     out = ivs_drake("preview", tmp_path / "missing.yaml")
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_the_preview_draws_the_plan_over_both_images_and_the_scene_in_3d(paper, paper_preview,
+                                                                         tmp_path):
+    """Each image's figure holds the planned image trajectory of every mark (the plan's
+    own numbers); scene.png is written; a mark the true camera cannot see gets its cause
+    and a fix."""
+    from ivs_drake.drake.preview import figure_camera_view, figure_scene
+
+    plan = paper_preview.task.plan
+    for which in ("initial", "desired"):
+        ax = figure_camera_view(paper, paper_preview, which).axes[0]
+        lines = [line for line in ax.lines if len(line.get_xdata()) == len(plan.s)]
+        assert len(lines) == len(paper.mark_ids())
+        for j, line in enumerate(lines):
+            assert np.allclose(line.get_xdata(), plan.s[:, j, 0])
+            assert np.allclose(line.get_ydata(), plan.s[:, j, 1])
+    ax3 = figure_scene(paper, paper_preview).axes[0]
+    path = [line for line in ax3.lines if line.get_label() == "planned camera path"]
+    assert len(path) == 1 and len(path[0].get_data_3d()[0]) == len(plan.Y)
+    paths = write_preview(paper, paper_preview, tmp_path)
+    assert paths["scene"].read_bytes()[:8] == PNG
+
+
+def test_a_mark_hidden_in_the_first_image_fails_with_its_cause_and_a_fix():
+    """A 2 cm ball on the initial camera's line of sight to mark 1 (ground truth: the ray
+    meets it): the initial image fails naming mark 1, the obstacle and what to change."""
+    from ivs_drake.scenario import with_overrides
+
+    paper = load_scenario("paper")
+    X_WT = paper.X_WT()
+    p_WC = (X_WT @ paper.X_TC_initial())[:3, 3]
+    p_WM = X_WT[:3, :3] @ paper.p_TM()[0] + X_WT[:3, 3]
+    centre = p_WC + 0.5 * (p_WM - p_WC)
+    s = with_overrides(paper, **{"workcell.obstacles": [
+        {"name": "ball", "shape": "sphere", "radius_m": 0.02,
+         "X_WO": {"translation_m": centre.tolist(), "thetau_rad": [0, 0, 0]}}]})
+    check = preview_task(s).check("initial image")
+    assert check.verdict == FAIL
+    assert ("mark 1 is hidden by obstacle ball in the initial image: move the initial pose "
+            "or obstacle ball") in check.figure
