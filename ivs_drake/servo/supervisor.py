@@ -135,8 +135,8 @@ class Supervisor:
 
 def collision_message(distance_m: float, name_A: str, name_B: str,
                       clearance_m: float) -> str:
-    """'camera_link within 0.003 m of target/P2_plate (clearance 0.005 m)', or
-    '... overlaps ... by 0.002 m' for a negative signed distance."""
+    """'camera_link within 0.0030 m of target/P2_plate (clearance 0.005 m)', or
+    'camera_link overlaps target/P2_plate by 0.0020 m (...)' for a negative distance."""
     if distance_m < 0:
         return (f"{name_A} overlaps {name_B} by {-distance_m:.4f} m (clearance "
                 f"{clearance_m:g} m)")
