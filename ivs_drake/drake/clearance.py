@@ -6,7 +6,9 @@ smallest over the pairs that involve a watched body (the arm's links and camera 
 arm against arm (the pairs Drake and the URDF do not filter, :mod:`.arm`), arm against the
 target's plates (:mod:`.target`) and against anything else given the proximity role. The
 run ends with the status ``collision`` when it falls below robot.collision_clearance_m
-(:meth:`ivs_drake.servo.supervisor.Supervisor.check`).
+(:meth:`ivs_drake.servo.supervisor.Supervisor.check`). Geometry fixed to the world (the
+plates, a workcell's obstacles) is never paired with itself, nor with base_link, which
+add_arm welds to the world: Drake filters the bodies of one welded group.
 
 Drake's signed-distance query supports every pair of shapes used here (the arm's cylinders
 and box, the plates' convex prisms): the distance is > 0 between separated shapes, <= 0 when
