@@ -18,11 +18,12 @@ they touch or overlap (minus the penetration depth).
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 from typing import NamedTuple
 
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 #: Pairs farther apart than this are not computed (Drake's broad phase culls them; each
 #: pair within range costs a narrow-phase query): the smallest distance is +inf when no
@@ -61,7 +62,8 @@ class ClearanceMonitor(LeafSystem):
         model_instances: the watched bodies are those of these model instances (the arm).
         max_distance_m: CLEARANCE_RANGE_M by default (> 0).
 
-    One query per evaluation of the context (both outputs share a cache entry).
+    One query per evaluation of the context (``min_clearance`` reads ``clearance``, which
+    Drake caches).
     """
 
     def __init__(self, plant, model_instances, *, max_distance_m: float = CLEARANCE_RANGE_M):
@@ -76,13 +78,10 @@ class ClearanceMonitor(LeafSystem):
         self._names = dict(self._watched)  # every geometry met so far -> its name
         self._query = self.DeclareAbstractInputPort("geometry_query",
                                                     AbstractValue.Make(QueryObject()))
-        self._cache = self.DeclareCacheEntry(
-            "clearance", ValueProducer(allocate=AbstractValue.Make(NO_CONTACT).Clone,
-                                       calc=self._calc),
+        self._clearance = self.DeclareAbstractOutputPort(
+            "clearance", lambda: AbstractValue.Make(NO_CONTACT), self._calc,
             {self.input_port_ticket(self._query.get_index())})
         self.DeclareVectorOutputPort("min_clearance", 1, self._calc_distance)
-        self.DeclareAbstractOutputPort("clearance", lambda: AbstractValue.Make(NO_CONTACT),
-                                       self._calc_clearance)
 
     @property
     def watched_geometries(self) -> dict:
@@ -90,12 +89,10 @@ class ClearanceMonitor(LeafSystem):
         return dict(self._watched)
 
     def _calc(self, context, value) -> None:
-        query = self._query.Eval(context)
-        best = None
-        for pair in query.ComputeSignedDistancePairwiseClosestPoints(self._max_distance_m):
-            if (pair.id_A in self._watched or pair.id_B in self._watched) and (
-                    best is None or pair.distance < best.distance):
-                best = pair
+        query, watched = self._query.Eval(context), self._watched
+        best = min((pair for pair in query.ComputeSignedDistancePairwiseClosestPoints(
+            self._max_distance_m) if pair.id_A in watched or pair.id_B in watched),
+            key=attrgetter("distance"), default=None)
         if best is None:
             value.set_value(NO_CONTACT)
             return
@@ -114,7 +111,4 @@ class ClearanceMonitor(LeafSystem):
         return body.name()
 
     def _calc_distance(self, context, output: BasicVector) -> None:
-        output.SetAtIndex(0, self._cache.Eval(context).distance_m)
-
-    def _calc_clearance(self, context, output) -> None:
-        output.set_value(self._cache.Eval(context))
+        output.SetAtIndex(0, self._clearance.Eval(context).distance_m)
