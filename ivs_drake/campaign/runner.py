@@ -113,9 +113,10 @@ def run_trial(task: TrialTask) -> dict:
         run = (task.simulate or simulate_drake)(scenario, task.mode, task.controller,
                                                 potentials)
         from ..report.metrics import run_metrics
+        from ..servo.supervisor import honest_metrics
 
-        row.update(row_figures(run_metrics(run, scenario, mode=task.mode,
-                                           potentials=potentials, controller=task.controller)))
+        row.update(row_figures(honest_metrics(run_metrics(
+            run, scenario, mode=task.mode, potentials=potentials, controller=task.controller))))
     except NoValidPose as error:  # every candidate refused: the row says why
         row.update(status="error", success=False, error=one_line(error),
                    redraws=len(error.refusals), redraw_reasons=reasons_text(error.refusals))

@@ -13,10 +13,17 @@ import yaml
 
 from ivs_drake.scenario import load_scenario
 
+ROOT = Path(__file__).parents[2]
+
 
 def ivs_drake(*args, cwd=None):
+    """The command's CompletedProcess; run from ``cwd`` it still runs this tree's package
+    (not an installed one)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     return subprocess.run([sys.executable, "-m", "ivs_drake", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, timeout=600, check=False)
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=600,
+                          check=False)
 
 
 def test_scenarios_lists_the_builtin_ones():
