@@ -167,3 +167,55 @@ def _translation(p):
     X = np.eye(4)
     X[:3, 3] = p
     return X
+
+
+def _slot(X_WC_mid, gap_m):
+    """Two 1 cm walls, one each side of the camera body (a 6 x 4 x 4 cm box centred 2.5 cm
+    behind the optical centre, models/ur5e.urdf) along the camera's x, gap_m from it, as
+    deep as the body and 2 cm long along the camera's y: a slot the camera moves through."""
+    walls = []
+    for name, side in (("left", -1.0), ("right", 1.0)):
+        X = X_WC_mid.copy()
+        X[:3, 3] = X_WC_mid[:3, :3] @ np.array([side * (0.03 + gap_m + 0.005), 0.0, -0.025]) \
+            + X_WC_mid[:3, 3]
+        walls.append({"name": name, "shape": "box", "size_m": [0.01, 0.02, 0.04],
+                      "X_WO": {"translation_m": X[:3, 3].tolist(),
+                               "thetau_rad": _thetau(X[:3, :3]).tolist()}})
+    return walls
+
+
+@pytest.mark.parametrize("gap_m, clear", [(0.03, True), (0.012, False)])
+def test_a_path_through_a_slot_is_kept_when_wider_than_the_clearance(gap_m, clear):
+    """The camera slides 14 cm along its own y through a slot between two walls beside its
+    body: with 3 cm between the body and each wall (the planning clearance is 2 cm) the
+    path clears the cell; with 1.2 cm the arm's check refuses it as a collision. Drake's
+    smallest distance of the arm to the walls (its wrist housing or camera body) is found
+    at the slot, is at most the body's gap, and decides: above the clearance, kept."""
+    paper = load_scenario("paper")
+    X_WT = paper.X_WT()
+    X_WC_i, X_WC_d = X_WT @ paper.X_TC_initial(), X_WT @ paper.X_TD()
+    kin = ArmKinematics(paper.robot.X_WBase.X())
+    initial, desired = solve_task_poses(kin, paper.robot, X_WC_i, X_WC_d)
+    recon, _ = reconstruct_task(paper, paper.desired_image(), paper.initial_image())
+    marks = reconstructed_marks_D(recon, paper.camera.intrinsics().K)
+    p_DC = kin.displacement(desired.q, initial.q)[:3, 3]
+    Y_start = np.concatenate([recon.t, _thetau(recon.R_DC)])
+    free = WorkcellCheck(paper, kin, initial.q, X_WC_i, marks, p_DC)
+    d_star = free.placement(Y_start)[0]
+    slide = np.linspace(0.0, 0.14, 29)  # metres along the camera's y
+    Y = np.array([np.concatenate([(recon.t * d_star + recon.R_DC @ [0.0, dy, 0.0]) / d_star,
+                                  Y_start[3:]]) for dy in slide])
+    X_WC, _ = free._placed(Y, Y_start, d_star)
+    s = with_overrides(paper, **{"workcell.obstacles": _slot(X_WC[14], gap_m)})
+    cell = WorkcellCheck(s, kin, initial.q, X_WC_i, marks, p_DC)
+    assert cell.placement(Y_start)[0] == pytest.approx(d_star)  # the ends are clear
+    verdict = cell.path_verdict(Y, Y_start)
+    nearest = cell.clearance_along(Y, Y_start)
+    assert nearest[1].endswith("to world") and abs(nearest[2] - 14) <= 2  # a wall, at the slot
+    assert nearest[0] <= gap_m + 1e-9  # the camera body is gap_m from a wall, or nearer
+    assert (nearest[0] > s.workcell.planning_clearance_m) == clear
+    if clear:
+        assert verdict is None and cell.configurations_ok(Y, Y_start).all()
+    else:
+        assert verdict is not None and verdict[0] == "collision"
+        assert not cell.configurations_ok(Y[14:15], Y_start).any()
