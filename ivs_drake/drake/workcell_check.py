@@ -5,24 +5,26 @@ configuration has a camera pose in W only once a d* is chosen; the robot knows d
 roughly (d_star_estimate_m, robot.d_star_uncertainty). :class:`WorkcellCheck` judges a
 configuration as the arm would meet it:
 
-- at the d* the reach test places the path at (the estimate, or the nearest scale placing
-  the start and the goal in reach: :func:`.reach.reach_test`): the arm's closed-form
-  inverse kinematics on the branch of its joints at the start (:mod:`.analytic_ik`), the
-  joint limits (robot.joint_limit_margin_rad), and no collision (Drake's
-  SceneGraphCollisionChecker on the robot's own model: the arm, its camera and the
-  workcell, padded by workcell.planning_clearance_m; never the target's geometry);
-- at every d* scale of the joint-path check's range (:func:`.joint_path_check.d_star_scales`)
-  that the images and the arm do not rule out: no line of sight from the camera to a mark
-  crossing an obstacle (grown by
+- at the planning d* (:meth:`WorkcellCheck.placement`: the d* the arm measures, then the
+  estimate and the scales of the joint-path check's range, the first that places the start
+  and the goal in reach): the arm's closed-form inverse kinematics on the branch of its
+  joints at the start (:mod:`.analytic_ik`), the joint limits
+  (robot.joint_limit_margin_rad), the elbow's bend (robot.min_elbow_bend_rad), and no
+  collision (Drake's SceneGraphCollisionChecker on the robot's own model: the arm, its
+  camera and the workcell, padded by workcell.planning_clearance_m; never the target's
+  geometry);
+- at every d* of the window the arm's measured displacement leaves
+  (:meth:`WorkcellCheck.d_star_window`: d*_arm within workcell.d_star_tolerance; without
+  a measurement, the joint-path check's scales) that the images and the arm do not rule
+  out: no line of sight from the camera to a mark crossing an obstacle (grown by
   workcell.sight_margin_m), the marks placed by the reconstruction (X_j = d* rho*_j m*_j in
   D, eqs. 15-16). The table is not in the lines of sight: it carries the target, and a
-  camera below its top collides with it first (placed at too large a d*, the marks would
-  sink into it and rule that d* out for nothing).
+  camera below its top collides with it first.
 
-A scale is ruled out when, placed at it, the start or the goal would put the arm in
-collision or hide a mark behind the workcell: the arm is at the start, and was taught at
-the goal, and both images show every mark, so at the true d* neither can happen. With no
-workcell only the reach, the limits and the arm's own links are checked.
+A d* is ruled out when, placed at it, the start or the goal would put the arm in collision
+or hide a mark behind the workcell: the arm is at the start, and was taught at the goal,
+and both images show every mark, so at the true d* neither can happen. With no workcell
+only the reach, the limits, the elbow and the arm's own links are checked (docs/workcell.md).
 """
 
 from __future__ import annotations
