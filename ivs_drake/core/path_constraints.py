@@ -28,8 +28,8 @@ Between configurations a path is checked densely: samples are inserted until no 
 more than ``check_step_px`` between two consecutive ones (:meth:`PathConstraints.densify`).
 
 Reach. A search may also be given the robot's own test of which configurations it can reach
-(``reachable``; in a Drake run the arm's elbow reach at the d* estimate,
-:mod:`ivs_drake.drake.reach`, docs/method.md sec. 10.3): :meth:`PathConstraints.feasible`,
+(``reachable``; in a Drake run the arm's reach, limits, collisions and lines of sight,
+:mod:`ivs_drake.drake.workcell_check`, docs/method.md sec. 10.3): :meth:`PathConstraints.feasible`,
 and so every configuration and segment the global stage keeps, then meets it too. It is no
 image constraint: :meth:`PathConstraints.check_path` does not judge it (the arm's joint-path
 check judges the path).

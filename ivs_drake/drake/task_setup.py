@@ -5,9 +5,9 @@ teaching by showing (the desired image s*, as the TRUE camera sees it at the des
 rendered, or projected in ideal mode); the first image, taken at the initial pose; then,
 for the planned law, the plan from the two images (reconstruction, planning, timing law)
 with the arm's tests (:mod:`.plan_tests`: the joint-path check of phase b and the workcell
-check as its acceptance test, the elbow reach and the workcell check as the global stage's
-reach test), and the camera displacement the arm
-measures between the taught and the first joint readings as the reconstruction's prior
+check as its acceptance test, the workcell check (reach, limits, elbow, collisions, lines
+of sight) as the global stage's reach test), and the camera displacement the arm measures
+between the taught and the first joint readings as the reconstruction's prior
 for a planar target (:func:`ivs_drake.servo.planning.reconstruct_task`). The diagram is built after
 this, with the plan (:func:`ivs_drake.drake.diagram.make_servo_diagram`).
 """

@@ -65,7 +65,8 @@ class RobotConfig:
     min_elbow_bend_rad: the global planning stage searches only configurations whose camera
     pose, placed at the d* estimate, leaves the elbow bent by at least this (rad, in [0,
     pi/2]; 0: up to straight, the edge of the arm's reach), or by what the start or the
-    goal does when less (:mod:`ivs_drake.drake.reach`, docs/method.md sec. 10.3).
+    goal does when less (the closed-form |q3| of :mod:`ivs_drake.drake.workcell_check`,
+    docs/method.md sec. 10.3).
     collision_clearance_m: a Drake run ends with the status "collision" at the first frame
     where the arm (its links, the camera body) comes closer than this to anything with a
     collision shape: its own links (those not filtered, models/ur5e.urdf), the target's

@@ -11,8 +11,8 @@ searches when stage one stalls, diverges, times out, or returns a path that fail
 constraint of :mod:`.core.path_constraints` or the caller's ``accept`` test (the arm's
 joint-path check). ``planner.method`` (or ``method=``) chooses: "auto" (both, in that
 order), "potential-field" (stage one alone), "global" (the global stage alone). The caller
-may also give the robot's reach test (``reachable``: in a Drake run, the arm's elbow reach
-at the d* estimate, :mod:`.drake.reach`): the global stage then searches only configurations
+may also give the robot's reach test (``reachable``: in a Drake run, the arm's and its
+workcell's, :mod:`.drake.workcell_check`): the global stage then searches only configurations
 the arm can reach (docs/method.md sec. 10.3).
 """
 
