@@ -247,8 +247,8 @@ class WorkcellCheck:
 
     def _sight_clear(self, Y, Y_start, consistent: dict) -> np.ndarray:
         """(N,) bool: at every consistent d* (with its margins), no line of sight from the
-        configurations Y crosses an obstacle (the search's test; the arm's collisions at
-        those d* are the path verdict's)."""
+        configurations Y crosses an obstacle (the search's test; the arm's collisions are
+        judged at the planning d* alone, here and in :meth:`path_verdict`)."""
         ok = np.ones(len(Y), dtype=bool)
         for d_star_m, margins in consistent.items():
             rows = np.flatnonzero(ok)
