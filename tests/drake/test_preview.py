@@ -83,7 +83,7 @@ def test_paper_is_ready_and_every_check_passes(paper, paper_preview, tmp_path):
 
 def test_unenforced_border_is_a_warning_that_predicts_the_fov_exit(paper):
     """Fig. 5 (potentials none): the plan is accepted, so a run can start, but its predicted
-    image leaves the border: the run ends fov_exit (README)."""
+    image leaves the border: the run ends fov_exit (docs/results.md)."""
     p = preview_task(paper, potentials="none")
     assert p.ready
     plan = p.check("plan")
@@ -108,7 +108,7 @@ def test_unreachable_poses_fail_and_the_images_are_still_rendered():
 
 
 def test_a_plan_that_fails_fails_the_preview():
-    """A roll of 100 degrees more: the paper's potential field stalls (README: beyond about
+    """A roll of 100 degrees more: the paper's potential field stalls (docs/results.md: beyond about
     80 degrees); with the potential field alone the plan fails."""
     scenario = scenario_from_dict(_edited(_rolled(100.0)))
     p = preview_task(scenario, planner="potential-field")
