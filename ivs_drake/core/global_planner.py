@@ -17,7 +17,11 @@ Algorithm (docs/method.md, "The global stage"):
    centroid of the reconstructed marks X_j / d* = rho*_j m*_j) within a cone of
    look_at_tilt_deg, with a uniform roll (the only rotations from which the marks can be
    in view), else a uniformly random rotation; theta*u in either of its two forms. With
-   probability goal_bias the sample is the other tree's root.
+   probability goal_bias the sample is the other tree's root. A step that stops short of
+   its sample is aimed (aim_steps): the camera turned about its centre so that the
+   reconstructed marks' predicted bounding box is centred in the image (pan and tilt: the
+   search then spends its steps on the position and the roll, which decide occlusion, the
+   arm and the lines of sight).
 2. Shortcuts: random pairs of path points joined by a straight segment when it is valid.
 3. The path resampled at the step eps of stage one (so the timing law of sec. 4 gives the
    same camera speed), then smoothed: each interior point moved halfway toward the mean of
@@ -36,7 +40,7 @@ import numpy as np
 
 from ._checks import check_positive_scalar
 from .path_constraints import PathConstraints
-from .rotation import thetau_from_rotation
+from .rotation import rotation_from_thetau_unchecked, thetau_from_rotation
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,10 @@ class GlobalParams:
         smoothing_passes: smoothing passes on the resampled path.
         look_at_fraction, look_at_tilt_deg: the share of samples pointed at the target,
             and their largest tilt from it (degrees).
+        aim_steps: whether an extension step short of its target is turned (pan and
+            tilt about the camera centre) to centre the marks' predicted image: a step
+            that drives a mark off the border is otherwise wasted (module docstring,
+            step 1).
     """
 
     step: float = 0.15
@@ -69,6 +77,7 @@ class GlobalParams:
     smoothing_passes: int = 30
     look_at_fraction: float = 0.8
     look_at_tilt_deg: float = 12.0
+    aim_steps: bool = True
 
     def __post_init__(self):
         check_positive_scalar(self.step, "step")
@@ -168,6 +177,7 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
     hi = np.maximum(Y_start[:3], 0.0) + p.box_margin
     lo[2] -= p.box_back
     sampler = _Sampler(rng, lo, hi, constraints.target_centroid(), p)
+    aim = _Aim(constraints) if p.aim_steps else None
     start, goal = _Tree(roots), _Tree([np.zeros(6)])
     trees = [start, goal]
     for iteration in range(1, p.max_iterations + 1):
@@ -179,9 +189,9 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
             target = b.Y[rng.integers(b.roots)]
         else:
             target = sampler()
-        new = _extend(a, target, constraints, p.step)
+        new = _extend(a, target, constraints, p.step, aim)
         if new is not None:
-            reached = _connect(b, a.Y[new], constraints, p.step)
+            reached = _connect(b, a.Y[new], constraints, p.step, aim)
             if reached is not None:
                 path_a, path_b = a.branch(new), b.branch(reached)
                 path = path_a + path_b[::-1] if a is start else path_b + path_a[::-1]
@@ -232,6 +242,48 @@ class _Sampler:
         return np.column_stack([c * x + s * y, -s * x + c * y, axis])
 
 
+class _Aim:
+    """Pan and tilt of a configuration that centre the reconstructed marks' image (module
+    docstring, step 1): where the marks' bounding box is off the image's centre, the camera
+    turns about its centre so that the box's centre moves to the image's."""
+
+    #: Turns made per configuration (each corrects the perspective error of the one before).
+    PASSES = 3
+
+    def __init__(self, constraints: PathConstraints):
+        self.P = constraints.target_points()  # (n, 3) X_j / d* in D
+        K = constraints.K
+        self.K_inv = np.linalg.inv(K)
+        self.centre = self.K_inv @ np.array([constraints.p.width_px / 2,
+                                             constraints.p.height_px / 2, 1.0])
+        self.centre /= np.linalg.norm(self.centre)
+        self.K = K
+
+    def __call__(self, Y) -> np.ndarray:
+        """Y (6,) with R_DC turned by the least rotation that brings the direction of the
+        marks' bounding-box centre onto the image centre's (PASSES times); Y itself when a
+        mark is behind the camera. theta*u in the form nearest Y's."""
+        R = rotation_from_thetau_unchecked(Y[3:])
+        for _ in range(self.PASSES):
+            X_C = (self.P - Y[:3]) @ R  # the marks in C: R_DC^T (X_D - p_DC)
+            if (X_C[:, 2] <= 1e-9).any():
+                return Y
+            uv = (X_C / X_C[:, 2:]) @ self.K.T
+            box = 0.5 * (uv.min(axis=0) + uv.max(axis=0))
+            d = self.K_inv @ np.array([box[0], box[1], 1.0])
+            d /= np.linalg.norm(d)
+            axis = _cross(self.centre, d)
+            sin = np.linalg.norm(axis)
+            if sin < 1e-12:
+                break
+            angle = np.arctan2(sin, float(self.centre @ d))
+            R = R @ rotation_from_thetau_unchecked(axis * (angle / sin))
+        thetau = thetau_from_rotation(R)
+        other = other_form(np.concatenate([np.zeros(3), thetau]))[3:]
+        nearest = min((thetau, other), key=lambda w: float(np.linalg.norm(w - Y[3:])))
+        return np.concatenate([Y[:3], nearest])
+
+
 def _cross(a, b) -> np.ndarray:
     """a x b (3,) of two 3-vectors: np.cross's floating-point operations (one product and
     one difference per component, bit for bit), on Python floats (the sampler's hot path:
@@ -251,26 +303,34 @@ def random_thetau(rng) -> np.ndarray:
     return q[1:] * (theta / s) if s > 1e-12 else np.zeros(3)
 
 
-def _extend(tree: _Tree, target, constraints, step):
-    """One step from the nearest node toward target; the new node's index or None."""
+def _extend(tree: _Tree, target, constraints, step, aim=None):
+    """One step from the nearest node toward target; the new node's index or None.
+    A step short of the target is aimed (``aim``, an :class:`_Aim`, when given)."""
     near = tree.nearest(target)
     delta = target - tree.Y[near]
     dist = np.linalg.norm(delta)
     if dist < 1e-12:
         return None
     new = tree.Y[near] + delta * min(1.0, step / dist)
+    if aim is not None and dist > step:
+        new = aim(new)
     if not constraints.feasible(new[None])[0] or not constraints.segment_ok(tree.Y[near], new):
         return None
     return tree.add(new, near)
 
 
-def _connect(tree: _Tree, target, constraints, step):
+def _connect(tree: _Tree, target, constraints, step, aim=None):
     """Extend tree toward target until it is reached (its index) or blocked (None)."""
+    last = None
     while True:
         near = tree.nearest(target)
         if np.linalg.norm(target - tree.Y[near]) < 1e-9:
             return near
-        new = _extend(tree, target, constraints, step)
+        new = _extend(tree, target, constraints, step, aim)
+        if new is not None and last is not None and \
+                np.linalg.norm(tree.Y[new] - target) >= np.linalg.norm(tree.Y[last] - target):
+            return None  # aiming turned the step back: no nearer
+        last = new
         if new is None:
             return None
         if np.linalg.norm(tree.Y[new] - target) < 1e-9:

@@ -278,9 +278,13 @@ class PathConstraints:
         self._thresholds = {name: self._threshold_ends(name) for name in CONSTRAINTS}
         self._check_order = sorted(params.active, key=_CHEAP_FIRST.index)
 
+    def target_points(self) -> np.ndarray:
+        """The reconstructed marks X_j / d* = rho*_j m*_j (n, 3), in D (eqs. 15-16)."""
+        return self.rho_star[:, None] * self.m_star_h
+
     def target_centroid(self) -> np.ndarray:
         """The centroid (3,) of the reconstructed marks X_j / d* = rho*_j m*_j, in D."""
-        return (self.rho_star[:, None] * self.m_star_h).mean(axis=0)
+        return self.target_points().mean(axis=0)
 
     # --- raw values -----------------------------------------------------------------
     def values(self, Y) -> dict:

@@ -63,7 +63,7 @@ _EDGE_TOL = 1e-12
 _ALL = np.array([1.0, -1.0])
 
 
-def _wrap(angle):
+def wrap_angle(angle):
     """angle (rad) moved by whole turns into [-pi, pi]."""
     return angle - 2 * np.pi * np.round(angle / (2 * np.pi))
 
@@ -115,7 +115,9 @@ class URInverseKinematics:
 
     def solve_branch(self, X_WC, q_ref, *, limit_margin_rad) -> tuple[np.ndarray, np.ndarray]:
         """The solution of the camera poses X_WC (N, 4, 4) on the branch of q_ref (6,)
-        (:meth:`branch_of`), each joint moved by whole turns to the value nearest q_ref's.
+        (:meth:`branch_of`), each joint moved by whole turns to the value nearest q_ref's
+        within the limits (the nearest, or where only the turn the other way is within
+        them, that one: a wrist 3.2 rad from q_ref's one way and 3.0 rad the other).
 
         Returns (q (N, 6) rad, NaN rows where unreachable, ok (N,) bool): ok where the
         branch reaches the pose and every joint is within [q_min + limit_margin_rad,
@@ -127,8 +129,11 @@ class URInverseKinematics:
                                                  allow_zero=True)
         s, e, w = (np.array([sign]) for sign in self._signs(q_ref))
         Q, valid = self._solve(self._flange(X_WC), s, w, e)
-        q = q_ref + _wrap(Q.reshape(-1, 6) - q_ref)
-        within = (q >= self.q_min + limit_margin_rad) & (q <= self.q_max - limit_margin_rad)
+        low, high = self.q_min + limit_margin_rad, self.q_max - limit_margin_rad
+        q = q_ref + wrap_angle(Q.reshape(-1, 6) - q_ref)
+        turned = q - 2 * np.pi * np.sign(q - q_ref)  # the next nearest: a turn the other way
+        q = np.where(((q < low) | (q > high)) & (turned >= low) & (turned <= high), turned, q)
+        within = (q >= low) & (q <= high)
         return q, valid.reshape(-1) & within.all(axis=1)
 
     def wrist_distance_m(self, X_WC) -> np.ndarray:
@@ -201,11 +206,11 @@ class URInverseKinematics:
         q1, q5, q6, u, v, q234, valid = self._wrist(X_06, shoulders, wrists)
         bend = self.elbow_angle_rad(np.hypot(u, v))[..., None]  # (N, S, W, 1)
         q3, s3, c3 = elbows * bend, elbows * np.sin(bend), np.cos(bend)
-        q2 = _wrap(np.arctan2(v, u)[..., None]
+        q2 = wrap_angle(np.arctan2(v, u)[..., None]
                    - np.arctan2(self.a3_m * s3, self.a2_m + self.a3_m * c3))
         Q = np.empty(q2.shape + (6,))
         Q[..., 0], Q[..., 1], Q[..., 2] = q1[..., None], q2, q3
-        Q[..., 3] = _wrap(q234[..., None] - q2 - q3)
+        Q[..., 3] = wrap_angle(q234[..., None] - q2 - q3)
         Q[..., 4], Q[..., 5] = q5[..., None], q6[..., None]
         valid = np.broadcast_to(valid[..., None] & np.isfinite(bend), q2.shape)
         Q[~valid] = np.nan

@@ -37,9 +37,9 @@ from pydrake.common import Parallelism
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
 from ..core.obstacles import first_hit
-from ..core.pose import invert_pose
+from ..core.rotation import rotation_from_thetau_unchecked
+from ..core.ur_ik import wrap_angle
 from ..scenario import Scenario
-from ..servo.ideal_loop import planned_camera_poses
 from .analytic_ik import AnalyticIK
 from .arm import ArmKinematics, add_arm
 from .joint_path_check import d_star_scales
@@ -131,13 +131,20 @@ class WorkcellCheck:
         self._ends = {}  # Y_start's bytes -> (planning d*, bend, {d* not ruled out: margins})
 
     # --- placements ---------------------------------------------------------------------
-    def _placed(self, Y, Y_start, d_star_m):
+    def _placed(self, Y, Y_start, d_star_m, R_DC=None):
         """(X_WC (N, 4, 4), p_WM (n, 3)): the configurations Y (N, 6) and the marks placed
-        with the distance d_star_m, the camera at X_WC_initial at Y_start."""
-        X_DC = planned_camera_poses(np.eye(4), np.vstack([Y_start, Y]), d_star_m)
-        X_WD = self.X_WC_initial @ invert_pose(X_DC[0])
-        p_WM = (d_star_m * self.marks_D) @ X_WD[:3, :3].T + X_WD[:3, 3]
-        return np.einsum("ij,kjl->kil", X_WD, X_DC[1:]), p_WM
+        with the distance d_star_m, the camera at X_WC_initial at Y_start (X_WC =
+        X_WD X_DC, X_WD = X_WC_initial X_DC(Y_start)^-1; docs/method.md sec. 9). R_DC
+        (N, 3, 3): Y's rotations, when the caller has them (they do not depend on d*)."""
+        Y = np.atleast_2d(Y)
+        R_DC = rotation_from_thetau_unchecked(Y[:, 3:]) if R_DC is None else R_DC
+        R_WD = self.X_WC_initial[:3, :3] @ rotation_from_thetau_unchecked(Y_start[3:]).T
+        p_WD = self.X_WC_initial[:3, 3] - R_WD @ (d_star_m * np.asarray(Y_start[:3]))
+        X_WC = np.zeros((len(Y), 4, 4))
+        X_WC[:, :3, :3] = R_WD @ R_DC
+        X_WC[:, :3, 3] = (d_star_m * Y[:, :3]) @ R_WD.T + p_WD
+        X_WC[:, 3, 3] = 1.0
+        return X_WC, (d_star_m * self.marks_D) @ R_WD.T + p_WD
 
     def d_star_window(self, Y_start) -> list[float]:
         """The d* (m) the lines of sight are checked at, for a start Y_start (6,): the scales
@@ -199,10 +206,11 @@ class WorkcellCheck:
         return margins
 
     # --- tests --------------------------------------------------------------------------
-    def joints(self, Y, Y_start, d_star_m):
+    def joints(self, Y, Y_start, d_star_m, R_DC=None):
         """(q (N, 6), ok (N,)): the arm's joints on its start branch at the configurations
-        Y placed with d_star_m, and whether they exist within the joint limits."""
-        X_WC, _ = self._placed(Y, Y_start, d_star_m)
+        Y placed with d_star_m, and whether they exist within the joint limits (R_DC: as
+        for :meth:`_placed`)."""
+        X_WC, _ = self._placed(Y, Y_start, d_star_m, R_DC)
         return self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad)
 
     def configurations_ok(self, Y, Y_start) -> np.ndarray:
@@ -239,13 +247,14 @@ class WorkcellCheck:
 
     def _configurations_ok(self, Y, Y_start) -> np.ndarray:
         planning, bend, consistent = self.placement(Y_start)
+        R_DC = rotation_from_thetau_unchecked(Y[:, 3:])
         ok = np.ones(len(Y), dtype=bool) if planning is None else \
-            self._arm_ok(Y, Y_start, planning, bend)
+            self._arm_ok(Y, Y_start, planning, bend, R_DC)
         if consistent and ok.any():
-            ok[ok] = self._sight_clear(Y[ok], Y_start, consistent)
+            ok[ok] = self._sight_clear(Y[ok], Y_start, consistent, R_DC[ok])
         return ok
 
-    def _sight_clear(self, Y, Y_start, consistent: dict) -> np.ndarray:
+    def _sight_clear(self, Y, Y_start, consistent: dict, R_DC=None) -> np.ndarray:
         """(N,) bool: at every consistent d* (with its margins), no line of sight from the
         configurations Y crosses an obstacle (the search's test; the arm's collisions are
         judged at the planning d* alone, here and in :meth:`path_verdict`)."""
@@ -254,14 +263,17 @@ class WorkcellCheck:
             rows = np.flatnonzero(ok)
             if not len(rows):
                 break
-            X_WC, p_WM = self._placed(Y[rows], Y_start, d_star_m)
+            X_WC, p_WM = self._placed(Y[rows], Y_start, d_star_m,
+                                      None if R_DC is None else R_DC[rows])
             ok[rows] = (self._hidden_by(X_WC, p_WM, margins) < 0).all(axis=1)
         return ok
 
-    def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0) -> np.ndarray:
+    def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0, R_DC=None
+                ) -> np.ndarray:
         """(N,) bool: the arm reaches the configurations Y placed with d_star_m within its
-        limits, its elbow bent by at least min_bend_rad (|q3|, 0: straight), collision-free."""
-        q, ok = self.joints(Y, Y_start, d_star_m)
+        limits, its elbow bent by at least min_bend_rad (|q3|, 0: straight), collision-free.
+        R_DC: as for :meth:`_placed`."""
+        q, ok = self.joints(Y, Y_start, d_star_m, R_DC)
         ok &= np.abs(np.nan_to_num(q[:, 2])) >= min_bend_rad
         if ok.any():
             ok[ok] = self._collision_free(q[ok])
@@ -337,7 +349,8 @@ class WorkcellCheck:
                 continue
             q, ok = self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad)
             both = ok[:-1] & ok[1:]
-            edges = [(q[k], q[k + 1]) for k in np.flatnonzero(both)]
+            # each edge the short way round (the pointwise joints may differ by a turn)
+            edges = [(q[k], q[k] + wrap_angle(q[k + 1] - q[k])) for k in np.flatnonzero(both)]
             free = self.checker.CheckEdgesCollisionFree(edges, parallelize=False)
             if not all(free):
                 k = int(np.flatnonzero(both)[int(np.argmin(free))])

@@ -69,7 +69,7 @@ class GlobalStageConfig(GlobalParams):
     """The global planning stage (docs/method.md sec. 10.3): the search's parameters
     (:class:`ivs_drake.core.global_planner.GlobalParams`: step, goal_bias, box_margin,
     box_back, max_iterations, max_time_s, shortcut_attempts, smoothing_passes,
-    look_at_fraction, look_at_tilt_deg) and how the planner uses it.
+    look_at_fraction, look_at_tilt_deg, aim_steps) and how the planner uses it.
 
     method: "rrt-connect" (the one measured best; see the README). buffer_px, buffer_deg:
     the search tightens the pixel and angle thresholds by these, the path is accepted on

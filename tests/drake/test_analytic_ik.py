@@ -201,9 +201,11 @@ def test_the_branch_call_refuses_joints_within_the_margin_of_a_limit(ur5e):
         np.testing.assert_allclose(got[0], q_ref, atol=1e-9)
         assert verdict[0] == ok, margin
     beyond = q_ref.copy()
-    beyond[0] = 0.03  # the pan's value nearest q_ref: 2 pi + 0.03, beyond its limit 2 pi
+    beyond[0] = 0.03  # the pan's value nearest q_ref: 2 pi + 0.03, beyond its limit 2 pi:
+    # the turn the other way (0.03 itself, within the limits) is the one given
     got, verdict = ik.solve_branch(ur5e.camera_pose(beyond)[None], q_ref, limit_margin_rad=0.0)
-    assert got[0, 0] == pytest.approx(2 * np.pi + 0.03, abs=1e-9) and not verdict[0]
+    assert got[0, 0] == pytest.approx(0.03, abs=1e-9) and verdict[0]
+    np.testing.assert_allclose(ur5e.camera_pose(got[0]), ur5e.camera_pose(beyond), atol=1e-9)
     with pytest.raises(ValueError, match="limit_margin_rad"):
         ik.solve_branch(X_WC, q_ref, limit_margin_rad=-0.1)
 

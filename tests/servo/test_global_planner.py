@@ -190,3 +190,26 @@ def test_the_search_budget_is_iterations_unless_a_time_limit_is_set(paper):
     assert not plan.ok and "no path within 1e-09 s" in plan.message, plan.message
     with pytest.raises(ValueError, match="max_time_s"):
         with_overrides(scenario, **{"planner.global_stage.max_time_s": -1.0})
+
+
+def test_an_aimed_step_centres_the_marks_image_and_keeps_the_camera_centre(paper):
+    """Aiming turns R_DC only, and the marks' bounding box in the image then sits at the
+    image centre: projected here with K from the reconstruction's marks, not by the aim."""
+    from ivs_drake.core.global_planner import _Aim
+
+    scenario, s_star, s_initial = _trial(paper, STALLED_TRIALS[0])
+    task = plan_task(scenario, s_star, s_initial, method="global")
+    constraints = PathConstraints(task.recon, scenario.camera.intrinsics().K, constraint_params(
+        scenario, "both", task.plan.guarded_pairs, 0.0, 0.0), Y_of(task.recon))
+    aim, K = _Aim(constraints), scenario.camera.intrinsics().K
+    centre = np.array([constraints.p.width_px, constraints.p.height_px]) / 2
+    rng = np.random.default_rng(3)
+    for Y in task.plan.Y[::10] + rng.normal(scale=[0.02] * 3 + [0.08] * 3, size=(len(
+            task.plan.Y[::10]), 6)):
+        aimed = aim(Y)
+        np.testing.assert_array_equal(aimed[:3], Y[:3])
+        X_C = (constraints.target_points() - Y[:3]) @ rotation_from_thetau(aimed[3:])
+        uv = (X_C / X_C[:, 2:]) @ K.T
+        box = 0.5 * (uv.min(axis=0) + uv.max(axis=0))[:2]
+        assert np.abs(box - centre).max() < 0.5, (box, centre)
+        assert np.linalg.norm(aimed[3:] - Y[3:]) < np.radians(30)  # the nearest form, a turn
