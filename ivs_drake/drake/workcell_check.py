@@ -34,7 +34,11 @@ from contextlib import contextmanager
 
 import numpy as np
 from pydrake.common import Parallelism
-from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
+from pydrake.planning import (
+    RobotCollisionType,
+    RobotDiagramBuilder,
+    SceneGraphCollisionChecker,
+)
 
 from ..core.obstacles import first_hit
 from ..core.rotation import rotation_from_thetau_unchecked
@@ -57,6 +61,11 @@ INFLUENCE_M = 0.5
 #: The joint-space step (rad) at which the collision checker samples an edge between two
 #: joint vectors of a checked path.
 EDGE_STEP_RAD = 0.02
+#: Where the start or the goal is nearer the cell (or the arm to itself) than the planning
+#: clearance, the collision padding is their distance less this (m): the plan then keeps
+#: at least that (:meth:`WorkcellCheck.placement`), as the image constraints are relaxed
+#: at the ends.
+END_SLACK_M = 0.002
 
 
 def collision_checker(scenario: Scenario, padding_m: float) -> SceneGraphCollisionChecker:
@@ -129,6 +138,8 @@ class WorkcellCheck:
         self.p_DC_measured_m = None if p_DC_measured_m is None else np.asarray(
             p_DC_measured_m, dtype=float)
         self._ends = {}  # Y_start's bytes -> (planning d*, bend, {d* not ruled out: margins})
+        self._padding = {}  # Y_start's bytes -> the collision padding (m) of its plan
+        self._padding_in_use = (self.clearance_m, self.clearance_m)  # the checker's
 
     # --- placements ---------------------------------------------------------------------
     def _placed(self, Y, Y_start, d_star_m, R_DC=None):
@@ -168,9 +179,11 @@ class WorkcellCheck:
 
         The planning d* is the first of the arm's d* (:meth:`d_star_window`) and the
         range (the estimate, then by ratio from it) that places the start and the goal
-        within the arm's reach and limits, collision-free;
-        None when none does (the reach and the limits then go unchecked: the joint-path
-        check judges). The elbow bend is the least the planner keeps: robot.min_elbow_bend_rad,
+        within the arm's reach and limits, more than END_SLACK_M from the cell and from
+        itself; None when none does (the reach and the limits then go unchecked: the
+        joint-path check judges). The collision padding is the planning clearance, or the
+        ends' distance there less END_SLACK_M when less (:meth:`padding_m`: a start beside
+        a fixture is not refused, the plan keeps at least what the ends have). The elbow bend is the least the planner keeps: robot.min_elbow_bend_rad,
         or what the start or the goal has when less (relaxed at the ends as the image
         constraints are; near a straight elbow the arm lags the plan). The consistent d* are
         those of the window (:meth:`d_star_window`) at which neither the start nor the goal
@@ -181,19 +194,58 @@ class WorkcellCheck:
         key = np.asarray(Y_start, dtype=float).tobytes()
         if key not in self._ends:
             ends = np.vstack([Y_start, np.zeros(6)])
-            planning, bend = None, 0.0
+            planning, bend, padding = None, 0.0, (self.clearance_m, self.clearance_m)
             window = self.d_star_window(Y_start)
             for d in dict.fromkeys([window[0], *self.scales]):
                 q, ok = self.joints(ends, Y_start, d)
-                if ok.all() and self._collision_free(q).all():
+                gaps = self._distances(q) if ok.all() else (-np.inf, -np.inf)
+                if min(gaps) > END_SLACK_M:
                     planning, bend = d, min(self.min_bend_rad, *np.abs(q[:, 2]))
+                    padding = tuple(min(self.clearance_m, gap - END_SLACK_M) for gap in gaps)
                     break
+            self._padding[key] = padding
+            self._use_padding(padding)
             consistent = {}
             for d in window if self.has_cell else ():
                 if self._cell_clear(ends, Y_start, d, 0.0).all():
                     consistent[d] = self._sight_margins(ends, Y_start, d)
             self._ends[key] = (planning, bend, consistent)
+        self._use_padding(self._padding[key])
         return self._ends[key]
+
+    def padding_m(self, Y_start) -> tuple[float, float]:
+        """The collision paddings (m) the plan from Y_start (6,) keeps, (arm to cell, arm to
+        itself): the planning clearance, or less where the start or the goal is nearer
+        (:meth:`placement`)."""
+        self.placement(Y_start)
+        return self._padding[np.asarray(Y_start, dtype=float).tobytes()]
+
+    def _use_padding(self, padding_m: tuple[float, float]) -> None:
+        if padding_m != self._padding_in_use:
+            self.checker.SetPaddingAllRobotEnvironmentPairs(padding_m[0])
+            self.checker.SetPaddingAllRobotRobotPairs(padding_m[1])
+            self._padding_in_use = padding_m
+
+    def _distances(self, Q) -> tuple[float, float]:
+        """The smallest distances (m) of the arm to the cell and to itself at the joints Q
+        (N, 6) (Drake's signed distances; inf when nothing lies within INFLUENCE_M)."""
+        nearest = [np.inf, np.inf]
+        for q in Q:
+            for distance, kind, _, _ in self._clearances(q):
+                k = int(kind == RobotCollisionType.kSelfCollision)
+                nearest[k] = min(nearest[k], distance)
+        return tuple(nearest)
+
+    def _clearances(self, q):
+        """[(distance (m), kind, robot body, other body)] of the arm at the joints q (6,)
+        within INFLUENCE_M: Drake's distances with the padding in use added back."""
+        clearance = self.checker.CalcRobotClearance(q, INFLUENCE_M)
+        env, own = self._padding_in_use
+        return [(float(distance) + (own if kind == RobotCollisionType.kSelfCollision
+                                    else env), kind, robot, other)
+                for distance, kind, robot, other in zip(
+                    clearance.distances(), clearance.collision_types(),
+                    clearance.robot_indices(), clearance.other_indices())]
 
     def _sight_margins(self, ends, Y_start, d_star_m) -> np.ndarray:
         """(K, n) the sight margins of :meth:`placement` at d_star_m."""
@@ -317,15 +369,10 @@ class WorkcellCheck:
         q, ok = self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=0.0)
         plant, best = self.checker.plant(), None
         for k in np.flatnonzero(ok):
-            clearance = self.checker.CalcRobotClearance(q[k], INFLUENCE_M)
-            if not clearance.size():
-                continue
-            i = int(np.argmin(clearance.distances()))
-            distance = float(clearance.distances()[i]) + self.clearance_m
-            if best is None or distance < best[0]:
-                names = (plant.get_body(clearance.robot_indices()[i]).name(),
-                         plant.get_body(clearance.other_indices()[i]).name())
-                best = (distance, " to ".join(names), int(k))
+            for distance, _, robot, other in self._clearances(q[k]):
+                if best is None or distance < best[0]:
+                    names = (plant.get_body(robot).name(), plant.get_body(other).name())
+                    best = (distance, " to ".join(names), int(k))
         return best
 
     def path_verdict(self, Y, Y_start) -> tuple[str, str] | None:
@@ -355,6 +402,6 @@ class WorkcellCheck:
             if not all(free):
                 k = int(np.flatnonzero(both)[int(np.argmin(free))])
                 return "collision", (f"the arm comes within the planning clearance "
-                                     f"({self.clearance_m:g} m) between steps {k} and {k + 1} "
-                                     f"of the plan (d* {d_star_m:.3g} m)")
+                                     f"({min(self._padding_in_use):g} m) between steps {k} and "
+                                     f"{k + 1} of the plan (d* {d_star_m:.3g} m)")
         return None

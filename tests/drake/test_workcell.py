@@ -219,3 +219,74 @@ def test_a_path_through_a_slot_is_kept_when_wider_than_the_clearance(gap_m, clea
     else:
         assert verdict is not None and verdict[0] == "collision"
         assert not cell.configurations_ok(Y[14:15], Y_start).any()
+
+
+def test_the_planned_law_threads_a_narrow_gap_between_two_walls():
+    """The camera slides 10 cm along its x (and 10 cm back) between two walls beside its
+    body at the path's midpoint, 3 cm from the body each side (the planning clearance is
+    2 cm; the wrist housing passes nearer). The planned run converges with every mark seen,
+    and at the frame nearest the walls the camera is between them (its centre within the
+    gap, its body at the walls' depth), a wall the nearest geometry within the gap (Drake's
+    distance query), and the arm never within the run's collision clearance."""
+    gap_m = 0.03
+    paper = load_scenario("paper")
+    s0 = with_overrides(paper, **{"poses.X_TC_initial.translation_m": [0.13, 0.01, -0.6],
+                                  "poses.X_TC_initial.thetau_rad": [0.0, 0.0, 0.0]})
+    X_WT = s0.X_WT()
+    X_mid = X_WT @ s0.X_TD()
+    X_mid[:3, 3] = 0.5 * (X_mid[:3, 3] + (X_WT @ s0.X_TC_initial())[:3, 3])
+    walls = []
+    for name, side in (("left", -1.0), ("right", 1.0)):
+        p_W = X_mid[:3, :3] @ [0.0, side * (0.02 + gap_m + 0.005), -0.025] + X_mid[:3, 3]
+        walls.append({"name": name, "shape": "box", "size_m": [0.02, 0.01, 0.04],
+                      "X_WO": {"translation_m": p_W.tolist(),
+                               "thetau_rad": _thetau(X_mid[:3, :3]).tolist()}})
+    s = with_overrides(s0, **{"workcell.obstacles": walls})
+    run = run_drake(s, mode="ideal", controller="planned")
+    assert run.status == "converged", run.message
+    plan = run.task.plan  # stage one's path passes nearer than the planning clearance
+    assert plan.stage == "global" and plan.stage_one["status"] == "collision"
+    assert not np.asarray(run.log["hidden"]).any()
+    p_WC = np.asarray(run.log["p_TC"]) @ X_WT[:3, :3].T + X_WT[:3, 3]
+    local = (p_WC - X_mid[:3, 3]) @ X_mid[:3, :3]  # in the walls' frame (the mid camera's)
+    k = int(np.argmin(np.abs(local[:, 0])))
+    assert abs(local[k, 1]) < 0.02 + gap_m and abs(local[k, 2]) < 0.04, local[k]
+    clearance = np.asarray(run.log["clearance_m"])
+    assert clearance[k] <= gap_m + 1e-3
+    assert "workcell/" in " ".join(str(b) for b in np.ravel(run.log["clearance_pair"][k]))
+    assert clearance.min() > max(s.robot.collision_clearance_m,
+                                 0.9 * s.workcell.planning_clearance_m)  # tracked closely
+
+
+def test_a_start_beside_a_fixture_relaxes_the_padding_and_keeps_the_checks():
+    """A box 1.2 cm beside the camera body at the first pose (the planning clearance is
+    2 cm): the arm is still placed (reach, limits and collisions checked), its padding to
+    the cell is the start's distance less END_SLACK_M, and a path that moves the camera
+    1 cm toward the box is refused as a collision while one that moves it away is kept."""
+    from ivs_drake.drake.workcell_check import END_SLACK_M
+
+    paper = load_scenario("paper")
+    X_WT = paper.X_WT()
+    X_WC_i, X_WC_d = X_WT @ paper.X_TC_initial(), X_WT @ paper.X_TD()
+    kin = ArmKinematics(paper.robot.X_WBase.X())
+    initial, desired = solve_task_poses(kin, paper.robot, X_WC_i, X_WC_d)
+    p_W = X_WC_i[:3, :3] @ [0.03 + 0.012 + 0.005, 0.0, -0.025] + X_WC_i[:3, 3]
+    s = with_overrides(paper, **{"workcell.obstacles": [{
+        "name": "fixture", "shape": "box", "size_m": [0.01, 0.02, 0.04],
+        "X_WO": {"translation_m": p_W.tolist(), "thetau_rad": _thetau(X_WC_i[:3, :3]).tolist()}}]})
+    recon, _ = reconstruct_task(s, s.desired_image(), s.initial_image())
+    cell = WorkcellCheck(s, kin, initial.q, X_WC_i, reconstructed_marks_D(
+        recon, s.camera.intrinsics().K), kin.displacement(desired.q, initial.q)[:3, 3])
+    Y_start = np.concatenate([recon.t, _thetau(recon.R_DC)])
+    d_star, _, _ = cell.placement(Y_start)
+    assert d_star is not None
+    env_padding, _ = cell.padding_m(Y_start)
+    start = cell.clearance_along(Y_start[None], Y_start)
+    assert start[1].endswith("to world") and start[0] <= 0.012 + 1e-9
+    assert env_padding == pytest.approx(start[0] - END_SLACK_M)
+    for sign, refused in ((1.0, True), (-1.0, False)):
+        moved = [(recon.t * d_star + recon.R_DC @ [sign * dx, 0.0, 0.0]) / d_star
+                 for dx in np.linspace(0.0, 0.01, 11)]
+        Y = np.column_stack([moved, np.repeat(Y_start[None, 3:], 11, axis=0)])
+        verdict = cell.path_verdict(Y, Y_start)
+        assert (verdict is not None and verdict[0] == "collision") == refused, verdict
