@@ -113,7 +113,8 @@ class URInverseKinematics:
         s, e, w = self._signs(q)
         return int(4 * (s < 0) + 2 * (e < 0) + (w < 0))
 
-    def solve_branch(self, X_WC, q_ref, *, limit_margin_rad) -> tuple[np.ndarray, np.ndarray]:
+    def solve_branch(self, X_WC, q_ref, *, limit_margin_rad, checked: bool = True
+                     ) -> tuple[np.ndarray, np.ndarray]:
         """The solution of the camera poses X_WC (N, 4, 4) on the branch of q_ref (6,)
         (:meth:`branch_of`), each joint moved by whole turns to the value nearest q_ref's
         within the limits (the nearest, or where only the turn the other way is within
@@ -122,13 +123,15 @@ class URInverseKinematics:
         Returns (q (N, 6) rad, NaN rows where unreachable, ok (N,) bool): ok where the
         branch reaches the pose and every joint is within [q_min + limit_margin_rad,
         q_max - limit_margin_rad]. ValueError for a bad X_WC or q_ref, or a
-        limit_margin_rad not finite and >= 0.
+        limit_margin_rad not finite and >= 0; ``checked=False`` skips these checks, for
+        inner loops whose poses are rigid by construction (a planner's samples).
         """
-        q_ref = as_finite_array(q_ref, "q_ref", (6,))
-        limit_margin_rad = check_positive_scalar(limit_margin_rad, "limit_margin_rad",
-                                                 allow_zero=True)
+        if checked:
+            q_ref = as_finite_array(q_ref, "q_ref", (6,))
+            limit_margin_rad = check_positive_scalar(limit_margin_rad, "limit_margin_rad",
+                                                     allow_zero=True)
         s, e, w = (np.array([sign]) for sign in self._signs(q_ref))
-        Q, valid = self._solve(self._flange(X_WC), s, w, e)
+        Q, valid = self._solve(self._flange(X_WC, checked), s, w, e)
         low, high = self.q_min + limit_margin_rad, self.q_max - limit_margin_rad
         q = q_ref + wrap_angle(Q.reshape(-1, 6) - q_ref)
         turned = q - 2 * np.pi * np.sign(q - q_ref)  # the next nearest: a turn the other way
@@ -151,10 +154,12 @@ class URInverseKinematics:
         inside = np.abs(cos) <= 1 + _EDGE_TOL
         return np.where(inside, np.arccos(np.clip(cos, -1.0, 1.0)), np.nan)
 
-    def _flange(self, X_WC) -> np.ndarray:
-        """X_06 (N, 4, 4), the flange in frame 0, of the checked camera poses X_WC."""
-        X_WC = as_finite_array(X_WC, "X_WC", (None, 4, 4))
-        check_rigid_poses(X_WC, "X_WC")
+    def _flange(self, X_WC, checked: bool = True) -> np.ndarray:
+        """X_06 (N, 4, 4), the flange in frame 0, of the camera poses X_WC (checked first
+        unless ``checked`` is False)."""
+        if checked:
+            X_WC = as_finite_array(X_WC, "X_WC", (None, 4, 4))
+            check_rigid_poses(X_WC, "X_WC")
         return self._X_0W @ X_WC @ self._X_C6
 
     def _wrist(self, X_06, shoulders, wrists):

@@ -263,7 +263,8 @@ class WorkcellCheck:
         Y placed with d_star_m, and whether they exist within the joint limits (R_DC: as
         for :meth:`_placed`)."""
         X_WC, _ = self._placed(Y, Y_start, d_star_m, R_DC)
-        return self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad)
+        return self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad,
+                                    checked=False)  # rigid by construction
 
     def configurations_ok(self, Y, Y_start) -> np.ndarray:
         """(N,) bool: the configurations Y (N, 6) the planner may use (module docstring).
@@ -317,7 +318,7 @@ class WorkcellCheck:
                 break
             X_WC, p_WM = self._placed(Y[rows], Y_start, d_star_m,
                                       None if R_DC is None else R_DC[rows])
-            ok[rows] = (self._hidden_by(X_WC, p_WM, margins) < 0).all(axis=1)
+            ok[rows] = self._sight_free(X_WC, p_WM, margins)
         return ok
 
     def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0, R_DC=None
@@ -345,6 +346,20 @@ class WorkcellCheck:
                 free[reach] = self._collision_free(q[reach])
             ok[ok] = free
         return ok
+
+    def _sight_free(self, X_WC, p_WM, margins) -> np.ndarray:
+        """(N,) bool: no line of sight from the cameras X_WC (N, 4, 4) to the marks p_WM
+        (n, 3) enters an obstacle grown by its margins ((K, n), :meth:`placement`): as
+        ``(_hidden_by(...) < 0).all(axis=1)``, each obstacle asked only of the cameras the
+        ones before it left clear."""
+        free = np.ones(len(X_WC), dtype=bool)
+        for obstacle, margin in zip(self.sight, margins, strict=True):
+            rows = np.flatnonzero(free)
+            if not len(rows):
+                break
+            entry = obstacle.entry(X_WC[rows, None, :3, 3], p_WM[None], margin[None])
+            free[rows] = ~np.isfinite(entry).any(axis=1)
+        return free
 
     def _hidden_by(self, X_WC, p_WM, margins) -> np.ndarray:
         """(N, n) the obstacle each mark p_WM (n, 3) is hidden by from the cameras X_WC
