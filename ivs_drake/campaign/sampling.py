@@ -286,12 +286,12 @@ def with_pose(scenario: Scenario, X_TC) -> Scenario:
 
 
 def _judging_cameras(scenario: Scenario, truths) -> list[tuple[TruthConfig, TrueCamera]]:
-    """(truth, its noiseless TrueCamera) per true camera of ``truths`` (None: the
+    """(truth, its TrueCamera) per true camera of ``truths`` (None: the
     scenario's own); ValueError when ``truths`` is empty or holds something else."""
     truths = (scenario.truth,) if truths is None else tuple(truths)
     if not truths or not all(isinstance(truth, TruthConfig) for truth in truths):
         raise ValueError(f"truths: a non-empty sequence of TruthConfig, got {truths!r}")
-    return [(truth, TrueCamera(replace(scenario, truth=truth, noise_px=0.0)))
+    return [(truth, TrueCamera(replace(scenario, truth=truth)))
             for truth in truths]
 
 

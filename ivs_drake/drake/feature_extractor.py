@@ -17,8 +17,8 @@ initialization event and the periodic event at t = 0 see the same frame: the sec
 skipped (a frame is committed once per distinct time).
 
 Pixel noise (``noise_px`` > 0, a scenario's noise_px): a real camera's centroids are noisy,
-so every blob centroid of frame k = round(t / period_s) gets a Gaussian offset of sigma
-``noise_px`` per coordinate, drawn from ``numpy.random.default_rng([noise_seed, k])`` in the
+so every blob centroid of frame k (:func:`ivs_drake.core.frames.frame_index`) gets the noise
+of that frame, :func:`ivs_drake.core.pixel_noise.frame_noise`, in the
 blobs' order, before the tracker matches them: the tracker and everything downstream see
 the noisy measurement. A pure function of the image and the time, so a run is reproducible
 for a seed.
@@ -40,6 +40,8 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from ..core.features import Blobs, MarkTracker, extract_blobs
+from ..core.frames import frame_index, is_frame_time
+from ..core.pixel_noise import with_frame_noise
 
 
 @dataclass(frozen=True)
@@ -159,24 +161,18 @@ class FeatureExtractor(LeafSystem):
     def _calc_measurement(self, context, output):
         previous, t = self.extractor_state(context), context.get_time()
         committed = not np.isnan(previous.time_s)
-        if t == previous.time_s or (committed and not self._is_frame_time(t)):
+        if t == previous.time_s or (committed and not is_frame_time(t, self._period_s)):
             output.set_value(previous)  # this frame is committed, or between frames: held
             return
         image = self._image_port.Eval(context)
         blobs = extract_blobs(image.data, threshold=self._threshold,
                               min_area_px=self._min_area_px, max_area_px=self._max_area_px)
         uv = blobs.uv[~blobs.touches_border] if self._reject_border else blobs.uv
-        if self._noise_px > 0 and len(uv):
-            rng = np.random.default_rng([self._noise_seed, round(t / self._period_s)])
-            uv = uv + rng.normal(scale=self._noise_px, size=uv.shape)
+        uv = with_frame_noise(uv, self._noise_seed, frame_index(t, self._period_s),
+                              self._noise_px)
         tracker = previous.tracker.copy()
         tracker.update(uv)
         output.set_value(ExtractorState(tracker, blobs, float(context.get_time())))
-
-    def _is_frame_time(self, t: float) -> bool:
-        """t = k period_s for an integer k (the camera's sampling instants)."""
-        k = round(t / self._period_s)
-        return abs(t - k * self._period_s) <= 1e-12 * max(1.0, abs(t))
 
     def _commit_frame(self, context, state):
         state.get_mutable_abstract_state(int(self._state_index)).set_value(

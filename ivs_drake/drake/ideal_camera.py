@@ -9,9 +9,10 @@ classic IBVS baselines get the true depths (their best case). It is the TRUE cam
 error X_CC'); ``X_WC`` is the nominal frame's pose.
 
 Pixel noise (noise_px > 0) is added to the ``features`` port only (what the controller
-sees in ideal mode), never to ``view``: the noise of frame k = round(t / T) (T the video
-period) is drawn from ``numpy.random.default_rng([noise_seed, k])``, a pure function of
-the time, so repeated evaluations of a frame agree.
+sees in ideal mode), never to ``view``: the noise of frame k (T the video period,
+:func:`ivs_drake.core.frames.frame_index`), :func:`ivs_drake.core.pixel_noise.frame_noise`,
+a pure function of the time, so repeated evaluations of a frame agree and the no-Drake
+loop draws the same.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..core.frames import frame_index
+from ..core.pixel_noise import with_frame_noise
 from ..core.pose import invert_pose
 from ..servo.true_camera import TrueCamera
 
@@ -39,8 +42,8 @@ class IdealCamera(LeafSystem):
                    └─────────────┘
 
     Args:
-        truth: the true camera (marks, plates, intrinsics, mount) with no noise of its own
-            (``noise_px`` 0: ``view`` is exact; the features' noise is this system's).
+        truth: the true camera (marks, plates, intrinsics, mount); ``view`` is its exact
+            view, the features' noise is this system's.
         plant, frame_C: a finalized plant with the arm and its camera frame C (this
             system keeps its own plant context). X_WT: (4, 4) the target's pose in W.
         period_s: the video period T (s); noise_px (pixels, >= 0) and noise_seed: the
@@ -50,8 +53,6 @@ class IdealCamera(LeafSystem):
     def __init__(self, truth: TrueCamera, plant, frame_C, X_WT, *, period_s: float,
                  noise_px: float = 0.0, noise_seed: int = 0):
         super().__init__()
-        if truth.noise_px != 0:
-            raise ValueError(f"truth must be noise-free (noise_px 0), got {truth.noise_px}")
         if not noise_px >= 0:
             raise ValueError(f"noise_px must be >= 0, got {noise_px}")
         self._plant, self._frame_C = plant, frame_C
@@ -80,11 +81,8 @@ class IdealCamera(LeafSystem):
 
     def _calc_features(self, context, output: BasicVector):
         view = self._view.Eval(context)
-        uv = view.uv
-        if self._noise_px > 0:
-            frame = round(context.get_time() / self._period_s)
-            rng = np.random.default_rng([self._noise_seed, frame])
-            uv = uv + rng.normal(scale=self._noise_px, size=uv.shape)
+        uv = with_frame_noise(view.uv, self._noise_seed,
+                              frame_index(context.get_time(), self._period_s), self._noise_px)
         output.SetFromVector(np.where(view.found[:, None], uv, np.nan).ravel())
 
     def _calc_found(self, context, output: BasicVector):

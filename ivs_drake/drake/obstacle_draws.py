@@ -117,7 +117,6 @@ def _valid(scenario: Scenario, obstacle: dict, q) -> Scenario | None:
     except ValueError:  # it intersects the target
         return None
     truth = TrueCamera(candidate)
-    truth.noise_px = 0.0
     for X_TC in (candidate.X_TC_initial(), candidate.X_TD()):
         if truth.view(X_TC).hidden.any():
             return None

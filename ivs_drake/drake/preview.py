@@ -237,7 +237,6 @@ def why_not_found(scenario: Scenario, which: str, missing) -> list[str]:
     pose = "initial pose" if which == "initial" else "desired pose"
     X_TC = scenario.X_TC_initial() if which == "initial" else scenario.X_TD()
     truth = TrueCamera(scenario)
-    truth.noise_px = 0.0
     view = truth.view(X_TC)
     W, H = scenario.camera.width_px, scenario.camera.height_px
     low, high = scenario.vision.min_area_px, scenario.vision.max_area_px

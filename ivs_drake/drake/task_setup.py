@@ -21,6 +21,7 @@ from pydrake.math import RigidTransform
 
 from ..core.features import extract_blobs, match_marks
 from ..core.laws import law_spec
+from ..core.pixel_noise import TAUGHT_FRAME, with_frame_noise
 from ..core.pose import invert_pose
 from ..scenario import Scenario
 from ..servo.planning import PlannedTask, plan_task
@@ -30,11 +31,6 @@ from .arm import ArmKinematics
 from .camera import SceneCamera, render_scene
 from .plan_tests import arm_plan_tests
 from .pose_ik import solve_task_poses
-
-#: The pixel noise of the taught image s* is drawn from default_rng([noise_seed, this]):
-#: a stream no video frame k (default_rng([noise_seed, k])) uses. (Beware:
-#: default_rng(seed) draws what default_rng([seed, 0]) does, frame 0's noise.)
-TAUGHT_NOISE_STREAM = 2**62
 
 
 @dataclass
@@ -77,16 +73,16 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
             return "unreachable", f"the arm cannot reach the {which} pose: {pose.reason}"
     q_initial, q_desired = initial.q, desired.q
 
-    # The true camera: s* is what it sees at the desired pose, with the camera's pixel noise
-    # drawn from a stream of its own (default_rng(seed) is default_rng([seed, 0]), frame 0's).
-    taught_noise = np.random.default_rng([scenario.noise_seed, TAUGHT_NOISE_STREAM])
-    truth = TrueCamera(scenario, taught_noise)
+    # The true camera: s* is what it sees at the desired pose, with the taught image's
+    # pixel noise (a stream of its own, core.pixel_noise.TAUGHT_FRAME).
+    truth = TrueCamera(scenario)
     desired = truth.view(scenario.X_TD())
-    s_star, found, images = desired.uv, desired.found, {}
+    s_star = with_frame_noise(desired.uv, scenario.noise_seed, TAUGHT_FRAME, scenario.noise_px)
+    found, images = desired.found, {}
     scene = true_scene_camera(scenario, X_WT) if mode == "rendered" else None
     if mode == "rendered" and np.all(desired.depth > 0):  # teaching by showing: the image
         images["desired"], s_star, found = true_camera_image(  # rendered at the desired pose
-            scenario, X_WT, desired.uv, q=q_desired, noise_rng=taught_noise, scene=scene)
+            scenario, X_WT, desired.uv, q=q_desired, noise_frame=TAUGHT_FRAME, scene=scene)
     if not found.all():  # the loop's definitions (supervisor.lost_status)
         status, message = lost_status(
             found, desired.margin_px < 0, desired.hidden, view=desired,
@@ -113,27 +109,22 @@ def first_image(scenario: Scenario, X_WT, q_initial, X_WC_initial,
     """(s (n, 2), found (n,)): the features of the video's frame 0, the arm at the joints
     q_initial (6,) that put the camera at X_WC_initial (4, 4, in W): the blobs of the image
     rendered in ``scene`` matched to the true projections (rendered mode), or, with no
-    scene, the projections (ideal mode); with
-    frame 0's pixel noise, default_rng([noise_seed, 0]), as the diagram's
-    FeatureExtractor and IdealCamera draw it."""
-    noise = np.random.default_rng([scenario.noise_seed, 0])
+    scene, the projections (ideal mode); with frame 0's pixel noise
+    (:func:`ivs_drake.core.pixel_noise.frame_noise`), as the diagram's FeatureExtractor
+    and IdealCamera draw it."""
     view = exact_camera(scenario).view(invert_pose(X_WT) @ X_WC_initial)
     if scene is not None:
         _, uv, found = true_camera_image(scenario, X_WT, np.nan_to_num(view.uv, nan=-1e6),
-                                         q=q_initial, noise_rng=noise, scene=scene)
+                                         q=q_initial, noise_frame=0, scene=scene)
         return uv, found
-    uv = view.uv
-    if scenario.noise_px > 0:
-        uv = uv + noise.normal(scale=scenario.noise_px, size=uv.shape)
+    uv = with_frame_noise(view.uv, scenario.noise_seed, 0, scenario.noise_px)
     return np.where(view.found[:, None], uv, np.nan), view.found
 
 
 def exact_camera(scenario: Scenario) -> TrueCamera:
-    """The scenario's true camera with no pixel noise: exact projections (the ground truth,
-    and the IdealCamera's view, whose features get the noise of their frame)."""
-    truth = TrueCamera(scenario)
-    truth.noise_px = 0.0
-    return truth
+    """The scenario's true camera: exact projections (the ground truth, and the
+    IdealCamera's view, whose features get the noise of their frame)."""
+    return TrueCamera(scenario)
 
 
 def true_scene_camera(scenario: Scenario, X_WT) -> SceneCamera:
@@ -144,17 +135,17 @@ def true_scene_camera(scenario: Scenario, X_WT) -> SceneCamera:
                        engine=scenario.truth.renderer)
 
 
-def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_rng=None,
+def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_frame=None,
                       scene: SceneCamera | None = None):
     """(rgba (H, W, 4), uv (n, 2), found (n,)): the colour image the TRUE camera
     (scenario.truth: intrinsics, mount X_CC') renders with the arm at the joints q (in
     ``scene``, :func:`true_scene_camera`, made here if None), or, with no arm, with the
     nominal camera frame at X_WC (4, 4); and the marks found in it, matched to expected_uv
     (n, 2) as the run's feature extractor matches its first frame (blobs touching the
-    border dropped). With ``noise_rng`` (a numpy Generator) and scenario.noise_px > 0 the
-    centroids get the camera's pixel noise (as the run's FeatureExtractor's: sigma noise_px
-    per coordinate, in the blobs' order, before matching). Raises ValueError for a mark
-    behind the camera."""
+    border dropped). With ``noise_frame`` (a frame index, or
+    :data:`ivs_drake.core.pixel_noise.TAUGHT_FRAME`) the centroids get that frame's pixel
+    noise (as the run's FeatureExtractor's: in the blobs' order, before matching). Raises
+    ValueError for a mark behind the camera."""
     if q is not None:
         scene = true_scene_camera(scenario, X_WT) if scene is None else scene
         rgba, _ = scene.render(q)
@@ -166,7 +157,7 @@ def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_r
     blobs = extract_blobs(rgba, threshold=v.threshold_gray, min_area_px=v.min_area_px,
                           max_area_px=v.max_area_px)
     uv = blobs.uv[~blobs.touches_border]
-    if noise_rng is not None and scenario.noise_px > 0 and len(uv):
-        uv = uv + noise_rng.normal(scale=scenario.noise_px, size=uv.shape)
+    if noise_frame is not None:
+        uv = with_frame_noise(uv, scenario.noise_seed, noise_frame, scenario.noise_px)
     uv, found = match_marks(uv, expected_uv, gate_px=v.gate_px)
     return rgba, uv, found

@@ -1,7 +1,9 @@
 """The closed loop with an ideal camera, without Drake.
 
-The true marks are projected through the true camera (optionally with pixel noise; with
-scenario.truth its intrinsics and mount differ from the model the method uses);
+The true marks are projected through the true camera (with scenario.truth its intrinsics
+and mount differ from the model the method uses); the measured features get the pixel
+noise of their frame (:mod:`ivs_drake.core.pixel_noise`: the noise Drake's loops draw for
+the same seed and frame, and the taught s* a stream of its own);
 which marks are hidden is decided by ray casting against the target's plates (ground
 truth the method never sees). The camera moves exactly with the commanded twist,
 held over each video period. This is the paper's ideal velocity-controlled robot.
@@ -19,6 +21,7 @@ import numpy as np
 from ..core._checks import as_finite_array, check_rotation
 from ..core.camera import project
 from ..core.laws import law_spec
+from ..core.pixel_noise import TAUGHT_FRAME, with_frame_noise
 from ..core.pose import twist_displacement
 from ..core.potentials import border_margins
 from ..core.raycast import RayCaster
@@ -112,7 +115,10 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
     camera = TrueCamera(scenario)
     X_TC = scenario.X_TC_initial()
     desired, initial = camera.view(scenario.X_TD()), camera.view(X_TC)  # teaching by showing
-    s_star, Z_star, s_initial = desired.uv, desired.depth, initial.uv
+    noise_seed, noise_px = scenario.noise_seed, scenario.noise_px
+    s_star = with_frame_noise(desired.uv, noise_seed, TAUGHT_FRAME, noise_px)
+    s_initial = with_frame_noise(initial.uv, noise_seed, 0, noise_px)  # frame 0's
+    Z_star = desired.depth
     recorder.s_goal = s_star
 
     for name, view in (("desired", desired), ("initial", initial)):
@@ -147,7 +153,8 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
     for frame in range(watch.frame_budget):
         t = frame * T
         view = camera.view(X_TC)
-        s = np.where(view.found[:, None], view.uv, np.nan)  # as Drake's
+        uv = with_frame_noise(view.uv, scenario.noise_seed, frame, scenario.noise_px)
+        s = np.where(view.found[:, None], uv, np.nan)  # as Drake's
         reference = reference_at(t)
         log.add_frame(t, s, reference, X_TC, view.hidden, view)
         # A mark behind the camera is outside the image (margin -inf): fov_exit, as in Drake.

@@ -1,7 +1,8 @@
 """The true camera: what a perfect pinhole camera sees of the scenario's marks.
 
-Ground truth that the method never sees: the projection of the true mark centres
-(optionally with pixel noise), their depths, which marks are hidden by ray casting
+Ground truth that the method never sees: the exact projection of the true mark centres
+(a loop adds the camera's pixel noise to what it measures, :mod:`ivs_drake.core.pixel_noise`),
+their depths, which marks are hidden by ray casting
 against the target's plates and the workcell's obstacles and table, and how obliquely the
 plates are seen. Used by the ideal
 closed loop, by the Drake IdealCamera system and to judge plans.
@@ -81,15 +82,15 @@ class TrueCamera:
     ``K`` (3, 3) is the TRUE camera's matrix, ``X_CC_true`` (4, 4) its pose in C.
 
     Args:
-        scenario: marks, plates, the true camera (scenario.truth) and noise_px.
-        rng: the generator of the pixel noise (scenario.noise_px; none when 0).
+        scenario: marks, plates and the true camera (scenario.truth). The view is exact:
+            the pixel noise (scenario.noise_px) is the measurement's, not the view's.
 
     Everything that does not move is validated and prepared here once (the ray caster of
     the marks and plates, the guarded pairs, the marks' plate normals), so that
     :meth:`view`, called at every video frame, runs unchecked kernels.
     """
 
-    def __init__(self, scenario: Scenario, rng: np.random.Generator | None = None):
+    def __init__(self, scenario: Scenario):
         self.K = check_intrinsic_matrix(scenario.true_intrinsics().K)
         self.X_CC_true = scenario.X_CC_true()
         check_rotation(self.X_CC_true[:3, :3], "X_CC_true rotation")
@@ -102,8 +103,6 @@ class TrueCamera:
         self.obstacles = scenario.workcell.primitives(invert_pose(scenario.X_WT()))
         self.mark_part = self._ray_caster.mark_plate
         self.pairs, self.parts = scenario.guarded_pair_indices(), scenario.part_points()
-        self.noise_px = scenario.noise_px
-        self.rng = np.random.default_rng(scenario.noise_seed) if rng is None else rng
         self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
         self.radius_m = scenario.target.mark_radius_m
         self._f_radius = self.K[0, 0] * self.radius_m  # a mark's image radius is this / Z
@@ -141,8 +140,6 @@ class TrueCamera:
         if not all_front:
             xy[~front] = np.nan  # behind the camera
         uv = normalized_to_pixels_unchecked(xy, self.K)
-        if self.noise_px > 0:
-            uv[front] += self.rng.normal(scale=self.noise_px, size=(int(front.sum()), 2))
         margin = border_margin_unchecked(uv, *self.size)
         # The cosine of the angle between each mark's plate normal and its ray to the camera.
         ray = -segment

@@ -6,6 +6,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 
 from ivs_drake.core.interaction import interaction_matrix_pixels
+from ivs_drake.core.pixel_noise import frame_noise
 from ivs_drake.core.pose import invert_pose, transform_points
 from ivs_drake.drake.arm import add_arm, camera_frame
 from ivs_drake.drake.ibvs_controller import IbvsController, JointCommandParams
@@ -15,7 +16,6 @@ from ivs_drake.drake.kinematics import camera_jacobian, solve_ik
 from ivs_drake.drake.task_setup import exact_camera
 from ivs_drake.servo.planning import plan_task
 from ivs_drake.servo.task import servo_law
-from ivs_drake.servo.true_camera import TrueCamera
 
 
 @pytest.fixture(scope="module")
@@ -79,10 +79,14 @@ def test_ideal_camera_projects_the_true_marks(paper, arm):
     assert not camera.GetOutputPort("view").Eval(context).hidden.any()
     X_WC = camera.GetOutputPort("X_WC").Eval(context)  # a RigidTransform, not 16 numbers
     np.testing.assert_allclose(X_WC.GetAsMatrix4(), X_WT @ paper.X_TC_initial(), atol=1e-8)
-    noisy = TrueCamera(paper)
-    noisy.noise_px = 0.5
-    with pytest.raises(ValueError, match="truth must be noise-free"):
-        IdealCamera(noisy, plant, frame_C, X_WT, period_s=paper.camera.period_s)
+    # With noise: the features of frame k are the exact view plus frame_noise(seed, k).
+    noisy = IdealCamera(exact_camera(paper), plant, frame_C, X_WT, period_s=0.04,
+                        noise_px=0.5, noise_seed=3)
+    context = noisy.CreateDefaultContext()
+    noisy.GetInputPort("q").FixValue(context, q_i)
+    context.SetTime(7 * 0.04)
+    residual = noisy.GetOutputPort("features").Eval(context).reshape(-1, 2) - uv
+    np.testing.assert_allclose(residual, frame_noise(3, 7, len(uv), 0.5), atol=1e-9)
 
 
 def test_controller_realizes_the_tracking_law_in_joint_space(paper, arm):

@@ -144,7 +144,6 @@ def test_lines_of_sight_are_checked_at_the_d_star_the_arm_measures_not_the_estim
             break
     assert s is not None  # a ball on a true line of sight, clear of every estimated one
     truth = TrueCamera(s)
-    truth.noise_px = 0.0
     X_TW = np.linalg.inv(X_WT)
     hidden_true = [truth.view(X_TW @ X).hidden.any() for X in X_WC_true]
     assert hidden_true[k] and not hidden_true[0] and not hidden_true[-1]

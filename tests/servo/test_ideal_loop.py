@@ -119,3 +119,20 @@ def test_planned_camera_poses_is_the_loop_of_make_pose(paper):
         planned_camera_poses(X_TD, Y[:, :5], d)
     with pytest.raises(ValueError, match="X_TD"):
         planned_camera_poses(2 * X_TD, Y, d)
+
+
+def test_the_loop_measures_each_frame_with_that_frames_noise(paper):
+    """The no-Drake loop's features are the true camera's exact projections plus the
+    noise of their frame, frame_noise(seed, k): the noise Drake's IdealCamera and
+    FeatureExtractor draw for the same seed and frame."""
+    from ivs_drake.core.pixel_noise import frame_noise
+    from ivs_drake.servo.true_camera import TrueCamera
+
+    scenario = with_overrides(paper, noise_px=0.5, noise_seed=3)
+    run = run_ideal(scenario, "ibvs-current")
+    camera, log, n = TrueCamera(scenario), run.log, len(scenario.mark_ids())
+    for k in (0, 1, len(log["s"]) - 1):
+        X_TC = np.eye(4)
+        X_TC[:3, :3], X_TC[:3, 3] = log["R_TC"][k], log["p_TC"][k]
+        residual = log["s"][k] - camera.view(X_TC).uv
+        np.testing.assert_allclose(residual, frame_noise(3, k, n, 0.5), atol=1e-9)
