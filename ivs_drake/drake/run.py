@@ -20,6 +20,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
+from ..core.frames import frame_index, is_frame_time
 from ..core.laws import law_spec
 from ..core.pose import invert_pose, make_pose, transform_points
 from ..core.servo import Reference
@@ -141,9 +142,9 @@ def _simulate(scenario, system: ServoDiagram, simulator, setup: RunSetup, record
 
     def monitor(context):
         t = context.get_time()
-        frame = round(t / T)
-        if abs(t - frame * T) > 1e-9 * max(1.0, t):
+        if not is_frame_time(t, T):
             return EventStatus.DidNothing()  # a plant step between frames (dynamic arm)
+        frame = frame_index(t, T)
         status, message = _frame_status(system, context, watch, X_TW, t, frame)
         if rendered and (frame == 0 or on_frame is not None):
             rgba = system.port("color_image", context).data.copy()

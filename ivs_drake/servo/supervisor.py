@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.frames import frame_index
+
 # Outcomes of a run: "converged" is success, every other one a failure.
 # "border_margin" comes from a refused plan only (core.planner.PLAN_STATUSES); "joint_limit"
 # and "collision" from Drake runs only (the ideal loop has no arm).
@@ -132,7 +134,7 @@ class Supervisor:
             else None
 
     def _when(self, t_s: float) -> str:
-        return f"t = {t_s:.2f} s (frame {round(t_s / self.period_s)})"
+        return f"t = {t_s:.2f} s (frame {frame_index(t_s, self.period_s)})"
 
 
 def collision_message(distance_m: float, name_A: str, name_B: str,
