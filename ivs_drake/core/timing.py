@@ -25,7 +25,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ._checks import as_finite_array, check_positive_scalar
-from .frames import frame_index, is_frame_time
+from .frames import frame_index
 from .servo import Reference
 
 #: Default duration of the time scaling's start and end ramps (seconds): the camera starts
@@ -190,10 +190,11 @@ class SampledReference:
     (a run's loop asks for it at every frame; both loops hold the camera's command over
     T, so these are the only times they ask).
 
-    :meth:`reference` returns the value ImageTrajectory.reference(t) returns, bit for bit at
-    the loops' times: from the table when t is a video time k T
-    (:func:`ivs_drake.core.frames.is_frame_time`; the loops compute t = k * T), the final
-    hold after the end of the path, the trajectory's own evaluation at any other time.
+    :meth:`reference` returns the value ImageTrajectory.reference(t) returns, bit for bit:
+    from the table when t is a video time k T exactly (k an integer, t = k * T as the loops
+    compute it: a memo of those times, so not :func:`ivs_drake.core.frames.is_frame_time`'s
+    tolerance), the final hold after the end of the path, the trajectory's own evaluation
+    at any other time.
 
     Args:
         trajectory: the timed plan.
@@ -225,7 +226,7 @@ class SampledReference:
     def reference(self, t: float) -> Reference:
         """The reference at t (s): ImageTrajectory.reference(t)."""
         k = frame_index(t, self.period_s)
-        if 0 <= k < len(self._table) and is_frame_time(t, self.period_s):
+        if 0 <= k < len(self._table) and k * self.period_s == t:  # a memo: exact times only
             return self._table[k]
         return self._end if t > self.trajectory.duration_s else self.trajectory.reference(t)
 
