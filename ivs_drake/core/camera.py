@@ -135,7 +135,20 @@ def border_margin(uv, width: float, height: float) -> np.ndarray:
 
 
 def border_margin_unchecked(uv: np.ndarray, width: float, height: float) -> np.ndarray:
-    """:func:`border_margin` of pixels uv (n, 2) without validation (NaN for a NaN point):
-    for validated data in inner loops."""
-    return np.minimum(np.minimum(uv[:, 0], width - uv[:, 0]),
-                      np.minimum(uv[:, 1], height - uv[:, 1]))
+    """:func:`border_margin` of pixels uv (..., 2) (any leading shape) without validation
+    (NaN for a NaN point): for validated data in inner loops."""
+    u, v = uv[..., 0], uv[..., 1]
+    return np.minimum(np.minimum(u, width - u), np.minimum(v, height - v))
+
+
+#: A mark's disk closer than this to the border (pixels, beyond its image radius) touches
+#: it: a real extractor drops a blob cut by the border.
+BORDER_TOUCH_PX = 1.5
+
+
+def disk_touches_border(margin_px, radius_px):
+    """Whether a mark's disk touches the image border (bool, (n,) for arrays): its centre's
+    border margin (pixels, :func:`border_margin`; negative outside, -inf behind the camera)
+    below its image radius radius_px plus :data:`BORDER_TOUCH_PX`. The one definition the
+    true camera's first-image test, the supervisor's ground truth and the set-up share."""
+    return margin_px < radius_px + BORDER_TOUCH_PX

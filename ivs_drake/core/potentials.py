@@ -26,6 +26,7 @@ import operator
 import numpy as np
 
 from ._checks import as_finite_array, as_points, check_positive_scalar
+from .camera import border_margin_unchecked
 from .polygon import hull_edges, hull_of_list, nearest_edges
 
 # Distances of a point (u, v) to the borders u = 0, u = width, v = 0, v = height.
@@ -116,8 +117,7 @@ def border_distances(uv, width_px: float, height_px: float) -> np.ndarray:
 def border_margins(uv, width_px: float, height_px: float) -> np.ndarray:
     """Each point's distance (...,) to its nearest border: the minimum over the four
     of :func:`border_distances`, for points uv (..., 2) (any leading shape), unchecked."""
-    u, v = uv[..., 0], uv[..., 1]
-    return np.minimum(np.minimum(u, width_px - u), np.minimum(v, height_px - v))
+    return border_margin_unchecked(uv, width_px, height_px)
 
 
 def visibility_kernel(uv, width_px: float, height_px: float, width_of_zone_px,

@@ -16,7 +16,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageLabel16I
 
-from ..servo.true_camera import BORDER_TOUCH_PX
+from ..core.camera import disk_touches_border
 from .target import MARK_LABEL_BASE
 
 #: A mark whose label covers less than this fraction of its expected area is hidden (the
@@ -26,7 +26,7 @@ MOSTLY_HIDDEN, PARTLY_HIDDEN = 0.5, 0.9
 
 class FrameTruth(NamedTuple):
     """(n,) bool each: the mark's centre outside the image (or behind the camera), hidden,
-    partly hidden, its disk touching the border (within BORDER_TOUCH_PX)."""
+    partly hidden, its disk touching the border (core.camera.disk_touches_border)."""
 
     outside: np.ndarray
     hidden: np.ndarray
@@ -39,7 +39,7 @@ def frame_truth(view, visible_fraction=None) -> FrameTruth:
     rendered mode, the label image's visible fractions (n,): a mark is then hidden below
     MOSTLY_HIDDEN of its area (unless cut by the border), partly below PARTLY_HIDDEN."""
     outside = view.margin_px < 0
-    touching = view.margin_px < view.radius_px + BORDER_TOUCH_PX
+    touching = disk_touches_border(view.margin_px, view.radius_px)
     if visible_fraction is None:
         return FrameTruth(outside, view.hidden, view.hidden, touching)
     visible = np.asarray(visible_fraction)

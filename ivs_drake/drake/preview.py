@@ -45,14 +45,14 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from pydrake.math import RigidTransform
 
-from ..core.camera import border_margin, project
+from ..core.camera import border_margin, disk_touches_border, project
 from ..core.path_constraints import CONSTRAINTS
 from ..core.pose import invert_pose, transform_points
 from ..core.potentials import occlusion_distances
 from ..scenario import Scenario
 from ..scenario.choices import PLANNERS, POTENTIALS, check_option
 from ..servo.planning import PlannedTask, accepts, plan_task
-from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
+from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
 from .base_placement import place_scenario_base, with_placed_base
 from .camera import check_renderer
@@ -254,7 +254,7 @@ def why_not_found(scenario: Scenario, which: str, missing) -> list[str]:
                 cause, fix = f"is hidden by plate {names[k]}", f"move the {pose} or drop {mark}"
             else:
                 cause, fix = f"is hidden by {names[k]}", f"move the {pose} or {names[k]}"
-        elif view.margin_px[j] < view.radius_px[j] + BORDER_TOUCH_PX:
+        elif disk_touches_border(view.margin_px[j], view.radius_px[j]):
             cause = "is cut by the image border" if view.margin_px[j] >= 0 else \
                 "projects outside the image"
             fix = f"move the {pose} so the marks sit inside the {W} x {H} px image"

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.math import RigidTransform
 
+from ..core.camera import disk_touches_border
 from ..core.features import extract_blobs, match_marks
 from ..core.laws import law_spec
 from ..core.pixel_noise import TAUGHT_FRAME, with_frame_noise
@@ -26,7 +27,7 @@ from ..core.pose import invert_pose
 from ..scenario import Scenario
 from ..servo.planning import PlannedTask, plan_task
 from ..servo.supervisor import lost_status
-from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
+from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
 from .camera import SceneCamera, render_scene
 from .plan_tests import arm_plan_tests
@@ -86,7 +87,7 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
     if not found.all():  # the loop's definitions (supervisor.lost_status)
         status, message = lost_status(
             found, desired.margin_px < 0, desired.hidden, view=desired,
-            touching=desired.margin_px < desired.radius_px + BORDER_TOUCH_PX,
+            touching=disk_touches_border(desired.margin_px, desired.radius_px),
             image_size_px=truth.size, part_names=tuple(scenario.occluder_names()))
         return status, f"the desired image: {message}"
 

@@ -24,6 +24,7 @@ from ..core._checks import as_finite_array, as_points, check_rotation
 from ..core.camera import (
     border_margin_unchecked,
     check_intrinsic_matrix,
+    disk_touches_border,
     normalized_to_pixels_unchecked,
 )
 from ..core.obstacles import first_hit
@@ -32,16 +33,12 @@ from ..core.potentials import GuardedPairs
 from ..core.raycast import Plate, RayCaster
 from ..scenario import Scenario
 
-#: A mark's disk closer than this to the border (pixels, beyond its image radius) touches
-#: it: a real extractor drops a blob cut by the border.
-BORDER_TOUCH_PX = 1.5
-
 
 def seen_whole(view) -> np.ndarray:
     """(n,) bool: each mark of a View in front of the camera, not hidden, and its whole disk
-    inside the image (its centre at least its image radius plus BORDER_TOUCH_PX from the
-    border): what a real camera's first image must show for a run to start."""
-    return (view.depth > 0) & ~view.hidden & (view.margin_px >= view.radius_px + BORDER_TOUCH_PX)
+    inside the image (:func:`ivs_drake.core.camera.disk_touches_border` not): what a real
+    camera's first image must show for a run to start."""
+    return (view.depth > 0) & ~view.hidden & ~disk_touches_border(view.margin_px, view.radius_px)
 
 
 class View(NamedTuple):

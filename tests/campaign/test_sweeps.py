@@ -187,7 +187,7 @@ def test_rendered_camera_is_the_true_camera():
 
 def _whole_in_image(scenario, X_TC, focal_scale):
     """(n,) bool, written out: each mark's centre at least its image radius f r / Z plus
-    1.5 px (true_camera.BORDER_TOUCH_PX) inside the image of the camera of focal lengths
+    1.5 px (core.camera.BORDER_TOUCH_PX) inside the image of the camera of focal lengths
     focal_scale times the model's (principal point exact, no mount error)."""
     c = scenario.camera
     f = focal_scale * c.fx_px

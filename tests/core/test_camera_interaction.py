@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from ivs_drake.core.camera import (
+    BORDER_TOUCH_PX,
     Intrinsics,
     border_margin,
+    disk_touches_border,
     normalized_to_pixels,
     pixels_to_normalized,
     project,
@@ -101,3 +103,13 @@ def test_bad_input():
         interaction_matrix_rho(np.zeros((1, 2)), [1.0], -1.0, K_SKEW)
     with pytest.raises(ValueError, match="focal lengths"):
         Intrinsics(0.0, 800.0, 320.0, 240.0, 640, 480)
+
+
+def test_a_disk_touches_the_border_within_its_radius_and_the_touch_margin():
+    """Disks of radius 4 px in a 640 x 480 image, their centres 2, 5.4, 5.6 and 100 px from
+    the left border, one behind the camera (margin -inf): touching up to 4 + 1.5 px."""
+    uv = np.array([[2.0, 240.0], [5.4, 240.0], [5.6, 240.0], [100.0, 240.0]])
+    margin = np.append(border_margin(uv, 640, 480), -np.inf)
+    touching = disk_touches_border(margin, np.full(5, 4.0))
+    assert BORDER_TOUCH_PX == 1.5
+    assert touching.tolist() == [True, True, False, False, True]
