@@ -29,8 +29,9 @@ from collections import defaultdict
 
 from timing import timed  # benchmarks/timing.py, beside this script
 
-from ivs_drake.campaign import PoseRanges, run_campaign, runner
-from ivs_drake.campaign.runner import TrialTask, check_controllers, run_trial
+from ivs_drake.campaign import PoseRanges, run_campaign, trials
+from ivs_drake.campaign.runner import check_controllers
+from ivs_drake.campaign.trials import TrialTask, run_trial
 from ivs_drake.drake import run as drake_run
 from ivs_drake.drake import task_setup
 from ivs_drake.report import metrics
@@ -39,7 +40,7 @@ from ivs_drake.servo import planning
 
 #: (label, module, attribute): the parts of a trial timed by --split, parents first (the
 #: first of several attributes the module has: older versions of the package).
-PARTS = (("pose (trial_scenario)", runner, ("_trial_scenario", "trial_scenario")),
+PARTS = (("pose (trial_scenario)", trials, ("_trial_scenario", "trial_scenario")),
          ("set-up (set_up_run)", drake_run, "set_up_run"),
          ("  plan_task", task_setup, "plan_task"),
          ("    global stage (rrt_connect)", planning, "rrt_connect"),

@@ -58,7 +58,8 @@ LOOPS = {"no-drake": "no-Drake ideal loop", "drake": "Drake diagram, ideal mode"
 WORKER = """
 import sys
 from ivs_drake.campaign import PoseRanges
-from ivs_drake.campaign.runner import TrialTask, check_controllers, run_trial
+from ivs_drake.campaign.runner import check_controllers
+from ivs_drake.campaign.trials import TrialTask, run_trial
 from ivs_drake.drake.run import run_drake  # noqa: F401 (what a trial imports)
 from ivs_drake.report.metrics import run_metrics  # noqa: F401
 from ivs_drake.scenario import load_scenario

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import socket
 
-from .runner import one_line
+from .rows import one_line
 
 
 def scheduler_address(address: str) -> str:

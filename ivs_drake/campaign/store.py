@@ -29,7 +29,7 @@ import tempfile
 from pathlib import Path
 
 from .columns import COLUMNS, LATER_COLUMNS
-from .runner import row_key
+from .rows import row_key
 from .sampling import trial_noise_seed
 from .summary import campaign_json, write_csv, write_outputs
 
@@ -120,7 +120,7 @@ class CampaignFolder:
             raise ValueError(f"{out}: cannot write there ({error.strerror})") from None
 
     def finished_keys(self) -> set[tuple]:
-        """The keys (:func:`.runner.row_key`) of the finished rows."""
+        """The keys (:func:`.rows.row_key`) of the finished rows."""
         return {row_key(row) for row in self.rows}
 
     def append(self, row: dict) -> None:

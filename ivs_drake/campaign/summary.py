@@ -2,7 +2,7 @@
 sweeps.png with sweeps).
 
 Per controller (:func:`summarize`): trials run, successes and success rate (success as
-defined in :mod:`.runner`) with its 95 % Wilson interval (:mod:`.intervals`), median and worst final error (px RMS), median largest tracking
+defined in :mod:`.rows`) with its 95 % Wilson interval (:mod:`.intervals`), median and worst final error (px RMS), median largest tracking
 error (px; planned law only), median and worst final camera position error (m; mm in
 summary.md) and rotation error (deg) against the true desired pose, median path ratio (camera path length / straight line), and the failures
 counted by status ("error" for a crashed trial; a run that converged but hid a mark, lost
@@ -190,7 +190,7 @@ def save_sweeps_figure(sweeps: dict, path) -> Path:
 
 
 def write_csv(rows: list[dict], path) -> Path:
-    """One line per row, the columns of runner.COLUMNS; None is an empty cell, floats
+    """One line per row, the columns of columns.COLUMNS; None is an empty cell, floats
     are written with repr (round-trip exact). The file is replaced atomically (written
     next to it, then renamed), so an interrupted write never leaves it cut short."""
     path = Path(path)

@@ -20,9 +20,9 @@ from ivs_drake.campaign import (
     trial_scenario,
     write_outputs,
 )
-from ivs_drake.campaign.runner import simulate_drake
 from ivs_drake.campaign.sampling import draw_candidate, trial_noise_seed
 from ivs_drake.campaign.summary import write_csv
+from ivs_drake.campaign.trials import simulate_drake
 from ivs_drake.core.pose import look_at
 from ivs_drake.scenario import load_scenario, with_overrides
 

@@ -17,11 +17,12 @@ import psutil
 import pytest
 
 from ivs_drake.campaign import COLUMNS, PoseRanges, campaign_params, run_campaign, write_outputs
-from ivs_drake.campaign.runner import row_key, simulate_drake
+from ivs_drake.campaign.rows import row_key
 from ivs_drake.campaign.sampling import trial_noise_seed
 from ivs_drake.campaign.store import CampaignFolder, read_rows
 from ivs_drake.campaign.summary import write_csv
 from ivs_drake.campaign.sweeps import sweep_levels
+from ivs_drake.campaign.trials import simulate_drake
 from ivs_drake.scenario import load_scenario, with_overrides
 
 SEED = 0

@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from ivs_drake.campaign import run_campaign, sweep_levels, write_outputs
-from ivs_drake.campaign.runner import POSE_COLUMNS, simulate_drake
+from ivs_drake.campaign.columns import POSE_COLUMNS
 from ivs_drake.campaign.summary import campaign_params
 from ivs_drake.campaign.sweeps import SWEEPS
+from ivs_drake.campaign.trials import simulate_drake
 from ivs_drake.scenario import TruthConfig, load_scenario, with_overrides
 from ivs_drake.servo.ideal_loop import run_ideal
 from ivs_drake.servo.true_camera import TrueCamera

@@ -12,7 +12,8 @@ import yaml
 from pydrake.common.value import AbstractValue
 from pydrake.systems.sensors import ImageRgba8U
 
-from ivs_drake.campaign.runner import COLUMNS, row_figures
+from ivs_drake.campaign.columns import COLUMNS
+from ivs_drake.campaign.rows import row_figures
 from ivs_drake.campaign.summary import summarize, summary_markdown
 from ivs_drake.core.pose import look_at
 from ivs_drake.drake.feature_extractor import FeatureExtractor
