@@ -5,6 +5,8 @@ Monogram notation: X_AB is the pose of frame B in frame A; X_AC = X_AB @ X_BC.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._checks import as_finite_array, check_rotation
@@ -64,3 +66,24 @@ def look_at(p_AE, p_AT, up_A=(0.0, -1.0, 0.0), roll_rad: float = 0.0) -> np.ndar
     x = x / np.linalg.norm(x)
     R = np.column_stack([x, np.cross(z, x), z]) @ rotation_from_thetau([0.0, 0.0, roll_rad])
     return make_pose(R, p_AE)
+
+
+def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
+    """X_TC_k (N, 4, 4) of the planned configurations Y (N, 6) = [t; theta*u] with the
+    distance d* (metres) (docs/method.md sec. 5, joint space): X_TC_k = X_TD X_DC_k, with
+    R_DC_k = exp([theta*u_k]_x) and p_DC_k = d* t_k; X_TD (4, 4) the desired pose in the
+    frame T (any frame: the result is in it).
+
+    All poses at once (Rodrigues on the batch); ValueError for a Y not finite (N, 6), an
+    X_TD not a finite (4, 4) pose with a rotation block, or a d_star_m not finite.
+    """
+    Y = as_finite_array(Y, "Y", (None, 6))
+    X_TD = as_finite_array(X_TD, "X_TD", (4, 4))
+    check_rotation(X_TD[:3, :3], "X_TD rotation")
+    if not math.isfinite(d_star_m):
+        raise ValueError(f"d_star_m must be finite, got {d_star_m}")
+    X_DC = np.zeros((len(Y), 4, 4))
+    X_DC[:, :3, :3] = rotation_from_thetau_unchecked(Y[:, 3:])
+    X_DC[:, :3, 3] = d_star_m * Y[:, :3]
+    X_DC[:, 3, 3] = 1.0
+    return X_TD @ X_DC

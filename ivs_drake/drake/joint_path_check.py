@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.pose import invert_pose
-from ..servo.ideal_loop import planned_camera_poses
+from ..core.pose import invert_pose, planned_camera_poses
 from .arm import ArmKinematics
 from .kinematics import joint_paths
 

@@ -19,8 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from ..core.pose import invert_pose, transform_points
-from ..servo.ideal_loop import planned_camera_poses
+from ..core.pose import invert_pose, planned_camera_poses, transform_points
 from ..servo.planning import plan_task
 from .arm import ArmKinematics
 from .kinematics import _joint_paths, _path_arguments
@@ -38,7 +37,7 @@ def scenario_camera_path_T(scenario, potentials: str = "both") -> np.ndarray:
 
     Plans from the scenario's exact images (a planar target's reconstruction chosen by the
     true displacement X_DC, as the arm would measure it) and places the plan with the true
-    d* (ideal_loop.planned_camera_poses). Raises ValueError when the plan fails.
+    d* (core.pose.planned_camera_poses). Raises ValueError when the plan fails.
     """
     task = plan_task(scenario, scenario.desired_image(), scenario.initial_image(), potentials,
                      X_DC_prior=scenario.X_DC_initial())

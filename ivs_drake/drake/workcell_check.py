@@ -37,9 +37,8 @@ from pydrake.common import Parallelism
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
 from ..core.obstacles import first_hit
-from ..core.pose import invert_pose
+from ..core.pose import invert_pose, planned_camera_poses
 from ..scenario import Scenario
-from ..servo.ideal_loop import planned_camera_poses
 from .analytic_ik import AnalyticIK
 from .arm import ArmKinematics, add_arm
 from .joint_path_check import d_star_scales

@@ -29,7 +29,7 @@ Top level:
   its guarded part's hull over the plan (negative: inside the hull, i.e. occluded);
   ``min_occlusion_distance_per_pair_px``: the same per guarded pair, keyed "7:P1".
 - ``hidden_marks``: sorted ids of the marks hidden at some planned pose by the ground
-  truth (``ideal_loop.hidden_along_plan``: the planned poses placed with the true d*,
+  truth (``plan_truth.hidden_along_plan``: the planned poses placed with the true d*,
   ray casting against the plates) -- how a plan is judged, never seen by the planner.
 - ``stage``: which stage produced the path, ``potential_field`` (the paper's) or ``global``;
   ``stage_one``: {status, message, time_s} of stage one when the global stage took over;
@@ -121,7 +121,7 @@ import numpy as np
 from ..core.planner import PLAN_STATUSES
 from ..core.rotation import thetau_from_rotation
 from ..scenario import Scenario
-from ..servo.ideal_loop import hidden_along_plan
+from ..servo.plan_truth import hidden_along_plan
 from ..servo.records import RunResult
 from ..servo.supervisor import RUN_STATUSES
 

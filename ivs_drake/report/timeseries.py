@@ -29,9 +29,9 @@ import numpy as np
 
 from ..core.interaction import interaction_matrix_pixels_unchecked
 from ..core.laws import law_spec
+from ..core.pose import planned_camera_poses
 from ..core.rotation import thetau_from_rotation
 from ..scenario import Scenario
-from ..servo.ideal_loop import planned_camera_poses
 from ..servo.records import RunResult
 from ..servo.supervisor import rms_error_px
 

@@ -14,18 +14,11 @@ hand-eye calibration error. The logged p_TC is the nominal frame's.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..core._checks import as_finite_array, check_rotation
-from ..core.camera import project
 from ..core.laws import law_spec
 from ..core.pixel_noise import TAUGHT_FRAME, with_frame_noise
 from ..core.pose import twist_displacement
-from ..core.potentials import border_margins
-from ..core.raycast import RayCaster
-from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.servo import Reference
 from ..core.timing import SampledReference
 from ..scenario import Scenario
@@ -34,62 +27,6 @@ from .records import RunRecorder, RunResult
 from .supervisor import RUN_STATUSES, lost_status  # noqa: F401 (re-exported)
 from .task import servo_law, supervisor
 from .true_camera import TrueCamera
-
-
-def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
-    """X_TC_k (N, 4, 4) of the planned configurations Y (N, 6) = [t; theta*u] with the
-    distance d* (metres) (docs/method.md sec. 5, joint space): X_TC_k = X_TD X_DC_k, with
-    R_DC_k = exp([theta*u_k]_x) and p_DC_k = d* t_k; X_TD (4, 4) the desired pose in the
-    frame T (any frame: the result is in it).
-
-    All poses at once (Rodrigues on the batch); ValueError for a Y not finite (N, 6), an
-    X_TD not a finite (4, 4) pose with a rotation block, or a d_star_m not finite.
-    """
-    Y = as_finite_array(Y, "Y", (None, 6))
-    X_TD = as_finite_array(X_TD, "X_TD", (4, 4))
-    check_rotation(X_TD[:3, :3], "X_TD rotation")
-    if not math.isfinite(d_star_m):
-        raise ValueError(f"d_star_m must be finite, got {d_star_m}")
-    X_DC = np.zeros((len(Y), 4, 4))
-    X_DC[:, :3, :3] = rotation_from_thetau_unchecked(Y[:, 3:])
-    X_DC[:, :3, 3] = d_star_m * Y[:, :3]
-    X_DC[:, 3, 3] = 1.0
-    return X_TD @ X_DC
-
-
-def hiding_parts_along_plan(scenario: Scenario, Y) -> np.ndarray:
-    """Ground truth (N, n) int: the part whose plate hides mark j at the planned pose k
-    (its own when seen from behind), -1 when none, the poses placed with the TRUE d* (the
-    planner never sees this; it is how a plan is judged): the true camera's
-    (:class:`TrueCamera`, its mount X_CC' included) ray casting from each pose's centre,
-    which is all of :meth:`TrueCamera.view` that ``hidden`` depends on."""
-    camera = TrueCamera(scenario)
-    poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m()) @ camera.X_CC_true
-    caster = RayCaster(camera.p_TM, camera.mark_part, camera.plates)
-    return np.array([caster.hidden(p_TC)[1] for p_TC in poses[:, :3, 3]],
-                    dtype=np.intp).reshape(len(poses), len(camera.p_TM))
-
-
-def hidden_along_plan(scenario: Scenario, Y) -> np.ndarray:
-    """Ground truth (N, n) bool: mark j hidden at the planned pose k
-    (:func:`hiding_parts_along_plan`)."""
-    return hiding_parts_along_plan(scenario, Y) >= 0
-
-
-def outside_along_plan(scenario: Scenario, Y) -> np.ndarray:
-    """Ground truth (N, n) bool: mark j's centre outside the image, or behind the camera,
-    at the planned pose k, the poses placed with the TRUE d* and projected with the
-    scenario's camera (as ``scenario.project_marks``)."""
-    poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
-    K, cam = scenario.camera.intrinsics().K, scenario.camera
-    out = np.ones((len(poses), len(scenario.mark_ids())), dtype=bool)
-    for k, X_TC in enumerate(poses):
-        p_CM = (scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3]
-        front = p_CM[:, 2] > 0
-        if front.any():
-            out[k, front] = border_margins(project(p_CM[front], K), cam.width_px,
-                                           cam.height_px) < 0
-    return out
 
 
 def run_ideal(scenario: Scenario, controller: str | None = None,

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
+from ivs_drake.core.pose import planned_camera_poses
 from ivs_drake.scenario import load_scenario
-from ivs_drake.servo.ideal_loop import hiding_parts_along_plan, planned_camera_poses
+from ivs_drake.servo.plan_truth import hiding_parts_along_plan
 from ivs_drake.servo.planning import plan_task
 
 FOUR_PLATES = Path(__file__).resolve().parents[2] / "benchmarks" / "four_plates.yaml"

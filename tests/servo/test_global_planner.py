@@ -8,11 +8,12 @@ import pytest
 from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
 from ivs_drake.core.global_planner import other_form, resample, rrt_connect
 from ivs_drake.core.path_constraints import PathConstraints
-from ivs_drake.core.pose import make_pose
+from ivs_drake.core.pose import make_pose, planned_camera_poses
 from ivs_drake.core.prediction import Y_of
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 from ivs_drake.scenario import load_scenario, with_overrides
-from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses, run_ideal
+from ivs_drake.servo.ideal_loop import run_ideal
+from ivs_drake.servo.plan_truth import hidden_along_plan
 from ivs_drake.servo.planning import constraint_params, plan_task
 from ivs_drake.servo.true_camera import TrueCamera
 

@@ -82,13 +82,12 @@ def test_planned_camera_poses_is_the_loop_of_make_pose(paper):
     """The batch form (Rodrigues on all configurations at once) against one make_pose of
     the validated rotation per configuration; the ground truth of hidden marks against the
     true camera's view at each planned pose."""
-    from ivs_drake.core.pose import make_pose
+    from ivs_drake.core.pose import make_pose, planned_camera_poses
     from ivs_drake.core.rotation import rotation_from_thetau
-    from ivs_drake.servo.ideal_loop import (
+    from ivs_drake.servo.plan_truth import (
         hidden_along_plan,
         hiding_parts_along_plan,
         outside_along_plan,
-        planned_camera_poses,
     )
     from ivs_drake.servo.true_camera import TrueCamera
 

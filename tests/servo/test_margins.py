@@ -5,9 +5,9 @@ geometry: the planned poses placed at the true d* and projected with the true ma
 import numpy as np
 import pytest
 
+from ivs_drake.core.pose import planned_camera_poses
 from ivs_drake.core.potentials import visibility_potential
 from ivs_drake.scenario import with_overrides
-from ivs_drake.servo.ideal_loop import planned_camera_poses
 from ivs_drake.servo.planning import constraint_params, plan_task, status_of
 
 W, H = 640.0, 480.0

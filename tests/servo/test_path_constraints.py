@@ -14,11 +14,11 @@ from ivs_drake.core.path_constraints import (
     part_planes,
 )
 from ivs_drake.core.polygon import signed_distances_batch, signed_distances_to_hull
-from ivs_drake.core.pose import invert_pose, look_at
+from ivs_drake.core.pose import invert_pose, look_at, planned_camera_poses
 from ivs_drake.core.prediction import Y_of, predict_unchecked, prediction_m_star
 from ivs_drake.core.reconstruction import reconstruct
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
-from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses
+from ivs_drake.servo.plan_truth import hidden_along_plan
 from ivs_drake.servo.planning import constraint_params
 from ivs_drake.servo.true_camera import TrueCamera
 
@@ -388,7 +388,7 @@ def test_a_segment_through_the_focal_plane_is_refused_in_bounded_work():
     constraints = PathConstraints(recon, K, constraint_params(scenario, None, []), Y_of(recon))
     segment = np.array([other_form(Y_of(recon)), np.zeros(6)])
     # the truth: the camera placed along the segment with the true d* has a mark behind it
-    from ivs_drake.servo.ideal_loop import planned_camera_poses
+    from ivs_drake.core.pose import planned_camera_poses
     Y = segment[0] + np.linspace(0.0, 1.0, 2001)[:, None] * (segment[1] - segment[0])
     X_TC = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
     z = np.einsum("kji,knj->kni", X_TC[:, :3, :3], scenario.p_TM()[None] - X_TC[:, None, :3, 3])

@@ -8,11 +8,10 @@ import time
 import numpy as np
 
 from ivs_drake.core.planner import plan_through
-from ivs_drake.core.pose import invert_pose
+from ivs_drake.core.pose import invert_pose, planned_camera_poses
 from ivs_drake.core.prediction import Y_of
 from ivs_drake.core.rotation import rotation_from_thetau, thetau_from_rotation
 from ivs_drake.scenario import with_overrides
-from ivs_drake.servo.ideal_loop import planned_camera_poses
 from ivs_drake.servo.planning import plan_task
 from ivs_drake.servo.true_camera import TrueCamera
 

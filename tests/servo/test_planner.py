@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from ivs_drake.core.planner import PLAN_STATUSES, PlannerParams, failed_plan
+from ivs_drake.core.pose import planned_camera_poses
 from ivs_drake.scenario import with_overrides
-from ivs_drake.servo.ideal_loop import hidden_along_plan, planned_camera_poses
+from ivs_drake.servo.plan_truth import hidden_along_plan
 from ivs_drake.servo.planning import plan_task
 
 MARK_7 = 6  # 0-based index of the paper's mark 7
