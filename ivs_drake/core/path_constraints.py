@@ -44,6 +44,7 @@ import numpy as np
 
 from ._checks import check_positive_scalar
 from .camera import check_intrinsic_matrix
+from .guarded_pairs import pairs_behind_planes
 from .polygon import signed_distances_batch
 from .potentials import border_margins
 from .prediction import predict_unchecked, prediction_m_star
@@ -184,23 +185,19 @@ def part_planes(recon, K, part_points) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 def auto_guarded_pairs(recon, K, part_points, min_depth: float = 0.0) -> list[tuple[int, int]]:
-    """The (mark, part) pairs to guard, from the reconstruction (guarded_pairs: auto).
-
-    A mark j not on part P is guarded against P when it lies behind P's plane as seen from
-    the cameras (the side away from the desired camera, which the planned path keeps facing
-    every part): then P can come between the camera and mark j. ``min_depth`` (d* units):
-    how far behind the plane a mark must be (0: any distance). Parts without a plane
-    (fewer than 3 marks) guard nothing.
+    """The (mark, part) pairs to guard, from the reconstruction (guarded_pairs: auto): the
+    rule of :func:`ivs_drake.core.guarded_pairs.pairs_behind_planes` on the reconstructed
+    marks and part planes (:func:`part_planes`, the desired camera at the origin of D).
+    ``min_depth`` (d* units): how far behind the plane a mark must be (0: any distance).
+    Parts without a plane (fewer than 3 marks) guard nothing.
     """
     normals, centroids, has_plane = part_planes(recon, K, part_points)
     X = recon.rho_star[:, None] * prediction_m_star(recon, K)
-    owner = {j: p for p, marks in enumerate(part_points) for j in marks}
-    pairs = []
-    for j in range(len(X)):
-        for p in np.flatnonzero(has_plane):
-            if owner.get(j) != p and normals[p] @ (X[j] - centroids[p]) < -min_depth:
-                pairs.append((j, int(p)))
-    return pairs
+    owner = np.full(len(X), -1)
+    for p, marks in enumerate(part_points):
+        owner[list(marks)] = p
+    return pairs_behind_planes(X, owner, centroids, normals, np.zeros(3),
+                               has_plane=has_plane, min_depth=min_depth)
 
 
 def rotation_angle_between(R_a, R_b) -> np.ndarray:

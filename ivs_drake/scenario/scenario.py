@@ -31,6 +31,7 @@ import numpy as np
 import yaml
 
 from ..core.camera import Intrinsics, border_margin, project
+from ..core.guarded_pairs import pairs_behind_planes
 from ..core.laws import law_spec
 from ..core.planner import PlannerParams
 from .choices import Planner, Potentials
@@ -316,16 +317,15 @@ class Scenario:
         """Guarded pairs as 0-based (mark_index, part_index). For ``guarded_pairs: auto``
         the TRUE ones, from the target's geometry (for ground truth and records; the
         planner finds its own from the reconstruction): every mark behind the plane of
-        another part's plate, as the desired camera sees it."""
+        another part's plate, as the desired camera sees it
+        (:func:`ivs_drake.core.guarded_pairs.pairs_behind_planes`)."""
         ids, parts = self.mark_ids(), self.part_names()
         if self.planner.guarded_pairs != "auto":
             return [(ids.index(m), parts.index(p)) for m, p in self.planner.guarded_pairs]
-        owner, p_TM = self.mark_part_index(), self.p_TM()
-        side = np.sign([normal @ (self.X_TD()[:3, 3] - vertices.mean(axis=0))
-                        for vertices, normal in self.plates()])
-        return [(j, k) for j in range(len(ids)) for k, (vertices, normal)
-                in enumerate(self.plates())
-                if owner[j] != k and side[k] * (normal @ (p_TM[j] - vertices.mean(axis=0))) < 0]
+        plates = self.plates()
+        return pairs_behind_planes(self.p_TM(), self.mark_part_index(),
+                                   [vertices.mean(axis=0) for vertices, _ in plates],
+                                   [normal for _, normal in plates], self.X_TD()[:3, 3])
 
     def guarded_pair_names(self, pairs=None) -> list[tuple[int, str]]:
         """0-based (mark, part) pairs (default: :meth:`guarded_pair_indices`) as (mark id,
