@@ -7,6 +7,9 @@ problem instead of producing a silent wrong answer.
 
 from __future__ import annotations
 
+import math
+import numbers
+
 import numpy as np
 
 
@@ -54,17 +57,48 @@ def same_count(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
         )
 
 
-def check_positive_scalar(value, name: str, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float, raising if it is not finite and > 0 (>= 0 with
-    allow_zero)."""
+def in_range(value, low: float = -math.inf, high: float = math.inf, *,
+             low_open: bool = False, high_open: bool = False) -> bool:
+    """Whether ``value`` is a real number (not a bool), finite, and within [low, high]
+    (an open end excluded): the one scalar rule of every validator, the core's
+    (:func:`check_scalar`) and the scenario's (which name the field path)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return False
     try:
         value = float(value)
-    except (TypeError, ValueError) as error:
+    except OverflowError:  # an int beyond any float
+        return False
+    return (math.isfinite(value) and (value > low if low_open else value >= low)
+            and (value < high if high_open else value <= high))
+
+
+def interval_text(low: float = -math.inf, high: float = math.inf, *, low_open: bool = False,
+                  high_open: bool = False) -> str:
+    """The bounds as a message says them: '> 0', '>= 0.01 and <= 10.0', '< 255'."""
+    parts = [] if low == -math.inf else [f"{'>' if low_open else '>='} {low}"]
+    parts += [] if high == math.inf else [f"{'<' if high_open else '<='} {high}"]
+    return " and ".join(parts)
+
+
+def check_scalar(value, name: str, low: float = -math.inf, high: float = math.inf, *,
+                 low_open: bool = False, high_open: bool = False) -> float:
+    """Return ``value`` as a float, raising ValueError "NAME must be finite and BOUNDS, got
+    VALUE" (:func:`interval_text`) unless it is a finite number within them (anything
+    float() takes is a number: a numpy scalar, a numeric string)."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError, OverflowError) as error:
         raise ValueError(f"{name} must be a number, got {value!r}") from error
-    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be finite and {bound}, got {value}")
+    if not in_range(value, low, high, low_open=low_open, high_open=high_open):
+        bounds = interval_text(low, high, low_open=low_open, high_open=high_open)
+        raise ValueError(f"{name} must be finite and {bounds}, got {value}")
     return value
+
+
+def check_positive_scalar(value, name: str, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float, raising if it is not finite and > 0 (>= 0 with
+    allow_zero): :func:`check_scalar` with the bound 0."""
+    return check_scalar(value, name, 0, low_open=not allow_zero)
 
 
 def check_positive_depths(Z: np.ndarray, name: str = "Z") -> np.ndarray:

@@ -39,6 +39,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
+from ..core._checks import check_scalar
 from ..core.features import Blobs, MarkTracker, extract_blobs
 from ..core.frames import frame_index, is_frame_time
 from ..core.pixel_noise import with_frame_noise
@@ -57,20 +58,6 @@ class ExtractorState:
         # Immutable by contract: Drake's copies of the state and the cached output (Value
         # of a Python object clones by deepcopy) can share it.
         return self
-
-
-def _check_scalar(value, name: str, low: float, high: float = np.inf, *,
-                  low_open: bool = False, high_open: bool = False) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be a number, got {value!r}") from error
-    below = value <= low if low_open else value < low
-    above = value >= high if high_open else value > high
-    if not np.isfinite(value) or below or above:
-        interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
-        raise ValueError(f"{name} must be finite and in {interval}, got {value}")
-    return value
 
 
 class FeatureExtractor(LeafSystem):
@@ -110,12 +97,12 @@ class FeatureExtractor(LeafSystem):
                  noise_px: float = 0.0, noise_seed: int = 0):
         super().__init__()
         tracker = MarkTracker(initial_uv, gate_px=gate_px)  # validates initial_uv and gate_px
-        self._period_s = _check_scalar(period_s, "period_s", 0.0, low_open=True)
-        self._threshold = _check_scalar(threshold, "threshold", 0.0, 255.0, high_open=True)
-        self._min_area_px = _check_scalar(min_area_px, "min_area_px", 0.0, low_open=True)
-        self._max_area_px = _check_scalar(max_area_px, "max_area_px", self._min_area_px)
+        self._period_s = check_scalar(period_s, "period_s", 0.0, low_open=True)
+        self._threshold = check_scalar(threshold, "threshold", 0.0, 255.0, high_open=True)
+        self._min_area_px = check_scalar(min_area_px, "min_area_px", 0.0, low_open=True)
+        self._max_area_px = check_scalar(max_area_px, "max_area_px", self._min_area_px)
         self._reject_border = bool(reject_border_blobs)
-        self._noise_px = _check_scalar(noise_px, "noise_px", 0.0)
+        self._noise_px = check_scalar(noise_px, "noise_px", 0.0)
         if int(noise_seed) != noise_seed or noise_seed < 0:
             raise ValueError(f"noise_seed must be an integer >= 0, got {noise_seed!r}")
         self._noise_seed = int(noise_seed)

@@ -22,6 +22,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..core._checks import check_scalar
 from ..core.frames import frame_index
 from ..core.pixel_noise import with_frame_noise
 from ..core.pose import invert_pose
@@ -53,12 +54,11 @@ class IdealCamera(LeafSystem):
     def __init__(self, truth: TrueCamera, plant, frame_C, X_WT, *, period_s: float,
                  noise_px: float = 0.0, noise_seed: int = 0):
         super().__init__()
-        if not noise_px >= 0:
-            raise ValueError(f"noise_px must be >= 0, got {noise_px}")
         self._plant, self._frame_C = plant, frame_C
         self._plant_context = plant.CreateDefaultContext()
         self._truth = truth
-        self._noise_px, self._noise_seed, self._period_s = noise_px, noise_seed, period_s
+        self._noise_px = check_scalar(noise_px, "noise_px", 0)
+        self._noise_seed, self._period_s = noise_seed, period_s
         self._X_TW = invert_pose(np.asarray(X_WT, dtype=float))
         n = len(truth.p_TM)
         self._q = self.DeclareVectorInputPort("q", plant.num_positions())

@@ -28,7 +28,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from ..core._checks import as_finite_array, check_rigid_poses
+from ..core._checks import as_finite_array, check_positive_scalar, check_rigid_poses
 
 PATH_STATUSES = ("ok", "unreachable", "joint_limit")
 
@@ -100,9 +100,8 @@ def damped_pseudoinverse_solve(J, T, *, damping, sigma_threshold):
 
 
 def _check_damping(damping, sigma_threshold) -> None:
-    if not damping > 0 or not sigma_threshold > 0:
-        raise ValueError(f"damping and sigma_threshold must be > 0, got {damping}, "
-                         f"{sigma_threshold}")
+    check_positive_scalar(damping, "damping")
+    check_positive_scalar(sigma_threshold, "sigma_threshold")
 
 
 def _dls(J: np.ndarray, T: np.ndarray, damping: float, sigma_threshold: float):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..core._checks import in_range, interval_text
 from ..core.global_planner import GlobalParams
 from .choices import GlobalMethod
 from .typed_yaml import FieldError
@@ -18,12 +19,12 @@ from .typed_yaml import FieldError
 
 def _check_range(obj, name: str, low: float, high: float = math.inf, *,
                  low_open: bool = False) -> None:
+    """FieldError "NAME: must be finite and BOUNDS, got VALUE" unless obj's field ``name`` is
+    a finite number within them (:func:`ivs_drake.core._checks.in_range`)."""
     value = getattr(obj, name)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value < low or (low_open and value == low) or value > high:
-        bound = f"> {low}" if low_open else f">= {low}"
-        bound += f" and <= {high}" if math.isfinite(high) else ""
-        raise FieldError(name, f"must be finite and {bound}, got {value!r}")
+    if not in_range(value, low, high, low_open=low_open):
+        raise FieldError(name, f"must be finite and "
+                         f"{interval_text(low, high, low_open=low_open)}, got {value!r}")
 
 
 STEP_RANGE = (0.01, 10.0)  # global_stage.step (Y units)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..core._checks import in_range, interval_text
 from ..core.camera import Intrinsics
 from ..core.pose import look_at
 from ..core.rotation import rotation_from_thetau, thetau_from_rotation
@@ -30,10 +31,11 @@ MAX_NAME_CHARS = 64  # a scenario's and a part's name (in every message, in file
 
 def check_positive(obj, *names: str) -> None:
     """FieldError "NAME: must be > 0, got VALUE" for the first of obj's fields ``names``
-    that is not > 0 (NaN included)."""
+    that is not a finite number > 0 (:func:`ivs_drake.core._checks.in_range`)."""
     for name in names:
-        if not getattr(obj, name) > 0:
-            raise FieldError(name, f"must be > 0, got {getattr(obj, name)}")
+        if not in_range(getattr(obj, name), 0, low_open=True):
+            raise FieldError(name, f"must be {interval_text(0, low_open=True)}, got "
+                             f"{getattr(obj, name)}")
 
 
 def check_name(obj, name: str) -> None:

@@ -26,6 +26,7 @@ from typing import Literal
 
 import numpy as np
 
+from ..core._checks import in_range
 from ..core.obstacles import Primitive
 from .typed_yaml import FieldError, short
 from .types import Pose, Vec3
@@ -43,8 +44,8 @@ PLATE_SAMPLES = 10
 
 
 def _check_size(value, field: str) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value)
-            and 0 < value <= MAX_SIZE_M):
+    """FieldError "FIELD: must be in (0, MAX_SIZE_M] m" (:func:`ivs_drake.core._checks.in_range`)."""
+    if not in_range(value, 0, MAX_SIZE_M, low_open=True):
         raise FieldError(field, f"must be in (0, {MAX_SIZE_M:g}] m, got {short(value)}")
 
 
