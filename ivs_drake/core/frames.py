@@ -8,8 +8,10 @@ fire at k T too, and a dynamic arm's integrator steps fall in between).
 from __future__ import annotations
 
 #: Two times closer than this, relative to max(1 s, |t|), are the same video instant: far
-#: below a period (>= 1 ms) and far above the rounding of k T (1e-16 relative).
-FRAME_TIME_RTOL = 1e-9
+#: above the rounding of k T (1e-16 relative), far below a plant step between frames (a
+#: dynamic arm's, >= 1e-4 s) and below the 1e-9 s past a frame a simulation may be
+#: advanced to in order to run that frame's events (a time between frames).
+FRAME_TIME_RTOL = 1e-12
 
 
 def frame_index(t_s: float, period_s: float) -> int:

@@ -31,5 +31,5 @@ def test_frame_instants():
     assert [frame_index(k * T, T) for k in (0, 1, 250, 10**6)] == [0, 1, 250, 10**6]
     assert all(is_frame_time(k * T, T) for k in range(0, 10**5, 997))
     assert is_frame_time(250 * T + 1e-13, T)
-    assert not is_frame_time(250 * T + 1e-6, T)  # a plant step between frames
+    assert not is_frame_time(250 * T + 1e-9, T)  # just past frame 250: between frames
     assert not is_frame_time(0.5 * T, T)
