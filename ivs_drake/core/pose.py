@@ -1,4 +1,5 @@
-"""Rigid transforms as (4, 4) arrays and the exact motion of a camera under a twist.
+"""Rigid transforms as (4, 4) arrays, the exact motion of a camera under a twist, and the
+camera poses of the planner's configurations Y = [t; theta*u].
 
 Monogram notation: X_AB is the pose of frame B in frame A; X_AC = X_AB @ X_BC.
 """
