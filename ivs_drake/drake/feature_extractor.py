@@ -17,8 +17,8 @@ initialization event and the periodic event at t = 0 see the same frame: the sec
 skipped (a frame is committed once per distinct time).
 
 Pixel noise (``noise_px`` > 0, a scenario's noise_px): a real camera's centroids are noisy,
-so every blob centroid of frame k = round(t / period_s) gets a Gaussian offset of sigma
-``noise_px`` per coordinate, drawn from ``numpy.random.default_rng([noise_seed, k])`` in the
+so every blob centroid of frame k (:func:`ivs_drake.core.frames.frame_index`) gets the noise
+of that frame, :func:`ivs_drake.core.pixel_noise.frame_noise`, in the
 blobs' order, before the tracker matches them: the tracker and everything downstream see
 the noisy measurement. A pure function of the image and the time, so a run is reproducible
 for a seed.
@@ -39,7 +39,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
+from ..core._checks import check_scalar
 from ..core.features import Blobs, MarkTracker, extract_blobs
+from ..core.frames import frame_index, is_frame_time
+from ..core.pixel_noise import with_frame_noise
 
 
 @dataclass(frozen=True)
@@ -55,20 +58,6 @@ class ExtractorState:
         # Immutable by contract: Drake's copies of the state and the cached output (Value
         # of a Python object clones by deepcopy) can share it.
         return self
-
-
-def _check_scalar(value, name: str, low: float, high: float = np.inf, *,
-                  low_open: bool = False, high_open: bool = False) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be a number, got {value!r}") from error
-    below = value <= low if low_open else value < low
-    above = value >= high if high_open else value > high
-    if not np.isfinite(value) or below or above:
-        interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
-        raise ValueError(f"{name} must be finite and in {interval}, got {value}")
-    return value
 
 
 class FeatureExtractor(LeafSystem):
@@ -108,12 +97,12 @@ class FeatureExtractor(LeafSystem):
                  noise_px: float = 0.0, noise_seed: int = 0):
         super().__init__()
         tracker = MarkTracker(initial_uv, gate_px=gate_px)  # validates initial_uv and gate_px
-        self._period_s = _check_scalar(period_s, "period_s", 0.0, low_open=True)
-        self._threshold = _check_scalar(threshold, "threshold", 0.0, 255.0, high_open=True)
-        self._min_area_px = _check_scalar(min_area_px, "min_area_px", 0.0, low_open=True)
-        self._max_area_px = _check_scalar(max_area_px, "max_area_px", self._min_area_px)
+        self._period_s = check_scalar(period_s, "period_s", 0.0, low_open=True)
+        self._threshold = check_scalar(threshold, "threshold", 0.0, 255.0, high_open=True)
+        self._min_area_px = check_scalar(min_area_px, "min_area_px", 0.0, low_open=True)
+        self._max_area_px = check_scalar(max_area_px, "max_area_px", self._min_area_px)
         self._reject_border = bool(reject_border_blobs)
-        self._noise_px = _check_scalar(noise_px, "noise_px", 0.0)
+        self._noise_px = check_scalar(noise_px, "noise_px", 0.0)
         if int(noise_seed) != noise_seed or noise_seed < 0:
             raise ValueError(f"noise_seed must be an integer >= 0, got {noise_seed!r}")
         self._noise_seed = int(noise_seed)
@@ -159,24 +148,18 @@ class FeatureExtractor(LeafSystem):
     def _calc_measurement(self, context, output):
         previous, t = self.extractor_state(context), context.get_time()
         committed = not np.isnan(previous.time_s)
-        if t == previous.time_s or (committed and not self._is_frame_time(t)):
+        if t == previous.time_s or (committed and not is_frame_time(t, self._period_s)):
             output.set_value(previous)  # this frame is committed, or between frames: held
             return
         image = self._image_port.Eval(context)
         blobs = extract_blobs(image.data, threshold=self._threshold,
                               min_area_px=self._min_area_px, max_area_px=self._max_area_px)
         uv = blobs.uv[~blobs.touches_border] if self._reject_border else blobs.uv
-        if self._noise_px > 0 and len(uv):
-            rng = np.random.default_rng([self._noise_seed, round(t / self._period_s)])
-            uv = uv + rng.normal(scale=self._noise_px, size=uv.shape)
+        uv = with_frame_noise(uv, self._noise_seed, frame_index(t, self._period_s),
+                              self._noise_px)
         tracker = previous.tracker.copy()
         tracker.update(uv)
         output.set_value(ExtractorState(tracker, blobs, float(context.get_time())))
-
-    def _is_frame_time(self, t: float) -> bool:
-        """t = k period_s for an integer k (the camera's sampling instants)."""
-        k = round(t / self._period_s)
-        return abs(t - k * self._period_s) <= 1e-12 * max(1.0, abs(t))
 
     def _commit_frame(self, context, state):
         state.get_mutable_abstract_state(int(self._state_index)).set_value(

@@ -45,14 +45,14 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from pydrake.math import RigidTransform
 
-from ..core.camera import border_margin, project
+from ..core.camera import border_margin, disk_touches_border, project
 from ..core.path_constraints import CONSTRAINTS
 from ..core.pose import invert_pose, transform_points
 from ..core.potentials import occlusion_distances
 from ..scenario import Scenario
 from ..scenario.choices import PLANNERS, POTENTIALS, check_option
 from ..servo.planning import PlannedTask, accepts, plan_task
-from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
+from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
 from .base_placement import place_scenario_base, with_placed_base
 from .camera import check_renderer
@@ -237,7 +237,6 @@ def why_not_found(scenario: Scenario, which: str, missing) -> list[str]:
     pose = "initial pose" if which == "initial" else "desired pose"
     X_TC = scenario.X_TC_initial() if which == "initial" else scenario.X_TD()
     truth = TrueCamera(scenario)
-    truth.noise_px = 0.0
     view = truth.view(X_TC)
     W, H = scenario.camera.width_px, scenario.camera.height_px
     low, high = scenario.vision.min_area_px, scenario.vision.max_area_px
@@ -255,7 +254,7 @@ def why_not_found(scenario: Scenario, which: str, missing) -> list[str]:
                 cause, fix = f"is hidden by plate {names[k]}", f"move the {pose} or drop {mark}"
             else:
                 cause, fix = f"is hidden by {names[k]}", f"move the {pose} or {names[k]}"
-        elif view.margin_px[j] < view.radius_px[j] + BORDER_TOUCH_PX:
+        elif disk_touches_border(view.margin_px[j], view.radius_px[j]):
             cause = "is cut by the image border" if view.margin_px[j] >= 0 else \
                 "projects outside the image"
             fix = f"move the {pose} so the marks sit inside the {W} x {H} px image"
@@ -499,7 +498,7 @@ def figure_scene(scenario: Scenario, preview: Preview) -> Figure:
             ax.text(*primitive.X_FO[:3, 3], primitive.name, fontsize=7, color="tab:brown")
     plan = preview.task.plan if preview.task is not None else None
     if plan is not None and plan.ok and len(plan.Y) > 1:
-        from ..servo.ideal_loop import planned_camera_poses
+        from ..core.pose import planned_camera_poses
 
         X_TC = planned_camera_poses(scenario.X_TD(), plan.Y, scenario.d_star_estimate_m)
         ax.plot(*X_TC[:, :3, 3].T, "-", color="tab:blue", label="planned camera path")

@@ -1,7 +1,9 @@
 """The closed loop with an ideal camera, without Drake.
 
-The true marks are projected through the true camera (optionally with pixel noise; with
-scenario.truth its intrinsics and mount differ from the model the method uses);
+The true marks are projected through the true camera (with scenario.truth its intrinsics
+and mount differ from the model the method uses); the measured features get the pixel
+noise of their frame (:mod:`ivs_drake.core.pixel_noise`: the noise Drake's loops draw for
+the same seed and frame, and the taught s* a stream of its own);
 which marks are hidden is decided by ray casting against the target's plates (ground
 truth the method never sees). The camera moves exactly with the commanded twist,
 held over each video period. This is the paper's ideal velocity-controlled robot.
@@ -12,17 +14,11 @@ hand-eye calibration error. The logged p_TC is the nominal frame's.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..core._checks import as_finite_array, check_rotation
-from ..core.camera import project
 from ..core.laws import law_spec
+from ..core.pixel_noise import TAUGHT_FRAME, with_frame_noise
 from ..core.pose import twist_displacement
-from ..core.potentials import border_margins
-from ..core.raycast import RayCaster
-from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.servo import Reference
 from ..core.timing import SampledReference
 from ..scenario import Scenario
@@ -31,62 +27,6 @@ from .records import RunRecorder, RunResult
 from .supervisor import RUN_STATUSES, lost_status  # noqa: F401 (re-exported)
 from .task import servo_law, supervisor
 from .true_camera import TrueCamera
-
-
-def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
-    """X_TC_k (N, 4, 4) of the planned configurations Y (N, 6) = [t; theta*u] with the
-    distance d* (metres) (docs/method.md sec. 5, joint space): X_TC_k = X_TD X_DC_k, with
-    R_DC_k = exp([theta*u_k]_x) and p_DC_k = d* t_k; X_TD (4, 4) the desired pose in the
-    frame T (any frame: the result is in it).
-
-    All poses at once (Rodrigues on the batch); ValueError for a Y not finite (N, 6), an
-    X_TD not a finite (4, 4) pose with a rotation block, or a d_star_m not finite.
-    """
-    Y = as_finite_array(Y, "Y", (None, 6))
-    X_TD = as_finite_array(X_TD, "X_TD", (4, 4))
-    check_rotation(X_TD[:3, :3], "X_TD rotation")
-    if not math.isfinite(d_star_m):
-        raise ValueError(f"d_star_m must be finite, got {d_star_m}")
-    X_DC = np.zeros((len(Y), 4, 4))
-    X_DC[:, :3, :3] = rotation_from_thetau_unchecked(Y[:, 3:])
-    X_DC[:, :3, 3] = d_star_m * Y[:, :3]
-    X_DC[:, 3, 3] = 1.0
-    return X_TD @ X_DC
-
-
-def hiding_parts_along_plan(scenario: Scenario, Y) -> np.ndarray:
-    """Ground truth (N, n) int: the part whose plate hides mark j at the planned pose k
-    (its own when seen from behind), -1 when none, the poses placed with the TRUE d* (the
-    planner never sees this; it is how a plan is judged): the true camera's
-    (:class:`TrueCamera`, its mount X_CC' included) ray casting from each pose's centre,
-    which is all of :meth:`TrueCamera.view` that ``hidden`` depends on."""
-    camera = TrueCamera(scenario)
-    poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m()) @ camera.X_CC_true
-    caster = RayCaster(camera.p_TM, camera.mark_part, camera.plates)
-    return np.array([caster.hidden(p_TC)[1] for p_TC in poses[:, :3, 3]],
-                    dtype=np.intp).reshape(len(poses), len(camera.p_TM))
-
-
-def hidden_along_plan(scenario: Scenario, Y) -> np.ndarray:
-    """Ground truth (N, n) bool: mark j hidden at the planned pose k
-    (:func:`hiding_parts_along_plan`)."""
-    return hiding_parts_along_plan(scenario, Y) >= 0
-
-
-def outside_along_plan(scenario: Scenario, Y) -> np.ndarray:
-    """Ground truth (N, n) bool: mark j's centre outside the image, or behind the camera,
-    at the planned pose k, the poses placed with the TRUE d* and projected with the
-    scenario's camera (as ``scenario.project_marks``)."""
-    poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m())
-    K, cam = scenario.camera.intrinsics().K, scenario.camera
-    out = np.ones((len(poses), len(scenario.mark_ids())), dtype=bool)
-    for k, X_TC in enumerate(poses):
-        p_CM = (scenario.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3]
-        front = p_CM[:, 2] > 0
-        if front.any():
-            out[k, front] = border_margins(project(p_CM[front], K), cam.width_px,
-                                           cam.height_px) < 0
-    return out
 
 
 def run_ideal(scenario: Scenario, controller: str | None = None,
@@ -112,7 +52,10 @@ def run_ideal(scenario: Scenario, controller: str | None = None,
     camera = TrueCamera(scenario)
     X_TC = scenario.X_TC_initial()
     desired, initial = camera.view(scenario.X_TD()), camera.view(X_TC)  # teaching by showing
-    s_star, Z_star, s_initial = desired.uv, desired.depth, initial.uv
+    noise_seed, noise_px = scenario.noise_seed, scenario.noise_px
+    s_star = with_frame_noise(desired.uv, noise_seed, TAUGHT_FRAME, noise_px)
+    s_initial = with_frame_noise(initial.uv, noise_seed, 0, noise_px)  # frame 0's
+    Z_star = desired.depth
     recorder.s_goal = s_star
 
     for name, view in (("desired", desired), ("initial", initial)):
@@ -147,7 +90,8 @@ def _servo(scenario, camera, controller, task, X_TC, s_star, Z_star, log, finish
     for frame in range(watch.frame_budget):
         t = frame * T
         view = camera.view(X_TC)
-        s = np.where(view.found[:, None], view.uv, np.nan)  # as Drake's
+        uv = with_frame_noise(view.uv, scenario.noise_seed, frame, scenario.noise_px)
+        s = np.where(view.found[:, None], uv, np.nan)  # as Drake's
         reference = reference_at(t)
         log.add_frame(t, s, reference, X_TC, view.hidden, view)
         # A mark behind the camera is outside the image (margin -inf): fov_exit, as in Drake.

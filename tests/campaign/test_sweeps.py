@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from ivs_drake.campaign import run_campaign, sweep_levels, write_outputs
-from ivs_drake.campaign.runner import POSE_COLUMNS, simulate_drake
+from ivs_drake.campaign.columns import POSE_COLUMNS
 from ivs_drake.campaign.summary import campaign_params
 from ivs_drake.campaign.sweeps import SWEEPS
+from ivs_drake.campaign.trials import simulate_drake
 from ivs_drake.scenario import TruthConfig, load_scenario, with_overrides
 from ivs_drake.servo.ideal_loop import run_ideal
 from ivs_drake.servo.true_camera import TrueCamera
@@ -187,7 +188,7 @@ def test_rendered_camera_is_the_true_camera():
 
 def _whole_in_image(scenario, X_TC, focal_scale):
     """(n,) bool, written out: each mark's centre at least its image radius f r / Z plus
-    1.5 px (true_camera.BORDER_TOUCH_PX) inside the image of the camera of focal lengths
+    1.5 px (core.camera.BORDER_TOUCH_PX) inside the image of the camera of focal lengths
     focal_scale times the model's (principal point exact, no mount error)."""
     c = scenario.camera
     f = focal_scale * c.fx_px
