@@ -325,8 +325,7 @@ def _list_scenarios() -> int:
 def _drake_scenario(name: str):
     """The scenario SCENARIO names (built-in or a YAML file), with the robot section the
     Drake diagram needs; _UsageError naming the file and the field otherwise."""
-    from .scenario import load_scenario
-    from .scenario.scenario import shadows_builtin
+    from .scenario import load_scenario, shadows_builtin
 
     if shadows_builtin(name):
         say(f"{name}: read the file {os.path.join('.', name)}, not the built-in scenario "

@@ -1,6 +1,7 @@
-"""The scenario's sections for the path constraints and the global planning stage.
+"""The scenario's planner section: the potential field, and its constraints and global stage.
 
-``planner.constraints`` (:class:`PathConstraintConfig`) holds the hard constraints every
+``planner`` (:class:`PlannerConfig`) holds the potential field's parameters and how the
+planner is used; ``planner.constraints`` (:class:`PathConstraintConfig`) holds the hard constraints every
 planned path must meet (:mod:`ivs_drake.core.path_constraints`); ``planner.global_stage``
 (:class:`GlobalStageConfig`) the global stage's search (:mod:`ivs_drake.core.global_planner`).
 Units are in the names; Y distances are in d*-scaled metres plus radians.
@@ -10,9 +11,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from ..core.global_planner import GlobalParams
-from .choices import GlobalMethod
+from ..core.planner import PlannerParams
+from .choices import GlobalMethod, Planner, Potentials
 from .typed_yaml import FieldError
 
 
@@ -102,3 +105,56 @@ class GlobalStageConfig(GlobalParams):
         _check_range(self, "buffer_deg", 0.0, 45.0)
         _check_range(self, "restarts", 0, 100)
         _check_range(self, "seed", 0, 2**32 - 1)
+
+
+EPS_RANGE = (1e-4, 1.0)  # planner.eps (a path of length L is resampled at L / eps points)
+MAX_STEPS = 1_000_000  # planner.max_steps
+MAX_HALVINGS = 64  # planner.max_halvings (eps / 2**64 is below a double's resolution of Y)
+
+
+@dataclass(frozen=True)
+class PlannerConfig(PlannerParams):
+    """Path planning in Y = [t; theta*u] (docs/method.md): the potential field's parameters
+    (:class:`ivs_drake.core.planner.PlannerParams`: alpha_px, xi_px, l_px, gamma, chi, eps,
+    max_steps, divergence_factor, stall, escape, max_halvings, max_step_growth) and how the
+    planner is used.
+
+    method: "auto" (the paper's potential field, then the global stage when it fails),
+    "potential-field" (stage one alone) or "global" (the global stage alone).
+    guarded_pairs: [mark_id, part_name] pairs whose occlusion distance is guarded, or
+    "auto": every (mark, part) pair whose mark lies behind the part's plane, found from
+    the reconstruction (:func:`ivs_drake.core.path_constraints.auto_guarded_pairs`).
+    potentials: the repulsive potentials (:data:`ivs_drake.scenario.choices.POTENTIALS`).
+    constraints: the hard constraints of every plan; global_stage: the global search.
+
+    Every field has a default, the paper's values (paper.yaml): alpha_px 40, xi_px 37,
+    l_px 20, gamma 1e4, chi 1e3, eps 0.01, max_steps 5000, divergence_factor 3, the core's
+    stall test, escape and step control, guarded_pairs "auto", potentials "both".
+    Bounds: constraints.border_margin_px < alpha_px < half the smaller image side (checked
+    by :class:`Scenario`); eps within EPS_RANGE (1e-4 to 1); max_steps <=
+    MAX_STEPS (10**6); max_halvings <= MAX_HALVINGS (64); guarded_pairs name known marks
+    and parts, each pair once.
+    """
+
+    alpha_px: float = 40.0
+    xi_px: float = 37.0
+    l_px: float = 20.0
+    gamma: float = 1e4
+    chi: float = 1e3
+    eps: float = 0.01
+    max_steps: int = 5000
+    divergence_factor: float = 3.0
+    guarded_pairs: Literal["auto"] | tuple[tuple[int, str], ...] = "auto"
+    potentials: Potentials = "both"
+    method: Planner = "auto"
+    constraints: PathConstraintConfig = PathConstraintConfig()
+    global_stage: GlobalStageConfig = GlobalStageConfig()
+
+    def __post_init__(self):
+        super().__post_init__()
+        low, high = EPS_RANGE
+        if not low <= self.eps <= high:
+            raise FieldError("eps", f"must be in [{low:g}, {high:g}] (Y units), got {self.eps}")
+        for name, high in (("max_steps", MAX_STEPS), ("max_halvings", MAX_HALVINGS)):
+            if getattr(self, name) > high:
+                raise FieldError(name, f"must be <= {high}, got {getattr(self, name)}")

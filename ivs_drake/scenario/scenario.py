@@ -1,4 +1,4 @@
-"""A visual-servoing scenario as typed data, loaded from YAML (pure Python: no pydrake).
+"""A visual-servoing scenario as typed data (pure Python: no pydrake).
 
 A :class:`Scenario` is a tree of frozen dataclasses: the target (parts = planes with
 their marks and the plate carrying them), the camera, the desired and initial camera
@@ -9,13 +9,11 @@ frame, D the desired camera frame, C the current camera frame (+z optical axis).
 Poses are ``X_TD`` and ``X_TC_initial``: a translation (metres, the origin of the
 camera expressed in T) and the theta*u vector (radians, theta in [0, pi]) of R_TD / R_TC.
 
-Loading validates everything and raises ValueError naming the file and the dotted field
-path, e.g. ``paper.yaml: planner.gamma: must be > 0, got -1.0``. Constructing or
-``dataclasses.replace``-ing a dataclass in Python runs the same value checks (types are
-checked only by the loader); :func:`with_overrides` goes through the loader::
-
-    s = load_scenario("paper")
-    s2 = with_overrides(s, **{"planner.gamma": 3e3, "control.law": "ibvs-mean"})
+Constructing or ``dataclasses.replace``-ing a Scenario runs the value checks of every
+section and those across sections (:mod:`.consistency`); types are checked only by the
+loader (:mod:`.loader`: :func:`~.loader.load_scenario`, :func:`~.loader.with_overrides`),
+which raises ValueError naming the file and the dotted field path, e.g.
+``paper.yaml: planner.gamma: must be > 0, got -1.0``.
 """
 
 from __future__ import annotations
@@ -23,136 +21,22 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, replace
-from importlib import resources
-from pathlib import Path
-from typing import Literal
 
 import numpy as np
 import yaml
 
-from ..core.camera import Intrinsics, border_margin, project
-from ..core.laws import law_spec
-from ..core.planner import PlannerParams
-from .choices import Planner, Potentials
-from .planner_config import GlobalStageConfig, PathConstraintConfig
+from ..core.camera import Intrinsics, project
+from . import consistency
+from .control_config import ControlConfig
+from .planner_config import PlannerConfig
 from .reconstruction_config import ReconstructionConfig
 from .robot_config import RobotConfig
-from .sensor_config import FOCAL_SCALE_RANGE, TruthConfig, VisionConfig  # noqa: F401
-from .typed_yaml import FieldError, from_data, printable, read_yaml, short, to_data
-from .types import (  # noqa: F401 (re-exported: the scenario's data types)
-    CameraConfig,
-    Mark,
-    Part,
-    Pose,
-    Poses,
-    Target,
-    Vec3,
-    check_name,
-    check_positive,
-)
-from .workcell_config import RENDER_GAIN, WorkcellConfig
+from .sensor_config import TruthConfig, VisionConfig
+from .typed_yaml import FieldError, to_data
+from .types import CameraConfig, Pose, Poses, Target, Vec3, check_name, check_positive
+from .workcell_config import WorkcellConfig
 
-MAX_TIMEOUT_S = 3600.0  # control.timeout_s
-MAX_CONVERGED_FRACTION = 0.05  # control.converged_error_px, of the smaller image side
 MAX_NOISE_PX = 10.0  # noise_px
-D_STAR_FACTOR = 10.0  # d_star_estimate_m within this factor of the true d*
-EPS_RANGE = (1e-4, 1.0)  # planner.eps (a path of length L is resampled at L / eps points)
-MAX_STEPS = 1_000_000  # planner.max_steps
-MAX_HALVINGS = 64  # planner.max_halvings (eps / 2**64 is below a double's resolution of Y)
-MAX_GAIN_PERIODS = 2.0  # control.lambda_per_s * camera.period_s: the sampled loop's stability
-
-
-@dataclass(frozen=True)
-class PlannerConfig(PlannerParams):
-    """Path planning in Y = [t; theta*u] (docs/method.md): the potential field's parameters
-    (:class:`ivs_drake.core.planner.PlannerParams`: alpha_px, xi_px, l_px, gamma, chi, eps,
-    max_steps, divergence_factor, stall, escape, max_halvings, max_step_growth) and how the
-    planner is used.
-
-    method: "auto" (the paper's potential field, then the global stage when it fails),
-    "potential-field" (stage one alone) or "global" (the global stage alone).
-    guarded_pairs: [mark_id, part_name] pairs whose occlusion distance is guarded, or
-    "auto": every (mark, part) pair whose mark lies behind the part's plane, found from
-    the reconstruction (:func:`ivs_drake.core.path_constraints.auto_guarded_pairs`).
-    potentials: the repulsive potentials (:data:`ivs_drake.scenario.choices.POTENTIALS`).
-    constraints: the hard constraints of every plan; global_stage: the global search.
-
-    Every field has a default, the paper's values (paper.yaml): alpha_px 40, xi_px 37,
-    l_px 20, gamma 1e4, chi 1e3, eps 0.01, max_steps 5000, divergence_factor 3, the core's
-    stall test, escape and step control, guarded_pairs "auto", potentials "both".
-    Bounds: constraints.border_margin_px < alpha_px < half the smaller image side (checked
-    by :class:`Scenario`); eps within EPS_RANGE (1e-4 to 1); max_steps <=
-    MAX_STEPS (10**6); max_halvings <= MAX_HALVINGS (64); guarded_pairs name known marks
-    and parts, each pair once.
-    """
-
-    alpha_px: float = 40.0
-    xi_px: float = 37.0
-    l_px: float = 20.0
-    gamma: float = 1e4
-    chi: float = 1e3
-    eps: float = 0.01
-    max_steps: int = 5000
-    divergence_factor: float = 3.0
-    guarded_pairs: Literal["auto"] | tuple[tuple[int, str], ...] = "auto"
-    potentials: Potentials = "both"
-    method: Planner = "auto"
-    constraints: PathConstraintConfig = PathConstraintConfig()  # noqa: RUF009 (frozen)
-    global_stage: GlobalStageConfig = GlobalStageConfig()  # noqa: RUF009 (frozen)
-
-    def __post_init__(self):
-        super().__post_init__()
-        low, high = EPS_RANGE
-        if not low <= self.eps <= high:
-            raise FieldError("eps", f"must be in [{low:g}, {high:g}] (Y units), got {self.eps}")
-        for name, high in (("max_steps", MAX_STEPS), ("max_halvings", MAX_HALVINGS)):
-            if getattr(self, name) > high:
-                raise FieldError(name, f"must be <= {high}, got {getattr(self, name)}")
-
-
-@dataclass(frozen=True)
-class ControlConfig:
-    """IBVS control (docs/method.md sec. 7): gain, convergence test (RMS error held), timeout.
-
-    lambda_per_s: below MAX_GAIN_PERIODS / camera.period_s (50 1/s at 25 Hz; checked by
-    :class:`Scenario`): the command is held a frame, so the error goes e -> (1 - lambda
-    period_s) e a frame, which diverges beyond. converged_error_px: at most
-    MAX_CONVERGED_FRACTION (5 %) of the smaller image side (checked by :class:`Scenario`); converged_hold_s < timeout_s (the run could never
-    converge); timeout_s <= MAX_TIMEOUT_S (an hour: a stalled run ends).
-
-    law: "planned" tracks the planned trajectory (sec. 5); "ibvs-current", "ibvs-desired",
-    "ibvs-mean" are classic IBVS to s* with L at the current features, the desired ones or
-    their mean; "pbvs": position-based servoing from the same scaled reconstruction (the
-    baselines); or a law registered by a plugin (:mod:`ivs_drake.core.laws`, loaded before
-    the scenario). A run has diverged when the camera is farther from the
-    target's origin than divergence_factor times its initial distance.
-
-    Defaults (paper.yaml's): lambda_per_s 10 1/s, converged_error_px 0.5 px held
-    converged_hold_s 1 s, timeout_s 60 s, law "planned", divergence_factor 3.
-    """
-
-    lambda_per_s: float = 10.0
-    converged_error_px: float = 0.5
-    converged_hold_s: float = 1.0
-    timeout_s: float = 60.0
-    law: str = "planned"
-    divergence_factor: float = 3.0
-
-    def __post_init__(self):
-        try:
-            law_spec(self.law)
-        except ValueError as error:
-            raise FieldError("law", str(error).removeprefix("controller ")) from None
-        check_positive(self, "lambda_per_s", "converged_error_px", "timeout_s")
-        if not self.divergence_factor > 1:
-            raise FieldError("divergence_factor", f"must be > 1, got {self.divergence_factor}")
-        if self.converged_hold_s < 0:
-            raise FieldError("converged_hold_s", f"must be >= 0, got {self.converged_hold_s}")
-        if self.timeout_s > MAX_TIMEOUT_S:
-            raise FieldError("timeout_s", f"must be <= {MAX_TIMEOUT_S:g} s, got {self.timeout_s}")
-        if self.converged_hold_s >= self.timeout_s:
-            raise FieldError("converged_hold_s", f"must be < timeout_s ({self.timeout_s} s), "
-                             f"got {self.converged_hold_s}")
 
 
 @dataclass(frozen=True)
@@ -167,7 +51,8 @@ class Scenario:
     the desired and initial poses are validated with the model camera.
 
     Bounds: 0 <= noise_seed < 2**63; noise_px <= MAX_NOISE_PX (10 px); d_star_estimate_m
-    within a factor D_STAR_FACTOR (10) of the true d* (from the geometry).
+    within a factor D_STAR_FACTOR (10) of the true d* (from the geometry); the checks across
+    sections are :mod:`.consistency`'s.
 
     Required: name, target, poses and d_star_estimate_m. d_star_estimate_m has no default:
     it is what the user knows of the distance from the desired camera to the reference
@@ -200,79 +85,13 @@ class Scenario:
                              f"{self.noise_px}")
         if self.noise_seed < 0:
             raise FieldError("noise_seed", f"must be >= 0, got {self.noise_seed}")
-        period_s = self.camera.period_s
-        if not self.control.lambda_per_s * period_s < MAX_GAIN_PERIODS:
-            raise FieldError(("control", "lambda_per_s"), f"must be < {MAX_GAIN_PERIODS:g} / "
-                             f"camera.period_s = {MAX_GAIN_PERIODS / period_s:g} 1/s (the "
-                             "command is held a frame: beyond it the error grows by "
-                             f"|1 - lambda period_s| > 1 a frame), got "
-                             f"{self.control.lambda_per_s}")
-        side = min(self.camera.width_px, self.camera.height_px)
-        if self.control.converged_error_px > MAX_CONVERGED_FRACTION * side:
-            raise FieldError(("control", "converged_error_px"), "must be <= "
-                             f"{MAX_CONVERGED_FRACTION * side:g} px ({MAX_CONVERGED_FRACTION:.0%} "
-                             f"of the image's {side} px), got {self.control.converged_error_px}")
-        for k, (offset, size) in enumerate(zip(self.truth.principal_point_offset_px,
-                                               (self.camera.width_px, self.camera.height_px),
-                                               strict=True)):
-            if abs(offset) > size / 2:
-                raise FieldError(("truth", "principal_point_offset_px", k),
-                                 f"must be within half the image ({size / 2:g} px), got {offset}")
-        cam, half = self.camera, min(self.camera.width_px, self.camera.height_px) / 2
-        for where, margin_px in ((("planner", "alpha_px"), self.planner.alpha_px),
-                                 (("planner", "constraints", "border_margin_px"),
-                                  self.planner.constraints.border_margin_px)):
-            if margin_px >= half:
-                raise FieldError(where, f"must be < half the image ({half:g} px: the "
-                                 f"{cam.width_px} x {cam.height_px} px image has no point "
-                                 f"farther from its border), got {margin_px:g}")
-        margin = self.planner.constraints.border_margin_px
-        if not self.planner.alpha_px > margin:
-            raise FieldError(("planner", "alpha_px"), "must be > constraints.border_margin_px "
-                             f"(the visibility potential's wall stands there: {margin:g} px), "
-                             f"got {self.planner.alpha_px:g}")
-        self._check_guarded_pairs()
-        ids = self.mark_ids()
-        for field, X_TC in (("X_TD", self.X_TD()), ("X_TC_initial", self.X_TC_initial())):
-            p_CM = (self.p_TM() - X_TC[:3, 3]) @ X_TC[:3, :3]
-            behind = [ids[j] for j in np.flatnonzero(p_CM[:, 2] <= 0)]
-            if behind:
-                raise FieldError(("poses", field), f"marks {behind} are behind the camera")
-            margin = border_margin(project(p_CM, cam.intrinsics().K), cam.width_px, cam.height_px)
-            if np.any(margin < 0):
-                outside = [ids[j] for j in np.flatnonzero(margin < 0)]
-                raise FieldError(("poses", field), f"marks {outside} project outside the image")
-            for part in self.target.parts:
-                if part.normal() @ (X_TC[:3, 3] - part.plate_vertices().mean(axis=0)) <= 0:
-                    raise FieldError(("poses", field), f"the camera sees the back of {part.name}")
+        consistency.check_control(self)
+        consistency.check_image_margins(self)
+        consistency.check_guarded_pairs(self)
+        consistency.check_poses(self)
         self.workcell.check_clear_of_target(self)
-        for k, obstacle in enumerate(self.workcell.obstacles):
-            if RENDER_GAIN * 255 * max(obstacle.rgba[:3]) >= self.vision.threshold_gray:
-                raise FieldError(("workcell", "obstacles", k, "rgba"), "is as bright as a mark "
-                                 f"once lit (a channel times {RENDER_GAIN:g} at or above "
-                                 f"vision.threshold_gray = {self.vision.threshold_gray:g} of "
-                                 "255): its image would be taken for marks")
-        d_star = self.d_star_m()
-        if not d_star / D_STAR_FACTOR <= self.d_star_estimate_m <= d_star * D_STAR_FACTOR:
-            raise FieldError("d_star_estimate_m", f"must be within a factor {D_STAR_FACTOR:g} of "
-                             f"the true d* ({d_star:.4g} m), got {self.d_star_estimate_m}")
-
-    def _check_guarded_pairs(self) -> None:
-        """Explicit guarded pairs: known mark ids and parts, the mark not on the part, each
-        pair once."""
-        ids, parts = self.mark_ids(), self.part_names()
-        explicit = () if self.planner.guarded_pairs == "auto" else self.planner.guarded_pairs
-        for k, (mark_id, part) in enumerate(explicit):
-            where = ("planner", "guarded_pairs", k)
-            if mark_id not in ids:
-                raise FieldError(where, f"unknown mark id {mark_id}")
-            if part not in parts:
-                raise FieldError(where, f"unknown part {short(part)}")
-            if self.mark_part_index()[ids.index(mark_id)] == parts.index(part):
-                raise FieldError(where, f"mark {mark_id} belongs to part {part!r}")
-            if (mark_id, part) in explicit[:k]:
-                raise FieldError(where, f"repeats the pair (mark {mark_id}, part {part!r}) of "
-                                 f"guarded_pairs[{explicit.index((mark_id, part))}]")
+        consistency.check_obstacle_colours(self)
+        consistency.check_d_star_estimate(self)
 
     # --- marks and parts (marks are indexed 0.. in increasing id order) ---
     def _marks(self) -> list[tuple[int, int, Vec3]]:
@@ -406,71 +225,3 @@ class Scenario:
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
-
-
-def builtin_scenarios() -> list[str]:
-    """Names of the scenarios shipped in ivs_drake/scenarios/*.yaml."""
-    folder = resources.files("ivs_drake") / "scenarios"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
-
-
-def scenario_from_dict(data, source: str = "<dict>") -> Scenario:
-    """Build and validate a Scenario from plain data; ValueError names source and field.
-    numpy's floating-point warnings are off while it checks: a huge value that overflows
-    there (a norm, a difference) is refused by the check, not reported twice."""
-    with np.errstate(all="ignore"):
-        return from_data(Scenario, data, source)
-
-
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a YAML file by path, or a built-in scenario by name (see builtin_scenarios()).
-    A name that is both (a file ``paper`` in the current folder) reads the file
-    (:func:`shadows_builtin` tells)."""
-    if isinstance(name_or_path, str) and name_or_path in builtin_scenarios() \
-            and not shadows_builtin(name_or_path):
-        source = f"{name_or_path}.yaml"
-        path = resources.files("ivs_drake") / "scenarios" / source
-    else:
-        source = str(name_or_path)
-        source = source if len(source) <= 200 else f"{source[:97]}...{source[-100:]}"
-        path = Path(name_or_path)
-        if not _exists(path) and path.suffix not in (".yaml", ".yml"):
-            raise ValueError(f"{printable(source)}: neither a built-in scenario "
-                             f"({', '.join(builtin_scenarios())}) nor a file")
-    return scenario_from_dict(read_yaml(path, source), source)
-
-
-def shadows_builtin(name: str) -> bool:
-    """True when ``name`` is a built-in scenario's name and a file (anything but a folder)
-    there too: :func:`load_scenario` reads the file."""
-    return name in builtin_scenarios() and _exists(Path(name)) and not Path(name).is_dir()
-
-
-def _exists(path: Path) -> bool:
-    try:
-        return path.exists() or path.is_symlink()
-    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
-        return False
-
-
-def with_overrides(scenario: Scenario, **dotted) -> Scenario:
-    """A copy with fields replaced by dotted path ("planner.gamma", "target.parts.0.name").
-
-    Goes through the typed loader, so values are type-checked and validated.
-    """
-    data = scenario.to_dict()
-    for key, value in dotted.items():
-        *head, last = key.split(".")
-        node = data
-        try:
-            for part in head:
-                node = node[int(part)] if isinstance(node, list) else node[part]
-            if isinstance(node, list):
-                node[int(last)] = value
-            elif last in node:
-                node[last] = value
-            else:
-                raise KeyError(last)
-        except (KeyError, IndexError, ValueError, TypeError):
-            raise ValueError(f"with_overrides: no field {key!r}") from None
-    return scenario_from_dict(data, f"{scenario.name} (overrides)")

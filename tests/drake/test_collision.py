@@ -33,9 +33,8 @@ from ivs_drake.drake.pose_ik import solve_task_poses
 from ivs_drake.drake.run import run_drake
 from ivs_drake.drake.target import MARK_PROUD_M, PLATE_THICKNESS_M, add_target, plate_prism_vertices
 from ivs_drake.report.metrics import run_metrics
-from ivs_drake.scenario import load_scenario, with_overrides
+from ivs_drake.scenario import load_scenario, scenario_from_dict, with_overrides
 from ivs_drake.scenario.robot_config import MAX_COLLISION_CLEARANCE_M
-from ivs_drake.scenario.scenario import scenario_from_dict
 from ivs_drake.servo.supervisor import RUN_STATUSES, Supervisor
 
 SAMPLE_STEP_M = 0.003  # surface sampling of the arm's shapes (test a)

@@ -456,7 +456,7 @@ def test_a_named_pipe_is_refused_at_once(tmp_path):
 
 def test_a_file_named_like_a_builtin_is_read_rather_than_the_builtin(paper, tmp_path,
                                                                      monkeypatch):
-    from ivs_drake.scenario.scenario import shadows_builtin
+    from ivs_drake.scenario import shadows_builtin
 
     monkeypatch.chdir(tmp_path)
     assert not shadows_builtin("paper") and load_scenario("paper").name == "paper"
