@@ -40,7 +40,10 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 
 from ..core.pose import invert_pose
-from .kinematics import as_rigid_transform, camera_jacobian, camera_pose, joint_path, solve_ik
+from .camera_jacobian import camera_jacobian, camera_pose
+from .joint_path import joint_path
+from .numeric_ik import solve_ik
+from .transforms import as_rigid_transform
 
 #: The arm's URDF: the resource ur5e.urdf of the package ivs_drake.models (the repository's
 #: models/ folder); a pathlib.Path for an installed or editable package.
@@ -166,12 +169,12 @@ class ArmKinematics:
             for name in names])
 
     def ik(self, X_WC, q_seed, *, tol_m, tol_rad, max_iters, **options):
-        """(q, ok, PoseError) putting C at X_WC (:func:`~.kinematics.solve_ik`)."""
+        """(q, ok, PoseError) putting C at X_WC (:func:`~.numeric_ik.solve_ik`)."""
         return solve_ik(self.plant, self.context, self.frame_C, X_WC, q_seed, tol_m=tol_m,
                         tol_rad=tol_rad, max_iters=max_iters, **options)
 
     def path(self, X_WC_path, q_start, **options):
         """(q_path, status, message) following X_WC_path (N, 4, 4)
-        (:func:`~.kinematics.joint_path`, same options)."""
+        (:func:`~.joint_path.joint_path`, same options)."""
         return joint_path(self.plant, self.context, self.frame_C, X_WC_path, q_start,
                           **options)

@@ -47,8 +47,8 @@ from ..core.camera import Intrinsics
 from ..scenario import Scenario
 from ..scenario.choices import RENDERERS, check_option
 from .arm import add_arm, camera_frame
-from .kinematics import as_rigid_transform
 from .target import add_target
+from .transforms import as_rigid_transform
 from .workcell import add_workcell
 
 #: Name of the render engine added by :func:`add_renderer`.

@@ -4,7 +4,7 @@ The camera twist T_c of the frame is :meth:`ivs_drake.core.servo.ServoLaw.twist`
 tracking law on the planned reference, classic IBVS or PBVS: one dispatch, shared with the
 ideal loop). The twist [v; w] in the camera frame C is mapped to qdot through the camera
 Jacobian J_C(q) (damped near singularities, velocity limits kept by uniform scaling, joint
-limits kept; :func:`ivs_drake.drake.kinematics.joint_velocities`). Safe stop: when any mark
+limits kept; :func:`ivs_drake.drake.joint_velocities.joint_velocities`). Safe stop: when any mark
 is not found, or the law could not compute a twist (reported on the ``failure`` port),
 qdot = 0.
 
@@ -24,12 +24,8 @@ from pydrake.systems.framework import LeafSystem
 
 from ..core.pose import invert_pose
 from ..core.servo import Reference, ServoLaw
-from .kinematics import (
-    camera_jacobian,
-    camera_pose,
-    check_joint_velocity_limits,
-    joint_velocities_unchecked,
-)
+from .camera_jacobian import camera_jacobian, camera_pose
+from .joint_velocities import check_joint_velocity_limits, joint_velocities_unchecked
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 The plan lives in the image and in Y = [t; theta*u] with t = p_DC / d*, so the camera path
 in the world needs d*, which the method knows only roughly (the scenario's
 d_star_estimate_m). The path is placed at several d* scales (robot.d_star_uncertainty)
-and mapped to joints (:func:`ivs_drake.drake.kinematics.joint_path`) before anything moves.
+and mapped to joints (:func:`ivs_drake.drake.joint_path.joint_path`) before anything moves.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 from ..core.pose import invert_pose
 from ..servo.ideal_loop import planned_camera_poses
 from .arm import ArmKinematics
-from .kinematics import joint_paths
+from .joint_path import joint_paths
 
 #: How a d*-range finding (:func:`is_d_star_finding`) begins.
 D_STAR_FINDING = "the arm could not follow the plan were d*"
@@ -59,7 +59,7 @@ def joint_path_verdict(kin: ArmKinematics, robot, d_star_est_m: float, Y, X_WC_i
     not at the estimate (the planner then looks for a better path first); (status, why) of
     the estimate's own check when it can at none. This is the ``accept`` test of
     :func:`ivs_drake.servo.planning.plan_task` in a Drake run. The scales' joint paths are
-    solved together (:func:`~.kinematics.joint_paths`), each as alone.
+    solved together (:func:`~.joint_path.joint_paths`), each as alone.
     """
     factors = d_star_scales(*robot.d_star_uncertainty)
     X_WC = np.array([planned_world_poses(Y, X_WC_initial, f * d_star_est_m) for f in factors])

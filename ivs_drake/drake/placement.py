@@ -23,7 +23,7 @@ from ..core.pose import invert_pose, transform_points
 from ..servo.ideal_loop import planned_camera_poses
 from ..servo.planning import plan_task
 from .arm import ArmKinematics
-from .kinematics import _joint_paths, _path_arguments
+from .joint_path import _joint_paths, _path_arguments
 
 #: Bodies whose frame origins form the arm skeleton, base to camera.
 SKELETON = ("base_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
@@ -146,7 +146,7 @@ def check_reachability(model: ArmKinematics, X_BC_path, p_BM, *, ik, max_joint_s
         if ok and not any(np.abs(q - s).max() < 1e-3 for s in starts):
             starts.append(q)
     best = Reachability("unreachable", "initial pose not reached from any seed", np.empty((0, 6)))
-    # Every start's path in lockstep (each as alone: kinematics.joint_paths).
+    # Every start's path in lockstep (each as alone: joint_path.joint_paths).
     _, lo_, hi_, ik_, margin_, step_, follow = _path_arguments(
         model.plant, lo * 0.0, None, None, ik["tol_m"], ik["tol_rad"], ik["max_iters"], 0.0,
         max_joint_step_rad, 0.0, 0.0)

@@ -4,7 +4,7 @@ pose the arm cannot reach is out of its reach.
 :func:`solve_task_poses` solves the initial camera pose, then the desired one from the
 initial solution (the joint path between them starts on the initial pose's branch):
 
-1. With ``robot.q_seed_rad`` given, from that seed (:func:`~.kinematics.solve_ik`): when
+1. With ``robot.q_seed_rad`` given, from that seed (:func:`~.numeric_ik.solve_ik`): when
    both poses are reached so, that is the answer (the same numbers as a single seeded
    solve).
 2. Otherwise (no seed, or the seed fails at either pose), from every seed of
@@ -36,7 +36,7 @@ from pydrake.math import RigidTransform
 
 from .arm import UR5E_JOINTS, ArmKinematics
 from .joint_path_check import ik_options
-from .kinematics import PoseError, _ik_options, _solve_ik
+from .numeric_ik import PoseError, _ik_options, _solve_ik
 from .placement import SKELETON, elbow_height, seed_configurations
 from .reach import ElbowReach
 

@@ -39,7 +39,7 @@ from pydrake.multibody.plant import CoulombFriction
 
 from ..core._checks import check_positive_scalar
 from ..scenario import Scenario
-from .kinematics import as_rigid_transform
+from .transforms import as_rigid_transform
 
 #: Render label of mark 0 (mark k gets MARK_LABEL_BASE + k).
 MARK_LABEL_BASE = 100

@@ -390,7 +390,7 @@ def test_joint_paths_in_lockstep_are_each_path_alone(arm):
 def test_damped_least_squares_stack_is_each_system_alone():
     """One call for a stack of systems (the lockstep IK) against the formula written for
     one system: the same x, sigma_min and mu bit for bit, damped or not, any shape."""
-    from ivs_drake.drake.kinematics import _dls_stack
+    from ivs_drake.drake.joint_velocities import _dls_stack
 
     def alone(J, T, damping, sigma_threshold):
         U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
