@@ -131,28 +131,46 @@ def reconstruct(uv_star, uv, K, plane_idx=None, n_star_prior=None, refine=True, 
         return _assemble(model, uv_star, uv, plane, K)
     chosen_by = "unique" if len(candidates) == 1 else "off-plane marks"
     if len(candidates) > 1 and off.size == 0:
-        valid = [_in_front_planar(c, m_star, K) for c in candidates]
-        prior_X = None if X_DC_prior is None else as_finite_array(X_DC_prior, "X_DC_prior",
-                                                                  (4, 4))
-        i, chosen_by = choose_planar(candidates, valid, X_DC_prior=prior_X, n_star_prior=prior,
-                                     margin_rad=prior_margin_rad)
+        i, chosen_by = _planar_choice(candidates, m_star, K, X_DC_prior, prior,
+                                      prior_margin_rad)
         candidates = [candidates[i]]
-    models = []
-    for R_DC, t, n_star in candidates:
-        kappa = np.zeros(n)
-        kappa[off] = _kappa_eq16(m[off], m_star[off] @ H.T, R_DC.T @ t)
-        models.append((R_DC, t, n_star, kappa, m_star))
+    models = [_model_eq16(c, m, m_star, H, off) for c in candidates]
     if refine:
         model = _best_refined(models, uv_star, uv, off, K, max_nfev)
     elif len(models) > 1:
-        in_front = [model for model in models if np.all(_depths(model, K) > 0)]
-        models = in_front or models
-        lines = np.cross(_unit(m[off]), _unit(m_star[off] @ H.T))
-        scores = [np.sum((lines @ _unit(R_DC.T @ t)) ** 2) for R_DC, t, *_ in models]
-        model = models[int(np.argmin(scores))]
+        model = _epipole_choice(models, m, m_star, H, off, K)
     else:
         model = models[0]
     return replace(_assemble(model, uv_star, uv, plane, K), chosen_by=chosen_by)
+
+
+def _planar_choice(candidates, m_star, K, X_DC_prior, n_star_prior, margin_rad):
+    """(index, chosen_by) of the decomposition of a planar homography kept by
+    :func:`.planar_choice.choose_planar`, told which put the marks in front of both
+    cameras."""
+    valid = [_in_front_planar(c, m_star, K) for c in candidates]
+    prior_X = None if X_DC_prior is None else as_finite_array(X_DC_prior, "X_DC_prior", (4, 4))
+    return choose_planar(candidates, valid, X_DC_prior=prior_X, n_star_prior=n_star_prior,
+                         margin_rad=margin_rad)
+
+
+def _model_eq16(candidate, m, m_star, H, off):
+    """The model (R_DC, t, n*, kappa (n,), m* (n, 3)) of one decomposition (R_DC, t, n*) of
+    H: kappa of the off-plane marks by eq. 16 (0 on Pi), m, m_star (n, 3) normalized."""
+    R_DC, t, n_star = candidate
+    kappa = np.zeros(len(m))
+    kappa[off] = _kappa_eq16(m[off], m_star[off] @ H.T, R_DC.T @ t)
+    return R_DC, t, n_star, kappa, m_star
+
+
+def _epipole_choice(models, m, m_star, H, off, K):
+    """The unrefined choice among several models: those putting every mark in front of both
+    cameras (all of them if none does), then the one whose R_DC^T t is closest to the lines
+    m_j x H m*_j of the off-plane marks (eq. 15: they meet at the epipole)."""
+    models = [model for model in models if np.all(_depths(model, K) > 0)] or models
+    lines = np.cross(_unit(m[off]), _unit(m_star[off] @ H.T))
+    scores = [np.sum((lines @ _unit(R_DC.T @ t)) ** 2) for R_DC, t, *_ in models]
+    return models[int(np.argmin(scores))]
 
 
 def at_rest(uv_star, uv, K, plane_idx=None) -> Reconstruction:

@@ -123,45 +123,17 @@ def add_target(
     if not plant.geometry_source_is_registered():
         raise ValueError("plant must be registered as a SceneGraph source before add_target")
     X_WT = as_rigid_transform(X_WT, "X_WT")
-    plate_label = mark_label_base - 1 if plate_label is None else int(plate_label)
-    n = len(scenario.mark_ids())
-    mark_labels = [int(mark_label_base) + k for k in range(n)]
-    max_label = int(RenderLabel.kMaxUnreserved)  # labels above it are reserved by Drake
-    if not (0 <= mark_labels[0] and mark_labels[-1] < max_label):
-        raise ValueError(f"mark_label_base {mark_label_base}: labels {mark_labels[0]}.."
-                         f"{mark_labels[-1]} out of [0, {max_label})")
-    if plate_label in mark_labels or not 0 <= plate_label < max_label:
-        raise ValueError(f"plate_label {plate_label} clashes with the mark labels or is out "
-                         f"of [0, {max_label})")
+    mark_labels, plate_label = _render_labels(len(scenario.mark_ids()), mark_label_base,
+                                              plate_label)
     for name, value in (("mark_thickness_m", mark_thickness_m), ("mark_proud_m", mark_proud_m),
                         ("plate_thickness_m", plate_thickness_m)):
         check_positive_scalar(value, name)
     if mark_proud_m >= mark_thickness_m:
         raise ValueError("mark_proud_m must be < mark_thickness_m (the disk goes into the plate)")
-    world = plant.world_body()
-
-    plate_ids, collision_ids = [], []
-    for (vertices_T, normal_T), part in zip(scenario.plates(), scenario.part_names()):
-        corners_T = plate_prism_vertices(vertices_T, normal_T, front_offset_m=mark_proud_m,
-                                         thickness_m=plate_thickness_m)
-        shape = Convex(corners_T.T.copy(), f"{name_prefix}_{part}_plate")
-        name = f"{name_prefix}/{part}_plate"
-        plate_ids.append(plant.RegisterVisualGeometry(world, _instance(
-            X_WT, shape, name, plate_rgba, plate_label)))
-        collision_ids.append(plant.RegisterCollisionGeometry(
-            world, X_WT, shape, name, CoulombFriction(*PLATE_FRICTION)))
-
-    normals_T = np.array([normal for _, normal in scenario.plates()])
-    disk = Cylinder(scenario.target.mark_radius_m, mark_thickness_m)
-    mark_ids, X_WM = [], []
-    for k, (mark_id, p_TM, part) in enumerate(
-            zip(scenario.mark_ids(), scenario.p_TM(), scenario.mark_part_index())):
-        R_TM = RotationMatrix.MakeFromOneVector(normals_T[part], 2)
-        X_WM.append(X_WT @ RigidTransform(R_TM, p_TM))
-        # The cylinder's frame is at its centre, half a thickness behind the visible face.
-        X_WG = X_WM[-1] @ RigidTransform([0.0, 0.0, -mark_thickness_m / 2])
-        mark_ids.append(plant.RegisterVisualGeometry(world, _instance(
-            X_WG, disk, f"{name_prefix}/mark_{mark_id}", mark_rgba, mark_labels[k])))
+    plate_ids, collision_ids = _add_plates(plant, scenario, X_WT, plate_rgba, plate_label,
+                                           mark_proud_m, plate_thickness_m, name_prefix)
+    mark_ids, X_WM = _add_marks(plant, scenario, X_WT, mark_rgba, mark_labels,
+                                mark_thickness_m, name_prefix)
     return {
         "mark_labels": np.array(mark_labels),
         "plate_label": plate_label,
@@ -171,3 +143,59 @@ def add_target(
         "X_WT": X_WT,
         "X_WM": X_WM,
     }
+
+
+def _render_labels(n: int, mark_label_base: int, plate_label) -> tuple[list[int], int]:
+    """The n marks' render labels (mark_label_base + k) and the plates' (default
+    mark_label_base - 1), checked: within Drake's unreserved labels, the plates' not a
+    mark's. ValueError otherwise."""
+    plate_label = mark_label_base - 1 if plate_label is None else int(plate_label)
+    mark_labels = [int(mark_label_base) + k for k in range(n)]
+    max_label = int(RenderLabel.kMaxUnreserved)  # labels above it are reserved by Drake
+    if not (0 <= mark_labels[0] and mark_labels[-1] < max_label):
+        raise ValueError(f"mark_label_base {mark_label_base}: labels {mark_labels[0]}.."
+                         f"{mark_labels[-1]} out of [0, {max_label})")
+    if plate_label in mark_labels or not 0 <= plate_label < max_label:
+        raise ValueError(f"plate_label {plate_label} clashes with the mark labels or is out "
+                         f"of [0, {max_label})")
+    return mark_labels, plate_label
+
+
+def _add_plates(plant, scenario: Scenario, X_WT: RigidTransform, rgba, label: int,
+                front_offset_m: float, thickness_m: float, name_prefix: str):
+    """Each part's plate on the world body: a convex prism (:func:`plate_prism_vertices`)
+    registered for illustration and perception and for proximity, both named
+    ``<name_prefix>/<part>_plate``. Returns (visual GeometryIds, collision GeometryIds)."""
+    world = plant.world_body()
+    plate_ids, collision_ids = [], []
+    for (vertices_T, normal_T), part in zip(scenario.plates(), scenario.part_names()):
+        corners_T = plate_prism_vertices(vertices_T, normal_T, front_offset_m=front_offset_m,
+                                         thickness_m=thickness_m)
+        shape = Convex(corners_T.T.copy(), f"{name_prefix}_{part}_plate")
+        name = f"{name_prefix}/{part}_plate"
+        plate_ids.append(plant.RegisterVisualGeometry(world, _instance(
+            X_WT, shape, name, rgba, label)))
+        collision_ids.append(plant.RegisterCollisionGeometry(
+            world, X_WT, shape, name, CoulombFriction(*PLATE_FRICTION)))
+    return plate_ids, collision_ids
+
+
+def _add_marks(plant, scenario: Scenario, X_WT: RigidTransform, rgba, labels: list[int],
+               thickness_m: float, name_prefix: str):
+    """Each mark on the world body: a disk (radius target.mark_radius_m, thickness_m) whose
+    visible face is centred on p_TM, its normal the part's, named
+    ``<name_prefix>/mark_<id>``. Returns (visual GeometryIds, X_WM: n RigidTransform of the
+    visible faces, +z the outward normal, in W)."""
+    world = plant.world_body()
+    normals_T = np.array([normal for _, normal in scenario.plates()])
+    disk = Cylinder(scenario.target.mark_radius_m, thickness_m)
+    mark_ids, X_WM = [], []
+    for k, (mark_id, p_TM, part) in enumerate(
+            zip(scenario.mark_ids(), scenario.p_TM(), scenario.mark_part_index())):
+        R_TM = RotationMatrix.MakeFromOneVector(normals_T[part], 2)
+        X_WM.append(X_WT @ RigidTransform(R_TM, p_TM))
+        # The cylinder's frame is at its centre, half a thickness behind the visible face.
+        X_WG = X_WM[-1] @ RigidTransform([0.0, 0.0, -thickness_m / 2])
+        mark_ids.append(plant.RegisterVisualGeometry(world, _instance(
+            X_WG, disk, f"{name_prefix}/mark_{mark_id}", rgba, labels[k])))
+    return mark_ids, X_WM
