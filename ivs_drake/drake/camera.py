@@ -16,7 +16,7 @@ simulated camera (keyword arguments with documented defaults), not tunables of t
 
 The sensor renders lazily: an image is computed only when its output port is evaluated
 (RgbdSensor, not RgbdSensorAsync; no LCM publisher). The sampling rate is set by whoever
-reads the images (e.g. :class:`ivs_drake.drake.feature_extractor.FeatureExtractor`).
+reads the images (e.g. :class:`ivs_drake.drake.systems.feature_extractor.FeatureExtractor`).
 """
 
 from __future__ import annotations

@@ -29,8 +29,8 @@ limits (the plant clamps the actuation at the URDF's effort limits):
 
 The arm's measured q feeds the camera, the IdealCamera and the controller. In "ideal" mode
 the IdealCamera's features replace rendering plus extraction (no renderer is added). With
-either arm a ClearanceMonitor (:mod:`.clearance`) reads the SceneGraph's query port: the
-smallest signed distance between the arm (links, camera body) and any other proximity
+either arm a ClearanceMonitor (:mod:`.systems.clearance_monitor`) reads the SceneGraph's
+query port: the smallest signed distance between the arm (links, camera body) and any other proximity
 geometry (the arm's unfiltered links, the target's plates), which ends the run below
 robot.collision_clearance_m.
 """
@@ -59,13 +59,17 @@ from ..scenario import Scenario
 from ..scenario.choices import MODES, check_option
 from .arm import add_arm, camera_frame
 from .camera import add_camera
-from .clearance import NO_CONTACT, ClearanceMonitor
-from .feature_extractor import FeatureExtractor
-from .ground_truth import LabelVisibility
-from .ibvs_controller import IbvsController, JointCommandParams
-from .ideal_camera import IdealCamera
-from .image_trajectory_source import ImageTrajectorySource
-from .loggers import AbstractLogger
+from .systems import (
+    NO_CONTACT,
+    AbstractLogger,
+    ClearanceMonitor,
+    FeatureExtractor,
+    IbvsController,
+    IdealCamera,
+    ImageTrajectorySource,
+    JointCommandParams,
+    LabelVisibility,
+)
 from .target import add_target
 from .task_setup import exact_camera
 from .workcell import add_workcell
@@ -207,7 +211,7 @@ class ServoDiagram:
     loggers: the per-frame records, by exported port name: Drake's VectorLogSink for the
     vector ports (``features``, ``found``, ``s_star``, ``s_star_dot``, ``rho_star``,
     ``T_c``, ``qdot``, ``q``, and ``visible_fraction`` with the label image),
-    :class:`~.loggers.AbstractLogger` for ``view``, ``X_WC`` and ``clearance`` (the distance
+    :class:`~.systems.abstract_logger.AbstractLogger` for ``view``, ``X_WC`` and ``clearance`` (the distance
     and the pair); all sample at the video rate from t = 0.
     """
 
@@ -280,9 +284,9 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
     ``rho_star`` (n), ``T_c`` (6, [v; w] in C), ``qdot`` (6, rad/s), ``failure``
     (abstract str), ``joint_limit`` (6), ``min_clearance`` (1, m: the smallest signed
     distance of the arm to any other proximity geometry, +inf beyond
-    :data:`.clearance.CLEARANCE_RANGE_M`), ``clearance`` (abstract
-    :class:`.clearance.Clearance`: that distance and the pair's names); rendered:
-    ``color_image`` and ``label_image``
+    :data:`.systems.clearance_monitor.CLEARANCE_RANGE_M`), ``clearance`` (abstract
+    :class:`.systems.clearance_monitor.Clearance`: that distance and the pair's names);
+    rendered: ``color_image`` and ``label_image``
     (each renders when evaluated), and with scenario.truth.label_image
     ``visible_fraction`` (n; a LabelVisibility, which renders the label image every
     frame); dynamic arm: ``tau`` (6, N m).

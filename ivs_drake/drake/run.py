@@ -8,8 +8,8 @@ runs it, and the simulator's monitor asks the :class:`~ivs_drake.servo.superviso
 at every video frame, ending the run with its status. The per-frame record comes from the
 diagram's loggers. Ground truth for the status and the log: the IdealCamera (projection,
 ray casting), in a rendered run with scenario.truth.label_image the label image
-(:mod:`.ground_truth`), and the SceneGraph's signed distances (:mod:`.clearance`: the
-status "collision").
+(:mod:`.ground_truth`), and the SceneGraph's signed distances
+(:mod:`.systems.clearance_monitor`: the status "collision").
 """
 
 from __future__ import annotations

@@ -6,8 +6,8 @@ each with its own RenderLabel so that the label image gives per-mark ground trut
 (robot links get their body index as label). Each plate's prism is also registered with the
 proximity role (Drake's signed-distance queries support a Convex against the arm's
 cylinders and box), so that the arm or the camera sweeping through a plate is a collision
-(:mod:`.clearance`); the marks' disks, inside the plate's outline and at most
-``mark_proud_m`` in front of it, have none. Geometry (model data, not tunables), in the
+(:mod:`.systems.clearance_monitor`); the marks' disks, inside the plate's outline and at
+most ``mark_proud_m`` in front of it, have none. Geometry (model data, not tunables), in the
 part's frame:
 
 - the visible (front) face of mark k's disk lies in its part's plane, centred on the

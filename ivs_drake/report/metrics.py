@@ -99,7 +99,7 @@ cannot reach it: then every quantity of the log is null, and ``hidden_mark_frame
   touching or overlapping; the run ends ``collision`` below robot.collision_clearance_m);
   ``min_clearance_pair``: [the arm's body, the other geometry] of that frame, e.g.
   ["camera_link", "target/P2_plate"]. Both null without an arm, or when nothing came
-  within ``drake.clearance.CLEARANCE_RANGE_M`` (0.1 m) of the arm.
+  within ``drake.systems.clearance_monitor.CLEARANCE_RANGE_M`` (0.1 m) of the arm.
 - ``max_camera_acceleration_m_s2``, ``max_camera_acceleration_deg_s2``: the largest change
   of the commanded twist T_c = [v; w] between two consecutive frames over the video period
   T, |v(k+1) - v(k)| / T (m/s^2) and |w(k+1) - w(k)| / T (deg/s^2), the camera at rest

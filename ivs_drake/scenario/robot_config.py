@@ -10,7 +10,8 @@ from .typed_yaml import FieldError, short
 from .types import Pose, check_positive
 
 #: Largest robot.collision_clearance_m (m): below the range of the clearance monitor
-#: (ivs_drake.drake.clearance.CLEARANCE_RANGE_M, 0.1 m), which sees no farther.
+#: (ivs_drake.drake.systems.clearance_monitor.CLEARANCE_RANGE_M, 0.1 m), which sees no
+#: farther.
 MAX_COLLISION_CLEARANCE_M = 0.05
 MAX_WORLD_M = 10.0  # X_WBase, X_WT, the base search's radii and heights (m)
 MAX_BASE_CELLS = 1000  # cells of the base placement search's grid (the default: 24)
@@ -71,7 +72,7 @@ class RobotConfig:
     where the arm (its links, the camera body) comes closer than this to anything with a
     collision shape: its own links (those not filtered, models/ur5e.urdf), the target's
     plates (m, in [0, MAX_COLLISION_CLEARANCE_M]; 0: only on contact;
-    :mod:`ivs_drake.drake.clearance`).
+    :mod:`ivs_drake.drake.systems.clearance_monitor`).
     """
 
     X_WBase: Pose | None = None

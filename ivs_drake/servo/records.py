@@ -28,9 +28,10 @@ class RunLog:
     occlusion_distance_px (F, P) true image distance of each guarded mark to its part;
     q (F, 6), qdot (F, 6) the arm's joints in a Drake run (empty otherwise);
     clearance_m (F,) the arm's smallest signed distance to any other collision shape (m,
-    +inf when none is within :data:`ivs_drake.drake.clearance.CLEARANCE_RANGE_M`) and
-    clearance_pair (F, 2) the names of that pair, the arm's first ('' when none), in a Drake
-    run (empty otherwise);
+    +inf when none is within
+    :data:`ivs_drake.drake.systems.clearance_monitor.CLEARANCE_RANGE_M`) and clearance_pair
+    (F, 2) the names of that pair, the arm's first ('' when none), in a Drake run (empty
+    otherwise);
     visible_fraction (F, n) label pixels of each mark over its expected area (rendered
     with scenario.truth.label_image; empty otherwise);
     view_angle_deg (F,) the largest angle between a mark's plate normal and the direction

@@ -73,8 +73,9 @@ class Supervisor:
                 which border, which part, how small.
             clearance: (distance_m, name_A, name_B) the arm's smallest signed distance
                 to anything (m; <= 0 touching or overlapping) and the two geometries'
-                names, the arm's first (e.g. :class:`ivs_drake.drake.clearance.Clearance`);
-                None: not watched.
+                names, the arm's first (e.g.
+                :class:`ivs_drake.drake.systems.clearance_monitor.Clearance`); None: not
+                watched.
         """
         if clearance is not None and self.collision_clearance_m is not None:
             distance, name_A, name_B = clearance

@@ -1,4 +1,5 @@
-"""Collision shapes, collision filters and the status "collision" (:mod:`ivs_drake.drake.clearance`).
+"""Collision shapes, collision filters and the status "collision"
+(:mod:`ivs_drake.drake.systems.clearance_monitor`).
 
 Ground truth computed here, not by the code under test: points sampled on the shapes'
 surfaces (a sampled distance is within twice the sampling step of the true one), the exact
@@ -28,9 +29,9 @@ from ivs_drake.drake.arm import (
     camera_frame,
 )
 from ivs_drake.drake.base_placement import with_placed_base
-from ivs_drake.drake.clearance import CLEARANCE_RANGE_M, ClearanceMonitor
 from ivs_drake.drake.pose_ik import solve_task_poses
 from ivs_drake.drake.run import run_drake
+from ivs_drake.drake.systems.clearance_monitor import CLEARANCE_RANGE_M, ClearanceMonitor
 from ivs_drake.drake.target import MARK_PROUD_M, PLATE_THICKNESS_M, add_target, plate_prism_vertices
 from ivs_drake.report.metrics import run_metrics
 from ivs_drake.scenario import load_scenario, scenario_from_dict, with_overrides

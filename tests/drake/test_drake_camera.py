@@ -21,7 +21,7 @@ from ivs_drake.core.pose import look_at
 from ivs_drake.core.raycast import Plate, hidden_marks
 from ivs_drake.drake.arm import add_arm, camera_frame
 from ivs_drake.drake.camera import add_camera, camera_info, render_images, render_scene
-from ivs_drake.drake.feature_extractor import FeatureExtractor
+from ivs_drake.drake.systems.feature_extractor import FeatureExtractor
 from ivs_drake.drake.target import add_target
 from ivs_drake.scenario import load_scenario
 

@@ -8,10 +8,10 @@ from pydrake.multibody.plant import MultibodyPlant
 from ivs_drake.core.interaction import interaction_matrix_pixels
 from ivs_drake.core.pose import invert_pose, transform_points
 from ivs_drake.drake.arm import add_arm, camera_frame
-from ivs_drake.drake.ibvs_controller import IbvsController, JointCommandParams
-from ivs_drake.drake.ideal_camera import IdealCamera
-from ivs_drake.drake.image_trajectory_source import ImageTrajectorySource
 from ivs_drake.drake.kinematics import camera_jacobian, solve_ik
+from ivs_drake.drake.systems.ibvs_controller import IbvsController, JointCommandParams
+from ivs_drake.drake.systems.ideal_camera import IdealCamera
+from ivs_drake.drake.systems.image_trajectory_source import ImageTrajectorySource
 from ivs_drake.drake.task_setup import exact_camera
 from ivs_drake.servo.planning import plan_task
 from ivs_drake.servo.task import servo_law

@@ -14,7 +14,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.sensors import ImageRgba8U
 
-from ivs_drake.drake.feature_extractor import FeatureExtractor
+from ivs_drake.drake.systems.feature_extractor import FeatureExtractor
 
 WIDTH, HEIGHT, PERIOD_S = 160, 120, 0.04
 SUPERSAMPLE, SHIFT_BITS = 4, 4

@@ -15,8 +15,8 @@ from pydrake.systems.sensors import ImageRgba8U
 from ivs_drake.campaign.runner import COLUMNS, row_figures
 from ivs_drake.campaign.summary import summarize, summary_markdown
 from ivs_drake.core.pose import look_at
-from ivs_drake.drake.feature_extractor import FeatureExtractor
 from ivs_drake.drake.run import run_drake
+from ivs_drake.drake.systems.feature_extractor import FeatureExtractor
 from ivs_drake.drake.task_setup import true_camera_image
 from ivs_drake.report.metrics import run_metrics
 from ivs_drake.scenario import with_overrides

@@ -16,11 +16,15 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 class AbstractLogger(LeafSystem):
     """Records its input every ``period_s`` from t = 0 (the video rate).
 
-    .. code-block:: text
+    .. pydrake_system::
 
-                ┌────────────────┐
-        value ─>│ AbstractLogger │   (no outputs; times_s and values hold the record)
-                └────────────────┘
+        name: AbstractLogger
+        input_ports:
+        - value
+
+    - ``value``: abstract, of ``model_value``'s type (e.g. the camera pose X_WC as a
+      RigidTransform in W, metres; the true camera's View). No outputs: ``times_s`` (s)
+      and ``values`` hold the record, one entry a period.
 
     Args:
         model_value: a value of the input's type (its abstract model, e.g. RigidTransform()

@@ -49,12 +49,20 @@ NO_CONTACT = Clearance(math.inf, "", "")
 class ClearanceMonitor(LeafSystem):
     """The smallest signed distance between a watched body and any other geometry.
 
-    .. code-block:: text
+    .. pydrake_system::
 
-                         ┌──────────────────┐
-        geometry_query ─>│ ClearanceMonitor │──> min_clearance (1: m, +inf out of range)
-                         │                  │──> clearance (abstract Clearance)
-                         └──────────────────┘
+        name: ClearanceMonitor
+        input_ports:
+        - geometry_query
+        output_ports:
+        - clearance
+        - min_clearance
+
+    - ``geometry_query``: abstract QueryObject (the SceneGraph's query output port).
+    - ``clearance``: abstract :class:`Clearance` of the closest watched pair (signed
+      distance in metres, +inf when none is within max_distance_m; the two geometries'
+      names).
+    - ``min_clearance``: (1,) that signed distance, metres.
 
     Args:
         plant: the finalized MultibodyPlant registered with the SceneGraph whose query

@@ -39,7 +39,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
-from ..core.features import Blobs, MarkTracker, extract_blobs
+from ...core.features import Blobs, MarkTracker, extract_blobs
 
 
 @dataclass(frozen=True)
@@ -74,21 +74,23 @@ def _check_scalar(value, name: str, low: float, high: float = np.inf, *,
 class FeatureExtractor(LeafSystem):
     """Mark centroids from an RGBA image, tracked frame to frame (module docstring).
 
-    .. code-block:: text
+    .. pydrake_system::
 
-                        ┌──────────────────┐
-        color_image ───>│ FeatureExtractor │──> features    (2n pixels; NaN not found)
-                        │                  │──> found       (n)
-                        │                  │──> measurement (abstract ExtractorState)
-                        └──────────────────┘
+        name: FeatureExtractor
+        input_ports:
+        - color_image
+        output_ports:
+        - measurement
+        - features
+        - found
 
-    Input port ``color_image`` (abstract ImageRgba8U, e.g. RgbdSensor.color_image_output_port()).
-    Output ports:
-        ``features``: (2n,) s = [u0, v0, u1, v1, ...] pixels of the current frame,
-            NaN for the marks not found.
-        ``found``: (n,) 1.0 where mark k was found in that frame, else 0.0.
-        ``measurement``: abstract :class:`ExtractorState` of the current frame (its
-            blobs, for diagnostics, and the tracker after it).
+    - ``color_image``: abstract ImageRgba8U, W x H pixels (e.g.
+      RgbdSensor.color_image_output_port()).
+    - ``measurement``: abstract :class:`ExtractorState` of the current frame (its blobs,
+      for diagnostics, and the tracker after it).
+    - ``features``: (2n,) s = [u0, v0, u1, v1, ...] pixels of the current frame (pixel
+      centre = index + 0.5), NaN for the marks not found.
+    - ``found``: (n,) 1.0 where mark k was found in that frame, else 0.0.
 
     Args:
         initial_uv: (n, 2) positions of the n marks in the first image, pixels (finite).

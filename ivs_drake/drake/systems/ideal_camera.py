@@ -21,22 +21,33 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..core.pose import invert_pose
-from ..servo.true_camera import TrueCamera
+from ...core.pose import invert_pose
+from ...servo.true_camera import TrueCamera
 
 
 class IdealCamera(LeafSystem):
     """The true camera's exact view of the marks.
 
-    .. code-block:: text
+    .. pydrake_system::
 
-                   ┌─────────────┐
-              q ──>│ IdealCamera │──> X_WC      (abstract RigidTransform: C in W)
-                   │             │──> view      (abstract View: the frame's ground truth)
-                   │             │──> features  (2n pixels u0, v0, u1, ...; NaN not found)
-                   │             │──> found     (n: 1.0 where View.found)
-                   │             │──> depth     (n metres: Z of each mark in C)
-                   └─────────────┘
+        name: IdealCamera
+        input_ports:
+        - q
+        output_ports:
+        - X_WC
+        - view
+        - features
+        - found
+        - depth
+
+    - ``q``: (n_q,) the arm's joint positions, rad.
+    - ``X_WC``: abstract RigidTransform, the nominal camera frame C in the world W (m).
+    - ``view``: abstract :class:`ivs_drake.servo.true_camera.View`, the frame's ground truth
+      (the true camera C' at X_WC X_CC').
+    - ``features``: (2n,) pixels [u0, v0, u1, v1, ...] of the true image, with this
+      system's pixel noise; NaN for a mark not found.
+    - ``found``: (n,) 1.0 where View.found, else 0.0.
+    - ``depth``: (n,) Z of each mark in the true camera frame, metres.
 
     Args:
         truth: the true camera (marks, plates, intrinsics, mount) with no noise of its own

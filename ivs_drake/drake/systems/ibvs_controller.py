@@ -22,10 +22,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from ..core.pose import invert_pose
-from ..core.servo import Reference, ServoLaw
-from .camera_jacobian import camera_jacobian, camera_pose
-from .joint_velocities import check_joint_velocity_limits, joint_velocities_unchecked
+from ...core.pose import invert_pose
+from ...core.servo import Reference, ServoLaw
+from ..camera_jacobian import camera_jacobian, camera_pose
+from ..joint_velocities import check_joint_velocity_limits, joint_velocities_unchecked
 
 
 @dataclass(frozen=True)
@@ -46,28 +46,45 @@ class JointCommandParams:
 class IbvsController(LeafSystem):
     """The servo law and the arm's joint command.
 
-    .. code-block:: text
+    .. pydrake_system::
 
-                       ┌────────────────┐
-          features ───>│                │──> qdot_held   (6, rad/s: the command, held over T)
-                       │                │──> qdot        (6, rad/s: this frame's command)
-             found ───>│                │──> T_c         (6, [v; w] in C: m/s, rad/s)
-            s_star ───>│ IbvsController │──> failure     (abstract str, "" when none)
-        s_star_dot ───>│                │──> joint_limit (6: 1.0 where a limit changed qdot)
-          rho_star ───>│                │
-             depth ───>│                │    (depth: true Z (n, m), classic IBVS only)
-                 q ───>│                │
-                       └────────────────┘
+        name: IbvsController
+        input_ports:
+        - features
+        - found
+        - s_star
+        - s_star_dot
+        - rho_star
+        - depth
+        - q
+        output_ports:
+        - command
+        - T_c
+        - failure
+        - joint_command
+        - qdot
+        - joint_limit
+        - qdot_held
 
-    ``qdot_held`` is the state: ``qdot`` sampled every ``params.period_s`` from t = 0 (the
-    video rate) and held, the joint-velocity command the arm integrates.
-    ``features`` and ``s_star``, ``s_star_dot`` are 2n pixel vectors [u0, v0, u1, ...]
-    (NaN where a mark is missing), ``found`` and ``rho_star`` n-vectors. ``T_c`` and
-    ``failure`` are read from ``command`` (abstract (T_c, failure): the law computed once
-    per input change, Drake's output cache), ``qdot`` and ``joint_limit`` from
-    ``joint_command`` (abstract (qdot, limit_hit)). The law is given ``depth`` when it
-    uses true depths and X_DC when it uses the arm's measure (its
-    :class:`~ivs_drake.core.laws.LawSpec`).
+    - ``features``: (2n,) s, pixels [u0, v0, u1, v1, ...] (NaN where a mark is missing).
+    - ``found``: (n,) 1.0 where a mark was found.
+    - ``s_star``, ``s_star_dot``: (2n,) the reference s*(t) (pixels) and ds*/dt
+      (pixels/s), same order; ``rho_star``: (n,) rho*_j = Z_j / d* (dimensionless).
+    - ``depth``: (n,) the true Z of each mark in C, metres: read only by a law that uses
+      true depths (the classic IBVS baselines).
+    - ``q``: (n_q,) the arm's joint positions, rad.
+    - ``command``: abstract (T_c, failure), the law computed once per input change
+      (Drake's output cache); ``T_c``: (6,) its twist [v; w] of C in W, expressed in C,
+      m/s and rad/s; ``failure``: abstract str, why no twist could be computed ("" when
+      none).
+    - ``joint_command``: abstract (qdot, limit_hit); ``qdot``: (n_q,) this frame's joint
+      velocities, rad/s; ``joint_limit``: (n_q,) 1.0 where keeping a joint limit changed
+      qdot.
+    - ``qdot_held``: (n_q,) the state, rad/s: ``qdot`` sampled every ``params.period_s``
+      from t = 0 (the video rate) and held, the joint-velocity command the arm integrates.
+
+    The law is given ``depth`` when it uses true depths and X_DC when it uses the arm's
+    measure (its :class:`~ivs_drake.core.laws.LawSpec`).
 
     Args:
         law: the control law and its parameters (:class:`ivs_drake.core.servo.ServoLaw`).

@@ -12,21 +12,28 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..core.servo import Reference
-from ..core.timing import ImageTrajectory, SampledReference
+from ...core.servo import Reference
+from ...core.timing import ImageTrajectory, SampledReference
 
 
 class ImageTrajectorySource(LeafSystem):
     """The reference the tracking law follows (no inputs; a time-varying source).
 
-    .. code-block:: text
+    .. pydrake_system::
 
-        ┌───────────────────────┐
-        │                       │──> s_star     (2n pixels u0, v0, u1, ...: s*(t))
-        │ ImageTrajectorySource │──> s_star_dot (2n pixels/s: ds*/dt)
-        │                       │──> rho_star   (n: Z_j / d* along the plan, ones without)
-        │                       │──> reference  (abstract core.servo.Reference: all three)
-        └───────────────────────┘
+        name: ImageTrajectorySource
+        output_ports:
+        - reference
+        - s_star
+        - s_star_dot
+        - rho_star
+
+    - ``reference``: abstract :class:`ivs_drake.core.servo.Reference` at the context's
+      time, the three below together (evaluated once per time).
+    - ``s_star``: (2n,) s*(t), pixels [u0, v0, u1, v1, ...] in the desired image.
+    - ``s_star_dot``: (2n,) ds*/dt, pixels/s, same order.
+    - ``rho_star``: (n,) rho*_j(t) = Z_j / d* along the plan (dimensionless; ones without
+      a trajectory).
 
     Args:
         s_goal: (n, 2) the desired image s* taught by showing (pixels): the output of a
