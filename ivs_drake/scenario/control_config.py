@@ -17,11 +17,12 @@ MAX_GAIN_PERIODS = 2.0  # control.lambda_per_s * camera.period_s: the sampled lo
 class ControlConfig:
     """IBVS control (docs/method.md sec. 7): gain, convergence test (RMS error held), timeout.
 
-    lambda_per_s: below MAX_GAIN_PERIODS / camera.period_s (50 1/s at 25 Hz; checked by
-    :class:`Scenario`): the command is held a frame, so the error goes e -> (1 - lambda
-    period_s) e a frame, which diverges beyond. converged_error_px: at most
-    MAX_CONVERGED_FRACTION (5 %) of the smaller image side (checked by :class:`Scenario`); converged_hold_s < timeout_s (the run could never
-    converge); timeout_s <= MAX_TIMEOUT_S (an hour: a stalled run ends).
+    lambda_per_s: below MAX_GAIN_PERIODS / camera.period_s (50 1/s at 25 Hz): the command
+    is held a frame, so the error goes e -> (1 - lambda period_s) e a frame, which diverges
+    beyond. converged_error_px: at most MAX_CONVERGED_FRACTION (5 %) of the smaller image
+    side. (Both against the camera: :func:`.consistency.check_control`.) converged_hold_s <
+    timeout_s (the run could never converge); timeout_s <= MAX_TIMEOUT_S (an hour: a stalled
+    run ends).
 
     law: "planned" tracks the planned trajectory (sec. 5); "ibvs-current", "ibvs-desired",
     "ibvs-mean" are classic IBVS to s* with L at the current features, the desired ones or

@@ -1,9 +1,10 @@
 """The scenario's planner section: the potential field, and its constraints and global stage.
 
 ``planner`` (:class:`PlannerConfig`) holds the potential field's parameters and how the
-planner is used; ``planner.constraints`` (:class:`PathConstraintConfig`) holds the hard constraints every
-planned path must meet (:mod:`ivs_drake.core.path_constraints`); ``planner.global_stage``
-(:class:`GlobalStageConfig`) the global stage's search (:mod:`ivs_drake.core.global_planner`).
+planner is used; ``planner.constraints`` (:class:`PathConstraintConfig`) the hard
+constraints every planned path must meet (:mod:`ivs_drake.core.path_constraints`);
+``planner.global_stage`` (:class:`GlobalStageConfig`) the global stage's search
+(:mod:`ivs_drake.core.global_planner`).
 Units are in the names; Y distances are in d*-scaled metres plus radians.
 """
 
@@ -131,9 +132,9 @@ class PlannerConfig(PlannerParams):
     l_px 20, gamma 1e4, chi 1e3, eps 0.01, max_steps 5000, divergence_factor 3, the core's
     stall test, escape and step control, guarded_pairs "auto", potentials "both".
     Bounds: constraints.border_margin_px < alpha_px < half the smaller image side (checked
-    by :class:`Scenario`); eps within EPS_RANGE (1e-4 to 1); max_steps <=
-    MAX_STEPS (10**6); max_halvings <= MAX_HALVINGS (64); guarded_pairs name known marks
-    and parts, each pair once.
+    against the camera: :func:`.consistency.check_image_margins`); eps within EPS_RANGE
+    (1e-4 to 1); max_steps <= MAX_STEPS (10**6); max_halvings <= MAX_HALVINGS (64);
+    guarded_pairs name known marks and parts, each pair once.
     """
 
     alpha_px: float = 40.0

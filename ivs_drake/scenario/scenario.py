@@ -33,7 +33,7 @@ from .reconstruction_config import ReconstructionConfig
 from .robot_config import RobotConfig
 from .sensor_config import TruthConfig, VisionConfig
 from .typed_yaml import FieldError, to_data
-from .types import CameraConfig, Pose, Poses, Target, Vec3, check_name, check_positive
+from .types import PinholeCameraConfig, Pose, Poses, Target, Vec3, check_name, check_positive
 from .workcell_config import WorkcellConfig
 
 MAX_NOISE_PX = 10.0  # noise_px
@@ -63,7 +63,7 @@ class Scenario:
 
     name: str
     target: Target
-    camera: CameraConfig = dataclasses.field(default=CameraConfig(), kw_only=True)
+    camera: PinholeCameraConfig = dataclasses.field(default=PinholeCameraConfig(), kw_only=True)
     poses: Poses
     d_star_estimate_m: float
     planner: PlannerConfig = dataclasses.field(default=PlannerConfig(), kw_only=True)
@@ -196,7 +196,7 @@ class Scenario:
         return float(self.n_star_D() @ c_D)
 
     # --- the true camera (TruthConfig) ---
-    def true_camera_config(self) -> CameraConfig:
+    def true_camera_config(self) -> PinholeCameraConfig:
         """The camera section with the TRUE intrinsics (truth.focal_scale, offsets)."""
         t = self.truth
         cam, (du, dv) = self.camera, t.principal_point_offset_px

@@ -261,13 +261,16 @@ class Target:
 
 
 @dataclass(frozen=True)
-class CameraConfig:
-    """Pinhole intrinsics of the vision model (core.camera convention) and video period.
+class PinholeCameraConfig:
+    """The scenario's ``camera``: pinhole intrinsics of the vision model (core.camera
+    convention) and the video period. Not pydrake's CameraConfig (a rendering sensor's
+    description): :mod:`ivs_drake.drake.camera` builds Drake's CameraInfo from this.
 
     width_px, height_px: at most MAX_IMAGE_PX (4096) each; period_s: within PERIOD_RANGE_S
     (1 ms to 1 s); fx_px, fy_px: a field of view within FIELD_OF_VIEW_RANGE_DEG (1 to 170
-    deg) across the image's width and height (fx = (width / 2) / tan(fov / 2)). The defaults are the paper's camera (sec. 6): 640 x 480 px, fx = fy =
-    800 px, the principal point at the image centre (320, 240) px, no skew, 25 Hz video.
+    deg) across the image's width and height (fx = (width / 2) / tan(fov / 2)). The
+    defaults are the paper's camera (sec. 6): 640 x 480 px, fx = fy = 800 px, the
+    principal point at the image centre (320, 240) px, no skew, 25 Hz video.
     """
 
     fx_px: float = 800.0
@@ -298,6 +301,10 @@ class CameraConfig:
     def intrinsics(self) -> Intrinsics:
         return Intrinsics(self.fx_px, self.fy_px, self.cx_px, self.cy_px,
                           self.width_px, self.height_px, self.skew_px)
+
+
+#: The former name of :class:`PinholeCameraConfig`, kept for the scripts that import it.
+CameraConfig = PinholeCameraConfig
 
 
 @dataclass(frozen=True)

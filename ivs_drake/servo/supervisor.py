@@ -110,7 +110,7 @@ class Supervisor:
                  distance0_m: float, collision_clearance_m: float | None = None
                  ) -> Supervisor:
         """The supervisor of a run: ``control`` (a scenario's ControlConfig: convergence
-        test, timeout, divergence factor), ``camera`` (its CameraConfig: video period,
+        test, timeout, divergence factor), ``camera`` (its PinholeCameraConfig: video period,
         image size), the parts' names, the goal image s* (n, 2), the end of the planned
         path (0 s without one), the camera's initial distance to the target (m) and the
         arm's collision clearance (m; robot.collision_clearance_m, None without an arm)."""

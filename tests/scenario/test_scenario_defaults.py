@@ -19,7 +19,7 @@ from ivs_drake.scenario import (
 from ivs_drake.scenario.reconstruction_config import ReconstructionConfig
 from ivs_drake.scenario.robot_config import RobotConfig
 from ivs_drake.scenario.typed_yaml import to_data
-from ivs_drake.scenario.types import CameraConfig
+from ivs_drake.scenario.types import PinholeCameraConfig
 from ivs_drake.scenario.workcell_config import WorkcellConfig
 
 HERE = Path(__file__).parent
@@ -34,7 +34,7 @@ MINIMAL = {
 
 
 def test_camera_defaults_are_the_papers_camera():
-    camera = CameraConfig()
+    camera = PinholeCameraConfig()
     np.testing.assert_array_equal(camera.intrinsics().K,
                                   [[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
     assert (camera.width_px, camera.height_px, camera.period_s, camera.skew_px) == \
@@ -61,7 +61,7 @@ def test_planner_and_control_defaults_are_paper_yamls_values():
 
 def test_a_scenario_needs_only_name_target_poses_and_d_star():
     scenario = scenario_from_dict(MINIMAL)
-    assert scenario.camera == CameraConfig() and scenario.planner == PlannerConfig()
+    assert scenario.camera == PinholeCameraConfig() and scenario.planner == PlannerConfig()
     assert scenario.control == ControlConfig() and scenario.robot == RobotConfig()
     assert scenario_from_dict(yaml.safe_load(scenario.to_yaml())) == scenario
 
