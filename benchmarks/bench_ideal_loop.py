@@ -19,7 +19,7 @@ from collections import defaultdict
 
 from timing import timed  # benchmarks/timing.py, beside this script
 
-from ivs_drake.core.servo import ServoLaw
+from ivs_drake.core.servo_law import ServoLaw
 from ivs_drake.core.timing import SampledReference
 from ivs_drake.scenario import load_scenario
 from ivs_drake.servo import ideal_loop

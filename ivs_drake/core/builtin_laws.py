@@ -9,7 +9,7 @@
 - ``pbvs``: position-based servoing on the pose reconstructed from s* and s at every frame
   (sec. 3.1, :func:`~ivs_drake.core.control.pbvs_from_images`).
 
-Each is a class built with the run's parameters (a :class:`~ivs_drake.core.servo.ServoLaw`)
+Each is a class built with the run's parameters (a :class:`~ivs_drake.core.servo_law.ServoLaw`)
 whose ``twist`` runs the law's unchecked kernel (the parameters were validated once).
 """
 

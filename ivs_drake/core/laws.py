@@ -7,7 +7,7 @@ controller system, the scenario files (``control.law``) and the command line
     register_law("my-law", MyLaw, caption="my law")
 
 ``MyLaw(params)`` is called once per run with the run's
-:class:`~ivs_drake.core.servo.ServoLaw` (``params.K`` (3, 3) the model intrinsics in
+:class:`~ivs_drake.core.servo_law.ServoLaw` (``params.K`` (3, 3) the model intrinsics in
 pixels, ``params.lambda_per_s`` the gain (1/s), ``params.d_star_est_m`` the estimate of d*
 (m), ``params.s_goal`` (n, 2) the desired image s* (px), ``params.Z_goal`` (n,) its true
 depths (m), ``params.reference_indices`` the marks on the reference plane Pi) and returns
@@ -15,7 +15,7 @@ an object with
 
 - ``twist(s, reference, Z, X_DC_prior) -> T_c``: the camera twist (6,) = [v; w] in the
   camera frame C (m/s, rad/s) of a frame whose marks were all found: ``s`` (n, 2) the
-  features (px); ``reference`` a :class:`~ivs_drake.core.servo.Reference` (s*(t),
+  features (px); ``reference`` a :class:`~ivs_drake.core.servo_law.Reference` (s*(t),
   ds*/dt, rho*(t) of the planned trajectory when the law ``tracks_plan``, else the goal
   image held); ``Z`` (n,) the frame's TRUE depths (m) when the law ``uses_depths``, else
   None; ``X_DC_prior`` (4, 4) the displacement C in D the arm measures when the law

@@ -25,7 +25,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ._checks import as_finite_array, check_positive_scalar
-from .servo import Reference
+from .servo_law import Reference
 
 #: Default duration of the time scaling's start and end ramps (seconds): the camera starts
 #: from rest and stops at rest over this time (docs/method.md sec. 6).
@@ -218,7 +218,7 @@ class SampledReference:
     @property
     def references(self) -> tuple[Reference, ...]:
         """Every reference a loop asks for at a video time: the table's, then the final
-        hold (e.g. for :meth:`ivs_drake.core.servo.ServoLaw.prepare`)."""
+        hold (e.g. for :meth:`ivs_drake.core.servo_law.ServoLaw.prepare`)."""
         return (*self._table, self._end)
 
     def reference(self, t: float) -> Reference:

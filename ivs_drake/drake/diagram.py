@@ -30,9 +30,9 @@ limits (the plant clamps the actuation at the URDF's effort limits):
 The arm's measured q feeds the camera, the IdealCamera and the controller. In "ideal" mode
 the IdealCamera's features replace rendering plus extraction (no renderer is added). With
 either arm a ClearanceMonitor (:mod:`.systems.clearance_monitor`) reads the SceneGraph's
-query port: the smallest signed distance between the arm (links, camera body) and any other proximity
-geometry (the arm's unfiltered links, the target's plates), which ends the run below
-robot.collision_clearance_m.
+query port: the smallest signed distance between the arm (links, camera body) and any other
+proximity geometry (the arm's unfiltered links, the target's plates), which ends the run
+below robot.collision_clearance_m.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from ..core.servo import ServoLaw
+from ..core.servo_law import ServoLaw
 from ..core.timing import ImageTrajectory
 from ..scenario import Scenario
 from ..scenario.choices import MODES, check_option
@@ -211,8 +211,8 @@ class ServoDiagram:
     loggers: the per-frame records, by exported port name: Drake's VectorLogSink for the
     vector ports (``features``, ``found``, ``s_star``, ``s_star_dot``, ``rho_star``,
     ``T_c``, ``qdot``, ``q``, and ``visible_fraction`` with the label image),
-    :class:`~.systems.abstract_logger.AbstractLogger` for ``view``, ``X_WC`` and ``clearance`` (the distance
-    and the pair); all sample at the video rate from t = 0.
+    :class:`~.systems.abstract_logger.AbstractLogger` for ``view``, ``X_WC`` and
+    ``clearance`` (the distance and the pair); all sample at the video rate from t = 0.
     """
 
     diagram: object
@@ -269,7 +269,7 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
         scenario: the task (scenario.robot places the arm and the target; the camera, the
             vision and the robot's limits give the systems' parameters).
         mode: "rendered" (RgbdSensor + FeatureExtractor) or "ideal" (IdealCamera).
-        law: the control law (:class:`ivs_drake.core.servo.ServoLaw`, its goal image s*
+        law: the control law (:class:`ivs_drake.core.servo_law.ServoLaw`, its goal image s*
             taught by showing).
         initial_uv: (n, 2) where the marks are in the first image (the operator's
             correspondence for the tracker; rendered mode).

@@ -22,7 +22,7 @@ from pydrake.systems.framework import EventStatus
 
 from ..core.laws import law_spec
 from ..core.pose import invert_pose, make_pose, transform_points
-from ..core.servo import Reference
+from ..core.servo_law import Reference
 from ..scenario import Scenario
 from ..scenario.choices import MODES, PLANNERS, POTENTIALS, check_option
 from ..servo.records import RunRecorder, RunResult

@@ -23,7 +23,7 @@ from ..core.pose import twist_displacement
 from ..core.potentials import border_margins
 from ..core.raycast import RayCaster
 from ..core.rotation import rotation_from_thetau_unchecked
-from ..core.servo import Reference
+from ..core.servo_law import Reference
 from ..core.timing import SampledReference
 from ..scenario import Scenario
 from .planning import plan_task

@@ -60,7 +60,7 @@ class RunLog:
 
     def add_frame(self, t_s: float, s, reference, X_TC, hidden, view) -> None:
         """Record one frame: the features s (n, 2), the law's reference (s*(t), ds*/dt,
-        rho*(t): a :class:`~ivs_drake.core.servo.Reference`), the camera pose X_TC (4, 4),
+        rho*(t): a :class:`~ivs_drake.core.servo_law.Reference`), the camera pose X_TC (4, 4),
         the ground-truth occlusion (n,) and the true camera's View (its depths, border
         margins, guarded distances and view angle)."""
         self.t_s.append(t_s)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.servo import ServoLaw
+from ..core.servo_law import ServoLaw
 from ..scenario import Scenario
 from .supervisor import Supervisor
 

@@ -7,7 +7,7 @@ import pytest
 from ivs_drake.core import laws
 from ivs_drake.core.control import ibvs_law
 from ivs_drake.core.interaction import interaction_matrix_pixels
-from ivs_drake.core.servo import Reference, ServoLaw
+from ivs_drake.core.servo_law import Reference, ServoLaw
 from ivs_drake.scenario.choices import CONTROLLERS
 
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])

@@ -9,7 +9,7 @@ from ivs_drake.core.camera import project
 from ivs_drake.core.control import _pinv_times, ibvs_law, tracking_law
 from ivs_drake.core.interaction import interaction_matrix_pixels
 from ivs_drake.core.pose import invert_pose, transform_points, twist_displacement
-from ivs_drake.core.servo import Reference, ServoLaw
+from ivs_drake.core.servo_law import Reference, ServoLaw
 from ivs_drake.core.timing import SampledReference, TimeScaling, knot_times, timing_law
 
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])

@@ -1,6 +1,6 @@
 """IbvsController: the image-based control law (sec. 5) mapped to joint velocities.
 
-The camera twist T_c of the frame is :meth:`ivs_drake.core.servo.ServoLaw.twist` (the
+The camera twist T_c of the frame is :meth:`ivs_drake.core.servo_law.ServoLaw.twist` (the
 tracking law on the planned reference, classic IBVS or PBVS: one dispatch, shared with the
 ideal loop). The twist [v; w] in the camera frame C is mapped to qdot through the camera
 Jacobian J_C(q) (damped near singularities, velocity limits kept by uniform scaling, joint
@@ -23,7 +23,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from ...core.pose import invert_pose
-from ...core.servo import Reference, ServoLaw
+from ...core.servo_law import Reference, ServoLaw
 from ..camera_jacobian import camera_jacobian, camera_pose
 from ..joint_velocities import check_joint_velocity_limits, joint_velocities_unchecked
 
@@ -87,7 +87,7 @@ class IbvsController(LeafSystem):
     measure (its :class:`~ivs_drake.core.laws.LawSpec`).
 
     Args:
-        law: the control law and its parameters (:class:`ivs_drake.core.servo.ServoLaw`).
+        law: the control law and its parameters (:class:`ivs_drake.core.servo_law.ServoLaw`).
         plant, frame_C: a finalized MultibodyPlant with the arm and its camera frame (for
             J_C only; this system keeps its own plant context).
         params: :class:`JointCommandParams`.

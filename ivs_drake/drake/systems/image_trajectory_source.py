@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ...core.servo import Reference
+from ...core.servo_law import Reference
 from ...core.timing import ImageTrajectory, SampledReference
 
 
@@ -28,7 +28,7 @@ class ImageTrajectorySource(LeafSystem):
         - s_star_dot
         - rho_star
 
-    - ``reference``: abstract :class:`ivs_drake.core.servo.Reference` at the context's
+    - ``reference``: abstract :class:`ivs_drake.core.servo_law.Reference` at the context's
       time, the three below together (evaluated once per time).
     - ``s_star``: (2n,) s*(t), pixels [u0, v0, u1, v1, ...] in the desired image.
     - ``s_star_dot``: (2n,) ds*/dt, pixels/s, same order.

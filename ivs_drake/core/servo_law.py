@@ -1,8 +1,8 @@
 """One servo step: the camera twist of a frame for any of the control laws (sec. 5).
 
 The ideal loop (ivs_drake.servo.ideal_loop) and the Drake controller system
-(ivs_drake.drake.systems.ibvs_controller.IbvsController) both call
-:meth:`ServoLaw.twist`, so the laws are dispatched in one place: the law registered under the run's ``controller``
+(ivs_drake.drake.systems.ibvs_controller.IbvsController) both call :meth:`ServoLaw.twist`,
+so the laws are dispatched in one place: the law registered under the run's ``controller``
 name (:mod:`ivs_drake.core.laws`; the built-in ones: :mod:`ivs_drake.core.builtin_laws`).
 
 Safe stop: a frame with a mark missing gives the zero twist (never servo on a guess).
