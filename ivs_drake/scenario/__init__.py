@@ -1,6 +1,6 @@
 """A task as data: the target, the camera, the poses and every parameter of a run, with units.
 
-Scenarios are typed YAML files (``ivs_drake/scenarios/*.yaml``, or your own), loaded into
+Scenarios are typed YAML files (``ivs_drake/scenario/builtin/*.yaml``, or your own), loaded into
 frozen dataclasses whose fields are checked with a message naming the file and the field:
 
 - :mod:`.scenario`: :class:`Scenario`, its marks, poses and images; :mod:`.consistency`:

@@ -20,8 +20,8 @@ from .typed_yaml import from_data, printable, read_yaml
 
 
 def builtin_scenarios() -> list[str]:
-    """Names of the scenarios shipped in ivs_drake/scenarios/*.yaml."""
-    folder = resources.files("ivs_drake") / "scenarios"
+    """Names of the scenarios shipped in ivs_drake/scenario/builtin/*.yaml."""
+    folder = resources.files("ivs_drake.scenario") / "builtin"
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
@@ -40,7 +40,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if isinstance(name_or_path, str) and name_or_path in builtin_scenarios() \
             and not shadows_builtin(name_or_path):
         source = f"{name_or_path}.yaml"
-        path = resources.files("ivs_drake") / "scenarios" / source
+        path = resources.files("ivs_drake.scenario") / "builtin" / source
     else:
         source = str(name_or_path)
         source = source if len(source) <= 200 else f"{source[:97]}...{source[-100:]}"

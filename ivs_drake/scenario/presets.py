@@ -199,7 +199,7 @@ class PaperTarget:
     preset: Literal["paper"]
 
     def resolve(self) -> Target:
-        path = resources.files("ivs_drake") / "scenarios" / "paper.yaml"
+        path = resources.files("ivs_drake.scenario") / "builtin" / "paper.yaml"
         return from_data(Target, read_yaml(path, "paper.yaml")["target"], "paper.yaml")
 
 

@@ -44,7 +44,7 @@ def wheel(tmp_path_factory):
 def test_the_wheel_holds_the_arm_and_the_scenarios(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "ivs_drake/models/ur5e.urdf" in names
-    assert {"ivs_drake/scenarios/paper.yaml", "ivs_drake/drake/arm.py"} <= names
+    assert {"ivs_drake/scenario/builtin/paper.yaml", "ivs_drake/drake/arm.py"} <= names
     assert not any(name.startswith("models/") for name in names)  # no top-level "models"
 
 

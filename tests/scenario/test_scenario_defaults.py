@@ -23,7 +23,7 @@ from ivs_drake.scenario.types import PinholeCameraConfig
 from ivs_drake.scenario.workcell_config import WorkcellConfig
 
 HERE = Path(__file__).parent
-PAPER_YAML = HERE.parents[1] / "ivs_drake" / "scenarios" / "paper.yaml"
+PAPER_YAML = HERE.parents[1] / "ivs_drake" / "scenario" / "builtin" / "paper.yaml"
 MINIMAL = {
     "name": "minimal",
     "target": {"preset": "planar_grid", "rows": 2, "columns": 2, "spacing_m": 0.08},
