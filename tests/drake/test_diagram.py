@@ -6,7 +6,7 @@ import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
-from ivs_drake.core import servo
+from ivs_drake.core.servo_law import ServoLaw
 from ivs_drake.drake.arm import ArmKinematics
 from ivs_drake.drake.diagram import make_servo_diagram
 from ivs_drake.drake.run import run_drake
@@ -63,13 +63,13 @@ def test_the_monitor_ends_the_run_and_the_law_runs_once_per_frame(paper, monkeyp
     FeatureExtractor commits each frame with an unrestricted update; the controller samples
     its command in the same update, so the law is evaluated once per frame (twice before)."""
     calls = []
-    twist = servo.ServoLaw.twist
+    twist = ServoLaw.twist
 
     def counted(self, *args, **kwargs):
         calls.append(1)
         return twist(self, *args, **kwargs)
 
-    monkeypatch.setattr(servo.ServoLaw, "twist", counted)
+    monkeypatch.setattr(ServoLaw, "twist", counted)
     run = run_drake(paper, mode="rendered", potentials="none")
     assert run.status == "fov_exit", run.message
     frames = len(run.log["t_s"])
