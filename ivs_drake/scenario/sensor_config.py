@@ -77,7 +77,7 @@ class TruthConfig:
     X display (DISPLAY; on a headless machine a virtual one, e.g. Xvfb). Both render the
     same scene with the same lights; their pixels differ slightly (anti-aliasing), so a
     run's features and figures differ a little (the Fig. 7 run: 400 frames against 399),
-    not its outcome (tests/drake/test_drake_system.py).
+    not its outcome (tests/end_to_end/test_drake_system.py).
     """
 
     focal_scale: float = 1.0

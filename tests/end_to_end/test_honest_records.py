@@ -23,7 +23,7 @@ from ivs_drake.scenario import with_overrides
 from ivs_drake.servo.ideal_loop import run_ideal
 from ivs_drake.servo.true_camera import TrueCamera
 
-#: P1 hides mark 7 from this initial pose (tests/test_statuses.py).
+#: P1 hides mark 7 from this initial pose (tests/end_to_end/test_statuses.py).
 HIDDEN_7_POSE = {"poses.X_TC_initial.translation_m": [-0.70564, -0.06436, -0.6],
                  "poses.X_TC_initial.thetau_rad": [-0.06856, 0.83828, 0.03056]}
 
