@@ -6,13 +6,12 @@ import numpy as np
 import pytest
 from synthetic import K_SKEW, K_SQUARE, paper_scene, random_scene, rotation_angle_deg
 
-from ivs_drake.core import reconstruction
+from ivs_drake.core import bundle_adjustment, reconstruction
+from ivs_drake.core.bundle_adjustment import bundle, model_residuals
 from ivs_drake.core.planar_choice import AmbiguousReconstruction
 from ivs_drake.core.prediction import Y_of, predict_image
 from ivs_drake.core.reconstruction import (
     Reconstruction,
-    _bundle,
-    _residuals,
     at_rest,
     chi2_quantile,
     reconstruct,
@@ -209,8 +208,8 @@ def test_exact_images_refine_one_decomposition(monkeypatch):
     (and recovers the truth); with 0.5 px of noise every decomposition is refined, and
     the winner is the one with the smallest refined error."""
     calls = []
-    refine = reconstruction._refine
-    monkeypatch.setattr(reconstruction, "_refine",
+    refine = bundle_adjustment.refine
+    monkeypatch.setattr(bundle_adjustment, "refine",
                         lambda model, *args: calls.append(model) or refine(model, *args))
     rng = np.random.default_rng(14)
     two_solutions = 0
@@ -228,7 +227,7 @@ def test_exact_images_refine_one_decomposition(monkeypatch):
         calls.clear()
         recon = reconstruct(scene.uv_star, noisy, scene.K, scene.plane_idx)
         assert len(calls) == candidates
-        assert recon.rms_reprojection_px > reconstruction.EXACT_RMS_PX
+        assert recon.rms_reprojection_px > bundle_adjustment.EXACT_RMS_PX
         assert rotation_angle_deg(recon.R_DC, scene.R_DC) < 5.0
     assert two_solutions >= 6  # the case that matters: a second decomposition to skip
 
@@ -245,11 +244,11 @@ def test_refinement_jacobian_matches_finite_differences():
         off = np.setdiff1d(np.arange(len(scene.uv)), scene.plane_idx)
         m_star = np.column_stack([scene.uv_star, np.ones(len(scene.uv))]) @ np.linalg.inv(K).T
         model0 = (scene.R_DC, scene.t, scene.n_star, scene.kappa, m_star)
-        x0, unpack, jacobian = _bundle(model0, off, K)
+        x0, unpack, jacobian = bundle(model0, off, K)
         x = x0 + rng.normal(scale=1e-2, size=x0.size)
 
         def residuals(x, unpack=unpack, scene=scene, K=K):
-            return _residuals(unpack(x), scene.uv_star, scene.uv, K)
+            return model_residuals(unpack(x), scene.uv_star, scene.uv, K)
 
         residuals(x)  # the cache now holds x's model
         analytic = jacobian(x)
