@@ -9,8 +9,8 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
-from ivs_drake.scenario import load_scenario
-from ivs_drake.scenario.types import LookAt
+from ivs_drake.scenario import load_scenario, scenario_from_dict
+from ivs_drake.scenario.types import CameraConfig, LookAt, PinholeCameraConfig
 
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
 
@@ -200,3 +200,16 @@ def test_the_reference_plane_needs_what_the_homography_needs(paper_data, tmp_pat
     p2 = data["target"]["parts"][1]
     p2["marks"].append({"id": 8, "p_TM_m": np.mean(p2["plate_T_m"], axis=0).tolist()})  # on P2's plane
     assert load(data, tmp_path).reference_indices().tolist() == [0, 1, 2]
+
+
+def test_the_camera_section_is_a_pinhole_camera_config_under_both_names():
+    """The camera section's class is not named like pydrake's CameraConfig; scripts that
+    import the old name get the same class, and a bad section is refused naming it."""
+    paper = load_scenario("paper")
+    assert CameraConfig is PinholeCameraConfig
+    assert type(paper.camera) is PinholeCameraConfig
+    data = paper.to_dict()
+    data["camera"] = []
+    with pytest.raises(ValueError, match=r"^x\.yaml: camera: must be a mapping of "
+                                         r"PinholeCameraConfig fields, got list$"):
+        scenario_from_dict(data, "x.yaml")
