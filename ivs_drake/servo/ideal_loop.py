@@ -19,7 +19,7 @@ import numpy as np
 from ..core.laws import law_spec
 from ..core.pixel_noise import TAUGHT_FRAME, with_frame_noise
 from ..core.pose import twist_displacement
-from ..core.servo import Reference
+from ..core.servo_law import Reference
 from ..core.timing import SampledReference
 from ..scenario import Scenario
 from .planning import plan_task

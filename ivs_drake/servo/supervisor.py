@@ -75,8 +75,9 @@ class Supervisor:
                 which border, which part, how small.
             clearance: (distance_m, name_A, name_B) the arm's smallest signed distance
                 to anything (m; <= 0 touching or overlapping) and the two geometries'
-                names, the arm's first (e.g. :class:`ivs_drake.drake.clearance.Clearance`);
-                None: not watched.
+                names, the arm's first (e.g.
+                :class:`ivs_drake.drake.systems.clearance_monitor.Clearance`); None: not
+                watched.
         """
         if clearance is not None and self.collision_clearance_m is not None:
             distance, name_A, name_B = clearance
@@ -111,7 +112,7 @@ class Supervisor:
                  distance0_m: float, collision_clearance_m: float | None = None
                  ) -> Supervisor:
         """The supervisor of a run: ``control`` (a scenario's ControlConfig: convergence
-        test, timeout, divergence factor), ``camera`` (its CameraConfig: video period,
+        test, timeout, divergence factor), ``camera`` (its PinholeCameraConfig: video period,
         image size), the parts' names, the goal image s* (n, 2), the end of the planned
         path (0 s without one), the camera's initial distance to the target (m) and the
         arm's collision clearance (m; robot.collision_clearance_m, None without an arm)."""

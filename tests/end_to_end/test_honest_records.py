@@ -16,15 +16,15 @@ from ivs_drake.campaign.columns import COLUMNS
 from ivs_drake.campaign.rows import row_figures
 from ivs_drake.campaign.summary import summarize, summary_markdown
 from ivs_drake.core.pose import look_at
-from ivs_drake.drake.feature_extractor import FeatureExtractor
 from ivs_drake.drake.run import run_drake
+from ivs_drake.drake.systems.feature_extractor import FeatureExtractor
 from ivs_drake.drake.task_setup import true_camera_image
 from ivs_drake.report.metrics import run_metrics
 from ivs_drake.scenario import with_overrides
 from ivs_drake.servo.ideal_loop import run_ideal
 from ivs_drake.servo.true_camera import TrueCamera
 
-#: P1 hides mark 7 from this initial pose (tests/test_statuses.py).
+#: P1 hides mark 7 from this initial pose (tests/end_to_end/test_statuses.py).
 HIDDEN_7_POSE = {"poses.X_TC_initial.translation_m": [-0.70564, -0.06436, -0.6],
                  "poses.X_TC_initial.thetau_rad": [-0.06856, 0.83828, 0.03056]}
 
