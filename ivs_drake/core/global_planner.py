@@ -25,8 +25,10 @@ Algorithm (docs/method.md, "The global stage"):
 2. Shortcuts: random pairs of path points joined by a straight segment when it is valid.
 3. The path resampled at the step eps of stage one (so the timing law of sec. 4 gives the
    same camera speed), then smoothed: each interior point moved halfway toward the mean of
-   its neighbours, a move kept only where the configuration stays valid; the result is
-   checked densely and the unsmoothed path kept if the smoothed one fails.
+   its neighbours, a move kept only where the configuration meets the image constraints;
+   when the smoothed path leaves the robot's test somewhere, the smoothing is made again
+   with that test at every move; the result is checked densely and the unsmoothed path
+   kept if the smoothed one fails.
 
 Deterministic for a given seed.
 """
@@ -350,7 +352,9 @@ def _refine(path, constraints, p: GlobalParams, rng, eps: float):
     path = np.array(path)
     length1 = _length(path)
     Y = resample(path, eps)
-    smoothed = _smooth(Y, constraints, p.smoothing_passes)
+    smoothed = _smooth(Y, constraints, p.smoothing_passes, robot=False)
+    if not constraints.robot_ok(smoothed).all():  # smoothed into the robot's limits
+        smoothed = _smooth(Y, constraints, p.smoothing_passes)
     check = constraints.check_path(smoothed)
     if check.ok:
         Y = resample(smoothed, eps)
@@ -361,13 +365,14 @@ def _refine(path, constraints, p: GlobalParams, rng, eps: float):
     return Y, stats
 
 
-def _smooth(Y, constraints, passes: int) -> np.ndarray:
-    """Move each interior point halfway toward its neighbours' mean, where still valid."""
+def _smooth(Y, constraints, passes: int, robot: bool = True) -> np.ndarray:
+    """Move each interior point halfway toward its neighbours' mean, where still valid
+    (``robot``: by the robot's test too, else by the image constraints alone)."""
     Y = Y.copy()
     for _ in range(passes):
         target = Y.copy()
         target[1:-1] = 0.5 * Y[1:-1] + 0.25 * (Y[:-2] + Y[2:])
-        ok = constraints.feasible(target)
+        ok = constraints.feasible(target, robot=robot)
         ok[[0, -1]] = False
         Y[ok] = target[ok]
     return Y

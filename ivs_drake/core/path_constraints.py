@@ -413,13 +413,21 @@ class PathConstraints:
         failed = (signed - low <= 0).any(axis=1)
         return met, ~met & ~failed
 
-    def feasible(self, Y) -> np.ndarray:
+    def feasible(self, Y, robot: bool = True) -> np.ndarray:
         """(N,) bool: every active constraint met at each configuration of Y (N, 6), and
-        each one reachable (when a ``reachable`` test was given)."""
+        each one reachable (when a ``reachable`` test was given and ``robot``)."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
-        return self._feasible(Y, self._predict(Y))
+        return self._feasible(Y, self._predict(Y), robot=robot)
 
-    def _feasible(self, Y, pred: _Prediction, every: bool = False) -> np.ndarray:
+    def robot_ok(self, Y) -> np.ndarray:
+        """(N,) bool: the ``reachable`` test alone at Y (N, 6) (all True without one)."""
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        if self.reachable is None:
+            return np.ones(len(Y), dtype=bool)
+        return np.asarray(self.reachable(Y), dtype=bool)
+
+    def _feasible(self, Y, pred: _Prediction, every: bool = False, robot: bool = True
+                  ) -> np.ndarray:
         """:meth:`feasible` at Y (N, 6) from its prediction: the constraints in the order
         _CHEAP_FIRST, each only at the configurations that met the ones before, the ramps
         only where the values alone do not decide (:meth:`_decided`): the same answer, row
@@ -447,8 +455,8 @@ class PathConstraints:
                 ok &= met
             else:
                 ok[rows] = met
-        if self.reachable is not None and ok.any():
-            ok[ok] = np.asarray(self.reachable(Y[ok]), dtype=bool)
+        if robot and ok.any():
+            ok[ok] = self.robot_ok(Y[ok])
         return ok
 
     # --- paths ----------------------------------------------------------------------
