@@ -56,6 +56,11 @@ MIN_T_FOR_D_STAR = 0.05
 #: segment, a rotation counted as its angle times LEVER_ARM_M (the arm's links move about
 #: that far from the camera): :meth:`WorkcellCheck.configurations_ok`.
 SAMPLE_SPACING_M, LEVER_ARM_M = 0.003, 0.5
+#: The spacing (m, counted as SAMPLE_SPACING_M is) of the configurations whose collisions
+#: the search's test asks Drake: the padding (workcell.planning_clearance_m, 2 cm by
+#: default) is twice it, and the found path's every joint-space edge is checked again
+#: (:meth:`WorkcellCheck.path_verdict`).
+COLLISION_SPACING_M = 0.01
 #: How far (m) :meth:`WorkcellCheck.clearance_along` looks for the nearest geometry.
 INFLUENCE_M = 0.5
 #: The joint-space step (rad) at which the collision checker samples an edge between two
@@ -66,6 +71,15 @@ EDGE_STEP_RAD = 0.02
 #: at least that (:meth:`WorkcellCheck.placement`), as the image constraints are relaxed
 #: at the ends.
 END_SLACK_M = 0.002
+
+
+def _by_neighbours(verdict_kept, keep, n: int) -> np.ndarray:
+    """(n,) bool: each of n rows judged by the nearest kept rows (indices ``keep``, sorted,
+    the first and the last among them) at or before and at or after it, both of whose
+    verdicts (verdict_kept, one a kept row) must be True."""
+    after = np.minimum(np.searchsorted(keep, np.arange(n)), len(keep) - 1)
+    before = np.maximum(np.searchsorted(keep, np.arange(n), side="right") - 1, 0)
+    return verdict_kept[before] & verdict_kept[after]
 
 
 def collision_checker(scenario: Scenario, padding_m: float) -> SceneGraphCollisionChecker:
@@ -274,17 +288,14 @@ class WorkcellCheck:
         are not (both must pass): the planner's dense samples of a segment are a fraction of
         a millimetre apart, far finer than the clearances."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
-        keep = self._thinned(Y)
+        keep = self._thinned(Y, SAMPLE_SPACING_M)
         if len(keep) == len(Y):
             return self._configurations_ok(Y, Y_start)
-        ok_kept = self._configurations_ok(Y[keep], Y_start)
-        after = np.minimum(np.searchsorted(keep, np.arange(len(Y))), len(keep) - 1)
-        before = np.maximum(np.searchsorted(keep, np.arange(len(Y)), side="right") - 1, 0)
-        return ok_kept[before] & ok_kept[after]
+        return _by_neighbours(self._configurations_ok(Y[keep], Y_start), keep, len(Y))
 
-    def _thinned(self, Y) -> np.ndarray:
-        """Indices of the rows of Y kept by :meth:`configurations_ok`: the first, the last,
-        and each one SAMPLE_SPACING_M along the polyline from the previous kept one."""
+    def _thinned(self, Y, spacing_m: float) -> np.ndarray:
+        """Indices of the rows of Y (N, 6) kept by :meth:`configurations_ok`: the first, the
+        last, and each one spacing_m along the polyline from the previous kept one."""
         if len(Y) < 3:
             return np.arange(len(Y))
         d_star = self.scales[0]
@@ -293,7 +304,7 @@ class WorkcellCheck:
         keep, since = [0], 0.0
         for k, length in enumerate(step.tolist(), start=1):
             since += length
-            if since >= SAMPLE_SPACING_M or k == len(Y) - 1:
+            if since >= spacing_m or k == len(Y) - 1:
                 keep.append(k)
                 since = 0.0
         return np.array(keep)
@@ -324,12 +335,15 @@ class WorkcellCheck:
     def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0, R_DC=None
                 ) -> np.ndarray:
         """(N,) bool: the arm reaches the configurations Y placed with d_star_m within its
-        limits, its elbow bent by at least min_bend_rad (|q3|, 0: straight), collision-free.
-        R_DC: as for :meth:`_placed`."""
+        limits, its elbow bent by at least min_bend_rad (|q3|, 0: straight), collision-free
+        (Y's rows in path order: rows closer than COLLISION_SPACING_M are judged by the
+        nearest asked rows before and after them). R_DC: as for :meth:`_placed`."""
         q, ok = self.joints(Y, Y_start, d_star_m, R_DC)
         ok &= np.abs(np.nan_to_num(q[:, 2])) >= min_bend_rad
-        if ok.any():
-            ok[ok] = self._collision_free(q[ok])
+        rows = np.flatnonzero(ok)
+        if len(rows):  # collisions asked COLLISION_SPACING_M apart
+            keep = self._thinned(Y[rows], COLLISION_SPACING_M)
+            ok[rows] = _by_neighbours(self._collision_free(q[rows[keep]]), keep, len(rows))
         return ok
 
     def _cell_clear(self, Y, Y_start, d_star_m, margins) -> np.ndarray:
