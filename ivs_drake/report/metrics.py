@@ -9,8 +9,9 @@ Marks are named by their paper id (1..n).
 Top level:
 
 - ``scenario``: the scenario's name; ``mode``, ``potentials``, ``controller``: labels of
-  how the run was made, as given by the caller (e.g. "ideal-loop", "drake-ideal",
-  "drake-rendered"; "both" | "visibility" | "none" | null; "planned" | "ibvs-...").
+  how the run was made, as given by the caller: "rendered" | "ideal" (a Drake run's
+  scenario.run.mode) or "ideal-loop" (``run_ideal``: ``scenario.choices.RECORD_MODES``, any
+  other refused); "both" | "visibility" | "none" | null; "planned" | "ibvs-...".
 - ``occlusion_truth``: how the ground truth judged which marks were hidden: "label_image"
   (a rendered run with truth.label_image: under half of a mark's expected area shows in the
   label image) or "ray_cast" (the segment from the camera to the mark's centre meets a
@@ -121,6 +122,7 @@ import numpy as np
 from ..core.planner import PLAN_STATUSES
 from ..core.rotation import thetau_from_rotation
 from ..scenario import Scenario
+from ..scenario.choices import RECORD_MODES, check_option
 from ..servo.ideal_loop import hidden_along_plan
 from ..servo.records import RunResult
 from ..servo.supervisor import RUN_STATUSES
@@ -137,6 +139,7 @@ def run_metrics(run: RunResult, scenario: Scenario, *, mode: str, potentials: st
     """The figures of merit of ``run`` (see the module docstring for every field)."""
     if not isinstance(run, RunResult):
         raise TypeError(f"run must be a RunResult, got {type(run).__name__}")
+    check_option("mode", mode, RECORD_MODES)
     return {
         "scenario": scenario.name,
         "mode": mode,

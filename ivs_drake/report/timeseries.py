@@ -31,6 +31,7 @@ from ..core.interaction import interaction_matrix_pixels_unchecked
 from ..core.laws import law_spec
 from ..core.rotation import thetau_from_rotation
 from ..scenario import Scenario
+from ..scenario.choices import RECORD_MODES, check_option
 from ..servo.ideal_loop import planned_camera_poses
 from ..servo.records import RunResult
 from ..servo.supervisor import rms_error_px
@@ -132,9 +133,11 @@ class RunSeries:
 def run_series(run: RunResult, scenario: Scenario, *, mode: str | None = None,
                potentials: str | None = None) -> RunSeries:
     """The :class:`RunSeries` of a run of either loop (``run_ideal`` or ``run_drake``) of
-    ``scenario``; ``mode`` and ``potentials``: the labels of how it ran (as metrics.json's)."""
+    ``scenario``; ``mode`` and ``potentials``: the labels of how it ran (as metrics.json's:
+    ``scenario.choices.RECORD_MODES``)."""
     if not isinstance(run, RunResult):
         raise TypeError(f"run must be a RunResult, got {type(run).__name__}")
+    check_option("mode", mode, (None, *RECORD_MODES))
     return RunSeries(frame_columns(run, scenario), _run_arrays(run, scenario),
                      _info(run, scenario, mode, potentials))
 

@@ -32,6 +32,10 @@ CONTROLLERS = builtin_law_names()
 #: extraction, or the ideal camera (exact projections, ray-cast occlusion).
 Mode = Literal["rendered", "ideal"]
 MODES = get_args(Mode)
+#: How a run was made, as its record says it (metrics.json's and run_data.npz's ``mode``):
+#: a Drake run's mode (scenario.run.mode), or "ideal-loop", the loop without Drake
+#: (ivs_drake.servo.ideal_loop.run_ideal).
+RECORD_MODES = (*MODES, "ideal-loop")
 
 #: The planner's stages: "auto", the paper's potential field then, when it fails, the
 #: global stage; "potential-field", the paper's method alone; "global", the global stage

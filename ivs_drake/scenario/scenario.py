@@ -37,6 +37,7 @@ from .choices import Planner, Potentials
 from .planner_config import GlobalStageConfig, PathConstraintConfig
 from .reconstruction_config import ReconstructionConfig
 from .robot_config import RobotConfig
+from .run_config import RunConfig
 from .sensor_config import FOCAL_SCALE_RANGE, TruthConfig, VisionConfig  # noqa: F401
 from .typed_yaml import FieldError, from_data, printable, read_yaml, short, to_data
 from .types import (  # noqa: F401 (re-exported: the scenario's data types)
@@ -162,7 +163,8 @@ class Scenario:
     section it is the default :class:`RobotConfig` (the base placed automatically), and
     ``robot: null`` says there is no arm. ``reconstruction``: what decides a planar
     target's reconstruction (:class:`ReconstructionConfig`). ``workcell``: the table and
-    obstacles around the arm and the target (:class:`WorkcellConfig`). ``truth``: how
+    obstacles around the arm and the target (:class:`WorkcellConfig`). ``run``: how a Drake
+    run simulates the camera (:class:`~.run_config.RunConfig`). ``truth``: how
     the real camera differs from ``camera`` and the nominal frame (default: not at all);
     the desired and initial poses are validated with the model camera.
 
@@ -191,6 +193,7 @@ class Scenario:
     truth: TruthConfig = TruthConfig()  # noqa: RUF009 (frozen)
     reconstruction: ReconstructionConfig = ReconstructionConfig()  # noqa: RUF009 (frozen)
     workcell: WorkcellConfig = WorkcellConfig()  # noqa: RUF009 (frozen)
+    run: RunConfig = RunConfig()  # noqa: RUF009 (frozen)
 
     def __post_init__(self):
         check_name(self, "name")

@@ -245,7 +245,7 @@ def test_rendered_run_images(scenario, tmp_path):
 
     run = run_drake(scenario, mode="rendered", potentials="none")
     assert run.status == "fov_exit"
-    m = run_metrics(run, scenario, mode="drake-rendered", potentials="none",
+    m = run_metrics(run, scenario, mode="rendered", potentials="none",
                     controller="planned")
     q, (q_min, q_max) = run.log["q"], run.joint_limits_rad
     assert m["run"]["min_joint_limit_margin_rad"] == pytest.approx(

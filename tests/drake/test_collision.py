@@ -298,7 +298,7 @@ def test_a_camera_driven_into_a_plate_ends_the_run_collision(controller, arm_mod
                        for pair in run.log["clearance_pair"]])
     assert np.all(logged <= truth + 3e-4) and camera[-3:].all()
     assert np.allclose(logged[camera], truth[camera], atol=3e-4)
-    metrics = run_metrics(run, scenario, mode="drake-ideal", potentials=None,
+    metrics = run_metrics(run, scenario, mode="ideal", potentials=None,
                           controller=controller)["run"]
     assert metrics["status"] == "collision"
     assert metrics["min_clearance_m"] == pytest.approx(truth[first], abs=3e-4)

@@ -39,8 +39,8 @@ def _angle_deg(R_a, R_b) -> float:
     return float(np.degrees(np.arccos(np.clip((np.trace(R_a.T @ R_b) - 1) / 2, -1, 1))))
 
 
-def _metrics(run, scenario, controller="planned"):
-    return run_metrics(run, scenario, mode="test", potentials=None, controller=controller)
+def _metrics(run, scenario, controller="planned", mode="ideal"):
+    return run_metrics(run, scenario, mode=mode, potentials=None, controller=controller)
 
 
 # --- item 2: pixel noise in rendered mode ---
@@ -133,13 +133,13 @@ def test_pose_errors_against_the_true_desired_pose(paper):
         _angle_deg(X_TD[:3, :3], X_TC[:3, :3]), abs=1e-3)
     assert metrics["final_rotation_error_deg"] > 30  # a pose far off, visible in the record
     # A converged run ends at the desired pose.
-    fig7 = _metrics(run_ideal(paper), paper)["run"]
+    fig7 = _metrics(run_ideal(paper), paper, mode="ideal-loop")["run"]
     assert fig7["status"] == "converged"
     assert fig7["final_translation_error_m"] < 1e-3 and fig7["final_rotation_error_deg"] < 0.1
     # Campaign rows and summaries carry both.
     rows = []
-    for metrics_run, controller in ((_metrics(run, scenario), "planned"),
-                                    (_metrics(run_ideal(paper), paper), "planned")):
+    loop = _metrics(run_ideal(paper), paper, mode="ideal-loop")
+    for metrics_run, controller in ((_metrics(run, scenario), "planned"), (loop, "planned")):
         row = dict.fromkeys(COLUMNS)
         row.update(trial=len(rows), controller=controller, redraws=0, error=None,
                    **row_figures(metrics_run))
