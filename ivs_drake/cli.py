@@ -608,7 +608,8 @@ def _preview(args) -> int:
     scenario = _with_renderer(_drake_scenario(args.scenario), args.renderer, "rendered")
     out = args.out or Path("out") / f"{folder_name(scenario.name)}-preview"
 
-    from .drake.preview import preview_task, write_preview
+    from .drake.preview import preview_task
+    from .report.preview_figures import write_preview
 
     with _results_folder(out, "preview.json", overwrite=args.overwrite,
                          need_bytes=PREVIEW_BYTES, what="a preview") as staged:

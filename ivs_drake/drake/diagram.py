@@ -8,7 +8,7 @@
                                               ^
                                    ImageTrajectorySource (s*(t), ds*/dt, rho*(t))
 
-The plan is made before the diagram exists (:mod:`ivs_drake.drake.task_setup`), so the
+The plan is made before the diagram exists (:mod:`ivs_drake.drake.prepare`), so the
 diagram is a plain closed loop: :func:`ivs_drake.drake.run.run_drake` runs it with one
 ``Simulator.AdvanceTo`` whose monitor ends the run with the supervisor's status. Every
 signal a notebook may want is an exported output port (:func:`make_servo_diagram`), and
@@ -56,7 +56,7 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from ..core.servo import ServoLaw
 from ..core.timing import ImageTrajectory
 from ..scenario import Scenario
-from ..scenario.choices import MODES, check_option
+from ..scenario.run_config import apply_run_options
 from .arm import add_arm, camera_frame
 from .camera import add_camera
 from .clearance import NO_CONTACT, ClearanceMonitor
@@ -256,23 +256,28 @@ LOGGED_VECTORS = ("features", "found", "s_star", "s_star_dot", "rho_star", "T_c"
 LOGGED_ABSTRACT = (("view", None), ("X_WC", RigidTransform()), ("clearance", NO_CONTACT))
 
 
-def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_uv,
+def make_servo_diagram(scenario: Scenario, *, law: ServoLaw, initial_uv,
                        trajectory: ImageTrajectory | None = None,
-                       meshcat: Meshcat | None = None, X_WD=None) -> ServoDiagram:
-    """Build the servoing diagram with the plan (made before: :mod:`.task_setup`).
+                       meshcat: Meshcat | None = None, X_WD=None,
+                       mode: str | None = None) -> ServoDiagram:
+    """Build the servoing diagram with the plan (made before: :mod:`.prepare`).
 
     Args:
         scenario: the task (scenario.robot places the arm and the target; the camera, the
-            vision and the robot's limits give the systems' parameters).
-        mode: "rendered" (RgbdSensor + FeatureExtractor) or "ideal" (IdealCamera).
+            vision and the robot's limits give the systems' parameters; scenario.run.mode:
+            "rendered", RgbdSensor + FeatureExtractor, or "ideal", IdealCamera).
         law: the control law (:class:`ivs_drake.core.servo.ServoLaw`, its goal image s*
-            taught by showing).
+            taught by showing). The diagram does not prepare it: the run calls
+            ``law.prepare(diagram.source.references)`` (the tracking law's models at the
+            video frames) before it simulates.
         initial_uv: (n, 2) where the marks are in the first image (the operator's
             correspondence for the tracker; rendered mode).
         trajectory: the planned image trajectories (the planned law), None to hold s*.
         meshcat: if given, a MeshcatVisualizer draws the scene (illustration role).
         X_WD: (4, 4) the camera pose at the taught joints: a pbvs law then gets the arm's
             measured displacement (:class:`.ibvs_controller.IbvsController`).
+        mode: overrides scenario.run.mode
+            (:func:`ivs_drake.scenario.run_config.apply_run_options`).
 
     Exported output ports: ``q`` (6, rad), ``X_WC`` (abstract RigidTransform, the nominal
     camera frame), ``view`` (abstract View: the ground truth), ``depth`` (n, m),
@@ -287,54 +292,26 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
     ``visible_fraction`` (n; a LabelVisibility, which renders the label image every
     frame); dynamic arm: ``tau`` (6, N m).
     """
-    check_option("mode", mode, MODES)
+    scenario = apply_run_options(scenario, mode=mode)
     builder = DiagramBuilder()
     station = make_station(builder, scenario)
-    plant, scene_graph = station.plant, station.scene_graph
-    period_s = scenario.camera.period_s
-    robot, vision = scenario.robot, scenario.vision
+    robot, period_s = scenario.robot, scenario.camera.period_s
     exported = {}
-
-    ibvs = builder.AddSystem(IbvsController(law, plant, station.frame_C, JointCommandParams(
-        robot.damping, robot.sigma_threshold, robot.joint_limit_margin_rad, period_s),
-        X_WD=X_WD))
+    params = JointCommandParams(robot.damping, robot.sigma_threshold,
+                                robot.joint_limit_margin_rad, period_s)
+    ibvs = builder.AddSystem(IbvsController(law, station.plant, station.frame_C, params,
+                                            X_WD=X_WD))
     drive = add_arm_drive(builder, station, ibvs.GetOutputPort("qdot_held"), robot)
     exported["q"] = drive.q
-    monitor = builder.AddSystem(ClearanceMonitor(plant, [station.arm]))
+    monitor = builder.AddSystem(ClearanceMonitor(station.plant, [station.arm]))
     monitor.set_name("clearance_monitor")
-    builder.Connect(scene_graph.get_query_output_port(), monitor.get_input_port())
+    builder.Connect(station.scene_graph.get_query_output_port(), monitor.get_input_port())
     for name in ("min_clearance", "clearance"):
         exported[name] = monitor.GetOutputPort(name)
-
-    ideal = builder.AddSystem(IdealCamera(
-        exact_camera(scenario), plant, station.frame_C, station.X_WT, period_s=period_s,
-        noise_px=scenario.noise_px, noise_seed=scenario.noise_seed))
-    builder.Connect(drive.q, ideal.GetInputPort("q"))
-    for name in ("X_WC", "view", "depth"):
-        exported[name] = ideal.GetOutputPort(name)
-    sensor = extractor = None
-    features = ideal
-    if mode == "rendered":
-        sensor = add_camera(builder, scene_graph, plant, station.frame_C,  # the true camera
-                            scenario.true_intrinsics(), X_PC=scenario.X_CC_true(),
-                            engine=scenario.truth.renderer)
-        extractor = builder.AddSystem(FeatureExtractor(
-            initial_uv, period_s=period_s, threshold=vision.threshold_gray,
-            min_area_px=vision.min_area_px, max_area_px=vision.max_area_px,
-            gate_px=vision.gate_px, noise_px=scenario.noise_px, noise_seed=scenario.noise_seed))
-        builder.Connect(sensor.color_image_output_port(), extractor.color_image_input_port())
-        features = extractor
-        exported["color_image"] = sensor.color_image_output_port()
-        exported["label_image"] = sensor.label_image_output_port()
-        if scenario.truth.label_image:  # the label image rendered every frame
-            visibility = builder.AddSystem(LabelVisibility(len(law.s_goal)))
-            builder.Connect(exported["label_image"], visibility.GetInputPort("label_image"))
-            builder.Connect(ideal.GetOutputPort("view"), visibility.GetInputPort("view"))
-            exported["visible_fraction"] = visibility.get_output_port()
-
+    ideal, sensor, extractor, features = _add_cameras(builder, scenario, station, drive,
+                                                      initial_uv, len(law.s_goal), exported)
     source = builder.AddSystem(ImageTrajectorySource(law.s_goal, trajectory,
                                                       period_s=period_s))
-    law.prepare(source.references)  # the tracking law's models at the video frames
     for name in ("features", "found"):
         exported[name] = features.GetOutputPort(name)
         builder.Connect(exported[name], ibvs.GetInputPort(name))
@@ -349,17 +326,55 @@ def make_servo_diagram(scenario: Scenario, *, mode: str, law: ServoLaw, initial_
         exported["tau"] = drive.tau
     for name, port in exported.items():
         builder.ExportOutput(port, name)
+    loggers = _add_loggers(builder, exported, period_s)
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, station.scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration))
+    return ServoDiagram(builder.Build(), station, drive, ideal, sensor, extractor, source,
+                        ibvs, visualizer, loggers)
 
+
+def _add_cameras(builder, scenario: Scenario, station: Station, drive: ArmDrive, initial_uv,
+                 n: int, exported: dict):
+    """(ideal camera, sensor, extractor, the features' system): the IdealCamera (the ground
+    truth, and the features in ideal mode) and, rendered, the true camera's RgbdSensor,
+    the FeatureExtractor and (truth.label_image) the LabelVisibility; their ports are
+    added to ``exported``."""
+    plant, period_s, vision = station.plant, scenario.camera.period_s, scenario.vision
+    ideal = builder.AddSystem(IdealCamera(
+        exact_camera(scenario), plant, station.frame_C, station.X_WT, period_s=period_s,
+        noise_px=scenario.noise_px, noise_seed=scenario.noise_seed))
+    builder.Connect(drive.q, ideal.GetInputPort("q"))
+    for name in ("X_WC", "view", "depth"):
+        exported[name] = ideal.GetOutputPort(name)
+    if scenario.run.mode != "rendered":
+        return ideal, None, None, ideal
+    sensor = add_camera(builder, station.scene_graph, plant, station.frame_C,  # the true one
+                        scenario.true_intrinsics(), X_PC=scenario.X_CC_true(),
+                        engine=scenario.truth.renderer)
+    extractor = builder.AddSystem(FeatureExtractor(
+        initial_uv, period_s=period_s, threshold=vision.threshold_gray,
+        min_area_px=vision.min_area_px, max_area_px=vision.max_area_px,
+        gate_px=vision.gate_px, noise_px=scenario.noise_px, noise_seed=scenario.noise_seed))
+    builder.Connect(sensor.color_image_output_port(), extractor.color_image_input_port())
+    exported["color_image"] = sensor.color_image_output_port()
+    exported["label_image"] = sensor.label_image_output_port()
+    if scenario.truth.label_image:  # the label image rendered every frame
+        visibility = builder.AddSystem(LabelVisibility(n))
+        builder.Connect(exported["label_image"], visibility.GetInputPort("label_image"))
+        builder.Connect(ideal.GetOutputPort("view"), visibility.GetInputPort("view"))
+        exported["visible_fraction"] = visibility.get_output_port()
+    return ideal, sensor, extractor, extractor
+
+
+def _add_loggers(builder, exported: dict, period_s: float) -> dict:
+    """The per-frame loggers of :data:`LOGGED_VECTORS` and :data:`LOGGED_ABSTRACT`."""
     loggers = {name: LogVectorOutput(exported[name], builder, period_s)
                for name in LOGGED_VECTORS if name in exported}
     for name, model in LOGGED_ABSTRACT:
         loggers[name] = builder.AddSystem(AbstractLogger(model, period_s))
         loggers[name].set_name(f"{name}_logger")
         builder.Connect(exported[name], loggers[name].get_input_port())
-
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
-    return ServoDiagram(builder.Build(), station, drive, ideal, sensor, extractor, source,
-                        ibvs, visualizer, loggers)
+    return loggers

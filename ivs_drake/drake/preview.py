@@ -1,9 +1,11 @@
 """Preview a task before the arm moves: the two camera images and every check a run makes.
 
-``ivs-drake preview`` (and :func:`preview_task`) renders the initial and the desired images
-with the TRUE camera (rendered mode, :func:`ivs_drake.drake.task_setup.true_camera_image`: what
-the run's camera sees and its feature extractor finds) and runs, without simulating
-anything, the checks :func:`ivs_drake.drake.run.run_drake` makes before its loop starts:
+``ivs-drake preview`` (and :func:`preview_task`) runs the run's own pre-run sequence
+(:func:`ivs_drake.drake.prepare.prepare_run`), rendered and for the planned law: it renders
+the initial and the desired images with the TRUE camera (what the run's camera sees, its
+pixel noise included, and its feature extractor finds) and makes, without simulating
+anything, the checks :func:`ivs_drake.drake.run.run_drake` makes before its loop starts
+(the figures and the preview's folder: :mod:`ivs_drake.report.preview_figures`):
 
 ==================  ===================================================================
 base                (only when robot.X_WBase is not given) where the base placement
@@ -35,30 +37,21 @@ rendered with a free camera (no arm) so that the other checks still run.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from pydrake.math import RigidTransform
 
-from ..core.camera import border_margin, project
+from ..core.camera import border_margin
 from ..core.path_constraints import CONSTRAINTS
-from ..core.pose import invert_pose, transform_points
 from ..core.potentials import occlusion_distances
 from ..scenario import Scenario
-from ..scenario.choices import PLANNERS, POTENTIALS, check_option
-from ..servo.planning import PlannedTask, accepts, plan_task
+from ..scenario.run_config import apply_run_options
+from ..servo.planning import PlannedTask, accepts
 from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
-from .arm import ArmKinematics
 from .base_placement import place_scenario_base, with_placed_base
-from .camera import check_renderer
-from .plan_tests import arm_plan_tests, reconstructed_marks_D
-from .pose_ik import solve_pose, solve_task_poses
-from .task_setup import true_camera_image
+from .plan_tests import reconstructed_marks_D
+from .prepare import prepare_run
 from .workcell_check import WorkcellCheck
 
 PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
@@ -141,91 +134,67 @@ class Preview:
 
 def preview_task(scenario: Scenario, *, potentials: str | None = None,
                  planner: str | None = None) -> Preview:
-    """Render both images and run a run's checks before moving (module docstring).
+    """Render both images and run a run's checks before moving (module docstring): the
+    run's own pre-run sequence (:func:`.prepare.prepare_run`, complete), rendered, for the
+    planned law.
 
     Args:
-        potentials, planner: as for :func:`ivs_drake.drake.run.run_drake` (None: the
-            scenario's planner.potentials and planner.method).
+        potentials, planner: override the scenario's planner.potentials and planner.method
+            (:func:`ivs_drake.scenario.run_config.apply_run_options`), as for
+            :func:`ivs_drake.drake.run.run_drake`; the base is placed for the scenario as
+            given.
     Raises ValueError when the scenario has no robot section, an option is unknown or its
     renderer cannot start (truth.renderer gl without an X display).
     """
     t0 = time.perf_counter()
-    if scenario.robot is None:
-        raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
-    check_renderer(scenario.truth.renderer)  # not a missing image below: say why
-    potentials = check_option("potentials", scenario.planner.potentials if potentials is None
-                              else potentials, POTENTIALS)
-    planner = check_option("planner", scenario.planner.method if planner is None else planner,
-                           PLANNERS)
+    options = {"mode": "rendered", "controller": "planned", "potentials": potentials,
+               "planner": planner}
+    apply_run_options(scenario, **options)  # an unknown option: refused before the search
     placement = place_scenario_base(scenario)
-    scenario = with_placed_base(scenario)
+    prepared = prepare_run(apply_run_options(with_placed_base(scenario), **options),
+                           complete=True)
+    scenario, task = prepared.scenario, prepared.task
     checks = [] if not placement.placed else [Check(
         "base", PASS if placement.status == "ok" else WARN,
         f"placed at {placement.where()} by the search ({placement.cells} cells, "
         f"{placement.time_s:.1f} s; its best: {placement.status}, score "
         f"{placement.score:.3g})", placement.to_dict())]
-    kin = ArmKinematics(RigidTransform(scenario.robot.X_WBase.X()))
-    X_WT = scenario.robot.X_WT.X()
-    X_WC = {"initial": X_WT @ scenario.X_TC_initial(), "desired": X_WT @ scenario.X_TD()}
-    q = {}
-    poses = dict(zip(("initial", "desired"), solve_task_poses(
-        kin, scenario.robot, X_WC["initial"], X_WC["desired"])))
-    if not poses["initial"].ok:  # the desired pose's own reachability, as a seed of its own
-        poses["desired"] = solve_pose(kin, scenario.robot, X_WC["desired"])
-    for which, pose in poses.items():
-        error = pose.error
-        data = {"position_error_m": error.position_m, "rotation_error_rad": error.rotation_rad}
-        if pose.ok:
-            q[which] = pose.q  # the run seeds the desired IK with q_initial
-            checks.append(Check(f"{which} pose", PASS, f"the arm reaches it: {error} "
-                                f"(from {pose.seed})", data))
-        else:
-            checks.append(Check(f"{which} pose", FAIL, f"the arm cannot reach it: "
-                                f"{pose.reason}", data))
-
-    truth = TrueCamera(scenario)
-    X_TC = {"initial": scenario.X_TC_initial(), "desired": scenario.X_TD()}
+    checks += [_pose_check(which, prepared.poses[which]) for which in ("initial", "desired")]
+    W, H = scenario.camera.width_px, scenario.camera.height_px
     images, features, found, behind = {}, {}, {}, {}
-    n = len(scenario.mark_ids())
-    for which in ("desired", "initial"):  # the run teaches s* first
-        expected = truth.view(X_TC[which]).uv
-        behind[which] = ~np.isfinite(expected).all(axis=1)
-        W, H = scenario.camera.width_px, scenario.camera.height_px
-        try:
-            images[which], features[which], found[which] = true_camera_image(
-                scenario, X_WT, np.nan_to_num(expected, nan=-1e6), q=q.get(which),
-                X_WC=None if which in q else X_WC[which])
-        except ValueError:
-            images[which] = np.zeros((H, W, 4), np.uint8)
-            features[which], found[which] = np.full((n, 2), np.nan), np.zeros(n, bool)
-        found[which] &= ~behind[which]
-
-    task = None
-    if found["desired"].all() and found["initial"].all():
-        accepted = []
-        prior = (kin.displacement(q["desired"], q["initial"]) if "initial" in q
-                 and "desired" in q else None)
-        tests = None if "initial" not in q else arm_plan_tests(
-            scenario, kin, q["initial"], X_WC["initial"], prior,
-            on_verdict=lambda Y, verdict: accepted.append((len(Y), verdict)))
-        task = plan_task(scenario, features["desired"], features["initial"], potentials,
-                         method=planner, robot_tests=tests, X_DC_prior=prior)
+    for which, taken in prepared.images.items():
+        images[which] = taken.rgba if taken.rgba is not None else np.zeros((H, W, 4),
+                                                                              np.uint8)
+        behind[which] = ~(taken.depth > 0)
+        features[which], found[which] = taken.uv, taken.found & ~behind[which]
     pairs = (list(task.plan.guarded_pairs) if task is not None and task.recon is not None
              else scenario.guarded_pair_indices())
+    potentials = scenario.planner.potentials
     for which in ("desired", "initial"):
         checks.append(_image_check(scenario, which, features[which], found[which],
                                    behind[which], pairs, potentials))
+    arm_ok = prepared.q("initial") is not None
     if task is None:
         why = "needs every mark in both images"
         checks += [Check(name, SKIP, why) for name in ("reconstruction", "plan", "constraints",
                                                        "joint path")]
     else:
-        checks += _plan_checks(scenario, task, potentials, "initial" in q, accepted)
-        if task.plan.ok and "initial" in q and not scenario.workcell.empty:
-            checks.append(_workcell_check(scenario, task, kin, q["initial"], X_WC["initial"],
-                                          prior))
-    return Preview(scenario.name, potentials, planner, checks, images, features, found, task,
-                   time.perf_counter() - t0)
+        checks += _plan_checks(scenario, task, potentials, arm_ok, prepared.verdicts)
+        if task.plan.ok and arm_ok and not scenario.workcell.empty:
+            checks.append(_workcell_check(scenario, task, prepared.kin, prepared.q("initial"),
+                                          prepared.X_WC["initial"], prepared.X_DC_prior))
+    return Preview(scenario.name, potentials, scenario.planner.method, checks, images,
+                   features, found, task, time.perf_counter() - t0)
+
+
+def _pose_check(which: str, pose) -> Check:
+    """The inverse kinematics of the ``which`` pose (a :class:`.pose_ik.PoseSolution`)."""
+    error = pose.error
+    data = {"position_error_m": error.position_m, "rotation_error_rad": error.rotation_rad}
+    if pose.ok:
+        return Check(f"{which} pose", PASS, f"the arm reaches it: {error} (from {pose.seed})",
+                     data)
+    return Check(f"{which} pose", FAIL, f"the arm cannot reach it: {pose.reason}", data)
 
 
 def why_not_found(scenario: Scenario, which: str, missing) -> list[str]:
@@ -420,120 +389,6 @@ def _constraints_check(plan, potentials) -> Check:
     return Check("constraints", PASS, text, data)
 
 
-# --- images -------------------------------------------------------------------------------
-def figure_camera_view(scenario: Scenario, preview: Preview, which: str) -> Figure:
-    """The rendered image ``which`` ("initial" or "desired") with the marks found (crosses,
-    numbered; a red ring where a mark was not found) and the plates outlined and named."""
-    image, uv, found = preview.images[which], preview.features[which], preview.found[which]
-    W, H = scenario.camera.width_px, scenario.camera.height_px
-    fig = Figure(figsize=(7.0, 5.6), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    ax.imshow(image, extent=(0, W, H, 0), interpolation="nearest")
-    X_TC = (scenario.X_TC_initial() if which == "initial" else scenario.X_TD()) \
-        @ scenario.X_CC_true()
-    X_CT, K = invert_pose(X_TC), scenario.true_intrinsics().K
-    for name, (vertices, _) in zip(scenario.part_names(), scenario.plates()):
-        p_C = transform_points(X_CT, vertices)
-        if (p_C[:, 2] <= 0).any():
-            continue
-        outline = project(p_C, K)
-        closed = np.vstack([outline, outline[:1]])
-        ax.plot(closed[:, 0], closed[:, 1], "-", color="deepskyblue", linewidth=1.0)
-        centre = outline.mean(axis=0)
-        ax.annotate(name, centre, color="deepskyblue", fontsize=10, fontweight="bold",
-                    ha="center", va="center")
-    expected = TrueCamera(scenario).view(scenario.X_TC_initial() if which == "initial"
-                                         else scenario.X_TD()).uv
-    for j, mark_id in enumerate(scenario.mark_ids()):
-        if found[j]:
-            ax.plot(*uv[j], "+", color="red", markersize=10, markeredgewidth=1.3)
-            ax.annotate(str(mark_id), uv[j], xytext=(5, -9), textcoords="offset points",
-                        fontsize=8, color="yellow")
-        elif np.isfinite(expected[j]).all():
-            ax.plot(*expected[j], "o", color="red", markersize=12, markerfacecolor="none")
-            ax.annotate(f"{mark_id} not found", expected[j], xytext=(7, 7),
-                        textcoords="offset points", fontsize=8, color="red")
-    plan = preview.task.plan if preview.task is not None else None
-    if plan is not None and plan.ok and len(plan.s) > 1:  # the planned image trajectories
-        for j, part in enumerate(scenario.mark_part_index()):
-            ax.plot(plan.s[:, j, 0], plan.s[:, j, 1], "-", linewidth=1.0, alpha=0.9,
-                    color=f"C{part % 10}",
-                    label=f"planned, {scenario.part_names()[part]}"
-                    if j == int(np.flatnonzero(scenario.mark_part_index() == part)[0]) else None)
-        ax.legend(loc="lower right", fontsize=7)
-    ax.set_xlim(0, W)
-    ax.set_ylim(H, 0)
-    ax.set_xlabel("u (px)")
-    ax.set_ylabel("v (px)")
-    count = f"{int(found.sum())}/{len(found)} marks found"
-    ax.set_title(f"{scenario.name}: the {which} image (true camera, rendered), {count}")
-    return fig
-
-
-def figure_scene(scenario: Scenario, preview: Preview) -> Figure:
-    """A 3D snapshot in the target frame T: the plates, the marks, the workcell's obstacles
-    (their centres), the initial and desired cameras as frustums, and the planned camera
-    path placed with the d* estimate from the desired pose (when a plan reached the goal)."""
-    from .visualization import frustum_segments
-
-    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(projection="3d")
-    for name, (vertices, _) in zip(scenario.part_names(), scenario.plates()):
-        closed = np.vstack([vertices, vertices[:1]])
-        ax.plot(*closed.T, "-", color="0.3")
-        ax.text(*vertices.mean(axis=0), name, fontsize=8)
-    ax.scatter(*scenario.p_TM().T, s=8, color="k")
-    K, W, H = scenario.camera.intrinsics().K, scenario.camera.width_px, scenario.camera.height_px
-    for label, X_TC, colour in (("initial", scenario.X_TC_initial(), "tab:red"),
-                                ("desired", scenario.X_TD(), "tab:green")):
-        start, end = (transform_points(X_TC, p.T) for p in frustum_segments(K, W, H, 0.08))
-        for k, (a, b) in enumerate(zip(start, end, strict=True)):
-            ax.plot(*np.stack([a, b]).T, "-", color=colour, linewidth=0.8,
-                    label=f"{label} camera" if k == 0 else None)
-    X_TW = invert_pose(scenario.X_WT())
-    for primitive in scenario.workcell.primitives(X_TW):
-        if primitive.name != "table":
-            ax.scatter(*primitive.X_FO[:3, 3], s=40, marker="s", color="tab:brown")
-            ax.text(*primitive.X_FO[:3, 3], primitive.name, fontsize=7, color="tab:brown")
-    plan = preview.task.plan if preview.task is not None else None
-    if plan is not None and plan.ok and len(plan.Y) > 1:
-        from ..servo.ideal_loop import planned_camera_poses
-
-        X_TC = planned_camera_poses(scenario.X_TD(), plan.Y, scenario.d_star_estimate_m)
-        ax.plot(*X_TC[:, :3, 3].T, "-", color="tab:blue", label="planned camera path")
-    ax.set_xlabel("x_T (m)")
-    ax.set_ylabel("y_T (m)")
-    ax.set_zlabel("z_T (m)")
-    ax.legend(loc="upper left", fontsize=7)
-    ax.set_title(f"{scenario.name}: the scene in the target frame T")
-    return fig
-
-
-def write_preview(scenario: Scenario, preview: Preview, out_dir) -> dict:
-    """Write the two images and the 3D scene (PNG) and preview.json to out_dir; returns
-    {kind: path}."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {kind: out / name for kind, name in FILES.items()}
-    for which in ("initial", "desired"):
-        figure_camera_view(scenario, preview, which).savefig(paths[which], dpi=110)
-    figure_scene(scenario, preview).savefig(paths["scene"], dpi=110)
-    partial = out / (FILES["report"] + ".partial")
-    partial.write_text(json.dumps(preview.to_dict(), indent=2, default=_json_default) + "\n")
-    partial.replace(paths["report"])
-    return paths
-
-
 def _nan_to_none(array) -> list:
     return [[None if not np.isfinite(x) else float(x) for x in row]
             for row in np.asarray(array, dtype=float)]
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serializable: {type(value).__name__}")

@@ -1,7 +1,7 @@
 """Run the servoing diagram to a status.
 
 The way Drake runs systems: everything that happens before the arm moves is done first
-(:func:`ivs_drake.drake.task_setup.set_up_run`: inverse kinematics, teaching by showing,
+(:func:`ivs_drake.drake.prepare.prepare_run`: inverse kinematics, teaching by showing,
 the first image, the plan and its joint-path check); the diagram is built with the plan
 (:func:`ivs_drake.drake.diagram.make_servo_diagram`); then one ``Simulator.AdvanceTo``
 runs it, and the simulator's monitor asks the :class:`~ivs_drake.servo.supervisor.Supervisor`
@@ -16,24 +16,21 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.geometry import Meshcat
-from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
-from ..core.laws import law_spec
 from ..core.pose import invert_pose, make_pose, transform_points
 from ..core.servo import Reference
 from ..scenario import Scenario
-from ..scenario.choices import MODES, PLANNERS, POTENTIALS, check_option
+from ..scenario.run_config import apply_run_options
 from ..servo.records import RunRecorder, RunResult
 from ..servo.task import servo_law, supervisor
-from .arm import ArmKinematics
 from .base_placement import with_placed_base
-from .camera import check_renderer
 from .diagram import ServoDiagram, make_servo_diagram
 from .ground_truth import frame_truth
 from .joint_path_check import planned_world_poses
-from .task_setup import RunSetup, exact_camera, set_up_run
+from .prepare import prepare_run
+from .task_setup import RunSetup, exact_camera
 from .visualization import (
     FOLLOWED_RGBA,
     PLANNED_RGBA,
@@ -44,10 +41,16 @@ from .visualization import (
 )
 
 
-def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | None = None,
+def run_drake(scenario: Scenario, *, mode: str | None = None, controller: str | None = None,
               potentials: str | None = None, planner: str | None = None,
               meshcat: Meshcat | None = None, progress=None, on_frame=None) -> RunResult:
     """Simulate the task in the Drake diagram and return its status and log.
+
+    The run is the scenario's: mode, controller, potentials and planner, when given,
+    override its fields run.mode, control.law, planner.potentials and planner.method
+    (:func:`ivs_drake.scenario.run_config.apply_run_options`, which refuses an unknown
+    value), after its arm's base is placed (robot.X_WBase None: the search places it for
+    the scenario as given).
 
     Args:
         mode: "rendered" (RgbdSensor + OpenCV) or "ideal" (IdealCamera). A rendered run
@@ -58,12 +61,11 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             else is kept.
         controller: a registered law (:mod:`ivs_drake.core.laws`): "planned",
             "ibvs-current" | "ibvs-desired" | "ibvs-mean", "pbvs" or one registered by a
-            plugin (None: scenario.control.law). A pbvs frame whose reconstruction fails ends
-            the run with the status "reconstruction_failed". potentials: "both" |
-            "visibility" | "none".
-        planner: "auto" | "potential-field" | "global" (None: scenario.planner.method); the
-            joint-path check is the plan's ``accept`` test, so a path the arm cannot follow
-            sends "auto" to the global stage and the global stage to a new search.
+            plugin. A pbvs frame whose reconstruction fails ends the run with the status
+            "reconstruction_failed". potentials: "both" | "visibility" | "none".
+        planner: "auto" | "potential-field" | "global"; the joint-path check is the plan's
+            ``accept`` test, so a path the arm cannot follow sends "auto" to the global
+            stage and the global stage to a new search.
         meshcat: if given, the run is recorded there (robot, target, the planned and the
             executed camera paths); see :func:`ivs_drake.drake.visualization.save_recording`.
         progress: optional callable(t_s, expected_end_s, horizon_s) called after every
@@ -71,33 +73,27 @@ def run_drake(scenario: Scenario, *, mode: str = "rendered", controller: str | N
             plus the convergence hold; None without a planned path) and the horizon, the
             end of the path plus the timeout (an upper bound of the run's length).
     """
-    controller = scenario.control.law if controller is None else controller
-    check_option("mode", mode, MODES)
-    law_spec(controller)  # a registered law (ValueError "controller must be one of ...")
-    check_option("potentials", potentials, (None, *POTENTIALS))
-    check_option("planner", planner, (None, *PLANNERS))
-    if scenario.robot is None:
-        raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
-    scenario = with_placed_base(scenario)  # robot.X_WBase None: placed (once, cached)
-    if mode == "rendered":
-        check_renderer(scenario.truth.renderer)  # before any set-up: no display, no run
-    recorder = RunRecorder(controller)
-    kin = ArmKinematics(RigidTransform(scenario.robot.X_WBase.X()))
-    recorder.joint_limits_rad = kin.limits
-    setup = set_up_run(scenario, kin, mode=mode, controller=controller,
-                       potentials=potentials, planner=planner)
-    if isinstance(setup, tuple):
-        return recorder.finish(*setup)
+    options = {"mode": mode, "controller": controller, "potentials": potentials,
+               "planner": planner}
+    apply_run_options(scenario, **options)  # an unknown option: refused before the search
+    scenario = apply_run_options(with_placed_base(scenario), **options)
+    recorder = RunRecorder(scenario.control.law)  # (its wall time counts the set-up)
+    prepared = prepare_run(scenario)
+    scenario, setup = prepared.scenario, prepared.setup
+    recorder.joint_limits_rad = prepared.kin.limits
+    if setup is None:
+        return recorder.finish(prepared.failed.status, prepared.failed.message)
     recorder.images, recorder.s_goal = setup.images or None, setup.s_star
     task = setup.task
     failed = task is not None and not task.plan.ok
     if failed and meshcat is None:
         return recorder.finish(task.plan.status, f"plan failed: {task.plan.message}", task)
+    law = servo_law(scenario, scenario.control.law, setup.s_star, setup.Z_star)
     system = make_servo_diagram(
-        scenario, mode=mode, law=servo_law(scenario, controller, setup.s_star, setup.Z_star),
-        initial_uv=exact_camera(scenario).view(scenario.X_TC_initial()).uv,
+        scenario, law=law, initial_uv=exact_camera(scenario).view(scenario.X_TC_initial()).uv,
         trajectory=task.trajectory if task is not None and not failed else None,
         meshcat=meshcat, X_WD=setup.X_WC_desired)
+    law.prepare(system.source.references)  # the tracking law's models at the video frames
     simulator = Simulator(system.diagram)
     # The only continuous state integrates the held joint velocities (piecewise constant):
     # one explicit Euler step per video period is exact.

@@ -1,15 +1,7 @@
-"""Everything a Drake run does before the arm moves (paper sec. 1; docs/method.md sec. 9).
-
-:func:`set_up_run`, in order: inverse kinematics of the initial and desired camera poses;
-teaching by showing (the desired image s*, as the TRUE camera sees it at the desired pose:
-rendered, or projected in ideal mode); the first image, taken at the initial pose; then,
-for the planned law, the plan from the two images (reconstruction, planning, timing law)
-with the arm's tests (:mod:`.plan_tests`: the joint-path check of phase b and the workcell
-check as its acceptance test, the workcell check (reach, limits, elbow, collisions, lines
-of sight) as the global stage's reach test), and the camera displacement the arm measures
-between the taught and the first joint readings as the reconstruction's prior
-for a planar target (:func:`ivs_drake.servo.planning.reconstruct_task`). The diagram is built after
-this, with the plan (:func:`ivs_drake.drake.diagram.make_servo_diagram`).
+"""The set-up's pieces (:func:`ivs_drake.drake.prepare.prepare_run` runs them in order):
+what the diagram is built with (:class:`RunSetup`), the TRUE camera's scene and images
+(:func:`true_scene_camera`, :func:`true_camera_image`), the video's frame 0
+(:func:`first_image`) and the exact camera (:func:`exact_camera`).
 """
 
 from __future__ import annotations
@@ -20,16 +12,11 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from ..core.features import extract_blobs, match_marks
-from ..core.laws import law_spec
 from ..core.pose import invert_pose
 from ..scenario import Scenario
-from ..servo.planning import PlannedTask, plan_task
-from ..servo.supervisor import lost_status
-from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
-from .arm import ArmKinematics
+from ..servo.planning import PlannedTask
+from ..servo.true_camera import TrueCamera
 from .camera import SceneCamera, render_scene
-from .plan_tests import arm_plan_tests
-from .pose_ik import solve_task_poses
 
 #: The pixel noise of the taught image s* is drawn from default_rng([noise_seed, this]):
 #: a stream no video frame k (default_rng([noise_seed, k])) uses. (Beware:
@@ -61,71 +48,23 @@ class RunSetup:
     images: dict = field(default_factory=dict)
 
 
-def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller: str,
-               potentials: str | None, planner: str | None) -> RunSetup | tuple[str, str]:
-    """The run's set-up (module docstring), or (status, message) when the run ends before
-    the arm moves: a pose the arm cannot reach ("unreachable"), a mark missing from the
-    taught image (the loop's statuses, :func:`ivs_drake.servo.supervisor.lost_status`). A
-    planned run whose first image misses a mark gets no plan (task None): its first frame
-    then says why, with the loop's ground truth. A failed plan is returned in the set-up
-    (``task.plan.ok`` False) for the caller to report."""
-    robot, X_WT = scenario.robot, scenario.robot.X_WT.X()
-    X_WC_initial, X_WC_desired = X_WT @ scenario.X_TC_initial(), X_WT @ scenario.X_TD()
-    initial, desired = solve_task_poses(kin, robot, X_WC_initial, X_WC_desired)
-    for which, pose in (("initial", initial), ("desired", desired)):
-        if not pose.ok:
-            return "unreachable", f"the arm cannot reach the {which} pose: {pose.reason}"
-    q_initial, q_desired = initial.q, desired.q
-
-    # The true camera: s* is what it sees at the desired pose, with the camera's pixel noise
-    # drawn from a stream of its own (default_rng(seed) is default_rng([seed, 0]), frame 0's).
-    taught_noise = np.random.default_rng([scenario.noise_seed, TAUGHT_NOISE_STREAM])
-    truth = TrueCamera(scenario, taught_noise)
-    desired = truth.view(scenario.X_TD())
-    s_star, found, images = desired.uv, desired.found, {}
-    scene = true_scene_camera(scenario, X_WT) if mode == "rendered" else None
-    if mode == "rendered" and np.all(desired.depth > 0):  # teaching by showing: the image
-        images["desired"], s_star, found = true_camera_image(  # rendered at the desired pose
-            scenario, X_WT, desired.uv, q=q_desired, noise_rng=taught_noise, scene=scene)
-    if not found.all():  # the loop's definitions (supervisor.lost_status)
-        status, message = lost_status(
-            found, desired.margin_px < 0, desired.hidden, view=desired,
-            touching=desired.margin_px < desired.radius_px + BORDER_TOUCH_PX,
-            image_size_px=truth.size, part_names=tuple(scenario.occluder_names()))
-        return status, f"the desired image: {message}"
-
-    s_initial, found_initial = first_image(scenario, X_WT, q_initial,
-                                           kin.camera_pose(q_initial), scene)
-    setup = RunSetup(q_initial, q_desired, X_WC_initial, X_WC_desired, s_star, desired.depth,
-                     s_initial, found_initial, images=images)
-    del scene  # its renderer, before the loop's
-    if law_spec(controller).tracks_plan and found_initial.all():
-        X_DC = kin.displacement(q_desired, q_initial)
-        setup.task = plan_task(
-            scenario, s_star, s_initial, potentials, method=planner,
-            robot_tests=arm_plan_tests(scenario, kin, q_initial, X_WC_initial, X_DC),
-            X_DC_prior=X_DC)
-    return setup
-
-
 def first_image(scenario: Scenario, X_WT, q_initial, X_WC_initial,
-                scene: SceneCamera | None):
-    """(s (n, 2), found (n,)): the features of the video's frame 0, the arm at the joints
-    q_initial (6,) that put the camera at X_WC_initial (4, 4, in W): the blobs of the image
-    rendered in ``scene`` matched to the true projections (rendered mode), or, with no
-    scene, the projections (ideal mode); with
-    frame 0's pixel noise, default_rng([noise_seed, 0]), as the diagram's
-    FeatureExtractor and IdealCamera draw it."""
+                scene: SceneCamera | None, *, rendered: bool):
+    """(rgba (H, W, 4) or None, s (n, 2), found (n,)): the video's frame 0, the arm at the
+    joints q_initial (6,) that put the camera at X_WC_initial (4, 4, in W): rendered, the
+    image rendered in ``scene`` (or, with q_initial None, by a free camera at
+    X_WC_initial) and its blobs matched to the true projections; else (ideal mode, rgba
+    None) the projections; with frame 0's pixel noise, default_rng([noise_seed, 0]), as the
+    diagram's FeatureExtractor and IdealCamera draw it."""
     noise = np.random.default_rng([scenario.noise_seed, 0])
     view = exact_camera(scenario).view(invert_pose(X_WT) @ X_WC_initial)
-    if scene is not None:
-        _, uv, found = true_camera_image(scenario, X_WT, np.nan_to_num(view.uv, nan=-1e6),
-                                         q=q_initial, noise_rng=noise, scene=scene)
-        return uv, found
+    if rendered:
+        return true_camera_image(scenario, X_WT, np.nan_to_num(view.uv, nan=-1e6),
+                                 q=q_initial, X_WC=X_WC_initial, noise_rng=noise, scene=scene)
     uv = view.uv
     if scenario.noise_px > 0:
         uv = uv + noise.normal(scale=scenario.noise_px, size=uv.shape)
-    return np.where(view.found[:, None], uv, np.nan), view.found
+    return None, np.where(view.found[:, None], uv, np.nan), view.found
 
 
 def exact_camera(scenario: Scenario) -> TrueCamera:

@@ -7,10 +7,11 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
 from ivs_drake.core import servo
-from ivs_drake.drake.arm import ArmKinematics
 from ivs_drake.drake.diagram import make_servo_diagram
+from ivs_drake.drake.prepare import prepare_run
 from ivs_drake.drake.run import run_drake
-from ivs_drake.drake.task_setup import exact_camera, set_up_run
+from ivs_drake.drake.task_setup import exact_camera
+from ivs_drake.scenario.run_config import apply_run_options
 from ivs_drake.servo.task import servo_law
 
 PORTS = {"q", "X_WC", "view", "depth", "features", "found", "s_star", "s_star_dot", "rho_star",
@@ -19,10 +20,9 @@ PORTS = {"q", "X_WC", "view", "depth", "features", "found", "s_star", "s_star_do
 
 @pytest.fixture(scope="module")
 def built(paper):
-    kin = ArmKinematics(RigidTransform(paper.robot.X_WBase.X()))
-    setup = set_up_run(paper, kin, mode="ideal", controller="planned", potentials=None,
-                       planner=None)
-    assert setup.task.plan.ok
+    prepared = prepare_run(apply_run_options(paper, mode="ideal", controller="planned"))
+    kin, setup = prepared.kin, prepared.setup
+    assert setup.task.plan.ok and all(check.ok for check in prepared.checks)
     system = make_servo_diagram(
         paper, mode="ideal", law=servo_law(paper, "planned", setup.s_star, setup.Z_star),
         initial_uv=exact_camera(paper).view(paper.X_TC_initial()).uv,

@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 from ivs_drake.core.rotation import thetau_from_rotation
-from ivs_drake.drake.preview import FAIL, PASS, SKIP, WARN, preview_task, write_preview
+from ivs_drake.drake.preview import FAIL, PASS, SKIP, WARN, preview_task
+from ivs_drake.report.preview_figures import write_preview
 from ivs_drake.scenario import load_scenario, scenario_from_dict
 
 CHECKS = ["initial pose", "desired pose", "desired image", "initial image", "reconstruction",
@@ -177,7 +178,7 @@ def test_the_preview_draws_the_plan_over_both_images_and_the_scene_in_3d(paper, 
     """Each image's figure holds the planned image trajectory of every mark (the plan's
     own numbers); scene.png is written; a mark the true camera cannot see gets its cause
     and a fix."""
-    from ivs_drake.drake.preview import figure_camera_view, figure_scene
+    from ivs_drake.report.preview_figures import figure_camera_view, figure_scene
 
     plan = paper_preview.task.plan
     for which in ("initial", "desired"):
