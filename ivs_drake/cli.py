@@ -76,8 +76,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", nargs="?", default="paper",
                      help="a built-in scenario name (see `ivs-drake scenarios`) or a YAML file "
                           "(default: paper)")
-    run.add_argument("--mode", choices=MODES, default="rendered",
-                     help="rendered: Drake camera + OpenCV features; ideal: exact projections")
+    run.add_argument("--mode", choices=MODES, default=None,
+                     help="rendered: Drake camera + OpenCV features; ideal: exact projections; "
+                          "default: the scenario's (run.mode, rendered)")
     run.add_argument("--potentials", choices=POTENTIALS, default=None,
                      help="repulsive potentials of the planner: both (Fig. 7), visibility "
                           "(Fig. 6), none (Fig. 5); default: the scenario's")
@@ -418,17 +419,13 @@ def _results_folder(out: Path, marker: str, *, overwrite: bool, need_bytes: int,
                 staged.discard()
 
 
-def _with_renderer(scenario, renderer: str | None, mode: str):
-    """The scenario with truth.renderer set to ``renderer`` (None: its own); _UsageError
-    when --renderer is given without --mode rendered, or when a rendered run could not use
-    the renderer (no X display for gl)."""
-    if renderer is not None and mode != "rendered":
+def _check_rendered(scenario, renderer: str | None) -> None:
+    """_UsageError when --renderer is given without a rendered run (scenario.run.mode), or
+    when a rendered run could not use its renderer (truth.renderer; no X display for gl)
+    or its camera (a skew)."""
+    if renderer is not None and scenario.run.mode != "rendered":
         raise _UsageError("--renderer needs --mode rendered (an ideal run renders no image)")
-    if renderer is not None:
-        from .scenario import with_overrides
-
-        scenario = with_overrides(scenario, **{"truth.renderer": renderer})
-    if mode == "rendered":
+    if scenario.run.mode == "rendered":
         from .drake.camera import check_renderer
 
         if scenario.camera.skew_px != 0:
@@ -439,7 +436,6 @@ def _with_renderer(scenario, renderer: str | None, mode: str):
             check_renderer(scenario.truth.renderer)
         except ValueError as error:
             raise _UsageError(str(error)) from None
-    return scenario
 
 
 def _figure_options(args) -> dict:
@@ -456,13 +452,22 @@ def _figure_options(args) -> dict:
         raise _UsageError(str(error)) from None
 
 
-def _law(args, scenario):
-    """The run's law (:class:`ivs_drake.core.laws.LawSpec`): --controller or the scenario's,
-    after the --plugin files registered theirs; _UsageError for an unknown one."""
+def _law(scenario):
+    """The run's law (:class:`ivs_drake.core.laws.LawSpec`): control.law, after the
+    --plugin files registered theirs and --controller overrode it."""
     from .core.laws import law_spec
 
+    return law_spec(scenario.control.law)
+
+
+def _with_options(scenario, options: dict):
+    """The scenario with the command's options written into their fields
+    (:func:`ivs_drake.scenario.run_config.apply_run_options`); _UsageError naming the
+    option for an unknown value."""
+    from .scenario.run_config import apply_run_options
+
     try:
-        return law_spec(args.controller or scenario.control.law, "--controller")
+        return apply_run_options(scenario, prefix="--", **options)
     except ValueError as error:
         raise _UsageError(str(error)) from None
 
@@ -479,36 +484,35 @@ def _load_plugins(paths) -> None:
 
 def _run(args) -> int:
     _load_plugins(args.plugin)
-    scenario = _drake_scenario(args.scenario)
-    law = _law(args, scenario)
+    loaded = _drake_scenario(args.scenario)
+    options = {"mode": args.mode, "controller": args.controller, "potentials": args.potentials,
+               "planner": args.planner, "renderer": args.renderer,
+               "label_image": True if args.label_image else None}
+    scenario = _with_options(loaded, options)
+    law, mode = _law(scenario), scenario.run.mode
     controller = law.name
     for flag, value in (("--potentials", args.potentials), ("--planner", args.planner)):
         if not law.tracks_plan and value:
             raise _UsageError(f"{flag} applies to a controller that tracks a plan (planned), "
                               f"not {controller}")
-    potentials = (args.potentials or scenario.planner.potentials) if law.tracks_plan else None
+    potentials = scenario.planner.potentials if law.tracks_plan else None
     figures = _figure_options(args)
     figures["formats"] = figures["formats"] or ("png",)
     for flag, value in (("--video", args.video), ("--label-image", args.label_image)):
-        if value and args.mode != "rendered":
+        if value and mode != "rendered":
             raise _UsageError(f"{flag} needs --mode rendered (an ideal run renders no image)")
-    if args.label_image:
-        from .scenario import with_overrides
-
-        scenario = with_overrides(scenario, **{"truth.label_image": True})
-    scenario = _with_renderer(scenario, args.renderer, args.mode)
-    placement, scenario = _placed(scenario)
+    _check_rendered(scenario, args.renderer)
+    placement, placed = _placed(loaded)  # the base for the scenario as given
+    scenario = _with_options(placed, options)
     final = args.out or Path("out") / "-".join(
-        part for part in (folder_name(scenario.name), args.mode, potentials, controller) if part)
+        part for part in (folder_name(scenario.name), mode, potentials, controller) if part)
     with _results_folder(final, "metrics.json", overwrite=args.overwrite,
                          need_bytes=RUN_BYTES + (VIDEO_BYTES if args.video else 0),
                          what="a run" + (" with --video" if args.video else "")) as staged:
-        return _run_into(args, scenario, placement, controller, potentials, staged, final,
-                         figures)
+        return _run_into(args, scenario, placement, potentials, staged, final, figures)
 
 
-def _run_into(args, scenario, placement, controller, potentials, staged, final,
-              figures) -> int:
+def _run_into(args, scenario, placement, potentials, staged, final, figures) -> int:
     """The run of :func:`_run`, its results written to ``staged.path`` and moved to
     ``final`` (``staged.commit()``) once they are all written."""
     out = staged.path
@@ -523,7 +527,8 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final,
     meshcat = start_meshcat(quiet=True)  # it records replay.html; the viewer: --meshcat
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
-    print(f"{scenario.name}: {args.mode} mode, controller {controller}"
+    mode, controller = scenario.run.mode, scenario.control.law
+    print(f"{scenario.name}: {mode} mode, controller {controller}"
           + (f", potentials {potentials}" if potentials else ""), file=sys.stderr)
     progress = RunProgress()
     video = None
@@ -534,17 +539,16 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final,
                             ids=scenario.mark_ids())
     try:
         with progress.ticking("before the first frame (the plan and its checks)"):
-            run = run_drake(scenario, mode=args.mode, controller=controller,
-                            potentials=potentials, planner=args.planner, meshcat=meshcat,
-                            progress=progress, on_frame=None if video is None else video.add)
+            run = run_drake(scenario, meshcat=meshcat, progress=progress,
+                            on_frame=None if video is None else video.add)
     finally:
         progress.end()
         if video is not None:
             video.close()
-    metrics = honest_metrics(run_metrics(run, scenario, mode=args.mode, potentials=potentials,
+    metrics = honest_metrics(run_metrics(run, scenario, mode=mode, potentials=potentials,
                                          controller=controller))
     metrics["base_placement"] = placement.to_dict()  # where the base is, and how it got there
-    series = run_series(run, scenario, mode=args.mode, potentials=potentials)
+    series = run_series(run, scenario, mode=mode, potentials=potentials)
     write_series(series, out)  # the figures' data: ivs-drake plot draws them again
     save_figures(series, out, **figures)
     save_recording(meshcat, out / "replay.html")
@@ -605,7 +609,9 @@ def _plot(args) -> int:
 
 
 def _preview(args) -> int:
-    scenario = _with_renderer(_drake_scenario(args.scenario), args.renderer, "rendered")
+    scenario = _with_options(_drake_scenario(args.scenario),  # the preview renders
+                             {"mode": "rendered", "renderer": args.renderer})
+    _check_rendered(scenario, None)
     out = args.out or Path("out") / f"{folder_name(scenario.name)}-preview"
 
     from .drake.preview import preview_task
@@ -690,7 +696,8 @@ def _campaign(args) -> int:
         levels = None if args.sweep is None else sweep_levels(scenario, args.sweep)
     except ValueError as error:
         raise _UsageError(str(error)) from None
-    scenario = _with_renderer(scenario, args.renderer, args.mode)
+    scenario = _with_options(scenario, {"mode": args.mode, "renderer": args.renderer})
+    _check_rendered(scenario, args.renderer)
     if not 1 <= args.trials <= MAX_TRIALS:
         raise _UsageError(f"--trials must be in [1, {MAX_TRIALS}], got {args.trials}")
     if not (math.isfinite(args.scheduler_timeout_s) and args.scheduler_timeout_s > 0):

@@ -207,6 +207,8 @@ def param_differences(recorded: dict, params: dict) -> list[str]:
     for (section, key), value in LATER_PARAMS.items():
         if isinstance(recorded.get(section), dict):
             recorded[section].setdefault(key, value)
+    if isinstance(recorded.get("scenario_data"), dict):  # before the scenario's run section
+        recorded["scenario_data"].setdefault("run", {"mode": recorded.get("mode")})
     out = []
     for key in sorted((set(mine) | set(recorded)) - ignored):
         here, there = mine.get(key), recorded.get(key)

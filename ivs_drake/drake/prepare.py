@@ -36,6 +36,7 @@ from pydrake.math import RigidTransform
 
 from ..core.laws import law_spec
 from ..scenario import Scenario
+from ..scenario.run_config import apply_run_options, check_run_options
 from ..servo.planning import PlannedTask, plan_task
 from ..servo.supervisor import lost_status
 from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
@@ -122,6 +123,16 @@ class PreparedRun:
     def q(self, which: str) -> np.ndarray | None:
         """(6,) the joints at the ``which`` pose ("initial", "desired"), None unreached."""
         return self.poses[which].q
+
+
+def with_run_options(scenario: Scenario, **options) -> Scenario:
+    """The scenario a run is made of: its arm's base placed for the scenario as given (the
+    search's path planned with its own planner fields; :func:`.base_placement.with_placed_base`),
+    then the run's options written into their fields
+    (:func:`ivs_drake.scenario.run_config.apply_run_options`). An unknown option is refused
+    before the search."""
+    check_run_options(**options)
+    return apply_run_options(with_placed_base(scenario), **options)
 
 
 def prepare_run(scenario: Scenario, *, complete: bool = False) -> PreparedRun:

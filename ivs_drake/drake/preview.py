@@ -46,12 +46,12 @@ from ..core.camera import border_margin
 from ..core.path_constraints import CONSTRAINTS
 from ..core.potentials import occlusion_distances
 from ..scenario import Scenario
-from ..scenario.run_config import apply_run_options
+from ..scenario.run_config import check_run_options
 from ..servo.planning import PlannedTask, accepts
 from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
-from .base_placement import place_scenario_base, with_placed_base
+from .base_placement import place_scenario_base
 from .plan_tests import reconstructed_marks_D
-from .prepare import prepare_run
+from .prepare import prepare_run, with_run_options
 from .workcell_check import WorkcellCheck
 
 PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
@@ -147,11 +147,10 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
     renderer cannot start (truth.renderer gl without an X display).
     """
     t0 = time.perf_counter()
-    options = {"mode": "rendered", "controller": "planned", "potentials": potentials,
-               "planner": planner}
-    apply_run_options(scenario, **options)  # an unknown option: refused before the search
+    check_run_options(potentials=potentials, planner=planner)  # before the search
     placement = place_scenario_base(scenario)
-    prepared = prepare_run(apply_run_options(with_placed_base(scenario), **options),
+    prepared = prepare_run(with_run_options(scenario, mode="rendered", controller="planned",
+                                            potentials=potentials, planner=planner),
                            complete=True)
     scenario, task = prepared.scenario, prepared.task
     checks = [] if not placement.placed else [Check(

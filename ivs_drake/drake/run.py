@@ -22,14 +22,12 @@ from pydrake.systems.framework import EventStatus
 from ..core.pose import invert_pose, make_pose, transform_points
 from ..core.servo import Reference
 from ..scenario import Scenario
-from ..scenario.run_config import apply_run_options
 from ..servo.records import RunRecorder, RunResult
 from ..servo.task import servo_law, supervisor
-from .base_placement import with_placed_base
 from .diagram import ServoDiagram, make_servo_diagram
 from .ground_truth import frame_truth
 from .joint_path_check import planned_world_poses
-from .prepare import prepare_run
+from .prepare import prepare_run, with_run_options
 from .task_setup import RunSetup, exact_camera
 from .visualization import (
     FOLLOWED_RGBA,
@@ -73,10 +71,8 @@ def run_drake(scenario: Scenario, *, mode: str | None = None, controller: str | 
             plus the convergence hold; None without a planned path) and the horizon, the
             end of the path plus the timeout (an upper bound of the run's length).
     """
-    options = {"mode": mode, "controller": controller, "potentials": potentials,
-               "planner": planner}
-    apply_run_options(scenario, **options)  # an unknown option: refused before the search
-    scenario = apply_run_options(with_placed_base(scenario), **options)
+    scenario = with_run_options(scenario, mode=mode, controller=controller,
+                                potentials=potentials, planner=planner)
     recorder = RunRecorder(scenario.control.law)  # (its wall time counts the set-up)
     prepared = prepare_run(scenario)
     scenario, setup = prepared.scenario, prepared.setup

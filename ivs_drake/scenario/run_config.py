@@ -42,18 +42,32 @@ RUN_OPTIONS = {"mode": ("run", "mode"), "controller": ("control", "law"),
                "renderer": ("truth", "renderer"), "label_image": ("truth", "label_image")}
 
 
-def apply_run_options(scenario, *, mode: str | None = None, controller: str | None = None,
-                      potentials: str | None = None, planner: str | None = None,
-                      renderer: str | None = None, label_image: bool | None = None,
-                      prefix: str = ""):
+def apply_run_options(scenario, *, prefix: str = "", **options):
     """The scenario with the run options given (None: the scenario's own) written into
     their fields (:data:`RUN_OPTIONS`): mode -> run.mode, controller -> control.law,
     potentials -> planner.potentials, planner -> planner.method, renderer ->
     truth.renderer, label_image -> truth.label_image. The same scenario when no option
-    changes a field. ValueError "PREFIX+OPTION must be one of ..., got VALUE" for an
-    unknown value (``prefix`` "--" on the command line), before anything runs; a
-    controller is any registered law (:func:`ivs_drake.core.laws.law_spec`, plugins'
-    included)."""
+    changes a field. ValueError for an unknown value (:func:`check_run_options`)."""
+    given = check_run_options(prefix=prefix, **options)
+    sections = {}
+    for option, value in given.items():
+        section, field = RUN_OPTIONS[option]
+        if value is not None and getattr(getattr(scenario, section), field) != value:
+            sections.setdefault(section, {})[field] = value
+    if not sections:
+        return scenario
+    return replace(scenario, **{section: replace(getattr(scenario, section), **fields)
+                                for section, fields in sections.items()})
+
+
+def check_run_options(*, mode: str | None = None, controller: str | None = None,
+                      potentials: str | None = None, planner: str | None = None,
+                      renderer: str | None = None, label_image: bool | None = None,
+                      prefix: str = "") -> dict:
+    """{option: value} of the run options (:func:`apply_run_options`), each None or a
+    known value; else ValueError "PREFIX+OPTION must be one of ..., got VALUE" (``prefix``
+    "--" on the command line). A controller is any registered law
+    (:func:`ivs_drake.core.laws.law_spec`, plugins' included)."""
 
     def name(option: str) -> str:
         return prefix + option
@@ -66,14 +80,5 @@ def apply_run_options(scenario, *, mode: str | None = None, controller: str | No
     check_option(name("renderer"), renderer, (None, *RENDERERS))
     if label_image is not None and not isinstance(label_image, bool):
         raise ValueError(f"{name('label_image')} must be a bool, got {short(label_image)}")
-    given = {"mode": mode, "controller": controller, "potentials": potentials,
-             "planner": planner, "renderer": renderer, "label_image": label_image}
-    sections = {}
-    for option, value in given.items():
-        section, field = RUN_OPTIONS[option]
-        if value is not None and getattr(getattr(scenario, section), field) != value:
-            sections.setdefault(section, {})[field] = value
-    if not sections:
-        return scenario
-    return replace(scenario, **{section: replace(getattr(scenario, section), **fields)
-                                for section, fields in sections.items()})
+    return {"mode": mode, "controller": controller, "potentials": potentials,
+            "planner": planner, "renderer": renderer, "label_image": label_image}

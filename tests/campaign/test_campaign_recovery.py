@@ -415,3 +415,17 @@ def test_the_command_refuses_a_resume_with_a_foreign_row_in_one_line(tmp_path):
     assert refused.stderr == (f"ivs-drake: error: --out {out / 'trials.csv'}: the row of trial "
                               "99, ibvs-desired: trial 99 is not in 0..1: it belongs to another "
                               "campaign; choose another --out\n")
+
+
+def test_a_campaign_json_from_before_the_run_section_resumes(resumable):
+    """A campaign.json written before the scenario had its run section (run.mode) resumes:
+    its mode is the campaign's; another mode there is still refused."""
+    folder, params = resumable
+    path = folder / "campaign.json"
+    recorded = json.loads(path.read_text())
+    assert recorded["scenario_data"].pop("run") == {"mode": "rendered"}
+    path.write_text(json.dumps(recorded))
+    mine = {**params, "scenario_data": {**params["scenario_data"], "run": {"mode": "ideal"}}}
+    CampaignFolder.open(folder, mine, resume=True, runs=3).close()
+    with pytest.raises(ValueError, match="scenario_data"):
+        CampaignFolder.open(folder, params, resume=True, runs=3)
