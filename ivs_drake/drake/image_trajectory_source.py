@@ -1,6 +1,6 @@
 """ImageTrajectorySource: the planned image trajectories s*(t), ds*/dt, rho*(t) (sec. 3-4).
 
-The plan is made before the diagram is built (:mod:`ivs_drake.drake.task_setup`: the
+The plan is made before the diagram is built (:mod:`ivs_drake.drake.prepare`: the
 reconstruction, the planned path and the timing law from the taught and the first image);
 this system outputs its spline at the context's time. With a classic law (no trajectory)
 it outputs the goal image s* with zero velocity and rho* = 1.
