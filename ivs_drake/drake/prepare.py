@@ -21,10 +21,10 @@ A run stops where a step it cannot go past fails (a pose the arm cannot reach: s
 :func:`ivs_drake.servo.supervisor.lost_status`): its :attr:`PreparedRun.setup` is then
 None. A planned run whose first image misses a mark gets no plan (task None): its first
 frame then says why, with the loop's ground truth. A failed plan is kept in the set-up
-(``task.plan.ok`` False) for the run to report. With ``complete=True`` (the preview) every
-step runs as far as it can: an unreachable pose's image is rendered with a free camera
-(no arm), both images are taken whatever the first one shows, and the plan is made for
-the planned law.
+(``task.plan.ok`` False) for the run to report. With ``complete=True`` (the preview: the
+planned law, rendered) every step runs as far as it can: an unreachable pose's image is
+rendered with a free camera (no arm), both images are taken whatever the first one shows,
+and the plan is made from them.
 """
 
 from __future__ import annotations
@@ -142,7 +142,8 @@ def prepare_run(scenario: Scenario, *, complete: bool = False) -> PreparedRun:
     anything is computed)."""
     if scenario.robot is None:
         raise ValueError(f"scenario {scenario.name!r} has no robot section (needed by Drake)")
-    if complete or scenario.run.mode == "rendered":
+    rendered = scenario.run.mode == "rendered"
+    if rendered:
         check_renderer(scenario.truth.renderer)  # before any set-up: no display, no run
     scenario = with_placed_base(scenario)  # robot.X_WBase None: placed (once, cached)
     kin = ArmKinematics(RigidTransform(scenario.robot.X_WBase.X()))
@@ -157,14 +158,13 @@ def prepare_run(scenario: Scenario, *, complete: bool = False) -> PreparedRun:
         prepared.checks.append(_pose_check(which, poses[which]))
     if not complete and prepared.failed:
         return prepared
-    rendered = complete or scenario.run.mode == "rendered"
     scene = true_scene_camera(scenario, X_WT) if rendered else None
     _teach(prepared, scene, rendered)
     if not complete and prepared.failed:
         return prepared
     _take_first_image(prepared, scene, rendered, complete)
     del scene  # its renderer, before the loop's
-    _plan(prepared, tracks_plan=complete or law_spec(scenario.control.law).tracks_plan)
+    _plan(prepared, tracks_plan=law_spec(scenario.control.law).tracks_plan)
     if all(pose.ok for pose in poses.values()) and prepared.check("desired image").ok:
         prepared.setup = _setup(prepared)  # (a failed plan or first image: the run says so)
     return prepared

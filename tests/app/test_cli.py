@@ -635,3 +635,27 @@ def test_a_long_global_stage_shows_progress_and_stops_on_ctrl_c(tmp_path, comman
         "it was")
     assert time.monotonic() - start < 30 and "Traceback" not in stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "bad.yaml"]
+
+
+def test_the_scenarios_run_section_makes_the_run_and_an_option_overrides_it(tmp_path):
+    """A file's run.mode and control.law make the run (the folder's name, metrics.json's
+    labels, what needs a rendered run); --mode and --controller override them."""
+    def at_goal_ideal(data):
+        data["poses"]["X_TC_initial"] = data["poses"]["X_TD"]
+        data["run"] = {"mode": "ideal"}
+        data["control"]["law"] = "ibvs-current"
+
+    path = _scenario_file(tmp_path, at_goal_ideal)
+    out = ivs_drake("run", path, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    metrics = json.loads((tmp_path / "out" / "paper-ideal-ibvs-current" / "metrics.json")
+                         .read_text())
+    assert (metrics["mode"], metrics["controller"], metrics["potentials"]) == \
+        ("ideal", "ibvs-current", None)
+    refused = ivs_drake("run", path, "--video", cwd=tmp_path)
+    assert refused.returncode == 2 and "--video needs --mode rendered" in refused.stderr
+    out = ivs_drake("run", path, "--mode", "ideal", "--controller", "ibvs-mean", "--out",
+                    tmp_path / "mean")
+    assert out.returncode == 0, out.stderr
+    assert json.loads((tmp_path / "mean" / "metrics.json").read_text())["controller"] == \
+        "ibvs-mean"
