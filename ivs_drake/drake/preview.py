@@ -168,22 +168,21 @@ def preview_task(scenario: Scenario, *, potentials: str | None = None,
         features[which], found[which] = taken.uv, taken.found & ~behind[which]
     pairs = (list(task.plan.guarded_pairs) if task is not None and task.recon is not None
              else scenario.guarded_pair_indices())
-    potentials = scenario.planner.potentials
     for which in ("desired", "initial"):
         checks.append(_image_check(scenario, which, features[which], found[which],
-                                   behind[which], pairs, potentials))
+                                   behind[which], pairs))
     arm_ok = prepared.q("initial") is not None
     if task is None:
         why = "needs every mark in both images"
         checks += [Check(name, SKIP, why) for name in ("reconstruction", "plan", "constraints",
                                                        "joint path")]
     else:
-        checks += _plan_checks(scenario, task, potentials, arm_ok, prepared.verdicts)
+        checks += _plan_checks(scenario, task, arm_ok, prepared.verdicts)
         if task.plan.ok and arm_ok and not scenario.workcell.empty:
             checks.append(_workcell_check(scenario, task, prepared.kin, prepared.q("initial"),
                                           prepared.X_WC["initial"], prepared.X_DC_prior))
-    return Preview(scenario.name, potentials, scenario.planner.method, checks, images,
-                   features, found, task, time.perf_counter() - t0)
+    return Preview(scenario.name, scenario.planner.potentials, scenario.planner.method,
+                   checks, images, features, found, task, time.perf_counter() - t0)
 
 
 def _pose_check(which: str, pose) -> Check:
@@ -238,7 +237,7 @@ def why_not_found(scenario: Scenario, which: str, missing) -> list[str]:
     return out
 
 
-def _image_check(scenario, which, uv, found, behind, pairs, potentials) -> Check:
+def _image_check(scenario, which, uv, found, behind, pairs) -> Check:
     """Every mark found; inside the image; guarded marks outside their parts' hulls."""
     ids = np.asarray(scenario.mark_ids())
     name = f"{which} image"
@@ -259,12 +258,15 @@ def _image_check(scenario, which, uv, found, behind, pairs, potentials) -> Check
         mark, part = scenario.guarded_pair_names(pairs)[k]
         data["guarded_distance_px"] = float(distance[k])
         text += f"; guarded marks >= {distance[k]:.1f} px from a part's hull (mark {mark}, {part})"
-        if distance[k] <= 0 and potentials == "both":
+        if distance[k] <= 0 and scenario.planner.potentials == "both":
             return Check(name, FAIL, f"not safe: {text}", data)
     return Check(name, PASS, text, data)
 
 
-def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> list[Check]:
+def _plan_checks(scenario, task: PlannedTask, arm_ok, accepted) -> list[Check]:
+    """The reconstruction, the plan, its constraints and its joint path (module docstring);
+    accepted: [(poses, verdict)] of every path the joint-path test judged."""
+    potentials = scenario.planner.potentials
     plan, recon = task.plan, task.recon
     if recon is None:
         return [Check("reconstruction", FAIL, plan.message.removeprefix("reconstruction: ")),
@@ -301,7 +303,7 @@ def _plan_checks(scenario, task: PlannedTask, potentials, arm_ok, accepted) -> l
                                 data))
     else:
         checks.append(Check("plan", FAIL, f"{plan.status}: {plan.message}", data))
-    checks.append(_constraints_check(plan, potentials))
+    checks.append(_constraints_check(plan))
     if not arm_ok:
         checks.append(Check("joint path", SKIP, "the arm cannot reach the initial pose"))
     elif not accepted:
@@ -348,7 +350,7 @@ def _workcell_check(scenario, task: PlannedTask, kin, q_initial, X_WC_initial, X
     return Check("workcell", WARN if low else PASS, f"{near}; no obstacle hides a mark", data)
 
 
-def _constraints_check(plan, potentials) -> Check:
+def _constraints_check(plan) -> Check:
     """The smallest margin of each constraint along the plan (module docstring)."""
     check = plan.check
     if check is None:  # stage one stopped before the goal: no path to check

@@ -1,6 +1,7 @@
 """Reports of runs: figures of merit (metrics.py), the time series (timeseries.py), the
 figures (figures.py and its panels, drawn from the time series), ``ivs-drake plot``
-(replot.py) and ``ivs-drake compare`` (compare.py), the video (video.py).
+(replot.py) and ``ivs-drake compare`` (compare.py), the video (video.py), the preview's
+figures (preview_figures.py).
 
 None imports pydrake: they work on RunResults of the ideal loop and of the Drake runs. The
 figures need matplotlib, which takes about 0.6 s to import: ``FIGURES`` and

@@ -1,11 +1,13 @@
 """The preview's figures (:func:`ivs_drake.drake.preview.preview_task`): each rendered
 image with the marks found and the planned image trajectories, the scene in 3D, and the
-preview's folder (:func:`write_preview`: the PNGs and preview.json)."""
+preview's folder (:func:`write_preview`: the PNGs and preview.json). Importing it imports no
+pydrake (the preview it draws comes from the Drake layer)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -13,9 +15,11 @@ from matplotlib.figure import Figure
 
 from ..core.camera import project
 from ..core.pose import invert_pose, transform_points
-from ..drake.preview import FILES, Preview
 from ..scenario import Scenario
 from ..servo.true_camera import TrueCamera
+
+if TYPE_CHECKING:
+    from ..drake.preview import Preview
 
 
 def figure_camera_view(scenario: Scenario, preview: Preview, which: str) -> Figure:
@@ -111,6 +115,8 @@ def figure_scene(scenario: Scenario, preview: Preview) -> Figure:
 def write_preview(scenario: Scenario, preview: Preview, out_dir) -> dict:
     """Write the two images and the 3D scene (PNG) and preview.json to out_dir; returns
     {kind: path}."""
+    from ..drake.preview import FILES
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {kind: out / name for kind, name in FILES.items()}
