@@ -1,5 +1,6 @@
 """The command line, run as a user runs it (a subprocess), on good and bad input."""
 
+import copy
 import json
 import os
 import shutil
@@ -641,7 +642,7 @@ def test_the_scenarios_run_section_makes_the_run_and_an_option_overrides_it(tmp_
     """A file's run.mode and control.law make the run (the folder's name, metrics.json's
     labels, what needs a rendered run); --mode and --controller override them."""
     def at_goal_ideal(data):
-        data["poses"]["X_TC_initial"] = data["poses"]["X_TD"]
+        data["poses"]["X_TC_initial"] = copy.deepcopy(data["poses"]["X_TD"])  # no YAML anchor
         data["run"] = {"mode": "ideal"}
         data["control"]["law"] = "ibvs-current"
 
