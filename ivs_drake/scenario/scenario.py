@@ -32,6 +32,7 @@ from .control_config import ControlConfig
 from .planner_config import PlannerConfig
 from .reconstruction_config import ReconstructionConfig
 from .robot_config import RobotConfig
+from .run_config import RunConfig
 from .sensor_config import TruthConfig, VisionConfig
 from .typed_yaml import FieldError, to_data
 from .types import PinholeCameraConfig, Pose, Poses, Target, Vec3, check_name, check_positive
@@ -47,7 +48,8 @@ class Scenario:
     section it is the default :class:`RobotConfig` (the base placed automatically), and
     ``robot: null`` says there is no arm. ``reconstruction``: what decides a planar
     target's reconstruction (:class:`ReconstructionConfig`). ``workcell``: the table and
-    obstacles around the arm and the target (:class:`WorkcellConfig`). ``truth``: how
+    obstacles around the arm and the target (:class:`WorkcellConfig`). ``run``: how a Drake
+    run simulates the camera (:class:`~.run_config.RunConfig`). ``truth``: how
     the real camera differs from ``camera`` and the nominal frame (default: not at all);
     the desired and initial poses are validated with the model camera.
 
@@ -77,6 +79,7 @@ class Scenario:
     truth: TruthConfig = TruthConfig()  # noqa: RUF009 (frozen)
     reconstruction: ReconstructionConfig = ReconstructionConfig()  # noqa: RUF009 (frozen)
     workcell: WorkcellConfig = WorkcellConfig()  # noqa: RUF009 (frozen)
+    run: RunConfig = RunConfig()  # noqa: RUF009 (frozen)
 
     def __post_init__(self):
         check_name(self, "name")
