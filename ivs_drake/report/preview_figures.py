@@ -100,7 +100,7 @@ def figure_scene(scenario: Scenario, preview: Preview) -> Figure:
             ax.text(*primitive.X_FO[:3, 3], primitive.name, fontsize=7, color="tab:brown")
     plan = preview.task.plan if preview.task is not None else None
     if plan is not None and plan.ok and len(plan.Y) > 1:
-        from ..servo.ideal_loop import planned_camera_poses
+        from ..core.pose import planned_camera_poses
 
         X_TC = planned_camera_poses(scenario.X_TD(), plan.Y, scenario.d_star_estimate_m)
         ax.plot(*X_TC[:, :3, 3].T, "-", color="tab:blue", label="planned camera path")

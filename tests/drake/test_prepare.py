@@ -4,7 +4,7 @@ by the run, not by building the diagram, and the run made from its scenario's fi
 
 import pytest
 
-from ivs_drake.core import servo
+from ivs_drake.core import servo_law as servo
 from ivs_drake.drake.diagram import make_servo_diagram
 from ivs_drake.drake.prepare import prepare_run
 from ivs_drake.drake.run import run_drake

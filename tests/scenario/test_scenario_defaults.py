@@ -104,11 +104,14 @@ def _contains(recorded, now, path=""):
 def test_builtin_scenarios_load_as_before(name):
     """A built-in file keeps its meaning: to_dict() equals the recorded one
     (tests/scenario/builtin_to_dict.json) exactly, but for defaulted fields that the file
-    does not write: the robot section's new fields and the reconstruction, workcell and run
-    sections, which must hold their defaults (an empty workcell, rendered mode)."""
+    does not write: the robot section's and the global stage's new fields (aim_steps, on)
+    and the reconstruction, workcell and run sections, which must hold their defaults (an
+    empty workcell, rendered mode)."""
     recorded = json.loads((HERE / "builtin_to_dict.json").read_text())[name]
     now = load_scenario(name).to_dict()
     _contains(recorded.pop("robot"), now.pop("robot"), "robot")
+    assert now["planner"]["global_stage"].pop("aim_steps") is True
+    assert now.pop("planner") == recorded.pop("planner")
     assert now.pop("reconstruction") == to_data(ReconstructionConfig())
     assert now.pop("workcell") == to_data(WorkcellConfig())
     assert now.pop("run") == {"mode": "rendered"}
