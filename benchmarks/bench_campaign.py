@@ -31,19 +31,20 @@ from timing import timed  # benchmarks/timing.py, beside this script
 
 from ivs_drake.campaign import PoseRanges, run_campaign, runner
 from ivs_drake.campaign.runner import TrialTask, check_controllers, run_trial
+from ivs_drake.drake import plan_tests, task_setup
 from ivs_drake.drake import run as drake_run
-from ivs_drake.drake import task_setup
 from ivs_drake.report import metrics
 from ivs_drake.scenario import load_scenario
 from ivs_drake.servo import planning
 
-#: (label, module, attribute): the parts of a trial timed by --split, parents first (the
-#: first of several attributes the module has: older versions of the package).
+#: (label, module, attribute): the parts of a trial timed by --split, parents first, each
+#: patched in the module that calls it (the first of several attributes the module has:
+#: older versions of the package).
 PARTS = (("pose (trial_scenario)", runner, ("_trial_scenario", "trial_scenario")),
          ("set-up (set_up_run)", drake_run, "set_up_run"),
          ("  plan_task", task_setup, "plan_task"),
          ("    global stage (rrt_connect)", planning, "rrt_connect"),
-         ("    joint-path check (verdict)", task_setup, "joint_path_verdict"),
+         ("    joint-path check (verdict)", plan_tests, "joint_path_verdict"),
          ("loop (Drake simulation)", drake_run, "_simulate"),
          ("diagram (make_servo_diagram)", drake_run, "make_servo_diagram"),
          ("metrics (run_metrics)", metrics, "run_metrics"))

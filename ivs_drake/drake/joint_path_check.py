@@ -8,12 +8,15 @@ and mapped to joints (:func:`ivs_drake.drake.kinematics.joint_path`) before anyt
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from ..core.pose import invert_pose
 from ..servo.ideal_loop import planned_camera_poses
+from .analytic_ik import AnalyticIK
 from .arm import ArmKinematics
-from .kinematics import joint_paths
+from .kinematics import IK_SIGMA_THRESHOLD, camera_jacobian, joint_paths
 
 #: How a d*-range finding (:func:`is_d_star_finding`) begins.
 D_STAR_FINDING = "the arm could not follow the plan were d*"
@@ -64,6 +67,7 @@ def joint_path_verdict(kin: ArmKinematics, robot, d_star_est_m: float, Y, X_WC_i
     factors = d_star_scales(*robot.d_star_uncertainty)
     X_WC = np.array([planned_world_poses(Y, X_WC_initial, f * d_star_est_m) for f in factors])
     paths = joint_paths(kin.plant, kin.context, kin.frame_C, X_WC, q_initial,
+                        guesses=closed_form_guesses(kin, X_WC, q_initial),
                         **path_options(robot))
     results = {f: (status, message) for f, (_, status, message) in zip(factors, paths)}
     failing = [f for f, (status, _) in results.items() if status != "ok"]
@@ -81,6 +85,49 @@ def joint_path_verdict(kin: ArmKinematics, robot, d_star_est_m: float, Y, X_WC_i
                         f"could were d* {scales} the estimate")
     scales = ", ".join(f"x{f:.3g}" for f in sorted(failing))
     return "ok", f"{D_STAR_FINDING} {scales} the estimate ({results[failing[0]][1]})"
+
+
+#: A closed-form solution is a guess where the camera Jacobian's smallest singular value
+#: is at least this many times the IK's sigma_threshold: there the damped least squares are
+#: undamped Newton steps and converge to that solution (:func:`closed_form_guesses`).
+NEWTON_SIGMA_FACTOR = 2.0
+
+
+def closed_form_guesses(kin: ArmKinematics, X_WC, q_initial) -> np.ndarray | None:
+    """(K, N, 6) the closed-form IK's joints (:class:`.analytic_ik.AnalyticIK`) of the
+    camera poses X_WC (K, N, 4, 4) on the branch of q_initial (6,): the guesses that spare
+    :func:`~.kinematics.joint_paths` its iterations with the same joints (to the IK
+    tolerance). NaN rows where that branch does not reach a pose within the joint limits,
+    or where the damped least squares would not be plain Newton steps (the Jacobian's
+    smallest singular value below NEWTON_SIGMA_FACTOR x IK_SIGMA_THRESHOLD: near a
+    singularity they crawl and stop within the follow tolerance, elsewhere). None for an
+    arm without a closed form."""
+    ik = _analytic_ik(kin)
+    if ik is None:
+        return None
+    q, ok = ik.solve_branch(X_WC.reshape(-1, 4, 4), q_initial, limit_margin_rad=0.0)
+    if ok.any():
+        J = []
+        for q_k in q[ok]:
+            kin.plant.SetPositions(kin.context, q_k)
+            J.append(camera_jacobian(kin.plant, kin.context, kin.frame_C))
+        sigma_min = np.linalg.svd(np.array(J), compute_uv=False)[:, -1]
+        ok[ok] = sigma_min >= NEWTON_SIGMA_FACTOR * IK_SIGMA_THRESHOLD
+    q[~ok] = np.nan
+    return q.reshape(X_WC.shape[:2] + (6,))
+
+
+#: The closed-form IK of each arm, or None where it has none (built once: it reads the plant).
+_ANALYTIC_IK = weakref.WeakKeyDictionary()
+
+
+def _analytic_ik(kin: ArmKinematics) -> AnalyticIK | None:
+    if kin not in _ANALYTIC_IK:
+        try:
+            _ANALYTIC_IK[kin] = AnalyticIK(kin)
+        except ValueError:  # not of the UR family's shape: the iterations alone
+            _ANALYTIC_IK[kin] = None
+    return _ANALYTIC_IK[kin]
 
 
 def is_d_star_finding(warning: str) -> bool:

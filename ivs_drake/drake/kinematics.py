@@ -379,18 +379,29 @@ def joint_path(plant, plant_context, frame_C, X_WC_path, q_start, *, tol_m, tol_
 
 def joint_paths(plant, plant_context, frame_C, X_WC_paths, q_start, *, tol_m, tol_rad,
                 max_iters, limit_margin_rad, max_joint_step_rad, q_min=None, q_max=None,
-                follow_tol_m=0.0, follow_tol_rad=0.0) -> list:
+                follow_tol_m=0.0, follow_tol_rad=0.0, guesses=None) -> list:
     """:func:`joint_path` for K paths of N poses each, X_WC_paths (K, N, 4, 4), all from
     q_start (n_q,), with joint_path's options: a list of K (q_path, status, message), each
     bit for bit what joint_path gives for its path. The paths advance pose by pose
     together, their IK problems in lockstep (:func:`_solve_ik`: one damped least-squares
     call per iteration for them all); a path drops out at its first failure. ValueError
-    naming a bad argument."""
+    naming a bad argument.
+
+    guesses: optional (K, N, n_q) joints near each pose's solution (e.g. the closed-form
+    IK's on the start's branch; NaN rows: none). A guess within max_joint_step_rad of the
+    previous pose's joints (each joint moved by whole turns to the value nearest them)
+    seeds that pose's IK instead of them: an exact guess is accepted at once, without a
+    step (the verdicts are then those of the previous-pose seed to the IK tolerance)."""
     X = as_finite_array(X_WC_paths, "X_WC_paths", (None, None, 4, 4))
     check_rigid_poses(X, "X_WC_paths")
+    if guesses is not None:
+        guesses = np.asarray(guesses, dtype=float)
+        if guesses.shape != X.shape[:2] + (plant.num_positions(),):
+            raise ValueError(f"guesses must be {X.shape[:2] + (plant.num_positions(),)}, "
+                             f"got {guesses.shape}")
     return _joint_paths(plant, plant_context, frame_C, X, *_path_arguments(
         plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, limit_margin_rad,
-        max_joint_step_rad, follow_tol_m, follow_tol_rad))
+        max_joint_step_rad, follow_tol_m, follow_tol_rad), guesses)
 
 
 def _path_arguments(plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, limit_margin_rad,
@@ -408,9 +419,9 @@ def _path_arguments(plant, q_start, q_min, q_max, tol_m, tol_rad, max_iters, lim
 
 
 def _joint_paths(plant, ctx, frame_C, X, q0, lo, hi, ik, limit_margin_rad, max_joint_step_rad,
-                 follow) -> list:
+                 follow, guesses=None) -> list:
     """:func:`joint_paths` unchecked: X (K, N, 4, 4) rigid, the rest as _path_arguments
-    gives it (q0 (n_q,), or (K, n_q): path j from q0[j])."""
+    gives it (q0 (n_q,), or (K, n_q): path j from q0[j]), guesses (K, N, n_q) or None."""
     n = q0.shape[-1]
     q_prev = np.repeat(q0[None], len(X), axis=0) if q0.ndim == 1 else np.array(q0, float)
     solved = [[] for _ in X]
@@ -420,7 +431,12 @@ def _joint_paths(plant, ctx, frame_C, X, q0, lo, hi, ik, limit_margin_rad, max_j
         if not active:
             break
         targets = [RigidTransform(X[j, k]) for j in active]
-        Q, ok, errors = _solve_ik(plant, ctx, frame_C, targets, q_prev[active], lo, hi, **ik)
+        seeds = q_prev[active]
+        if guesses is not None:
+            guess = seeds + (guesses[active, k] - seeds + np.pi) % (2 * np.pi) - np.pi
+            near = np.abs(guess - seeds).max(axis=1) <= max_joint_step_rad  # False: NaN
+            seeds[near] = guess[near]
+        Q, ok, errors = _solve_ik(plant, ctx, frame_C, targets, seeds, lo, hi, **ik)
         for i, j in enumerate(active):
             status, message = _path_step(plant, ctx, frame_C, targets[i], Q[i], ok[i],
                                          errors[i], q_prev[j], lo, hi, ik, limit_margin_rad,
