@@ -515,7 +515,6 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final,
     from .drake.joint_path_check import is_d_star_finding
     from .drake.run import run_drake
     from .drake.visualization import save_recording, start_meshcat
-    from .report.figures import save_figures
     from .report.metrics import run_metrics, write_metrics
     from .report.timeseries import run_series, write_series
     from .servo.supervisor import honest_metrics
@@ -546,8 +545,10 @@ def _run_into(args, scenario, placement, controller, potentials, staged, final,
     metrics["base_placement"] = placement.to_dict()  # where the base is, and how it got there
     series = run_series(run, scenario, mode=args.mode, potentials=potentials)
     write_series(series, out)  # the figures' data: ivs-drake plot draws them again
-    save_figures(series, out, **figures)
     save_recording(meshcat, out / "replay.html")
+    from .report.figures import save_figures  # matplotlib: not in memory during the run
+
+    save_figures(series, out, **figures)
     write_metrics(metrics, out / "metrics.json")  # the folder's marker: written last
     staged.commit()
     if video is not None:  # where it is now, in the results folder
