@@ -25,7 +25,7 @@ from ..core.pose import invert_pose
 from ..scenario import Scenario
 from ..servo.planning import PlannedTask, plan_task
 from ..servo.supervisor import lost_status
-from ..servo.true_camera import BORDER_TOUCH_PX, TrueCamera
+from ..servo.true_camera import BORDER_TOUCH_PX, exact_camera
 from .arm import ArmKinematics
 from .camera import SceneCamera, render_scene
 from .plan_tests import arm_plan_tests
@@ -80,7 +80,7 @@ def set_up_run(scenario: Scenario, kin: ArmKinematics, *, mode: str, controller:
     # The true camera: s* is what it sees at the desired pose, with the camera's pixel noise
     # drawn from a stream of its own (default_rng(seed) is default_rng([seed, 0]), frame 0's).
     taught_noise = np.random.default_rng([scenario.noise_seed, TAUGHT_NOISE_STREAM])
-    truth = TrueCamera(scenario, taught_noise)
+    truth = exact_camera(scenario).with_noise(scenario.noise_px, taught_noise)
     desired = truth.view(scenario.X_TD())
     s_star, found, images = desired.uv, desired.found, {}
     scene = true_scene_camera(scenario, X_WT) if mode == "rendered" else None
@@ -126,14 +126,6 @@ def first_image(scenario: Scenario, X_WT, q_initial, X_WC_initial,
     if scenario.noise_px > 0:
         uv = uv + noise.normal(scale=scenario.noise_px, size=uv.shape)
     return np.where(view.found[:, None], uv, np.nan), view.found
-
-
-def exact_camera(scenario: Scenario) -> TrueCamera:
-    """The scenario's true camera with no pixel noise: exact projections (the ground truth,
-    and the IdealCamera's view, whose features get the noise of their frame)."""
-    truth = TrueCamera(scenario)
-    truth.noise_px = 0.0
-    return truth
 
 
 def true_scene_camera(scenario: Scenario, X_WT) -> SceneCamera:

@@ -30,7 +30,7 @@ from .planning import plan_task
 from .records import RunRecorder, RunResult
 from .supervisor import RUN_STATUSES, lost_status  # noqa: F401 (re-exported)
 from .task import servo_law, supervisor
-from .true_camera import TrueCamera
+from .true_camera import TrueCamera, exact_camera
 
 
 def planned_camera_poses(X_TD, Y, d_star_m: float) -> np.ndarray:
@@ -60,7 +60,7 @@ def hiding_parts_along_plan(scenario: Scenario, Y) -> np.ndarray:
     planner never sees this; it is how a plan is judged): the true camera's
     (:class:`TrueCamera`, its mount X_CC' included) ray casting from each pose's centre,
     which is all of :meth:`TrueCamera.view` that ``hidden`` depends on."""
-    camera = TrueCamera(scenario)
+    camera = exact_camera(scenario)
     poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m()) @ camera.X_CC_true
     caster = RayCaster(camera.p_TM, camera.mark_part, camera.plates)
     return np.array([caster.hidden(p_TC)[1] for p_TC in poses[:, :3, 3]],

@@ -14,7 +14,9 @@ nominal frame (the one the robot moves) and get the view of the true camera X_TC
 
 from __future__ import annotations
 
+import copy
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -41,6 +43,14 @@ def seen_whole(view) -> np.ndarray:
     inside the image (its centre at least its image radius plus BORDER_TOUCH_PX from the
     border): what a real camera's first image must show for a run to start."""
     return (view.depth > 0) & ~view.hidden & (view.margin_px >= view.radius_px + BORDER_TOUCH_PX)
+
+
+@lru_cache(maxsize=4)
+def exact_camera(scenario: Scenario) -> TrueCamera:
+    """The scenario's true camera with no pixel noise: exact projections (the ground truth,
+    and the Drake IdealCamera's view, whose features get the noise of their frame). Built
+    once per scenario and shared (its views draw nothing): not to be modified."""
+    return TrueCamera(scenario).with_noise(0.0, None)
 
 
 class View(NamedTuple):
@@ -103,7 +113,8 @@ class TrueCamera:
         self.mark_part = self._ray_caster.mark_plate
         self.pairs, self.parts = scenario.guarded_pair_indices(), scenario.part_points()
         self.noise_px = scenario.noise_px
-        self.rng = np.random.default_rng(scenario.noise_seed) if rng is None else rng
+        self._noise_seed = scenario.noise_seed
+        self.rng = self._default_rng() if rng is None else rng
         self.mark_normals = np.array([self.plates[k].normal for k in self.mark_part])
         self.radius_m = scenario.target.mark_radius_m
         self._f_radius = self.K[0, 0] * self.radius_m  # a mark's image radius is this / Z
@@ -112,6 +123,20 @@ class TrueCamera:
         self.area_range_px = (scenario.vision.min_area_px, scenario.vision.max_area_px)
         self._guarded = GuardedPairs(self.pairs, self.parts, len(self.p_TM)) if self.pairs \
             else None
+
+    def _default_rng(self) -> np.random.Generator:
+        return np.random.default_rng(self._noise_seed)
+
+    def with_noise(self, noise_px: float, rng: np.random.Generator | None) -> TrueCamera:
+        """A copy with the pixel noise noise_px (>= 0, pixels) drawn from ``rng`` (None:
+        the default generator of the scenario's noise_seed), everything prepared in
+        __init__ shared (read only)."""
+        if not noise_px >= 0:
+            raise ValueError(f"noise_px must be >= 0, got {noise_px}")
+        camera = copy.copy(self)
+        camera.noise_px = float(noise_px)
+        camera.rng = self._default_rng() if rng is None else rng
+        return camera
 
     def view(self, X_TC) -> View:
         """The frame the true camera sees when the nominal camera frame is at X_TC (4, 4):
