@@ -96,3 +96,26 @@ def test_view_rejects_a_bad_pose():
         camera.view(np.full((4, 4), np.nan))
     with pytest.raises(ValueError, match="not a rotation matrix"):
         camera.view(np.diag([1.0, 1.0, -1.0, 1.0]))
+
+
+def test_exact_camera_is_shared_and_noise_free_and_a_noisy_copy_draws_as_a_new_camera():
+    """exact_camera: one object per scenario, exact projections (no draw even with the
+    scenario's pixel noise); with_noise: the views of a camera built with that generator."""
+    from dataclasses import replace
+
+    from ivs_drake.servo.true_camera import exact_camera
+
+    scenario = replace(load_scenario("paper"), noise_px=0.5)
+    exact = exact_camera(scenario)
+    assert exact is exact_camera(scenario) and exact.noise_px == 0.0
+    X_TC = scenario.X_TC_initial()
+    p_CM = transform_points(invert_pose(X_TC @ scenario.X_CC_true()), scenario.p_TM())
+    projected = project(p_CM, scenario.true_intrinsics().K)
+    assert np.allclose(exact.view(X_TC).uv, projected, atol=1e-9)
+    noisy = exact.with_noise(scenario.noise_px, np.random.default_rng(7))
+    fresh = TrueCamera(scenario, np.random.default_rng(7))
+    for _ in range(2):
+        assert np.array_equal(noisy.view(X_TC).uv, fresh.view(X_TC).uv)
+    assert np.array_equal(exact.view(X_TC).uv, exact.view(X_TC).uv)  # the copy drew alone
+    with pytest.raises(ValueError, match="noise_px"):
+        exact.with_noise(-1.0, None)
