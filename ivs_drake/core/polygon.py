@@ -23,6 +23,7 @@ to that vertex only. Where the nearest feature switches the distance is not diff
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -286,6 +287,14 @@ def _nearest_edges_numpy(q: np.ndarray, points: np.ndarray, edges: list[tuple[in
     return delta, grad_q, index_a, index_b, t
 
 
+@lru_cache(maxsize=16)
+def _pairs(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """(ia, ib): every pair a < b of m points (np.triu_indices(m, 1)), read only."""
+    ia, ib = np.triu_indices(m, 1)
+    ia.flags.writeable = ib.flags.writeable = False
+    return ia, ib
+
+
 def signed_distances_batch(q, points) -> np.ndarray:
     """Signed distances (N, k) of k query points to the hull of m points, in N images.
 
@@ -300,7 +309,7 @@ def signed_distances_batch(q, points) -> np.ndarray:
     """
     q, points = np.asarray(q, dtype=float), np.asarray(points, dtype=float)
     m = points.shape[1]
-    ia, ib = np.triu_indices(m, 1)
+    ia, ib = _pairs(m)
     a, e = points[:, ia], points[:, ib] - points[:, ia]            # (N, E, 2)
     e2 = np.maximum((e * e).sum(axis=-1), 1e-300)
     w = q[:, :, None, :] - a[:, None]                               # (N, k, E, 2)
