@@ -29,6 +29,7 @@ With the paper's values and goal nothing is relaxed: h = 10 px and 37 px.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 
@@ -289,11 +290,11 @@ class _Model:
         if previous is None or p.max_step_growth <= 1:
             return p.eps
         F_prev, eps_prev = previous
-        cos = float(F @ F_prev) / (np.linalg.norm(F) * np.linalg.norm(F_prev))
+        cos = float(F @ F_prev) / (_norm(F) * _norm(F_prev))
         if cos < 0.995:
             return p.eps
         return max(p.eps, min(1.25 * eps_prev, p.max_step_growth * p.eps,
-                              float(np.linalg.norm(Y)) - p.eps))
+                              _norm(Y) - p.eps))
 
     def safe_step(self, Y, uv_Y, step):
         """Y + step, halved until no barrier is crossed (sec. 9.4) on the way, by the dense
@@ -375,24 +376,24 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams,
                   "occluded" if "hull" in problem else "fov_exit")
         return path.result(status, problem, 0, t0)
 
-    norm_Y_i = max(float(np.linalg.norm(Y)), p.eps)
+    norm_Y_i = max(_norm(Y), p.eps)
     gain, escape_left, escapes, last_stall_check = 1.0, 0, 0, 0
     previous = None  # (F, eps_k) of the last step
     for k in range(p.max_steps):
-        if np.linalg.norm(Y) <= p.eps * (1.0 + 1e-9):  # (a grown step may land on eps)
+        if _norm(Y) <= p.eps * (1.0 + 1e-9):  # (a grown step may land on eps)
             Y = np.zeros(6)
             path.append(Y, *model.predict(Y))
             return path.result("converged", f"reached the goal in {k + 1} steps", escapes, t0)
         F = model.force(Y, uv, rho, gain)
         eps_k = model.step_length(Y, F, previous)
         previous = (F, eps_k)
-        next_state = model.safe_step(Y, uv, eps_k * F / np.linalg.norm(F))
+        next_state = model.safe_step(Y, uv, eps_k * F / _norm(F))
         if next_state[0] is None:
             return path.result("local_minimum", f"step {k}: every step crosses a barrier "
                                f"({next_state[1]})", escapes, t0)
         Y, uv, rho = next_state
         path.append(Y, uv, rho)
-        if np.linalg.norm(Y) > p.divergence_factor * norm_Y_i:
+        if _norm(Y) > p.divergence_factor * norm_Y_i:
             return path.result("diverged", f"step {k}: |Y| grew beyond "
                                f"{p.divergence_factor} |Y_i|", escapes, t0)
         escape_left = max(escape_left - 1, 0)
@@ -402,10 +403,16 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams,
         if k + 1 - last_stall_check >= w and _stalled(path.Y, p.stall):
             if escapes >= p.escape.max_attempts:
                 return path.result("local_minimum", f"step {k}: stalled at |Y| = "
-                                   f"{np.linalg.norm(Y):.3f} after {escapes} escapes", escapes, t0)
+                                   f"{_norm(Y):.3f} after {escapes} escapes", escapes, t0)
             escapes += 1
             gain, escape_left, last_stall_check = p.escape.gain_factor, p.escape.steps, k + 1
     return path.result("timeout", f"no convergence within {p.max_steps} steps", escapes, t0)
+
+
+def _norm(v) -> float:
+    """|v| of a vector v (n,): np.linalg.norm's value (the square root of v . v), without
+    its overhead (the planner takes several at every step)."""
+    return math.sqrt(v.dot(v))
 
 
 def _least_squares(A, b) -> np.ndarray:
@@ -428,7 +435,7 @@ def _stalled(Ys: list, stall: StallTest) -> bool:
         return False
     recent = np.array(Ys[-1 - stall.window_steps:])
     length = np.linalg.norm(np.diff(recent, axis=0), axis=1).sum()
-    return np.linalg.norm(recent[-1] - recent[0]) < stall.fraction * length
+    return _norm(recent[-1] - recent[0]) < stall.fraction * length
 
 
 def plan_through(recon: Reconstruction, K, params: PlannerParams, task: ConstraintParams, Y,
