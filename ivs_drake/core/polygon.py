@@ -310,19 +310,25 @@ def signed_distances_batch(q, points) -> np.ndarray:
     q, points = np.asarray(q, dtype=float), np.asarray(points, dtype=float)
     m = points.shape[1]
     ia, ib = _pairs(m)
-    a, e = points[:, ia], points[:, ib] - points[:, ia]            # (N, E, 2)
-    e2 = np.maximum((e * e).sum(axis=-1), 1e-300)
-    w = q[:, :, None, :] - a[:, None]                               # (N, k, E, 2)
-    t = np.clip((w * e[:, None]).sum(axis=-1) / e2[:, None], 0.0, 1.0)
-    d = np.linalg.norm(w - t[..., None] * e[:, None], axis=-1)      # (N, k, E)
+    # The coordinates apart (x, y): the sums over them are written out, the same numbers
+    # as the sums over a last axis of two.
+    px, py, qx, qy = points[..., 0], points[..., 1], q[..., 0], q[..., 1]
+    ax, ay = px[:, ia], py[:, ia]                                   # (N, E)
+    ex, ey = px[:, ib] - ax, py[:, ib] - ay
+    e2 = np.maximum(ex * ex + ey * ey, 1e-300)
+    wx, wy = qx[:, :, None] - ax[:, None], qy[:, :, None] - ay[:, None]   # (N, k, E)
+    ex_, ey_ = ex[:, None], ey[:, None]
+    t = np.clip((wx * ex_ + wy * ey_) / e2[:, None], 0.0, 1.0)
+    dx, dy = wx - t * ex_, wy - t * ey_
+    d = np.sqrt(dx * dx + dy * dy)                                  # (N, k, E)
     # The side of every point c of the part, and of every query, of each line a-b.
-    c = points[:, None, :, :] - a[:, :, None, :]                    # (N, E, m, 2)
-    side = e[:, :, None, 0] * c[..., 1] - e[:, :, None, 1] * c[..., 0]
+    cx, cy = px[:, None, :] - ax[:, :, None], py[:, None, :] - ay[:, :, None]   # (N, E, m)
+    side = ex[:, :, None] * cy - ey[:, :, None] * cx
     scale = np.sqrt(e2)[:, :, None] * np.abs(points).max(axis=(1, 2))[:, None, None]
     tol = 1e-12 * np.maximum(scale, 1e-300)
     left, right = (side >= -tol).all(axis=2), (side <= tol).all(axis=2)  # (N, E)
     on_hull = (left ^ right) & (m >= 3)
-    q_side = e[:, None, :, 0] * w[..., 1] - e[:, None, :, 1] * w[..., 0]   # (N, k, E)
+    q_side = ex_ * wy - ey_ * wx                                    # (N, k, E)
     interior = np.where(left[:, None], q_side > 0, q_side < 0)
     inside = (on_hull.any(axis=1)[:, None]
               & np.where(on_hull[:, None], interior, True).all(axis=2))
