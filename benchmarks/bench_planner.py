@@ -2,7 +2,9 @@
 
 Prints, from one run, the time of each plan (attraction only, visibility, both) and per
 planning step, and the ratio of the Fig. 7 plan's time to one video period (target <= 1:
-the whole plan within 40 ms, so that it could be re-planned every frame).
+the whole plan within 40 ms, so that it could be re-planned every frame); the best of
+--repeat plans, in wall time and in this process's CPU time (less sensitive to other load
+on the machine).
 
     python benchmarks/bench_planner.py [--repeat N]
 """
@@ -33,11 +35,16 @@ def main() -> None:
     print(f"reconstruction (with refinement): {1e3 * (time.perf_counter() - start):.1f} ms")
     for potentials in ("none", "visibility", "both"):
         task = constraint_params(scenario, potentials, scenario.guarded_pair_indices())
-        best = min((plan_path(recon, K, scenario.planner, task) for _ in range(args.repeat)),
-                   key=lambda plan: plan.time_s)
+        plans, cpu_s = [], []
+        for _ in range(args.repeat):
+            start_cpu = time.process_time()
+            plans.append(plan_path(recon, K, scenario.planner, task))
+            cpu_s.append(time.process_time() - start_cpu)
+        best = min(plans, key=lambda plan: plan.time_s)
         print(f"plan {potentials:<10} {best.status:<10} {best.iterations:4d} steps "
               f"{1e3 * best.time_s:7.1f} ms  {1e6 * best.time_s / best.iterations:6.0f} us/step  "
-              f"plan / video period = {best.time_s / period_s:5.2f}")
+              f"plan / video period = {best.time_s / period_s:5.2f}  "
+              f"(CPU {1e3 * min(cpu_s):6.1f} ms)")
 
 
 if __name__ == "__main__":
