@@ -38,8 +38,9 @@ from ivs_drake.report import metrics
 from ivs_drake.scenario import load_scenario
 from ivs_drake.servo import planning
 
-#: (label, module, attribute): the parts of a trial timed by --split, parents first (the
-#: first of several attributes the module has: older versions of the package).
+#: (label, module, attribute): the parts of a trial timed by --split, parents first, each
+#: patched in the module that calls it (the first of several attributes the module has:
+#: older versions of the package).
 PARTS = (("pose (trial_scenario)", trials, ("_trial_scenario", "trial_scenario")),
          ("set-up (prepare_run)", drake_run, "prepare_run"),
          ("  plan_task", prepare, "plan_task"),

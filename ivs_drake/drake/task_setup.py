@@ -16,7 +16,7 @@ from ..core.pixel_noise import with_frame_noise
 from ..core.pose import invert_pose
 from ..scenario import Scenario
 from ..servo.planning import PlannedTask
-from ..servo.true_camera import TrueCamera
+from ..servo.true_camera import exact_camera
 from .camera import SceneCamera, render_scene
 
 
@@ -59,12 +59,6 @@ def first_image(scenario: Scenario, X_WT, q_initial, X_WC_initial,
                                  q=q_initial, X_WC=X_WC_initial, noise_frame=0, scene=scene)
     uv = with_frame_noise(view.uv, scenario.noise_seed, 0, scenario.noise_px)
     return None, np.where(view.found[:, None], uv, np.nan), view.found
-
-
-def exact_camera(scenario: Scenario) -> TrueCamera:
-    """The scenario's true camera: exact projections (the ground truth, and the
-    IdealCamera's view, whose features get the noise of their frame)."""
-    return TrueCamera(scenario)
 
 
 def true_scene_camera(scenario: Scenario, X_WT) -> SceneCamera:

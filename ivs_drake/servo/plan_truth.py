@@ -15,7 +15,7 @@ from ..core.pose import planned_camera_poses
 from ..core.potentials import border_margins
 from ..core.raycast import RayCaster
 from ..scenario import Scenario
-from .true_camera import TrueCamera
+from .true_camera import exact_camera
 
 
 def hiding_parts_along_plan(scenario: Scenario, Y) -> np.ndarray:
@@ -24,7 +24,7 @@ def hiding_parts_along_plan(scenario: Scenario, Y) -> np.ndarray:
     planner never sees this; it is how a plan is judged): the true camera's
     (:class:`TrueCamera`, its mount X_CC' included) ray casting from each pose's centre,
     which is all of :meth:`TrueCamera.view` that ``hidden`` depends on."""
-    camera = TrueCamera(scenario)
+    camera = exact_camera(scenario)
     poses = planned_camera_poses(scenario.X_TD(), Y, scenario.d_star_m()) @ camera.X_CC_true
     caster = RayCaster(camera.p_TM, camera.mark_part, camera.plates)
     return np.array([caster.hidden(p_TC)[1] for p_TC in poses[:, :3, 3]],

@@ -16,6 +16,7 @@ nominal frame (the one the robot moves) and get the view of the true camera X_TC
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -39,6 +40,14 @@ def seen_whole(view) -> np.ndarray:
     inside the image (:func:`ivs_drake.core.camera.disk_touches_border` not): what a real
     camera's first image must show for a run to start."""
     return (view.depth > 0) & ~view.hidden & ~disk_touches_border(view.margin_px, view.radius_px)
+
+
+@lru_cache(maxsize=4)
+def exact_camera(scenario: Scenario) -> TrueCamera:
+    """The scenario's true camera (exact projections: the ground truth, and the Drake
+    IdealCamera's view, whose features get the noise of their frame), built once per
+    scenario and shared: not to be modified."""
+    return TrueCamera(scenario)
 
 
 class View(NamedTuple):

@@ -96,3 +96,20 @@ def test_view_rejects_a_bad_pose():
         camera.view(np.full((4, 4), np.nan))
     with pytest.raises(ValueError, match="not a rotation matrix"):
         camera.view(np.diag([1.0, 1.0, -1.0, 1.0]))
+
+
+def test_exact_camera_is_shared_and_its_views_are_exact_projections():
+    """exact_camera: one object per scenario, whose views are the pinhole projections of
+    the marks (no draw even with the scenario's pixel noise: the loops add it)."""
+    from dataclasses import replace
+
+    from ivs_drake.servo.true_camera import exact_camera
+
+    scenario = replace(load_scenario("paper"), noise_px=0.5)
+    exact = exact_camera(scenario)
+    assert exact is exact_camera(scenario)
+    X_TC = scenario.X_TC_initial()
+    p_CM = transform_points(invert_pose(X_TC @ scenario.X_CC_true()), scenario.p_TM())
+    projected = project(p_CM, scenario.true_intrinsics().K)
+    assert np.allclose(exact.view(X_TC).uv, projected, atol=1e-9)
+    assert np.array_equal(exact.view(X_TC).uv, exact.view(X_TC).uv)
