@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .prediction import prediction_m_star
+
 
 def pairs_behind_planes(p_M, mark_part, centroids, normals, p_camera, *, has_plane=None,
                         min_depth: float = 0.0) -> list[tuple[int, int]]:
@@ -31,3 +33,45 @@ def pairs_behind_planes(p_M, mark_part, centroids, normals, p_camera, *, has_pla
     return [(j, p) for j in range(len(p_M)) for p in side
             if mark_part[j] != p and side[p] * (normals[p] @ (p_M[j] - centroids[p]))
             < -min_depth]
+
+
+def part_planes(recon, K, part_points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each part's plane in D, in d* units, from the reconstruction alone (eq. 16).
+
+    X_j / d* = rho*_j m*_j; a plane is fitted (least squares) to each part with >= 3 marks
+    and its unit normal oriented toward the desired camera (the origin of D).
+
+    Returns:
+        normals (P, 3), centroids (P, 3) and has_plane (P,) bool (False for parts of fewer
+        than 3 marks or collinear marks, whose normal is then zero).
+    """
+    X = recon.rho_star[:, None] * prediction_m_star(recon, K)
+    normals, centroids = np.zeros((len(part_points), 3)), np.zeros((len(part_points), 3))
+    has_plane = np.zeros(len(part_points), dtype=bool)
+    for p, marks in enumerate(part_points):
+        pts = X[list(marks)]
+        centroids[p] = pts.mean(axis=0)
+        if len(pts) < 3:
+            continue
+        _, sv, Vt = np.linalg.svd(pts - centroids[p])
+        if sv[1] <= 1e-9 * max(sv[0], 1e-300):
+            continue
+        n = Vt[2] if centroids[p] @ Vt[2] < 0 else -Vt[2]
+        normals[p], has_plane[p] = n, True
+    return normals, centroids, has_plane
+
+
+def auto_guarded_pairs(recon, K, part_points, min_depth: float = 0.0) -> list[tuple[int, int]]:
+    """The (mark, part) pairs to guard, from the reconstruction (guarded_pairs: auto): the
+    rule of :func:`pairs_behind_planes` on the reconstructed
+    marks and part planes (:func:`part_planes`, the desired camera at the origin of D).
+    ``min_depth`` (d* units): how far behind the plane a mark must be (0: any distance).
+    Parts without a plane (fewer than 3 marks) guard nothing.
+    """
+    normals, centroids, has_plane = part_planes(recon, K, part_points)
+    X = recon.rho_star[:, None] * prediction_m_star(recon, K)
+    owner = np.full(len(X), -1)
+    for p, marks in enumerate(part_points):
+        owner[list(marks)] = p
+    return pairs_behind_planes(X, owner, centroids, normals, np.zeros(3),
+                               has_plane=has_plane, min_depth=min_depth)

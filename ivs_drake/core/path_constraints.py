@@ -37,174 +37,29 @@ check judges the path).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from ._checks import check_positive_scalar
 from .camera import check_intrinsic_matrix
-from .guarded_pairs import pairs_behind_planes
+from .constraint_params import (  # noqa: F401 (re-exported: the constraints' data)
+    ACTIVE_BY_POTENTIALS,
+    CONSTRAINTS,
+    ConstraintParams,
+    PathCheck,
+)
+from .guarded_pairs import auto_guarded_pairs, part_planes  # noqa: F401 (re-exported)
 from .polygon import signed_distances_batch
 from .potentials import border_margins
 from .prediction import predict_unchecked, prediction_m_star
-from .rotation import rotation_from_thetau_unchecked
+from .rotation import rotation_angle_between, rotation_from_thetau_unchecked
 from .violations import Violation, describe, worst_violation
-
-#: The constraints, in the order of :attr:`PathCheck.margins`.
-CONSTRAINTS = ("border", "occlusion", "depth", "facing")
-#: Active constraints per set of potentials (see the module docstring).
-ACTIVE_BY_POTENTIALS = {"none": ("depth",), "visibility": ("border", "depth"),
-                        "both": CONSTRAINTS}
-
 
 #: The most parts one round of the dense check splits a segment into (PathConstraints):
 #: more than an image diagonal in pixels, so that only an unbounded jump is cut.
 MAX_SPLITS = 1024
 #: The most samples the dense check makes of one path (PathConstraints._densify).
 MAX_SAMPLES = 200_000
-
-@dataclass(frozen=True)
-class ConstraintParams:
-    """Thresholds of the path constraints (from the scenario's planner section).
-
-    Attributes:
-        width_px, height_px: the image [0, width] x [0, height].
-        border_margin_px: hard margin of every mark to the image border (pixels).
-        xi_px: the paper's d_min: guarded marks stay this far from their part's hull.
-        min_depth_ratio: smallest rho = Z / d* of a mark (> 0: in front of the camera).
-        max_view_angle_rad: largest angle between a part's normal and a mark's line of sight.
-        guarded_pairs: 0-based (mark, part) pairs; part_points: per part, its marks.
-        active: the names (from CONSTRAINTS) that are enforced.
-        relax_distance: Y distance over which a relaxed start or goal threshold returns to
-            the nominal one (> 0).
-        relax_tolerance_px, relax_tolerance_rad: a relaxed threshold sits this far below the
-            start's or goal's own value (pixels for border and occlusion, radians for facing;
-            for depth, half of min_depth_ratio).
-        check_step_px: largest motion of any mark between two checked samples of a path.
-        mark_names, part_names: for messages (e.g. "7", "P1").
-    """
-
-    width_px: float
-    height_px: float
-    border_margin_px: float
-    xi_px: float
-    min_depth_ratio: float
-    max_view_angle_rad: float
-    guarded_pairs: tuple
-    part_points: tuple
-    active: tuple = CONSTRAINTS
-    relax_distance: float = 0.2
-    relax_tolerance_px: float = 1.0
-    relax_tolerance_rad: float = 0.02
-    check_step_px: float = 1.0
-    mark_names: tuple = ()
-    part_names: tuple = ()
-
-    def __post_init__(self):
-        for name in ("width_px", "height_px", "min_depth_ratio", "max_view_angle_rad",
-                     "relax_distance", "check_step_px"):
-            check_positive_scalar(getattr(self, name), name)
-        for name in ("border_margin_px", "xi_px", "relax_tolerance_px", "relax_tolerance_rad"):
-            check_positive_scalar(getattr(self, name), name, allow_zero=True)
-        if not self.max_view_angle_rad <= np.pi / 2:
-            raise ValueError("max_view_angle_rad must be <= pi/2 (a plate seen from its front)")
-        unknown = set(self.active) - set(CONSTRAINTS)
-        if unknown:
-            raise ValueError(f"active: unknown constraints {sorted(unknown)}")
-
-
-@dataclass(frozen=True)
-class PathCheck:
-    """The verdict on a path checked densely.
-
-    Attributes:
-        ok: every active constraint met at every sample.
-        margins: per constraint (CONSTRAINTS), the smallest slack over the path: pixels for
-            border and occlusion (distance minus threshold), the depth ratio minus its
-            threshold, radians for facing (threshold minus view angle); None if not enforced
-            or empty (no guarded pair, no plane).
-        smallest: per constraint, the smallest raw value over the path (border margin px,
-            occlusion distance px, rho, largest view angle rad), enforced or not; None if
-            empty.
-        violation: '' or, of the active constraints the path fails, the one it fails first
-            along the path, described by its WORST violation (:mod:`.violations`): "occlusion:
-            mark 7 8.0 px inside P1's hull (threshold 37.0 px outside it) at 47 % of the path
-            (worst; first past the threshold at 38 %)".
-        samples: number of configurations checked.
-        violations: per constraint (CONSTRAINTS), enforced or not, its worst violation
-            described ('' for none): how the path is judged whatever the potentials.
-        worst: per constraint, its worst :class:`~.violations.Violation` (None: met); the
-            slack of each is that constraint's entry of ``margins`` when enforced.
-        violated: the name of the constraint ``violation`` speaks of ('' for none).
-    """
-
-    ok: bool
-    margins: dict
-    smallest: dict
-    violation: str
-    samples: int
-    violations: dict = None
-    worst: dict = None
-    violated: str = ""
-
-    def first_violated(self) -> str:
-        """The name of the constraint :meth:`first_violation` speaks of ('' for none)."""
-        return self.violated or next((n for n, v in (self.violations or {}).items() if v), "")
-
-    def first_violation(self) -> str:
-        """The violation of the first constraint failed ('' for none), the active ones first."""
-        name = self.first_violated()
-        return self.violations[name] if name else ""
-
-
-def part_planes(recon, K, part_points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each part's plane in D, in d* units, from the reconstruction alone (eq. 16).
-
-    X_j / d* = rho*_j m*_j; a plane is fitted (least squares) to each part with >= 3 marks
-    and its unit normal oriented toward the desired camera (the origin of D).
-
-    Returns:
-        normals (P, 3), centroids (P, 3) and has_plane (P,) bool (False for parts of fewer
-        than 3 marks or collinear marks, whose normal is then zero).
-    """
-    X = recon.rho_star[:, None] * prediction_m_star(recon, K)
-    normals, centroids = np.zeros((len(part_points), 3)), np.zeros((len(part_points), 3))
-    has_plane = np.zeros(len(part_points), dtype=bool)
-    for p, marks in enumerate(part_points):
-        pts = X[list(marks)]
-        centroids[p] = pts.mean(axis=0)
-        if len(pts) < 3:
-            continue
-        _, sv, Vt = np.linalg.svd(pts - centroids[p])
-        if sv[1] <= 1e-9 * max(sv[0], 1e-300):
-            continue
-        n = Vt[2] if centroids[p] @ Vt[2] < 0 else -Vt[2]
-        normals[p], has_plane[p] = n, True
-    return normals, centroids, has_plane
-
-
-def auto_guarded_pairs(recon, K, part_points, min_depth: float = 0.0) -> list[tuple[int, int]]:
-    """The (mark, part) pairs to guard, from the reconstruction (guarded_pairs: auto): the
-    rule of :func:`ivs_drake.core.guarded_pairs.pairs_behind_planes` on the reconstructed
-    marks and part planes (:func:`part_planes`, the desired camera at the origin of D).
-    ``min_depth`` (d* units): how far behind the plane a mark must be (0: any distance).
-    Parts without a plane (fewer than 3 marks) guard nothing.
-    """
-    normals, centroids, has_plane = part_planes(recon, K, part_points)
-    X = recon.rho_star[:, None] * prediction_m_star(recon, K)
-    owner = np.full(len(X), -1)
-    for p, marks in enumerate(part_points):
-        owner[list(marks)] = p
-    return pairs_behind_planes(X, owner, centroids, normals, np.zeros(3),
-                               has_plane=has_plane, min_depth=min_depth)
-
-
-def rotation_angle_between(R_a, R_b) -> np.ndarray:
-    """Angles (N,) of R_a^T R_b for rotation stacks (N, 3, 3) (or one R_b (3, 3))."""
-    cos = (np.einsum("nij,...ij->n", R_a, R_b) - 1.0) / 2.0
-    return np.arccos(np.clip(cos, -1.0, 1.0))
-
 
 class _Prediction(NamedTuple):
     """The image predicted at N configurations (eqs. 13-16), what every constraint is

@@ -28,7 +28,7 @@ import itertools
 
 import numpy as np
 
-from .path_constraints import rotation_angle_between
+from .rotation import rotation_angle_between
 
 #: How the decomposition was chosen (Reconstruction.chosen_by): "unique" (one decomposition
 #: had the plane in front of D), "off-plane marks" (marks off Pi decide, eq. 16), and the

@@ -36,7 +36,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .camera import check_intrinsic_matrix
-from .path_constraints import ConstraintParams, PathConstraints
+from .constraint_params import ConstraintParams
+from .path_constraints import PathConstraints
 from .potentials import GuardedPairs, border_distances, border_margins, visibility_kernel
 from .prediction import Y_of, image_jacobian_Y_unchecked, predict_unchecked, prediction_m_star
 from .reconstruction import Reconstruction
@@ -146,7 +147,7 @@ class Plan:
         stage: "potential_field" (stage one, this module) or "global"
             (:mod:`.global_planner`). guarded_pairs: the (mark, part) pairs (0-based) of
             occlusion_distance_px's columns.
-        check: the dense verdict on the path (:class:`.path_constraints.PathCheck`), None
+        check: the dense verdict on the path (:class:`.constraint_params.PathCheck`), None
             when the path was not checked. global_stage: the global stage's figures
             (method, iterations, restarts, time_s, ...), None when it did not run.
         stage_one: {"status", "message"} of stage one when another stage produced the plan.
@@ -349,7 +350,7 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams,
             images (gives Y_i and the image prediction of eqs. 13-16).
         K: (3, 3) intrinsics A.
         params: the potential field's parameters (e.g. the scenario's planner section).
-        task: the path constraints of the task (:class:`.path_constraints.ConstraintParams`),
+        task: the path constraints of the task (:class:`.constraint_params.ConstraintParams`),
             of which the planner uses the image size, the guarded pairs and the parts'
             marks, ``relax_tolerance_px`` (module docstring) and which constraints are
             active: the visibility potential is used when "border" is, the occlusion

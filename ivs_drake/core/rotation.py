@@ -186,3 +186,9 @@ def L_w_inv(thetau) -> np.ndarray:
     ``L_w^-1 = I - (theta/2) sinc^2(theta/2) [u]_x + (1 - sinc(theta)) [u]_x^2``.
     """
     return L_w_inv_unchecked(as_finite_array(thetau, "thetau", (3,)))
+
+
+def rotation_angle_between(R_a, R_b) -> np.ndarray:
+    """Angles (N,) of R_a^T R_b for rotation stacks (N, 3, 3) (or one R_b (3, 3))."""
+    cos = (np.einsum("nij,...ij->n", R_a, R_b) - 1.0) / 2.0
+    return np.arccos(np.clip(cos, -1.0, 1.0))

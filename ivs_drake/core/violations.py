@@ -3,7 +3,7 @@
 docs/method.md sec. 10.1. A constraint's slack (its raw value less its threshold, signed so
 that > 0 is met; :class:`~.path_constraints.PathConstraints`) is computed at every sample of
 the dense check; a failed constraint is described by its WORST sample (the smallest slack,
-the one :attr:`~.path_constraints.PathCheck.margins` records), not by its first crossing: a
+the one :attr:`~.constraint_params.PathCheck.margins` records), not by its first crossing: a
 path that leaves the image by 60 px is told so, not that it first came within 9.7 px.
 """
 

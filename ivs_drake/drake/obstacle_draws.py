@@ -30,8 +30,8 @@ from ..core.global_planner import random_thetau
 from ..scenario import Scenario, with_overrides
 from ..servo.true_camera import TrueCamera
 from .arm import ArmKinematics
+from .collision_model import collision_checker
 from .pose_ik import solve_task_poses
-from .workcell_check import collision_checker
 
 #: The size ranges (m): a sphere's radius, a cylinder's radius and length, a box's sides.
 SIZES_M = {"sphere": (0.01, 0.025), "cylinder_radius": (0.005, 0.015),

@@ -22,8 +22,9 @@ from ..core.camera import pixels_to_normalized
 from ..core.reconstruction import Reconstruction
 from ..scenario import Scenario
 from .arm import ArmKinematics
+from .collision_model import collision_checker
 from .joint_path_check import joint_path_verdict
-from .workcell_check import WorkcellCheck, collision_checker
+from .workcell_check import WorkcellCheck
 
 
 def reconstructed_marks_D(recon: Reconstruction, K) -> np.ndarray:

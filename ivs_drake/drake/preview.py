@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.camera import border_margin, disk_touches_border
-from ..core.path_constraints import CONSTRAINTS
+from ..core.constraint_params import CONSTRAINTS
 from ..core.potentials import occlusion_distances
 from ..scenario import Scenario
 from ..scenario.run_config import check_run_options

@@ -29,25 +29,17 @@ only the reach, the limits, the elbow and the arm's own links are checked (docs/
 
 from __future__ import annotations
 
-import logging
-from contextlib import contextmanager
-
 import numpy as np
-from pydrake.common import Parallelism
-from pydrake.planning import (
-    RobotCollisionType,
-    RobotDiagramBuilder,
-    SceneGraphCollisionChecker,
-)
+from pydrake.planning import RobotCollisionType
 
 from ..core.obstacles import first_hit
 from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.ur_ik import wrap_angle
 from ..scenario import Scenario
 from .analytic_ik import AnalyticIK
-from .arm import ArmKinematics, add_arm
+from .arm import ArmKinematics
+from .collision_model import collision_checker
 from .joint_path_check import d_star_scales
-from .workcell import add_workcell
 
 #: The smallest |t| = |p_DC| / d* from which the arm's displacement measures d*
 #: (:meth:`WorkcellCheck.d_star_window`): a smaller motion measures it too poorly.
@@ -63,9 +55,6 @@ SAMPLE_SPACING_M, LEVER_ARM_M = 0.003, 0.5
 COLLISION_SPACING_M = 0.01
 #: How far (m) :meth:`WorkcellCheck.clearance_along` looks for the nearest geometry.
 INFLUENCE_M = 0.5
-#: The joint-space step (rad) at which the collision checker samples an edge between two
-#: joint vectors of a checked path.
-EDGE_STEP_RAD = 0.02
 #: Where the start or the goal is nearer the cell (or the arm to itself) than the planning
 #: clearance, the collision padding is their distance less this (m): the plan then keeps
 #: at least that (:meth:`WorkcellCheck.placement`), as the image constraints are relaxed
@@ -80,37 +69,6 @@ def _by_neighbours(verdict_kept, keep, n: int) -> np.ndarray:
     after = np.minimum(np.searchsorted(keep, np.arange(n)), len(keep) - 1)
     before = np.maximum(np.searchsorted(keep, np.arange(n), side="right") - 1, 0)
     return verdict_kept[before] & verdict_kept[after]
-
-
-def collision_checker(scenario: Scenario, padding_m: float) -> SceneGraphCollisionChecker:
-    """Drake's collision checker of the robot's model of its cell: the arm (its base at
-    robot.X_WBase) with its camera, and the workcell (no target), every robot-environment
-    and robot-robot pair padded by padding_m (m). One context: the planner asks in series."""
-    with _quiet_drake():
-        return _collision_checker(scenario, padding_m)
-
-
-@contextmanager
-def _quiet_drake():
-    """Drake's INFO log (the checker's context allocation) kept off the run's output."""
-    logger = logging.getLogger("drake")
-    level = logger.level
-    logger.setLevel(max(level, logging.WARNING))
-    try:
-        yield
-    finally:
-        logger.setLevel(level)
-
-
-def _collision_checker(scenario: Scenario, padding_m: float) -> SceneGraphCollisionChecker:
-    builder = RobotDiagramBuilder(time_step=0.0)
-    arm = add_arm(builder.plant(), scenario.robot.X_WBase.X())
-    add_workcell(builder.plant(), scenario.workcell, perception=False)
-    builder.plant().Finalize()
-    return SceneGraphCollisionChecker(
-        model=builder.Build(), robot_model_instances=[arm], edge_step_size=EDGE_STEP_RAD,
-        env_collision_padding=padding_m, self_collision_padding=padding_m,
-        implicit_context_parallelism=Parallelism(1))
 
 
 class WorkcellCheck:

@@ -125,7 +125,7 @@ class PlannerConfig(PlannerParams):
     "potential-field" (stage one alone) or "global" (the global stage alone).
     guarded_pairs: [mark_id, part_name] pairs whose occlusion distance is guarded, or
     "auto": every (mark, part) pair whose mark lies behind the part's plane, found from
-    the reconstruction (:func:`ivs_drake.core.path_constraints.auto_guarded_pairs`).
+    the reconstruction (:func:`ivs_drake.core.guarded_pairs.auto_guarded_pairs`).
     potentials: the repulsive potentials (:data:`ivs_drake.scenario.choices.POTENTIALS`).
     constraints: the hard constraints of every plan; global_stage: the global search.
 

@@ -24,13 +24,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..core.constraint_params import ACTIVE_BY_POTENTIALS, ConstraintParams
 from ..core.global_planner import rrt_connect
-from ..core.path_constraints import (
-    ACTIVE_BY_POTENTIALS,
-    ConstraintParams,
-    PathConstraints,
-    auto_guarded_pairs,
-)
+from ..core.guarded_pairs import auto_guarded_pairs
+from ..core.path_constraints import PathConstraints
 from ..core.planar_choice import AmbiguousReconstruction
 from ..core.planner import Plan, failed_plan, plan_path, plan_through
 from ..core.prediction import Y_of
