@@ -111,7 +111,8 @@ class WorkcellCheck:
             p_DC_measured_m, dtype=float)
         self._ends = {}  # Y_start's bytes -> (planning d*, bend, {d* not ruled out: margins})
         self._padding = {}  # Y_start's bytes -> the collision padding (m) of its plan
-        self._padding_in_use = (self.clearance_m, self.clearance_m)  # the checker's
+        self._padding_in_use = None  # set now: a shared checker may hold another's
+        self._use_padding((self.clearance_m, self.clearance_m))
 
     # --- placements ---------------------------------------------------------------------
     def _placed(self, Y, Y_start, d_star_m, R_DC=None):
