@@ -104,7 +104,9 @@ class GlobalResult:
     """Outcome of one search. Y: (N, 6) the path Y_i (either form) to 0, or None.
 
     iterations: RRT iterations; nodes: tree sizes; time_s: wall time; message: why it
-    failed ('' on success); stats: shortcut and smoothing figures.
+    failed ('' on success); stats: shortcut and smoothing figures; trees: the search's
+    (start, goal) trees when it found no path within its budget, for a next search to grow
+    on (:func:`rrt_connect`'s ``grown``).
     """
 
     Y: np.ndarray | None
@@ -113,6 +115,7 @@ class GlobalResult:
     time_s: float
     message: str
     stats: dict = field(default_factory=dict)
+    trees: tuple | None = field(default=None, repr=False)  # (start, goal) when none found
 
 
 def other_form(Y) -> np.ndarray:
@@ -155,12 +158,14 @@ class _Tree:
 
 
 def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, eps: float,
-                seed: int) -> GlobalResult:
+                seed: int, grown: tuple | None = None) -> GlobalResult:
     """Search a valid path from Y_start (either form of its rotation) to Y = 0.
 
     Returns a GlobalResult whose Y (N, 6), when found, goes from a start root to 0 with
     consecutive configurations at most eps apart (a shortcut, resampled and smoothed path);
-    seed: of the random generator (the same seed, the same path).
+    seed: of the random generator (the same seed, the same path). grown: the trees of an
+    earlier search of the same task that ran out of budget (GlobalResult.trees), grown on
+    here rather than new ones planted: its progress is kept.
     """
     t0 = time.perf_counter()
     p = params
@@ -180,12 +185,13 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
     lo[2] -= p.box_back
     sampler = _Sampler(rng, lo, hi, constraints.target_centroid(), p)
     aim = _Aim(constraints) if p.aim_steps else None
-    start, goal = _Tree(roots), _Tree([np.zeros(6)])
+    start, goal = grown if grown is not None else (_Tree(roots), _Tree([np.zeros(6)]))
     trees = [start, goal]
     for iteration in range(1, p.max_iterations + 1):
         if p.max_time_s is not None and time.perf_counter() - t0 > p.max_time_s:
             return GlobalResult(None, iteration, start.n + goal.n, time.perf_counter() - t0,
-                                f"no path within {p.max_time_s:g} s ({iteration} iterations)")
+                                f"no path within {p.max_time_s:g} s ({iteration} iterations)",
+                                trees=(start, goal))
         a, b = trees
         if rng.random() < p.goal_bias:
             target = b.Y[rng.integers(b.roots)]
@@ -202,7 +208,7 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
                                     time.perf_counter() - t0, "", stats)
         trees.reverse()
     return GlobalResult(None, p.max_iterations, start.n + goal.n, time.perf_counter() - t0,
-                        f"no path in {p.max_iterations} iterations")
+                        f"no path in {p.max_iterations} iterations", trees=(start, goal))
 
 
 class _Sampler:

@@ -79,7 +79,8 @@ class GlobalStageConfig(GlobalParams):
     method: "rrt-connect" (the one measured best; see the README). buffer_px, buffer_deg:
     the search tightens the pixel and angle thresholds by these, the path is accepted on
     the nominal ones. restarts: further searches (seeds seed + 1, ...) when a path is
-    refused (e.g. by the arm's joint-path check). seed: of the first search.
+    refused (e.g. by the arm's joint-path check), new trees each, or when a search runs out
+    of max_iterations, growing its trees on. seed: of the first search.
 
     Bounds (a search within them ends in minutes; the defaults take about a second): step
     within STEP_RANGE (0.01 to 10: a connection toward a sample takes distance / step

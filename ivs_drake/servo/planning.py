@@ -244,10 +244,11 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
     search = PathConstraints(recon, K, constraint_params(
         scenario, potentials, pairs, g.buffer_px, g.buffer_deg), Y_start,
         reachable=None if reachable is None else lambda Y: reachable(Y, Y_start))
-    iterations, reasons, status = 0, [], "unreachable"
+    iterations, reasons, status, grown = 0, [], "unreachable", None
     for restart in range(g.restarts + 1):
         result = rrt_connect(search, Y_of(recon), g, eps=scenario.planner.eps,
-                             seed=g.seed + restart)
+                             seed=g.seed + restart, grown=grown)
+        grown = result.trees  # out of budget: the next search grows these trees on
         iterations += result.iterations
         figures = {"method": g.method, "iterations": iterations, "restarts": restart,
                    "time_s": time.perf_counter() - t0, "nodes": result.nodes, **result.stats}

@@ -214,3 +214,23 @@ def test_an_aimed_step_centres_the_marks_image_and_keeps_the_camera_centre(paper
         box = 0.5 * (uv.min(axis=0) + uv.max(axis=0))[:2]
         assert np.abs(box - centre).max() < 0.5, (box, centre)
         assert np.linalg.norm(aimed[3:] - Y[3:]) < np.radians(30)  # the nearest form, a turn
+
+
+def test_a_search_out_of_budget_is_grown_on_by_the_next_restart(paper):
+    """A search that runs out of iterations hands its trees on: the next search (another
+    seed) starts from every node the first grew, so its trees are larger than the first's,
+    and the same objects."""
+    scenario, s_star, s_initial = _trial(paper, STALLED_TRIALS[0])
+    task = plan_task(scenario, s_star, s_initial, method="global")
+    g = with_overrides(scenario, **{"planner.global_stage.max_iterations": 15}).planner
+    constraints = PathConstraints(task.recon, scenario.camera.intrinsics().K, constraint_params(
+        scenario, "both", task.plan.guarded_pairs, g.global_stage.buffer_px,
+        g.global_stage.buffer_deg), Y_of(task.recon))
+    first = rrt_connect(constraints, Y_of(task.recon), g.global_stage, eps=g.eps, seed=0)
+    assert first.Y is None and first.trees is not None, first.message
+    second = rrt_connect(constraints, Y_of(task.recon), g.global_stage, eps=g.eps, seed=1,
+                         grown=first.trees)
+    assert second.nodes > first.nodes
+    fresh = rrt_connect(constraints, Y_of(task.recon), g.global_stage, eps=g.eps, seed=1)
+    assert second.Y is not None or second.trees[0] is first.trees[0]
+    assert fresh.nodes < second.nodes
