@@ -24,16 +24,25 @@ class Interrupted(KeyboardInterrupt):
         self.signum, self.name = int(signum), signal.Signals(signum).name
 
 
+#: The signals received while :func:`signals_interrupt` is active (the latest last).
+_received: list[int] = []
+
+
 def interrupt_in(error: BaseException) -> KeyboardInterrupt | None:
     """The interrupt (an :class:`Interrupted`, or a KeyboardInterrupt) that ``error`` is or
     was raised from, else None: a signal that lands while an extension module initializes
-    comes out as an ImportError whose cause is the interrupt."""
-    seen = set()
+    comes out as an ImportError whose cause is the interrupt. A signal that landed while an
+    extension converted its arguments comes out as an error that does not say so (a
+    TypeError of pybind11, the interrupt dropped): any error after a signal
+    :func:`signals_interrupt` received is that signal's interrupt."""
+    seen, first = set(), error
     while error is not None and id(error) not in seen:
         if isinstance(error, KeyboardInterrupt):
             return error
         seen.add(id(error))
         error = error.__cause__ or error.__context__
+    if first is not None and _received:
+        return Interrupted(_received[-1])
     return None
 
 
@@ -51,6 +60,7 @@ def signals_interrupt():
     def handler(signum, _frame):
         for number in previous:
             signal.signal(number, signal.SIG_IGN)
+        _received.append(int(signum))
         raise Interrupted(signum)
 
     def unraisable(info):
@@ -65,6 +75,7 @@ def signals_interrupt():
         unraisable_hook(info)
 
     sys.unraisablehook = unraisable
+    _received.clear()
 
     for number in INTERRUPTS:
         current = signal.getsignal(number)
