@@ -24,7 +24,9 @@ class Interrupted(KeyboardInterrupt):
         self.signum, self.name = int(signum), signal.Signals(signum).name
 
 
-#: The signals received while :func:`signals_interrupt` is active (the latest last).
+#: The signals received while the latest :func:`signals_interrupt` was active (the latest
+#: last): kept when it ends, since a command reports its error after leaving it, and
+#: cleared when the next one starts.
 _received: list[int] = []
 
 

@@ -11,8 +11,7 @@ from ivs_drake.interrupts import Interrupted, interrupt_in, signals_interrupt
 
 
 def test_an_error_after_a_received_signal_is_that_signals_interrupt():
-    assert interrupt_in(TypeError("before any signal")) is None
-    with signals_interrupt():
+    with signals_interrupt():  # clean, whatever an earlier command in this process received
         assert interrupt_in(TypeError("no signal yet")) is None
         try:
             os.kill(os.getpid(), signal.SIGTERM)
