@@ -72,6 +72,7 @@ def _run_into(args, scenario, placement, potentials, staged, final, figures) -> 
     from ..drake.joint_path_check import is_d_star_finding
     from ..drake.run import run_drake
     from ..drake.visualization import save_recording, start_meshcat
+    from ..memory import release_free_memory
     from ..report.metrics import run_metrics, write_metrics
     from ..report.timeseries import run_series, write_series
     from ..servo.supervisor import honest_metrics
@@ -97,12 +98,15 @@ def _run_into(args, scenario, placement, potentials, staged, final, figures) -> 
         progress.end()
         if video is not None:
             video.close()
+    release_free_memory()  # the run's diagram and renderer, before the figures are drawn
     metrics = honest_metrics(run_metrics(run, scenario, mode=mode, potentials=potentials,
                                          controller=controller))
     metrics["base_placement"] = placement.to_dict()  # where the base is, and how it got there
     series = run_series(run, scenario, mode=mode, potentials=potentials)
     write_series(series, out)  # the figures' data: ivs-drake plot draws them again
     save_recording(meshcat, out / "replay.html")
+    if not args.meshcat:  # its scene and recording, written: not held while figures are drawn
+        meshcat = None
     from ..report.figures import save_figures  # matplotlib: not in memory during the run
 
     save_figures(series, out, **figures)

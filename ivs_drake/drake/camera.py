@@ -253,6 +253,19 @@ class SceneCamera:
     def render(self, q=None) -> tuple[np.ndarray, np.ndarray]:
         """Colour (H, W, 4) and label (H, W) images, the arm at the joints q (6,) (None
         for a free camera)."""
+        self._pose(q)
+        return render_images(self._sensor, self._context)
+
+    def render_color(self, q=None) -> np.ndarray:
+        """The colour image (H, W, 4) alone (as :meth:`render`): the label image's render
+        pipeline is then never made (about 16 MB of the renderer's)."""
+        self._pose(q)
+        context = self._sensor.GetMyContextFromRoot(self._context)
+        return self._sensor.color_image_output_port().Eval(context).data.copy()
+
+    def _pose(self, q) -> None:
+        """Put the arm at the joints q (6,); ValueError unless q is given exactly when the
+        arm is in the scene, finite, of its shape."""
         if (q is None) != (self._arm is None):
             raise ValueError("q (the arm's joints) is needed exactly when the arm is in the "
                              "scene")
@@ -263,7 +276,6 @@ class SceneCamera:
                 raise ValueError(f"q must be finite with shape ({n},), got {q.shape}")
             self._plant.SetPositions(self._plant.GetMyMutableContextFromRoot(self._context),
                                      self._arm, q)
-        return render_images(self._sensor, self._context)
 
 
 def render_scene(scenario: Scenario, X_WT, *, q=None, X_WBase=None, X_WC=None,

@@ -37,6 +37,7 @@ from pydrake.math import RigidTransform
 from ..core.camera import disk_touches_border
 from ..core.laws import law_spec
 from ..core.pixel_noise import TAUGHT_FRAME, with_frame_noise
+from ..memory import release_free_memory
 from ..scenario import Scenario
 from ..scenario.run_config import apply_run_options, check_run_options
 from ..servo.planning import PlannedTask, plan_task
@@ -164,7 +165,8 @@ def prepare_run(scenario: Scenario, *, complete: bool = False) -> PreparedRun:
     if not complete and prepared.failed:
         return prepared
     _take_first_image(prepared, scene, rendered, complete)
-    del scene  # its renderer, before the loop's
+    del scene  # its renderer, given back before the loop's is made
+    release_free_memory()
     _plan(prepared, tracks_plan=law_spec(scenario.control.law).tracks_plan)
     if all(pose.ok for pose in poses.values()) and prepared.check("desired image").ok:
         prepared.setup = _setup(prepared)  # (a failed plan or first image: the run says so)

@@ -82,7 +82,7 @@ def true_camera_image(scenario, X_WT, expected_uv, *, q=None, X_WC=None, noise_f
     ValueError for a mark behind the camera."""
     if q is not None:
         scene = true_scene_camera(scenario, X_WT) if scene is None else scene
-        rgba, _ = scene.render(q)
+        rgba = scene.render_color(q)
     else:
         rgba, _ = render_scene(scenario, X_WT, X_WC=np.asarray(X_WC) @ scenario.X_CC_true(),
                                intrinsics=scenario.true_intrinsics(),

@@ -280,16 +280,17 @@ class WorkcellCheck:
     def _sight_clear(self, Y, Y_start, consistent: dict, R_DC=None) -> np.ndarray:
         """(N,) bool: at every consistent d* (with its margins), no line of sight from the
         configurations Y crosses an obstacle (the search's test; the arm's collisions are
-        judged at the planning d* alone, here and in :meth:`path_verdict`)."""
-        ok = np.ones(len(Y), dtype=bool)
-        for d_star_m, margins in consistent.items():
-            rows = np.flatnonzero(ok)
-            if not len(rows):
-                break
-            X_WC, p_WM = self._placed(Y[rows], Y_start, d_star_m,
-                                      None if R_DC is None else R_DC[rows])
-            ok[rows] = self._sight_free(X_WC, p_WM, margins)
-        return ok
+        judged at the planning d* alone, here and in :meth:`path_verdict`). Every d* is
+        asked in one batch: (d*, configuration) rows."""
+        if not consistent:
+            return np.ones(len(Y), dtype=bool)
+        R_DC = rotation_from_thetau_unchecked(Y[:, 3:]) if R_DC is None else R_DC
+        cameras, marks = zip(*(self._placed(Y, Y_start, d, R_DC) for d in consistent))
+        p_WC = np.concatenate([X_WC[:, :3, 3] for X_WC in cameras])          # (S N, 3)
+        p_WM = np.repeat(np.stack(marks), len(Y), axis=0)                    # (S N, n, 3)
+        margins = np.repeat(np.stack(list(consistent.values()), axis=1), len(Y), axis=1)
+        free = self._sight_free(p_WC, p_WM, margins)                         # margins (K, S N, n)
+        return free.reshape(len(consistent), len(Y)).all(axis=0)
 
     def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0, R_DC=None
                 ) -> np.ndarray:
@@ -320,17 +321,17 @@ class WorkcellCheck:
             ok[ok] = free
         return ok
 
-    def _sight_free(self, X_WC, p_WM, margins) -> np.ndarray:
-        """(N,) bool: no line of sight from the cameras X_WC (N, 4, 4) to the marks p_WM
-        (n, 3) enters an obstacle grown by its margins ((K, n), :meth:`placement`): as
+    def _sight_free(self, p_WC, p_WM, margins) -> np.ndarray:
+        """(N,) bool: no line of sight from the camera centres p_WC (N, 3) to their marks
+        p_WM (N, n, 3) enters an obstacle grown by its margins ((K, N, n)): as
         ``(_hidden_by(...) < 0).all(axis=1)``, each obstacle asked only of the cameras the
         ones before it left clear."""
-        free = np.ones(len(X_WC), dtype=bool)
+        free = np.ones(len(p_WC), dtype=bool)
         for obstacle, margin in zip(self.sight, margins, strict=True):
             rows = np.flatnonzero(free)
             if not len(rows):
                 break
-            entry = obstacle.entry(X_WC[rows, None, :3, 3], p_WM[None], margin[None])
+            entry = obstacle.entry(p_WC[rows, None], p_WM[rows], margin[rows])
             free[rows] = ~np.isfinite(entry).any(axis=1)
         return free
 

@@ -40,14 +40,13 @@ kept alive after saving.
 
 from __future__ import annotations
 
-import ctypes
 import functools
-import gc
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..memory import release_free_memory
 from . import style
 from .curve_panels import (
     PAPER_MARK_ID,
@@ -357,19 +356,8 @@ def save_figures(series: RunSeries, out_dir, *, formats=("png",), dpi: int = DPI
         written += style.save_figure(fig, out_dir, stem, formats, dpi)
         fig.clear()
         del fig
-        gc.collect()  # a figure's reference cycles: freed before the next one is drawn
+        release_free_memory()  # a figure's reference cycles and buffers, before the next
     return written
-
-
-def release_free_memory() -> None:
-    """Collect unreachable objects and give the heap that is free back to the system
-    (glibc's malloc_trim; nothing elsewhere), so that what is drawn next is not counted on
-    top of memory a finished step has released but the allocator still holds."""
-    gc.collect()
-    try:
-        ctypes.CDLL(None).malloc_trim(0)
-    except (AttributeError, OSError):  # not glibc
-        pass
 
 
 def run_caption(series: RunSeries, short: bool = False) -> str:

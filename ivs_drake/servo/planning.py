@@ -241,8 +241,12 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
     t0 = time.perf_counter()
     g = scenario.planner.global_stage
     Y_start = Y_of(recon)
+    searched = every_pair_at_risk(scenario, recon, K, pairs)
+    if searched != list(pairs):  # a global path is judged on every pair at risk
+        constraints = PathConstraints(recon, K, constraint_params(scenario, potentials,
+                                                                  searched), Y_start)
     search = PathConstraints(recon, K, constraint_params(
-        scenario, potentials, pairs, g.buffer_px, g.buffer_deg), Y_start,
+        scenario, potentials, searched, g.buffer_px, g.buffer_deg), Y_start,
         reachable=None if reachable is None else lambda Y: reachable(Y, Y_start))
     iterations, reasons, status, grown = 0, [], "unreachable", None
     for restart in range(g.restarts + 1):
@@ -291,6 +295,19 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
 def _summary(plan: Plan | None) -> dict | None:
     return None if plan is None else {"status": plan.status, "message": plan.message,
                                       "time_s": plan.time_s}
+
+
+def every_pair_at_risk(scenario: Scenario, recon, K, pairs) -> list[tuple[int, int]]:
+    """The pairs the global stage guards: ``pairs`` (the scenario's, as stage one guards
+    them) and every pair of the reconstruction's rule (:func:`.core.guarded_pairs.
+    auto_guarded_pairs`: a mark behind another part's plane), in (mark, part) order.
+
+    Stage one's path stays near the straight line of the paper, where the scenario's
+    pairs are the ones its plates can hide; a global path may go anywhere the arm and the
+    workcell let it, where any part whose plane a mark lies behind can come between the
+    camera and the mark (docs/method.md sec. 10.3)."""
+    return sorted(set(map(tuple, pairs)) | set(auto_guarded_pairs(recon, K,
+                                                                  _part_points(scenario))))
 
 
 def _guarded_pairs(scenario: Scenario, recon, K) -> list[tuple[int, int]]:

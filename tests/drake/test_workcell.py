@@ -289,3 +289,38 @@ def test_a_start_beside_a_fixture_relaxes_the_padding_and_keeps_the_checks():
         Y = np.column_stack([moved, np.repeat(Y_start[None, 3:], 11, axis=0)])
         verdict = cell.path_verdict(Y, Y_start)
         assert (verdict is not None and verdict[0] == "collision") == refused, verdict
+
+
+def test_the_global_stage_guards_every_pair_at_risk_of_the_true_plates():
+    """The paper guards marks 5-11 against P1 only; a global path may pass where P3 comes
+    between the camera and a mark behind its plane. The pairs the global stage guards are
+    the scenario's and every (mark, part) pair whose mark lies behind the part's TRUE plate
+    plane as the desired camera sees it (the target's geometry, which the planner never
+    reads; found here from the scenario's plates)."""
+    from ivs_drake.servo.planning import every_pair_at_risk
+
+    paper = load_scenario("paper")
+    recon, _ = reconstruct_task(paper, paper.desired_image(), paper.initial_image())
+    true_rule = with_overrides(paper, **{"planner.guarded_pairs": "auto"})
+    expected = set(paper.guarded_pair_indices()) | set(true_rule.guarded_pair_indices())
+    pairs = every_pair_at_risk(paper, recon, paper.camera.intrinsics().K,
+                               paper.guarded_pair_indices())
+    assert set(pairs) == expected and (6, 2) in pairs  # mark 7 behind P3
+
+
+def test_a_detour_round_two_drawn_obstacles_keeps_every_mark_from_every_plate():
+    """Trial 27 of `campaign paper --obstacles 2` (seed 0): the global stage's detour
+    passes where P3 can hide mark 7. The run converges, the true camera (ray casting of the
+    plates and obstacles) seeing every mark in every frame, the arm never within the run's
+    clearance of anything."""
+    from ivs_drake.campaign.sampling import PoseRanges, trial_scenario
+    from ivs_drake.drake.base_placement import with_placed_base
+
+    s, _ = trial_scenario(with_placed_base(load_scenario("paper")), 0, 27,
+                          PoseRanges(obstacles=2))
+    run = run_drake(s, mode="ideal", controller="planned")
+    assert run.task.plan.stage == "global"
+    assert (6, 2) in run.task.plan.guarded_pairs
+    assert run.status == "converged", run.message
+    assert not np.asarray(run.log["hidden"]).any()
+    assert np.min(run.log["clearance_m"]) > s.robot.collision_clearance_m
