@@ -71,22 +71,28 @@ def main() -> None:
         scenario, _ = trial_scenario(base, args.seed, trial, ranges)
         plans = plan_both(scenario, args.compare)
         for variant, plan in (plans or {}).items():
-            row = figures.setdefault(variant, {"ok": 0, "n": 0, "times": [], "restarts": []})
+            row = figures.setdefault(variant, {"ok": 0, "n": 0, "times": [], "restarts": [],
+                                               "found": []})
             row["n"] += 1
             row["ok"] += bool(plan.ok)
-            if plan.global_stage is not None:
-                row["times"].append(plan.global_stage["time_s"])
-                row["restarts"].append(plan.global_stage["restarts"])
+            g = plan.global_stage
+            if g is not None:
+                row["times"].append(g["time_s"])
+                row["restarts"].append(g["restarts"])
+                row["found"].append(bool(plan.ok))
             print(f"trial {trial:3d} {variant:10s} {plan.status:12s} stage {plan.stage:15s} "
-                  f"{plan.time_s:6.2f} s", flush=True)
+                  f"{plan.time_s:6.2f} s" + ("" if g is None else
+                                              f" (global stage {g['time_s']:.2f} s)"), flush=True)
     print(f"\n{args.scenario}, {args.trials} trials, seed {args.seed}, {args.obstacles} "
           f"obstacles ({time.perf_counter() - t0:.0f} s)")
     for variant, row in figures.items():
         times = np.array(row["times"])
+        found = times[np.array(row["found"], dtype=bool)] if len(times) else times
         timing = (f"global stage in {len(times)} plans: median {np.median(times):.2f} s, "
-                  f"worst {times.max():.2f} s (targets 1 s, 10 s); restarts per plan "
-                  f"{np.mean(row['restarts']):.2f} (total {sum(row['restarts'])})"
-                  if len(times) else "global stage never ran")
+                  f"worst {times.max():.2f} s (targets 1 s, 10 s), worst of the "
+                  f"{len(found)} found {found.max() if len(found) else float('nan'):.2f} s; "
+                  f"restarts per plan {np.mean(row['restarts']):.2f} (total "
+                  f"{sum(row['restarts'])})" if len(times) else "global stage never ran")
         print(f"  {variant}: planned {row['ok']}/{row['n']}; {timing}")
 
 

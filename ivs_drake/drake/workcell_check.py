@@ -288,8 +288,9 @@ class WorkcellCheck:
         cameras, marks = zip(*(self._placed(Y, Y_start, d, R_DC) for d in consistent))
         p_WC = np.concatenate([X_WC[:, :3, 3] for X_WC in cameras])          # (S N, 3)
         p_WM = np.repeat(np.stack(marks), len(Y), axis=0)                    # (S N, n, 3)
-        margins = np.repeat(np.stack(list(consistent.values()), axis=1), len(Y), axis=1)
-        free = self._sight_free(p_WC, p_WM, margins)                         # margins (K, S N, n)
+        margins = np.repeat(np.stack(list(consistent.values()), axis=1), len(Y),
+                            axis=1)                                          # (K, S N, n)
+        free = self._sight_free(p_WC, p_WM, margins)
         return free.reshape(len(consistent), len(Y)).all(axis=0)
 
     def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0, R_DC=None
