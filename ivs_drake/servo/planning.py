@@ -299,15 +299,16 @@ def _summary(plan: Plan | None) -> dict | None:
 
 def every_pair_at_risk(scenario: Scenario, recon, K, pairs) -> list[tuple[int, int]]:
     """The pairs the global stage guards: ``pairs`` (the scenario's, as stage one guards
-    them) and every pair of the reconstruction's rule (:func:`.core.guarded_pairs.
-    auto_guarded_pairs`: a mark behind another part's plane), in (mark, part) order.
+    them) and every pair of the reconstruction's rule
+    (:func:`~ivs_drake.core.guarded_pairs.auto_guarded_pairs`: a mark behind another part's
+    plane), in (mark, part) order: 0-based (mark, part) tuples.
 
     Stage one's path stays near the straight line of the paper, where the scenario's
     pairs are the ones its plates can hide; a global path may go anywhere the arm and the
     workcell let it, where any part whose plane a mark lies behind can come between the
     camera and the mark (docs/method.md sec. 10.3)."""
-    return sorted(set(map(tuple, pairs)) | set(auto_guarded_pairs(recon, K,
-                                                                  _part_points(scenario))))
+    rule = auto_guarded_pairs(recon, K, _part_points(scenario))
+    return sorted({(int(j), int(p)) for j, p in pairs} | set(rule))
 
 
 def _guarded_pairs(scenario: Scenario, recon, K) -> list[tuple[int, int]]:
