@@ -37,7 +37,7 @@ below robot.collision_clearance_m.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
@@ -243,6 +243,30 @@ class ServoDiagram:
             self._ports[name] = self.diagram.GetOutputPort(name)
         return self._ports[name].Eval(root_context)
 
+    def release(self) -> None:
+        """Let the diagram be freed once the last reference to it (a Simulator, a context)
+        is dropped; call it when the run is over: this handle and the diagram's systems are
+        unusable after it.
+
+        In pydrake 1.51, a diagram that holds a system written in Python is never freed
+        by itself: ``DiagramBuilder.AddSystem`` ties the system, the builder and the
+        diagram into a reference cycle kept in each one's ``_pydrake_internal_ref_cycle_peers``,
+        and the system's port and event callbacks (bound methods, held from C++) keep the
+        Python system alive, so that the cycle is never collected (on Drake's issue
+        tracker: "leaf systems implemented in python are immortal"). Each run then kept its plant, SceneGraph and render engine: about 15 MB
+        a rendered run and 5 MB an ideal one, trial after trial in a campaign's worker.
+        Dropping that bookkeeping, and the attributes of this package's own systems (what
+        their callbacks would still keep), frees them."""
+        for system in [*self.diagram.GetSystems(), self.diagram]:
+            attributes = getattr(system, "__dict__", None)
+            if attributes is None:
+                continue
+            attributes.pop(_REF_CYCLE_PEERS, None)
+            if not type(system).__module__.startswith("pydrake."):
+                attributes.clear()
+        for name in (f.name for f in fields(self)):
+            setattr(self, name, None)
+
     def log(self, name: str, root_context) -> tuple[np.ndarray, object]:
         """(times (F,), values) recorded from the port ``name``: (size, F) for a vector
         port, a list of F values for an abstract one."""
@@ -253,6 +277,8 @@ class ServoDiagram:
         return record.sample_times(), record.data()
 
 
+#: Where pydrake keeps a system's share of the reference cycles it makes (ServoDiagram.release).
+_REF_CYCLE_PEERS = "_pydrake_internal_ref_cycle_peers"
 #: The vector ports logged every video frame (ServoDiagram.loggers).
 LOGGED_VECTORS = ("features", "found", "s_star", "s_star_dot", "rho_star", "T_c", "qdot", "q",
                   "visible_fraction")

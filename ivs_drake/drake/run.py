@@ -90,6 +90,18 @@ def run_drake(scenario: Scenario, *, mode: str | None = None, controller: str | 
         scenario, law=law, initial_uv=exact_camera(scenario).view(scenario.X_TC_initial()).uv,
         trajectory=task.trajectory if task is not None and not failed else None,
         meshcat=meshcat, X_WD=setup.X_WC_desired)
+    try:
+        return _run_diagram(scenario, system, law, setup, recorder, failed, progress, on_frame,
+                            meshcat)
+    finally:
+        system.release()  # nothing of the diagram is used after the run
+
+
+def _run_diagram(scenario, system: ServoDiagram, law, setup: RunSetup, recorder, failed,
+                 progress, on_frame, meshcat) -> RunResult:
+    """The run of :func:`run_drake` once its diagram is built: the simulation (or, for a
+    refused plan, the start alone, for the replay) and the recorder's result."""
+    task = setup.task
     law.prepare(system.source.references)  # the tracking law's models at the video frames
     simulator = Simulator(system.diagram)
     # The only continuous state integrates the held joint velocities (piecewise constant):

@@ -1,6 +1,9 @@
 """The servo diagram as a Drake user sees it: built with the plan, named exported ports,
 loggers at the video rate, one Simulator.AdvanceTo ended by the monitor, one law per frame."""
 
+import gc
+import weakref
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
@@ -79,3 +82,25 @@ def test_the_monitor_ends_the_run_and_the_law_runs_once_per_frame(paper, monkeyp
     assert run.log["t_s"][-1] == pytest.approx((frames - 1) * paper.camera.period_s)
     assert run.log["t_s"][-1] < run.task.trajectory.duration_s
     assert len(calls) == frames - 1  # once per frame; none at the frame that lost the mark
+
+
+def test_a_finished_run_frees_its_diagram(paper, monkeypatch):
+    """run_drake releases the servo diagram when the run ends (ServoDiagram.release): the
+    diagram, its plant and the law its controller held are freed once the run returns,
+    so that a campaign's worker does not keep one diagram per trial."""
+    import ivs_drake.drake.run as run_module
+
+    built = {}
+    make = run_module.make_servo_diagram
+
+    def spied(*args, **kwargs):
+        system = make(*args, **kwargs)
+        built.update(diagram=weakref.ref(system.diagram), plant=weakref.ref(system.station.plant),
+                     law=weakref.ref(kwargs["law"]))
+        return system
+
+    monkeypatch.setattr(run_module, "make_servo_diagram", spied)
+    run = run_drake(paper, mode="ideal", potentials="none")
+    assert run.status == "fov_exit" and len(run.log["t_s"]) > 10  # it ran, then stopped
+    gc.collect()
+    assert {name: ref() is None for name, ref in built.items()} == dict.fromkeys(built, True)
