@@ -14,6 +14,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 from matplotlib.patheffects import withStroke
 
+from .banded_image import draw_image
 from .style import mark_colours, mark_legend
 from .timeseries import RunSeries, run_series
 
@@ -213,8 +214,7 @@ def plot_camera_image(series: RunSeries, ax, *, which: str = "first",
     kind = "rendered"
     if image is None:
         image, kind = synthetic_image(s, W, H, disk_radius_px), "synthetic: ideal camera"
-    ax.imshow(image, extent=(0, W, H, 0), cmap="gray", vmin=0, vmax=255,
-              interpolation="nearest")
+    draw_image(ax, image, W, H, cmap="gray", vmin=0, vmax=255)
     if which != "desired":
         ax.plot(s[:, 0], s[:, 1], "+", color="red", markersize=8, markeredgewidth=1.2,
                 label="features s")

@@ -17,6 +17,7 @@ from ..core.camera import project
 from ..core.pose import invert_pose, transform_points
 from ..scenario import Scenario
 from ..servo.true_camera import TrueCamera
+from .banded_image import draw_image
 
 if TYPE_CHECKING:
     from ..drake.preview import Preview
@@ -30,7 +31,7 @@ def figure_camera_view(scenario: Scenario, preview: Preview, which: str) -> Figu
     fig = Figure(figsize=(7.0, 5.6), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    ax.imshow(image, extent=(0, W, H, 0), interpolation="nearest")
+    draw_image(ax, image, W, H)
     X_TC = (scenario.X_TC_initial() if which == "initial" else scenario.X_TD()) \
         @ scenario.X_CC_true()
     X_CT, K = invert_pose(X_TC), scenario.true_intrinsics().K
