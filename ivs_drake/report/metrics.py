@@ -18,7 +18,7 @@ Top level:
   plate).
 - ``statuses``: the documented run statuses (``supervisor.RUN_STATUSES``; "converged" is
   success, any other a failure); ``plan_statuses``: those of a plan
-  (``core.planner.PLAN_STATUSES``).
+  (``core.plan.PLAN_STATUSES``).
 
 ``plan`` (every field null when the run has no plan: classic IBVS, or no first image):
 
@@ -119,7 +119,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.planner import PLAN_STATUSES
+from ..core.plan import PLAN_STATUSES
 from ..core.rotation import thetau_from_rotation
 from ..scenario import Scenario
 from ..scenario.choices import RECORD_MODES, check_option

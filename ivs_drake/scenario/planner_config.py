@@ -16,7 +16,7 @@ from typing import Literal
 
 from ..core._checks import in_range, interval_text
 from ..core.global_planner import GlobalParams
-from ..core.planner import PlannerParams
+from ..core.plan import PlannerParams
 from .choices import GlobalMethod, Planner, Potentials
 from .typed_yaml import FieldError
 
@@ -118,7 +118,7 @@ MAX_HALVINGS = 64  # planner.max_halvings (eps / 2**64 is below a double's resol
 @dataclass(frozen=True)
 class PlannerConfig(PlannerParams):
     """Path planning in Y = [t; theta*u] (docs/method.md): the potential field's parameters
-    (:class:`ivs_drake.core.planner.PlannerParams`: alpha_px, xi_px, l_px, gamma, chi, eps,
+    (:class:`ivs_drake.core.plan.PlannerParams`: alpha_px, xi_px, l_px, gamma, chi, eps,
     max_steps, divergence_factor, stall, escape, max_halvings, max_step_growth) and how the
     planner is used.
 

@@ -45,7 +45,7 @@ class RobotConfig:
     servo's image feedback absorbs the residual).
     arm_model: "kinematic" (the default, the paper's ideal velocity-controlled robot: joint
     velocities integrated exactly) or "dynamic" (a real velocity-controlled arm,
-    :func:`ivs_drake.drake.diagram.add_arm_drive`: a discrete MultibodyPlant of step
+    :func:`ivs_drake.drake.station.add_arm_drive`: a discrete MultibodyPlant of step
     plant_time_step_s (s), gravity on, the links' published masses; Drake's
     InverseDynamicsController tracks the integrated command [q_d; qdot_d] with the joint
     acceleration gains joint_kp_per_s2 (1/s^2) and joint_kd_per_s (1/s), evaluated every

@@ -28,8 +28,9 @@ from ..core.constraint_params import ACTIVE_BY_POTENTIALS, ConstraintParams
 from ..core.global_planner import rrt_connect
 from ..core.guarded_pairs import auto_guarded_pairs
 from ..core.path_constraints import PathConstraints
+from ..core.plan import Plan, failed_plan
 from ..core.planar_choice import AmbiguousReconstruction
-from ..core.planner import Plan, failed_plan, plan_path, plan_through
+from ..core.planner import plan_path, plan_through
 from ..core.prediction import Y_of
 from ..core.reconstruction import Reconstruction, at_rest, check_reconstruction, reconstruct
 from ..core.timing import ImageTrajectory, hold_trajectory, timing_law

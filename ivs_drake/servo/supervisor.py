@@ -16,7 +16,7 @@ import numpy as np
 from ..core.frames import frame_index
 
 # Outcomes of a run: "converged" is success, every other one a failure.
-# "border_margin" comes from a refused plan only (core.planner.PLAN_STATUSES); "joint_limit"
+# "border_margin" comes from a refused plan only (core.plan.PLAN_STATUSES); "joint_limit"
 # and "collision" from Drake runs only (the ideal loop has no arm).
 RUN_STATUSES = ("converged", "fov_exit", "border_margin", "occluded", "feature_lost",
                 "local_minimum", "unreachable", "joint_limit", "collision", "diverged",

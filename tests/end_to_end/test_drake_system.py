@@ -169,7 +169,7 @@ def _arm_at_rest(scenario, q0, qdot_command, duration_s=1.0):
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from ivs_drake.drake.diagram import add_arm_drive, make_station, set_arm_positions
+    from ivs_drake.drake.station import add_arm_drive, make_station, set_arm_positions
 
     builder = DiagramBuilder()
     station = make_station(builder, scenario)
