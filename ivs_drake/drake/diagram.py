@@ -18,10 +18,11 @@ The arm is kinematic by default (the paper's ideal velocity-controlled robot): t
 velocities commanded at each video period T are held (the controller's sampled output) and
 integrated exactly; the plant is finalized but not in the diagram, and the systems that need
 kinematics keep their own plant context. With scenario.robot.arm_model "dynamic" the arm
-is a real velocity-controlled arm (:func:`.station.add_arm_drive`): a discrete MultibodyPlant in the
-diagram, gravity on, whose joint controller (Drake's InverseDynamicsController on a control
-plant of the arm alone) tracks the integrated command [q_d; qdot_d] with the UR5e's torque
-limits (the plant clamps the actuation at the URDF's effort limits):
+is a real velocity-controlled arm (:func:`.station.add_arm_drive`): a discrete
+MultibodyPlant in the diagram, gravity on, whose joint controller (Drake's
+InverseDynamicsController on a control plant of the arm alone) tracks the integrated
+command [q_d; qdot_d] with the UR5e's torque limits (the plant clamps the actuation at the
+URDF's effort limits):
 
     qdot_d ─> Integrator ─> [q_d; qdot_d] ─> InverseDynamicsController ─> tau ─> plant
                                                      ^ [q; v] measured  <────────┘
@@ -117,13 +118,14 @@ class ServoDiagram:
 
         In pydrake 1.51, a diagram that holds a system written in Python is never freed
         by itself: ``DiagramBuilder.AddSystem`` ties the system, the builder and the
-        diagram into a reference cycle kept in each one's ``_pydrake_internal_ref_cycle_peers``,
-        and the system's port and event callbacks (bound methods, held from C++) keep the
-        Python system alive, so that the cycle is never collected (on Drake's issue
-        tracker: "leaf systems implemented in python are immortal"). Each run then kept its plant, SceneGraph and render engine: about 15 MB
-        a rendered run and 5 MB an ideal one, trial after trial in a campaign's worker.
-        Dropping that bookkeeping, and the attributes of this package's own systems (what
-        their callbacks would still keep), frees them."""
+        diagram into a reference cycle, kept in each one's
+        ``_pydrake_internal_ref_cycle_peers``, and the system's port and event callbacks
+        (bound methods, held from C++) keep the Python system alive, so that the cycle is
+        never collected (on Drake's issue tracker: "leaf systems implemented in python
+        are immortal"). Each run then kept its plant, SceneGraph and render engine: about
+        15 MB a rendered run and 3 MB an ideal one, trial after trial in a campaign's
+        worker. Dropping that bookkeeping, and the attributes of this package's own
+        systems (what their callbacks would still keep), frees them."""
         for system in [*self.diagram.GetSystems(), self.diagram]:
             attributes = getattr(system, "__dict__", None)
             if attributes is None:

@@ -31,7 +31,7 @@ class BandedImage(AxesImage):
                              interpolation=self.get_interpolation(), origin=self.origin,
                              extent=(x0, x1, *_band_extent(y0, y1, start, stop, rows, self.origin)))
             band.set_data(image[start:stop])
-            band.set_figure(self.get_figure(root=False))
+            band.set_figure(self.figure)
             band.set_transform(self.get_transform())
             band.set_clip_box(self.get_clip_box())
             band.set_clip_path(self.get_clip_path())
