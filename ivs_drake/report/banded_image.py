@@ -2,9 +2,11 @@
 
 For a raster canvas (PNG), matplotlib resamples an image through float copies of the whole
 array (about 20 MB for one 640x480 RGBA frame, on top of what a rendered run holds). Drawn
-band by band, each copy is a fraction of that; with nearest interpolation the picture is
-the same, pixel for pixel (each band's place is rounded to the canvas's pixels from the same
-transform). Vector formats (PDF, SVG) get the image in one piece.
+band by band, each copy is a fraction of that. With nearest interpolation the picture is the
+same, pixel for pixel, wherever the image is shown at its size or smaller, as in the run's
+figures (each band's place is rounded to the canvas's pixels from the same transform);
+magnified, a band's edge may fall one canvas pixel off. Vector formats (PDF, SVG) get the
+image in one piece.
 """
 
 from __future__ import annotations
