@@ -52,17 +52,17 @@ def _band_extent(y0: float, y1: float, start: int, stop: int, rows: int,
     return y0 + (y1 - y0) * start / rows, y0 + (y1 - y0) * stop / rows
 
 
-def draw_image(ax, image, width_px: int, height_px: int, **kwargs) -> BandedImage:
+def draw_image(ax, image, width_px: int, height_px: int, *, cmap=None, vmin=None,
+               vmax=None) -> BandedImage:
     """Draw ``image`` (H, W) or (H, W, 3 | 4) in ``ax`` over the pixels' extent
-    (0, width_px) x (height_px, 0), with nearest interpolation (a BandedImage: kwargs as
-    Axes.imshow's cmap, vmin, vmax); returns the artist."""
+    (0, width_px) x (height_px, 0), with nearest interpolation, as Axes.imshow would (cmap,
+    vmin, vmax: its own), with the axes' limits on the image and equal aspect; returns the
+    BandedImage."""
     artist = BandedImage(ax, interpolation="nearest", origin="upper",
-                         extent=(0, width_px, height_px, 0), cmap=kwargs.pop("cmap", None))
+                         extent=(0, width_px, height_px, 0), cmap=cmap)
     artist.set_data(np.asarray(image))
-    if "vmin" in kwargs or "vmax" in kwargs:
-        artist.set_clim(kwargs.pop("vmin", None), kwargs.pop("vmax", None))
-    if kwargs:
-        raise TypeError(f"draw_image got unexpected arguments {sorted(kwargs)}")
+    if vmin is not None or vmax is not None:
+        artist.set_clim(vmin, vmax)
     artist.set_clip_path(ax.patch)
     ax.add_image(artist)
     ax.set_aspect("equal")

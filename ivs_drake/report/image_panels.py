@@ -221,9 +221,6 @@ def plot_camera_image(series: RunSeries, ax, *, which: str = "first",
     if s_goal is not None:
         ax.plot(s_goal[:, 0], s_goal[:, 1], "o", color="lime", markersize=7,
                 markerfacecolor="none", label="desired s*")
-    ax.set_xlim(0, W)
-    ax.set_ylim(H, 0)
-    ax.set_aspect("equal")
     label_marks(ax, s, series.mark_ids, colours=["yellow"] * len(s))
     for note in ax.texts:
         note.set_path_effects([withStroke(linewidth=2.0, foreground="black")])
