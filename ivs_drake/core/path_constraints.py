@@ -48,6 +48,7 @@ from .constraint_params import (  # noqa: F401 (re-exported: the constraints' da
     ConstraintParams,
     PathCheck,
 )
+from .densify import MAX_SAMPLES, MAX_SPLITS, densify  # noqa: F401 (re-exported)
 from .guarded_pairs import auto_guarded_pairs, part_planes  # noqa: F401 (re-exported)
 from .polygon import signed_distances_batch
 from .potentials import border_margins
@@ -55,11 +56,6 @@ from .prediction import predict_unchecked, prediction_m_star
 from .rotation import rotation_angle_between, rotation_from_thetau_unchecked
 from .violations import Violation, describe, worst_violation
 
-#: The most parts one round of the dense check splits a segment into (PathConstraints):
-#: more than an image diagonal in pixels, so that only an unbounded jump is cut.
-MAX_SPLITS = 1024
-#: The most samples the dense check makes of one path (PathConstraints._densify).
-MAX_SAMPLES = 200_000
 
 class _Prediction(NamedTuple):
     """The image predicted at N configurations (eqs. 13-16), what every constraint is
@@ -128,6 +124,8 @@ class PathConstraints:
         self._start = self.values(self.Y_start[None])
         self._goal = self.values(np.zeros((1, 6)))
         self._thresholds = {name: self._threshold_ends(name) for name in CONSTRAINTS}
+        self._unrelaxed = {name: all(np.all(relaxed == ends[1]) for relaxed in ends[2])
+                           for name, ends in self._thresholds.items()}
         self._check_order = sorted(params.active, key=_CHEAP_FIRST.index)
 
     def target_points(self) -> np.ndarray:
@@ -248,7 +246,7 @@ class PathConstraints:
         (:mod:`.planner`): one definition of each margin for the potential and the check."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         sign, h, relaxed_ends, _, _ = self._thresholds[name]
-        if all(np.all(relaxed == h) for relaxed in relaxed_ends):  # nothing relaxed
+        if self._unrelaxed[name]:  # nothing relaxed
             return np.full((len(Y), np.size(relaxed_ends[0])), sign * h)
         R = rotation_from_thetau_unchecked(Y[:, 3:])
         return sign * self._signed_threshold(name, *self._ramps(Y, R))
@@ -318,34 +316,29 @@ class PathConstraints:
         return self._densify(Y, max_rounds)[0]
 
     def _densify(self, Y, max_rounds: int = 6) -> tuple[np.ndarray, _Prediction]:
-        """(:meth:`densify`, its prediction): the last round's when it ended the search.
-
-        A round splits a segment into at most MAX_SPLITS parts: where a mark crosses the
-        camera's focal plane inside a segment its image jumps without bound (1e12 px), and
-        the samples the next rounds put around the crossing find its depth ratio <= 0
-        (the depth constraint) without splitting the segment to the pixel. A round that
-        would make more than MAX_SAMPLES samples is not made (as after max_rounds)."""
-        Y = np.atleast_2d(np.asarray(Y, dtype=float))
-        step = self.p.check_step_px
-        for _ in range(max_rounds):
-            raw = self._predict_raw(Y)
-            jump = np.linalg.norm(np.diff(raw[0], axis=0), axis=2).max(axis=1)
-            jump = np.where(np.isfinite(jump), jump, 10 * step)
-            splits = np.clip(np.ceil(np.minimum(jump / step, MAX_SPLITS)), 1, MAX_SPLITS
-                             ).astype(int)
-            if len(jump) == 0 or splits.max() <= 1 or splits.sum() > MAX_SAMPLES:
-                return Y, _Prediction.of(raw)
-            segment = np.repeat(np.arange(len(splits)), splits)
-            start = np.concatenate([[0], np.cumsum(splits)[:-1]])
-            frac = (np.arange(len(segment)) - start[segment]) / splits[segment]
-            Y = np.concatenate([Y[segment] + frac[:, None] * (Y[segment + 1] - Y[segment]),
-                                Y[-1:]])
-        return Y, self._predict(Y)
+        """(:meth:`densify`, its prediction) (:func:`.densify.densify`, at check_step_px)."""
+        dense, raw, _ = densify(Y, self._predict_raw, self.p.check_step_px,
+                                max_rounds=max_rounds)
+        return dense, _Prediction.of(raw)
 
     def segment_ok(self, Y_a, Y_b) -> bool:
         """Whether the straight segment Y_a -> Y_b (in Y) meets every active constraint."""
         dense, pred = self._densify(np.array([Y_a, Y_b]))
         return bool(self._feasible(dense, pred, every=True).all())
+
+    def segments_ok(self, Y_a, Y_b) -> np.ndarray:
+        """(M,) bool: :meth:`segment_ok` of each segment Y_a[m] -> Y_b[m] (Y_a, Y_b: (M, 6)),
+        the M segments densified and judged in one batch: the same answers."""
+        Y = np.stack([np.atleast_2d(Y_a), np.atleast_2d(Y_b)], axis=1).reshape(-1, 6)
+        dense, raw, starts = densify(Y, self._predict_raw, self.p.check_step_px,
+                                     starts=np.arange(0, len(Y), 2))
+        ok = self._feasible(dense, _Prediction.of(raw), robot=False)
+        ok = np.logical_and.reduceat(ok, starts)
+        if self.reachable is not None:  # the robot's test, on each segment's own samples
+            bounds = np.append(starts, len(dense))
+            for m in np.flatnonzero(ok):
+                ok[m] = self.robot_ok(dense[bounds[m]:bounds[m + 1]]).all()
+        return ok
 
     def clear_ends(self, values: dict, jump_px: float) -> bool:
         """Whether a segment meets the active constraints with room to spare, judged from its

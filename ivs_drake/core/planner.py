@@ -24,6 +24,9 @@ zero from e_k = min(xi + l, delta_k(goal)) on (an influence zone is never narrow
 potential). A step is kept only when the dense check of the constraints passes on it
 (the same samples as :meth:`.PathConstraints.check_path`'s), else halved: a path that
 reaches the goal meets the border and occlusion constraints its potentials stand for.
+The dense checks are made a batch of steps at a time (DEFERRED_CHECKS): a step that fails
+its check is taken again from the state before it, so the path is the one of checking every
+step as it is taken.
 With the paper's values and goal nothing is relaxed: h = 10 px and 37 px.
 """
 
@@ -32,6 +35,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -50,6 +54,10 @@ from .plan import (  # noqa: F401 (re-exported: the planner's data)
 from .potentials import GuardedPairs, border_distances, border_margins, visibility_kernel
 from .prediction import Y_of, image_jacobian_Y_unchecked, predict_unchecked, prediction_m_star
 from .reconstruction import Reconstruction
+
+#: How many steps' dense checks :func:`plan_path` defers and makes in one batch at most
+#: (fewer after a step fails its check); the path does not depend on it, its time does.
+DEFERRED_CHECKS = 16
 
 
 class _Model:
@@ -163,21 +171,45 @@ class _Model:
         return max(p.eps, min(1.25 * eps_prev, p.max_step_growth * p.eps,
                               _norm(Y) - p.eps))
 
-    def safe_step(self, Y, uv_Y, step):
+    def safe_step(self, Y, uv_Y, step, defer: bool = False):
         """Y + step, halved until no barrier is crossed (sec. 9.4) on the way, by the dense
         check of the barriers' constraints, skipped where both ends are clear of them
-        (:meth:`.PathConstraints.clear_ends`); uv_Y: the image (n, 2) at Y. (Y_next, uv,
-        rho), or (None, why the smallest step failed) when every halving crosses one."""
+        (:meth:`.PathConstraints.clear_ends`); uv_Y: the image (n, 2) at Y. defer: a step
+        whose ends are not clear is kept unchecked, for the caller to check later
+        (:func:`plan_path` checks such steps in batches). (Y_next, uv, rho, deferred), or
+        (None, why the smallest step failed, None, False) when every halving crosses one."""
         for _ in range(self.p.max_halvings + 1):
             Y_next = Y + step
             uv, rho = self.predict(Y_next)
-            if rho.min() > 0 and (not self.barriers or self.clear(uv_Y, uv) or
-                                  self.constraints.segment_ok(Y, Y_next)):
-                return Y_next, uv, rho
+            if rho.min() > 0:
+                if not self.barriers or self.clear(uv_Y, uv):
+                    return Y_next, uv, rho, False
+                if defer:
+                    return Y_next, uv, rho, True
+                if self.constraints.segment_ok(Y, Y_next):
+                    return Y_next, uv, rho, False
             step = step / 2
         if rho.min() <= 0:
-            return None, "a mark behind the camera"
-        return None, self.constraints.check_path(np.array([Y, Y_next])).violation
+            return None, "a mark behind the camera", None, False
+        return None, self.constraints.check_path(np.array([Y, Y_next])).violation, None, False
+
+
+class _State(NamedTuple):
+    """The search before step k: what a step whose deferred dense check fails goes back
+    to. n_path: the configurations the path had; previous: (F, eps_k) of step k - 1; gain:
+    the repulsive forces' (an escape raises it for escape_left steps); escapes made so far;
+    last_stall_check: the step after the last escape."""
+
+    k: int
+    Y: np.ndarray
+    uv: np.ndarray
+    rho: np.ndarray
+    n_path: int
+    previous: tuple | None = None
+    gain: float = 1.0
+    escape_left: int = 0
+    escapes: int = 0
+    last_stall_check: int = 0
 
 
 class _Path:
@@ -186,6 +218,11 @@ class _Path:
     def __init__(self, model: _Model):
         self.model = model
         self.Y, self.s, self.rho, self.margin, self.occ = [], [], [], [], []
+
+    def truncate(self, n: int):
+        """Keep the first n configurations only."""
+        for values in (self.Y, self.s, self.rho, self.margin, self.occ):
+            del values[n:]
 
     def append(self, Y, uv, rho):
         self.Y.append(Y)
@@ -238,36 +275,62 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams,
         return path.result(status, problem, 0, t0)
 
     norm_Y_i = max(_norm(Y), p.eps)
-    gain, escape_left, escapes, last_stall_check = 1.0, 0, 0, 0
-    previous = None  # (F, eps_k) of the last step
-    for k in range(p.max_steps):
-        if _norm(Y) <= p.eps * (1.0 + 1e-9):  # (a grown step may land on eps)
-            Y = np.zeros(6)
-            path.append(Y, *model.predict(Y))
-            return path.result("converged", f"reached the goal in {k + 1} steps", escapes, t0)
-        F = model.force(Y, uv, rho, gain)
-        eps_k = model.step_length(Y, F, previous)
-        previous = (F, eps_k)
-        next_state = model.safe_step(Y, uv, eps_k * F / _norm(F))
-        if next_state[0] is None:
-            return path.result("local_minimum", f"step {k}: every step crosses a barrier "
-                               f"({next_state[1]})", escapes, t0)
-        Y, uv, rho = next_state
-        path.append(Y, uv, rho)
-        if _norm(Y) > p.divergence_factor * norm_Y_i:
-            return path.result("diverged", f"step {k}: |Y| grew beyond "
-                               f"{p.divergence_factor} |Y_i|", escapes, t0)
-        escape_left = max(escape_left - 1, 0)
-        if escape_left == 0:
-            gain = 1.0
-        w = p.stall.window_steps
-        if k + 1 - last_stall_check >= w and _stalled(path.Y, p.stall):
-            if escapes >= p.escape.max_attempts:
-                return path.result("local_minimum", f"step {k}: stalled at |Y| = "
-                                   f"{_norm(Y):.3f} after {escapes} escapes", escapes, t0)
-            escapes += 1
-            gain, escape_left, last_stall_check = p.escape.gain_factor, p.escape.steps, k + 1
-    return path.result("timeout", f"no convergence within {p.max_steps} steps", escapes, t0)
+    state = _State(0, Y, uv, rho, 1)
+    # Steps whose dense check is deferred, checked DEFERRED_CHECKS at a time (or before the
+    # plan ends): (the state before the step, its segment). A step that fails it is taken
+    # again from there, with its check: the same path as checking every step at once.
+    pending, batch, retake = [], DEFERRED_CHECKS, -1
+    while True:
+        after, segment, end = _step(model, path, state, norm_Y_i, defer=state.k != retake)
+        if segment is not None:
+            pending.append((state, segment))
+        if pending and (end is not None or len(pending) >= batch):
+            Y_a, Y_b = (np.array(ends) for ends in zip(*(seg for _, seg in pending)))
+            ok = model.constraints.segments_ok(Y_a, Y_b)
+            if not ok.all():
+                after = pending[int(np.argmin(ok))][0]
+                path.truncate(after.n_path)
+                end, retake, batch = None, after.k, 1
+            else:
+                batch = min(2 * batch, DEFERRED_CHECKS)
+            pending.clear()
+        if end is not None:
+            return path.result(*end, t0)
+        state = after
+
+
+def _step(model: _Model, path: _Path, s: _State, norm_Y_i: float, defer: bool):
+    """Step k = s.k of eq. 1 from the state s, its configuration appended to the path:
+    (the state after it, its segment (Y_k, Y_k+1) when its dense check was deferred (else
+    None), (status, message, escapes) when the plan ends here (else None))."""
+    p, k, Y = model.p, s.k, s.Y
+    if k >= p.max_steps:
+        return s, None, ("timeout", f"no convergence within {p.max_steps} steps", s.escapes)
+    if _norm(Y) <= p.eps * (1.0 + 1e-9):  # (a grown step may land on eps)
+        path.append(np.zeros(6), *model.predict(np.zeros(6)))
+        return s, None, ("converged", f"reached the goal in {k + 1} steps", s.escapes)
+    F = model.force(Y, s.uv, s.rho, s.gain)
+    eps_k = model.step_length(Y, F, s.previous)
+    Y_next, uv, rho, deferred = model.safe_step(Y, s.uv, eps_k * F / _norm(F), defer)
+    if Y_next is None:
+        return s, None, ("local_minimum", f"step {k}: every step crosses a barrier ({uv})",
+                         s.escapes)
+    segment = (Y, Y_next) if deferred else None
+    path.append(Y_next, uv, rho)
+    if _norm(Y_next) > p.divergence_factor * norm_Y_i:
+        why = f"step {k}: |Y| grew beyond {p.divergence_factor} |Y_i|"
+        return s, segment, ("diverged", why, s.escapes)
+    escape_left = max(s.escape_left - 1, 0)
+    gain = s.gain if escape_left else 1.0
+    escapes, last_stall_check = s.escapes, s.last_stall_check
+    if k + 1 - last_stall_check >= p.stall.window_steps and _stalled(path.Y, p.stall):
+        if escapes >= p.escape.max_attempts:
+            why = f"step {k}: stalled at |Y| = {_norm(Y_next):.3f} after {escapes} escapes"
+            return s, segment, ("local_minimum", why, escapes)
+        escapes += 1
+        gain, escape_left, last_stall_check = p.escape.gain_factor, p.escape.steps, k + 1
+    return (_State(k + 1, Y_next, uv, rho, len(path.Y), (F, eps_k), gain, escape_left,
+                   escapes, last_stall_check), segment, None)
 
 
 def _norm(v) -> float:

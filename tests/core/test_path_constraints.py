@@ -397,3 +397,32 @@ def test_a_segment_through_the_focal_plane_is_refused_in_bounded_work():
     check = constraints.check_path(segment)
     assert not check.ok and "behind the camera" in check.violation
     assert not constraints.segment_ok(*segment)
+
+
+def test_segments_in_one_batch_get_each_segments_own_answer(problem):
+    """segments_ok judges many segments in one batch: the answer segment_ok gives each, the
+    robot's test asked of each segment's own samples (the same calls, in the same order)."""
+    scenario, K, recon = problem
+    Y0 = Y_of(recon)
+    asked = []
+
+    def reachable(Y):
+        asked.append(Y.copy())
+        return Y[:, 2] < 0.3 * Y0[2]  # a test the configurations near the goal fail
+
+    rng = np.random.default_rng(3)
+    lam = rng.uniform(0, 1, (60, 1))
+    Y_a = lam * Y0 + rng.normal(scale=0.005, size=(60, 6))
+    Y_b = Y_a + rng.normal(scale=0.02, size=(60, 6))
+    met = []
+    for robot in (None, reachable):
+        c = PathConstraints(recon, K, _params(scenario), Y0, reachable=robot)
+        alone = np.array([c.segment_ok(a, b) for a, b in zip(Y_a, Y_b)])
+        asked_alone, asked[:] = list(asked), []
+        batch = c.segments_ok(Y_a, Y_b)
+        assert 0 < alone.sum() < len(alone)
+        np.testing.assert_array_equal(batch, alone)
+        assert len(asked) == len(asked_alone)
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(asked, asked_alone))
+        met.append(alone.sum())
+    assert asked and met[1] < met[0]  # the robot's test was asked, and refused some

@@ -235,3 +235,40 @@ def test_long_steps_are_halved_at_the_barriers(paper):
                      method="potential-field").plan
     assert plan.status == "converged", plan.message
     assert not hidden_along_plan(scenario, plan.Y).any()
+
+
+def test_deferred_dense_checks_give_the_path_of_checking_each_step_at_once(paper, plans,
+                                                                           monkeypatch):
+    """Stage one checks its steps densely in batches (core.planner.DEFERRED_CHECKS) and
+    takes a step that fails again, halved, from where it was: the path step for step of
+    checking each step as it is taken, here with a dense check that also refuses every long
+    step in the middle third of the path (so that batches fail and steps are taken again)."""
+    from ivs_drake.core import path_constraints, planner
+
+    norm_i = np.linalg.norm(plans["both"].plan.Y[0])
+    eps = paper.planner.eps
+    refused = []
+
+    def stricter(Y_a, Y_b):
+        """True where a segment is refused on top of the constraints."""
+        Y_a, Y_b = np.atleast_2d(Y_a), np.atleast_2d(Y_b)
+        middle = np.abs(np.linalg.norm(Y_b, axis=1) / norm_i - 0.5) < 1 / 6
+        return middle & (np.linalg.norm(Y_b - Y_a, axis=1) > 1.5 * eps)
+
+    one, many = path_constraints.PathConstraints.segment_ok, path_constraints.PathConstraints.segments_ok
+    monkeypatch.setattr(path_constraints.PathConstraints, "segment_ok", lambda self, a, b: (
+        refused.append(bool(stricter(a, b)[0])) or (one(self, a, b) and not stricter(a, b)[0])))
+    monkeypatch.setattr(path_constraints.PathConstraints, "segments_ok", lambda self, a, b: (
+        many(self, a, b) & ~stricter(a, b)))
+    deferred = plan_task(paper, paper.desired_image(), paper.initial_image(), "both").plan
+    retaken = sum(refused)
+    safe_step = planner._Model.safe_step
+    monkeypatch.setattr(planner._Model, "safe_step",
+                        lambda self, Y, uv, step, defer=False: safe_step(self, Y, uv, step))
+    refused.clear()
+    at_once = plan_task(paper, paper.desired_image(), paper.initial_image(), "both").plan
+    assert retaken > 0 and sum(refused) > 0  # steps were refused, and taken again
+    assert deferred.status == at_once.status == "converged", deferred.message
+    assert len(deferred.Y) > len(plans["both"].plan.Y)  # the refused steps were halved
+    np.testing.assert_array_equal(deferred.Y, at_once.Y)
+    np.testing.assert_array_equal(deferred.occlusion_distance_px, at_once.occlusion_distance_px)
