@@ -37,12 +37,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from ._checks import check_positive_scalar
 from .path_constraints import PathConstraints
-from .rotation import rotation_from_thetau_unchecked, thetau_from_rotation
+from .search_samples import Aim, Sampler, other_form, random_thetau  # noqa: F401 (re-exported)
+
+#: How many iterations ahead :func:`rrt_connect` checks its extensions, in one batch; the
+#: search does not depend on it, its time does.
+LOOKAHEAD = 16
 
 
 @dataclass(frozen=True)
@@ -118,15 +123,6 @@ class GlobalResult:
     trees: tuple | None = field(default=None, repr=False)  # (start, goal) when none found
 
 
-def other_form(Y) -> np.ndarray:
-    """The same pose with the rotation taken the other way: theta*u -> (theta - 2 pi) u."""
-    Y = np.asarray(Y, dtype=float).copy()
-    theta = np.linalg.norm(Y[3:])
-    if theta > 1e-9:
-        Y[3:] *= (theta - 2 * np.pi) / theta
-    return Y
-
-
 class _Tree:
     """Nodes (growing array) with parent links, for nearest-neighbour queries."""
 
@@ -183,158 +179,120 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
     lo = np.minimum(Y_start[:3], 0.0) - p.box_margin
     hi = np.maximum(Y_start[:3], 0.0) + p.box_margin
     lo[2] -= p.box_back
-    sampler = _Sampler(rng, lo, hi, constraints.target_centroid(), p)
-    aim = _Aim(constraints) if p.aim_steps else None
+    sampler = Sampler(rng, lo, hi, constraints.target_centroid(), p)
+    aim = Aim(constraints) if p.aim_steps else None
     start, goal = grown if grown is not None else (_Tree(roots), _Tree([np.zeros(6)]))
     trees = [start, goal]
-    for iteration in range(1, p.max_iterations + 1):
-        if p.max_time_s is not None and time.perf_counter() - t0 > p.max_time_s:
-            return GlobalResult(None, iteration, start.n + goal.n, time.perf_counter() - t0,
-                                f"no path within {p.max_time_s:g} s ({iteration} iterations)",
-                                trees=(start, goal))
-        a, b = trees
-        if rng.random() < p.goal_bias:
-            target = b.Y[rng.integers(b.roots)]
-        else:
-            target = sampler()
-        new = _extend(a, target, constraints, p.step, aim)
-        if new is not None:
-            reached = _connect(b, a.Y[new], constraints, p.step, aim)
-            if reached is not None:
-                path_a, path_b = a.branch(new), b.branch(reached)
-                path = path_a + path_b[::-1] if a is start else path_b + path_a[::-1]
-                Y, stats = _refine(np.array(path), constraints, p, rng, eps)
-                return GlobalResult(Y, iteration, start.n + goal.n,
-                                    time.perf_counter() - t0, "", stats)
-        trees.reverse()
+    iteration = 0
+    while iteration < p.max_iterations:
+        # the next LOOKAHEAD iterations' targets, their extensions and the first steps of
+        # their connections checked in two batches; an iteration whose tree has grown a
+        # nearer node since is checked anew (_extend): the search is the same
+        draws = [_draw(rng, sampler, trees[(j + 1) % 2], p.goal_bias)
+                 for j in range(min(LOOKAHEAD, p.max_iterations - iteration))]
+        extensions = _check_ahead([(trees[j % 2], target) for j, (target, _) in
+                                   enumerate(draws)], constraints, p.step, aim)
+        extended = [j for j, checked in enumerate(extensions) if checked.ok]
+        connections = dict(zip(extended, _check_ahead(
+            [(trees[(j + 1) % 2], extensions[j].new) for j in extended], constraints,
+            p.step, aim), strict=True))
+        for j, (target, rng_state) in enumerate(draws):
+            iteration += 1
+            if p.max_time_s is not None and time.perf_counter() - t0 > p.max_time_s:
+                return GlobalResult(None, iteration, start.n + goal.n,
+                                    time.perf_counter() - t0, f"no path within "
+                                    f"{p.max_time_s:g} s ({iteration} iterations)",
+                                    trees=(start, goal))
+            a, b = trees
+            new = _extend(a, target, constraints, p.step, aim, extensions[j])
+            if new is not None:
+                reached = _connect(b, a.Y[new], constraints, p.step, aim, connections.get(j))
+                if reached is not None:
+                    rng.bit_generator.state = rng_state  # as after this iteration's draws
+                    path_a, path_b = a.branch(new), b.branch(reached)
+                    path = path_a + path_b[::-1] if a is start else path_b + path_a[::-1]
+                    Y, stats = _refine(np.array(path), constraints, p, rng, eps)
+                    return GlobalResult(Y, iteration, start.n + goal.n,
+                                        time.perf_counter() - t0, "", stats)
+            trees.reverse()
     return GlobalResult(None, p.max_iterations, start.n + goal.n, time.perf_counter() - t0,
                         f"no path in {p.max_iterations} iterations", trees=(start, goal))
 
 
-class _Sampler:
-    """Random configurations Y (see the module docstring, step 1)."""
+class _Checked(NamedTuple):
+    """An extension checked ahead (:func:`_check_ahead`): from the node ``near`` toward
+    ``target``, the step ``new`` (None: the target is on the node) and whether it is valid."""
 
-    def __init__(self, rng, lo, hi, centroid, p: GlobalParams):
-        self.rng, self.lo, self.hi, self.centroid, self.p = rng, lo, hi, centroid, p
-
-    def __call__(self) -> np.ndarray:
-        rng = self.rng
-        t = rng.uniform(self.lo, self.hi)
-        if rng.random() < self.p.look_at_fraction:
-            thetau = thetau_from_rotation(self._looking_at(t))
-        else:
-            thetau = random_thetau(rng)
-        theta = np.linalg.norm(thetau)
-        if theta > 1e-9 and rng.random() < 0.5:  # the other form of the same rotation
-            thetau = thetau * (theta - 2 * np.pi) / theta
-        return np.concatenate([t, thetau])
-
-    def _looking_at(self, t) -> np.ndarray:
-        """R_DC whose optical axis (+z) points from t at the target within the tilt cone,
-        rolled uniformly about it."""
-        rng = self.rng
-        z = self.centroid - t
-        z = z / np.linalg.norm(z) if np.linalg.norm(z) > 1e-9 else np.array([0.0, 0.0, 1.0])
-        helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        x = _cross(helper, z)
-        x /= np.linalg.norm(x)
-        y = _cross(z, x)
-        cos_tilt = rng.uniform(np.cos(np.radians(self.p.look_at_tilt_deg)), 1.0)
-        azimuth, roll = rng.uniform(-np.pi, np.pi, size=2)
-        sin_tilt = np.sqrt(1.0 - cos_tilt**2)
-        axis = cos_tilt * z + sin_tilt * (np.cos(azimuth) * x + np.sin(azimuth) * y)
-        x = _cross(helper if abs(axis @ helper) < 0.9 else z, axis)
-        x /= np.linalg.norm(x)
-        y = _cross(axis, x)
-        c, s = np.cos(roll), np.sin(roll)
-        return np.column_stack([c * x + s * y, -s * x + c * y, axis])
+    near: int
+    target: np.ndarray
+    new: np.ndarray | None
+    ok: bool
 
 
-class _Aim:
-    """Pan and tilt of a configuration that centre the reconstructed marks' image (module
-    docstring, step 1): where the marks' bounding box is off the image's centre, the camera
-    turns about its centre so that the box's centre moves to the image's."""
-
-    #: Turns made per configuration (each corrects the perspective error of the one before).
-    PASSES = 3
-
-    def __init__(self, constraints: PathConstraints):
-        self.P = constraints.target_points()  # (n, 3) X_j / d* in D
-        K = constraints.K
-        self.K_inv = np.linalg.inv(K)
-        self.centre = self.K_inv @ np.array([constraints.p.width_px / 2,
-                                             constraints.p.height_px / 2, 1.0])
-        self.centre /= np.linalg.norm(self.centre)
-        self.K = K
-
-    def __call__(self, Y) -> np.ndarray:
-        """Y (6,) with R_DC turned by the least rotation that brings the direction of the
-        marks' bounding-box centre onto the image centre's (PASSES times); Y itself when a
-        mark is behind the camera. theta*u in the form nearest Y's."""
-        R = rotation_from_thetau_unchecked(Y[3:])
-        for _ in range(self.PASSES):
-            X_C = (self.P - Y[:3]) @ R  # the marks in C: R_DC^T (X_D - p_DC)
-            if (X_C[:, 2] <= 1e-9).any():
-                return Y
-            uv = (X_C / X_C[:, 2:]) @ self.K.T
-            box = 0.5 * (uv.min(axis=0) + uv.max(axis=0))
-            d = self.K_inv @ np.array([box[0], box[1], 1.0])
-            d /= np.linalg.norm(d)
-            axis = _cross(self.centre, d)
-            sin = np.linalg.norm(axis)
-            if sin < 1e-12:
-                break
-            angle = np.arctan2(sin, float(self.centre @ d))
-            R = R @ rotation_from_thetau_unchecked(axis * (angle / sin))
-        thetau = thetau_from_rotation(R)
-        other = other_form(np.concatenate([np.zeros(3), thetau]))[3:]
-        nearest = min((thetau, other), key=lambda w: float(np.linalg.norm(w - Y[3:])))
-        return np.concatenate([Y[:3], nearest])
+def _draw(rng, sampler: Sampler, other: _Tree, goal_bias: float):
+    """(target, the generator's state after drawing it) of one iteration: the other
+    tree's root with probability goal_bias, else a sample."""
+    target = other.Y[rng.integers(other.roots)] if rng.random() < goal_bias else sampler()
+    return target, rng.bit_generator.state
 
 
-def _cross(a, b) -> np.ndarray:
-    """a x b (3,) of two 3-vectors: np.cross's floating-point operations (one product and
-    one difference per component, bit for bit), on Python floats (the sampler's hot path:
-    np.cross's general machinery costs ten times more)."""
-    (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
-def random_thetau(rng) -> np.ndarray:
-    """A uniformly random rotation as theta*u, theta in [0, pi] (unit quaternion method)."""
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    if q[0] < 0:
-        q = -q
-    s = np.linalg.norm(q[1:])
-    theta = 2 * np.arctan2(s, q[0])
-    return q[1:] * (theta / s) if s > 1e-12 else np.zeros(3)
-
-
-def _extend(tree: _Tree, target, constraints, step, aim=None):
-    """One step from the nearest node toward target; the new node's index or None.
-    A step short of the target is aimed (``aim``, an :class:`_Aim`, when given)."""
-    near = tree.nearest(target)
+def _step(tree: _Tree, near: int, target, step, aim=None):
+    """The step from node ``near`` toward target, at most ``step`` long; one short of the
+    target is aimed (``aim``, an :class:`.search_samples.Aim`, when given). None when the
+    target is on the node."""
     delta = target - tree.Y[near]
     dist = np.linalg.norm(delta)
     if dist < 1e-12:
         return None
     new = tree.Y[near] + delta * min(1.0, step / dist)
-    if aim is not None and dist > step:
-        new = aim(new)
-    if not constraints.feasible(new[None])[0] or not constraints.segment_ok(tree.Y[near], new):
-        return None
-    return tree.add(new, near)
+    return aim(new) if aim is not None and dist > step else new
 
 
-def _connect(tree: _Tree, target, constraints, step, aim=None):
-    """Extend tree toward target until it is reached (its index) or blocked (None)."""
+def _check_ahead(asks, constraints, step, aim=None) -> list[_Checked]:
+    """The extensions asked, (tree, target) each, from each tree's nearest node now,
+    checked in one batch as :func:`_extend` checks one: the new node, then the segment to
+    it (the nodes judged alone, the segments each on its own samples)."""
+    checked = []
+    for tree, target in asks:
+        near = tree.nearest(target)
+        checked.append((near, target, _step(tree, near, target, step, aim), tree.Y[near]))
+    rows = [k for k, (_, _, new, _) in enumerate(checked) if new is not None]
+    ok = np.zeros(len(checked), dtype=bool)
+    if rows:
+        new = np.array([checked[k][2] for k in rows])
+        valid = constraints.feasible(new, alone=True)
+        if valid.any():
+            origin = np.array([checked[k][3] for k in rows])
+            valid[valid] = constraints.segments_ok(origin[valid], new[valid])
+        ok[rows] = valid
+    return [_Checked(near, target, new, bool(o))
+            for (near, target, new, _), o in zip(checked, ok, strict=True)]
+
+
+def _extend(tree: _Tree, target, constraints, step, aim=None, checked: _Checked | None = None):
+    """One step from the nearest node toward target (:func:`_step`); the new node's index
+    or None. ``checked``: this extension checked ahead, used when the tree's nearest node
+    and the target are still its own."""
+    near = tree.nearest(target)
+    if checked is not None and checked.near == near and np.array_equal(checked.target, target):
+        new, ok = checked.new, checked.ok
+    else:
+        new = _step(tree, near, target, step, aim)
+        ok = (new is not None and constraints.feasible(new[None])[0]
+              and constraints.segment_ok(tree.Y[near], new))
+    return tree.add(new, near) if ok else None
+
+
+def _connect(tree: _Tree, target, constraints, step, aim=None, checked: _Checked | None = None):
+    """Extend tree toward target until it is reached (its index) or blocked (None);
+    ``checked``: its first extension checked ahead (:func:`_extend`)."""
     last = None
     while True:
         near = tree.nearest(target)
         if np.linalg.norm(target - tree.Y[near]) < 1e-9:
             return near
-        new = _extend(tree, target, constraints, step, aim)
+        new = _extend(tree, target, constraints, step, aim, checked)
+        checked = None
         if new is not None and last is not None and \
                 np.linalg.norm(tree.Y[new] - target) >= np.linalg.norm(tree.Y[last] - target):
             return None  # aiming turned the step back: no nearer

@@ -48,7 +48,7 @@ from .constraint_params import (  # noqa: F401 (re-exported: the constraints' da
     ConstraintParams,
     PathCheck,
 )
-from .densify import MAX_SAMPLES, MAX_SPLITS, densify  # noqa: F401 (re-exported)
+from .densify import MAX_SAMPLES, MAX_SPLITS, densify, starts_among  # noqa: F401
 from .guarded_pairs import auto_guarded_pairs, part_planes  # noqa: F401 (re-exported)
 from .polygon import signed_distances_batch
 from .potentials import border_margins
@@ -95,8 +95,10 @@ class PathConstraints:
     Args:
         recon: the scaled reconstruction (its uv_star, n_star, kappa, rho_star).
         K: (3, 3) intrinsics A. params: ConstraintParams. Y_start: (6,) the start.
-        reachable: optional callable(Y (N, 6)) -> (N,) bool, the configurations the robot
-            can reach (module docstring, "Reach"); None: every one.
+        reachable: optional callable(Y (N, 6), starts=None) -> (N,) bool, the configurations
+            the robot can reach; Y's rows are a path in order, or several when ``starts``
+            gives the first row of each (each judged as if asked alone) (module docstring,
+            "Reach"); None: every one.
     """
 
     def __init__(self, recon, K, params: ConstraintParams, Y_start, reachable=None):
@@ -263,21 +265,25 @@ class PathConstraints:
         failed = (signed - low <= 0).any(axis=1)
         return met, ~met & ~failed
 
-    def feasible(self, Y, robot: bool = True) -> np.ndarray:
+    def feasible(self, Y, robot: bool = True, alone: bool = False) -> np.ndarray:
         """(N,) bool: every active constraint met at each configuration of Y (N, 6), and
-        each one reachable (when a ``reachable`` test was given and ``robot``)."""
+        each one reachable (when a ``reachable`` test was given and ``robot``): Y's rows a
+        path in order, or (``alone``) configurations each judged alone."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
-        return self._feasible(Y, self._predict(Y), robot=robot)
+        return self._feasible(Y, self._predict(Y), robot=robot, alone=alone)
 
-    def robot_ok(self, Y) -> np.ndarray:
-        """(N,) bool: the ``reachable`` test alone at Y (N, 6) (all True without one)."""
+    def robot_ok(self, Y, starts=None) -> np.ndarray:
+        """(N,) bool: the ``reachable`` test alone at Y (N, 6) (all True without one); the
+        rows a path in order, or several paths (``starts``: the first row of each)."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         if self.reachable is None:
             return np.ones(len(Y), dtype=bool)
-        return np.asarray(self.reachable(Y), dtype=bool)
+        if starts is None:
+            return np.asarray(self.reachable(Y), dtype=bool)
+        return np.asarray(self.reachable(Y, starts), dtype=bool)
 
-    def _feasible(self, Y, pred: _Prediction, every: bool = False, robot: bool = True
-                  ) -> np.ndarray:
+    def _feasible(self, Y, pred: _Prediction, every: bool = False, robot: bool = True,
+                  alone: bool = False) -> np.ndarray:
         """:meth:`feasible` at Y (N, 6) from its prediction: the constraints in the order
         _CHEAP_FIRST, each only at the configurations that met the ones before, the ramps
         only where the values alone do not decide (:meth:`_decided`): the same answer, row
@@ -306,7 +312,8 @@ class PathConstraints:
             else:
                 ok[rows] = met
         if robot and ok.any():
-            ok[ok] = self.robot_ok(Y[ok])
+            rows = np.flatnonzero(ok)
+            ok[rows] = self.robot_ok(Y[rows], np.arange(len(rows)) if alone else None)
         return ok
 
     # --- paths ----------------------------------------------------------------------
@@ -334,10 +341,12 @@ class PathConstraints:
                                      starts=np.arange(0, len(Y), 2))
         ok = self._feasible(dense, _Prediction.of(raw), robot=False)
         ok = np.logical_and.reduceat(ok, starts)
-        if self.reachable is not None:  # the robot's test, on each segment's own samples
+        if self.reachable is not None and ok.any():  # on each segment's own samples
             bounds = np.append(starts, len(dense))
-            for m in np.flatnonzero(ok):
-                ok[m] = self.robot_ok(dense[bounds[m]:bounds[m + 1]]).all()
+            rows = np.concatenate([np.arange(bounds[m], bounds[m + 1])
+                                   for m in np.flatnonzero(ok)])
+            firsts = starts_among(rows, starts, len(dense))
+            ok[ok] = np.logical_and.reduceat(self.robot_ok(dense[rows], firsts), firsts)
         return ok
 
     def clear_ends(self, values: dict, jump_px: float) -> bool:

@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.planning import RobotCollisionType
 
+from ..core.densify import starts_among
 from ..core.obstacles import first_hit
 from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.ur_ik import wrap_angle
@@ -239,40 +240,50 @@ class WorkcellCheck:
         return self.ik.solve_branch(X_WC, self.q_ref, limit_margin_rad=self.margin_rad,
                                     checked=False)  # rigid by construction
 
-    def configurations_ok(self, Y, Y_start) -> np.ndarray:
+    def configurations_ok(self, Y, Y_start, starts=None) -> np.ndarray:
         """(N,) bool: the configurations Y (N, 6) the planner may use (module docstring).
 
-        Consecutive rows closer than SAMPLE_SPACING_M (the camera's move, its rotation
-        counted at LEVER_ARM_M) are judged by the nearest rows before and after them that
-        are not (both must pass): the planner's dense samples of a segment are a fraction of
-        a millimetre apart, far finer than the clearances."""
+        Y's rows are a path in order, or several (``starts``: the first row of each; a
+        configuration alone is a path of one row), each judged as if asked alone.
+        Consecutive rows of a path closer than SAMPLE_SPACING_M (the camera's move, its
+        rotation counted at LEVER_ARM_M) are judged by the nearest rows before and after
+        them that are not (both must pass): the planner's dense samples of a segment are a
+        fraction of a millimetre apart, far finer than the clearances."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
-        keep = self._thinned(Y, SAMPLE_SPACING_M)
+        starts = np.zeros(1, dtype=int) if starts is None else np.asarray(starts, dtype=int)
+        keep = self._thinned(Y, SAMPLE_SPACING_M, starts)
         if len(keep) == len(Y):
-            return self._configurations_ok(Y, Y_start)
-        return _by_neighbours(self._configurations_ok(Y[keep], Y_start), keep, len(Y))
+            return self._configurations_ok(Y, Y_start, starts)
+        return _by_neighbours(self._configurations_ok(Y[keep], Y_start,
+                                                      starts_among(keep, starts, len(Y))),
+                              keep, len(Y))
 
-    def _thinned(self, Y, spacing_m: float) -> np.ndarray:
-        """Indices of the rows of Y (N, 6) kept by :meth:`configurations_ok`: the first, the
-        last, and each one spacing_m along the polyline from the previous kept one."""
+    def _thinned(self, Y, spacing_m: float, starts) -> np.ndarray:
+        """Indices of the rows of Y (N, 6) kept by :meth:`configurations_ok`: of each path
+        (its first row in ``starts``) the first, the last, and each one spacing_m along it
+        from the previous kept one."""
         if len(Y) < 3:
             return np.arange(len(Y))
         d_star = self.scales[0]
         step = (d_star * np.linalg.norm(np.diff(Y[:, :3], axis=0), axis=1)
                 + LEVER_ARM_M * np.linalg.norm(np.diff(Y[:, 3:], axis=0), axis=1))
-        keep, since = [0], 0.0
-        for k, length in enumerate(step.tolist(), start=1):
-            since += length
-            if since >= spacing_m or k == len(Y) - 1:
+        first = np.zeros(len(Y), dtype=bool)
+        first[starts] = True
+        last = np.append(first[1:], True)
+        keep, since = [], 0.0
+        for k, (length, begins, ends) in enumerate(zip([0.0, *step.tolist()], first.tolist(),
+                                                       last.tolist(), strict=True)):
+            since = 0.0 if begins else since + length
+            if begins or ends or since >= spacing_m:
                 keep.append(k)
                 since = 0.0
         return np.array(keep)
 
-    def _configurations_ok(self, Y, Y_start) -> np.ndarray:
+    def _configurations_ok(self, Y, Y_start, starts) -> np.ndarray:
         planning, bend, consistent = self.placement(Y_start)
         R_DC = rotation_from_thetau_unchecked(Y[:, 3:])
         ok = np.ones(len(Y), dtype=bool) if planning is None else \
-            self._arm_ok(Y, Y_start, planning, bend, R_DC)
+            self._arm_ok(Y, Y_start, planning, bend, R_DC, starts)
         if consistent and ok.any():
             ok[ok] = self._sight_clear(Y[ok], Y_start, consistent, R_DC[ok])
         return ok
@@ -293,17 +304,19 @@ class WorkcellCheck:
         free = self._sight_free(p_WC, p_WM, margins)
         return free.reshape(len(consistent), len(Y)).all(axis=0)
 
-    def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0, R_DC=None
-                ) -> np.ndarray:
+    def _arm_ok(self, Y, Y_start, d_star_m, min_bend_rad: float = 0.0, R_DC=None,
+                starts=(0,)) -> np.ndarray:
         """(N,) bool: the arm reaches the configurations Y placed with d_star_m within its
         limits, its elbow bent by at least min_bend_rad (|q3|, 0: straight), collision-free
-        (Y's rows in path order: rows closer than COLLISION_SPACING_M are judged by the
-        nearest asked rows before and after them). R_DC: as for :meth:`_placed`."""
+        (Y's rows in path order, the paths beginning at ``starts``: rows closer than
+        COLLISION_SPACING_M are judged by the nearest asked rows of their path before and
+        after them). R_DC: as for :meth:`_placed`."""
         q, ok = self.joints(Y, Y_start, d_star_m, R_DC)
         ok &= np.abs(np.nan_to_num(q[:, 2])) >= min_bend_rad
         rows = np.flatnonzero(ok)
         if len(rows):  # collisions asked COLLISION_SPACING_M apart
-            keep = self._thinned(Y[rows], COLLISION_SPACING_M)
+            keep = self._thinned(Y[rows], COLLISION_SPACING_M,
+                                 starts_among(rows, starts, len(Y)))
             ok[rows] = _by_neighbours(self._collision_free(q[rows[keep]]), keep, len(rows))
         return ok
 

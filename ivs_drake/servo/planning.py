@@ -18,6 +18,8 @@ the arm can reach (docs/method.md sec. 10.3).
 
 from __future__ import annotations
 
+import inspect
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -99,9 +101,11 @@ def plan_task(scenario: Scenario, s_star, s_initial, potentials: str | None = No
             a plan that fails keeps the last refusal's status.
         reachable: optional callable(Y (N, 6), Y_start (6,)) -> (N,) bool: the
             configurations the robot can reach, the camera starting at Y_start (the
-            reconstruction's Y_i). The global stage's search keeps to them
-            (:class:`.core.path_constraints.PathConstraints`, "Reach"); stage one's path is
-            judged by ``accept`` alone.
+            reconstruction's Y_i), Y's rows a path in order. The global stage's search keeps
+            to them (:class:`.core.path_constraints.PathConstraints`, "Reach"); stage one's
+            path is judged by ``accept`` alone. A callable with a third parameter
+            ``starts`` is asked several paths at once (starts: the first row of each, a
+            configuration alone a path of one row), one without it one path at a time.
         X_DC_prior: optional (4, 4) camera displacement C in D that the robot measures
             (in a Drake run: the arm's forward kinematics at the taught and the first joint
             readings, through the camera mount estimate); it only chooses between the two
@@ -248,7 +252,7 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
                                                                   searched), Y_start)
     search = PathConstraints(recon, K, constraint_params(
         scenario, potentials, searched, g.buffer_px, g.buffer_deg), Y_start,
-        reachable=None if reachable is None else lambda Y: reachable(Y, Y_start))
+        reachable=None if reachable is None else _robot_test(reachable, Y_start))
     iterations, reasons, status, grown = 0, [], "unreachable", None
     for restart in range(g.restarts + 1):
         result = rrt_connect(search, Y_of(recon), g, eps=scenario.planner.eps,
@@ -291,6 +295,23 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
                    global_stage=figures, stage_one=_summary(stage_one),
                    guarded_pairs=tuple(pairs), time_s=time.perf_counter() - t0 +
                    (stage_one.time_s if stage_one is not None else 0.0))
+
+
+def _robot_test(reachable: Callable, Y_start):
+    """The search's reach test, callable(Y, starts=None) (:class:`PathConstraints`), from
+    plan_task's ``reachable``: one that takes ``starts`` is asked several paths at once, one
+    that does not, one path at a time."""
+    if "starts" in inspect.signature(reachable).parameters:
+        return lambda Y, starts=None: reachable(Y, Y_start, starts)
+
+    def one_path_at_a_time(Y, starts=None):
+        if starts is None:
+            return reachable(Y, Y_start)
+        bounds = np.append(starts, len(Y))
+        return np.concatenate([np.asarray(reachable(Y[a:b], Y_start), dtype=bool)
+                               for a, b in itertools.pairwise(bounds)])
+
+    return one_path_at_a_time
 
 
 def _summary(plan: Plan | None) -> dict | None:

@@ -168,7 +168,7 @@ def test_the_global_stage_keeps_to_the_robots_reach(paper):
 
 
 def test_the_samplers_cross_product_is_numpys_bit_for_bit():
-    from ivs_drake.core.global_planner import _cross
+    from ivs_drake.core.search_samples import cross as _cross
 
     rng = np.random.default_rng(4)
     for a, b in rng.normal(scale=rng.uniform(1e-3, 1e3), size=(2000, 2, 3)):
@@ -196,7 +196,7 @@ def test_the_search_budget_is_iterations_unless_a_time_limit_is_set(paper):
 def test_an_aimed_step_centres_the_marks_image_and_keeps_the_camera_centre(paper):
     """Aiming turns R_DC only, and the marks' bounding box in the image then sits at the
     image centre: projected here with K from the reconstruction's marks, not by the aim."""
-    from ivs_drake.core.global_planner import _Aim
+    from ivs_drake.core.search_samples import Aim as _Aim
 
     scenario, s_star, s_initial = _trial(paper, STALLED_TRIALS[0])
     task = plan_task(scenario, s_star, s_initial, method="global")
@@ -234,3 +234,44 @@ def test_a_search_out_of_budget_is_grown_on_by_the_next_restart(paper):
     fresh = rrt_connect(constraints, Y_of(task.recon), g.global_stage, eps=g.eps, seed=1)
     assert second.Y is not None or second.trees[0] is first.trees[0]
     assert fresh.nodes < second.nodes
+
+
+def test_the_search_checked_ahead_is_the_search_checked_step_by_step(paper, monkeypatch):
+    """rrt_connect checks the next LOOKAHEAD iterations' extensions in one batch, and an
+    extension whose tree has grown a nearer node since is checked anew: the same path in
+    the same iterations as checking each extension when it is made (LOOKAHEAD = 1), with a
+    reach test asked several paths at once (it takes ``starts``) or one at a time."""
+    from ivs_drake.core import global_planner
+
+    scenario, s_star, s_initial = _trial(paper, STALLED_TRIALS[0])
+    free = plan_task(scenario, s_star, s_initial, method="global").plan
+    bound = 0.5 * free.Y[:, 2].min()
+
+    def several(Y, Y_start, starts=None):
+        return Y[:, 2] >= bound
+
+    def one_at_a_time(Y, Y_start):
+        return Y[:, 2] >= bound
+
+    extend, stale = global_planner._extend, []
+
+    def spy(tree, target, constraints, step, aim=None, checked=None):
+        stale.append(checked is not None and checked.near != tree.nearest(target))
+        return extend(tree, target, constraints, step, aim, checked)
+
+    monkeypatch.setattr(global_planner, "_extend", spy)
+    plans = {}
+    for lookahead in (global_planner.LOOKAHEAD, 1):
+        monkeypatch.setattr(global_planner, "LOOKAHEAD", lookahead)
+        for name, reachable in (("several", several), ("one", one_at_a_time)):
+            stale.clear()
+            plans[lookahead, name] = plan_task(scenario, s_star, s_initial, method="global",
+                                               reachable=reachable).plan
+            if lookahead > 1:
+                assert any(stale)  # some extensions checked ahead were checked anew
+    reference = plans[1, "one"]
+    assert reference.ok and reference.Y[:, 2].min() >= bound, reference.message
+    for plan in plans.values():
+        np.testing.assert_array_equal(plan.Y, reference.Y)
+        assert plan.global_stage["iterations"] == reference.global_stage["iterations"]
+        assert plan.global_stage["nodes"] == reference.global_stage["nodes"]

@@ -183,13 +183,9 @@ def _slot(X_WC_mid, gap_m):
     return walls
 
 
-@pytest.mark.parametrize("gap_m, clear", [(0.03, True), (0.012, False)])
-def test_a_path_through_a_slot_is_kept_when_wider_than_the_clearance(gap_m, clear):
-    """The camera slides 14 cm along its own y through a slot between two walls beside its
-    body: with 3 cm between the body and each wall (the planning clearance is 2 cm) the
-    path clears the cell; with 1.2 cm the arm's check refuses it as a collision. Drake's
-    smallest distance of the arm to the walls (its wrist housing or camera body) is found
-    at the slot, is at most the body's gap, and decides: above the clearance, kept."""
+def _slot_cell(gap_m, samples=29):
+    """(the workcell check of the slot of :func:`_slot`, the one without it, the camera's
+    slide Y (samples, 6) 14 cm along its own y through the slot, Y_start, the scenario)."""
     paper = load_scenario("paper")
     X_WT = paper.X_WT()
     X_WC_i, X_WC_d = X_WT @ paper.X_TC_initial(), X_WT @ paper.X_TD()
@@ -201,13 +197,24 @@ def test_a_path_through_a_slot_is_kept_when_wider_than_the_clearance(gap_m, clea
     Y_start = np.concatenate([recon.t, _thetau(recon.R_DC)])
     free = WorkcellCheck(paper, kin, initial.q, X_WC_i, marks, p_DC)
     d_star = free.placement(Y_start)[0]
-    slide = np.linspace(0.0, 0.14, 29)  # metres along the camera's y
+    slide = np.linspace(0.0, 0.14, samples)  # metres along the camera's y
     Y = np.array([np.concatenate([(recon.t * d_star + recon.R_DC @ [0.0, dy, 0.0]) / d_star,
                                   Y_start[3:]]) for dy in slide])
     X_WC, _ = free._placed(Y, Y_start, d_star)
-    s = with_overrides(paper, **{"workcell.obstacles": _slot(X_WC[14], gap_m)})
+    s = with_overrides(paper, **{"workcell.obstacles": _slot(X_WC[len(Y) // 2], gap_m)})
     cell = WorkcellCheck(s, kin, initial.q, X_WC_i, marks, p_DC)
     assert cell.placement(Y_start)[0] == pytest.approx(d_star)  # the ends are clear
+    return cell, free, Y, Y_start, s
+
+
+@pytest.mark.parametrize("gap_m, clear", [(0.03, True), (0.012, False)])
+def test_a_path_through_a_slot_is_kept_when_wider_than_the_clearance(gap_m, clear):
+    """The camera slides 14 cm along its own y through a slot between two walls beside its
+    body: with 3 cm between the body and each wall (the planning clearance is 2 cm) the
+    path clears the cell; with 1.2 cm the arm's check refuses it as a collision. Drake's
+    smallest distance of the arm to the walls (its wrist housing or camera body) is found
+    at the slot, is at most the body's gap, and decides: above the clearance, kept."""
+    cell, _, Y, Y_start, s = _slot_cell(gap_m)
     verdict = cell.path_verdict(Y, Y_start)
     nearest = cell.clearance_along(Y, Y_start)
     assert nearest[1].endswith("to world") and abs(nearest[2] - 14) <= 2  # a wall, at the slot
@@ -218,6 +225,23 @@ def test_a_path_through_a_slot_is_kept_when_wider_than_the_clearance(gap_m, clea
     else:
         assert verdict is not None and verdict[0] == "collision"
         assert not cell.configurations_ok(Y[14:15], Y_start).any()
+
+
+def test_several_paths_asked_at_once_get_each_paths_own_answer():
+    """configurations_ok asked several paths in one call (``starts``: densely sampled
+    stretches of the slide through a slot too narrow for the camera, its samples a fraction
+    of the thinning spacings apart, and configurations alone) answers each row as the path
+    it belongs to, asked alone, does: those in the slot refused, the others kept."""
+    cell, _, Y, Y_start, _ = _slot_cell(0.012, samples=601)
+    # stretches ending clear of the slot, each followed by a configuration in it or a
+    # stretch through it: asked as one path, a stretch's last rows would be judged by it
+    paths = [Y[:65], Y[300:301], Y[555:], Y[300:380], Y[::37]]
+    alone = np.concatenate([cell.configurations_ok(path, Y_start) for path in paths])
+    starts = np.cumsum([0] + [len(path) for path in paths[:-1]])
+    rows = np.concatenate(paths)
+    np.testing.assert_array_equal(cell.configurations_ok(rows, Y_start, starts), alone)
+    assert 0 < alone.sum() < len(alone)  # the slot refused, the rest kept
+    assert (cell.configurations_ok(rows, Y_start) != alone).any()  # one path is not the same
 
 
 def test_the_planned_law_threads_a_narrow_gap_between_two_walls():
