@@ -165,8 +165,9 @@ def prepare_run(scenario: Scenario, *, complete: bool = False) -> PreparedRun:
     if not complete and prepared.failed:
         return prepared
     _take_first_image(prepared, scene, rendered, complete)
-    del scene  # its renderer, given back before the loop's is made
-    release_free_memory()
+    if rendered:  # its renderer, given back before the loop's is made
+        del scene
+        release_free_memory()  # (a collection costs tens of ms: not where nothing rendered)
     _plan(prepared, tracks_plan=law_spec(scenario.control.law).tracks_plan)
     if all(pose.ok for pose in poses.values()) and prepared.check("desired image").ok:
         prepared.setup = _setup(prepared)  # (a failed plan or first image: the run says so)
