@@ -236,37 +236,48 @@ def _draw(rng, sampler: Sampler, other: _Tree, goal_bias: float):
     return target, rng.bit_generator.state
 
 
-def _step(tree: _Tree, near: int, target, step, aim=None):
-    """The step from node ``near`` toward target, at most ``step`` long; one short of the
-    target is aimed (``aim``, an :class:`.search_samples.Aim`, when given). None when the
-    target is on the node."""
-    delta = target - tree.Y[near]
+def _toward(Y_near, target, step):
+    """(the configuration at most ``step`` from Y_near (6,) toward target, whether it stops
+    short of the target) or (None, False) when the target is on Y_near."""
+    delta = target - Y_near
     dist = np.linalg.norm(delta)
     if dist < 1e-12:
-        return None
-    new = tree.Y[near] + delta * min(1.0, step / dist)
-    return aim(new) if aim is not None and dist > step else new
+        return None, False
+    return Y_near + delta * min(1.0, step / dist), dist > step
+
+
+def _step(tree: _Tree, near: int, target, step, aim=None):
+    """The step from node ``near`` toward target (:func:`_toward`); one short of the target
+    is aimed (``aim``, an :class:`.search_samples.Aim`, when given). None when the target
+    is on the node."""
+    new, short = _toward(tree.Y[near], target, step)
+    return aim(new) if aim is not None and short else new
 
 
 def _check_ahead(asks, constraints, step, aim=None) -> list[_Checked]:
     """The extensions asked, (tree, target) each, from each tree's nearest node now,
-    checked in one batch as :func:`_extend` checks one: the new node, then the segment to
-    it (the nodes judged alone, the segments each on its own samples)."""
-    checked = []
-    for tree, target in asks:
-        near = tree.nearest(target)
-        checked.append((near, target, _step(tree, near, target, step, aim), tree.Y[near]))
-    rows = [k for k, (_, _, new, _) in enumerate(checked) if new is not None]
-    ok = np.zeros(len(checked), dtype=bool)
+    made and checked in one batch as :func:`_extend` makes and checks one: the steps (those
+    short of their targets aimed together), the new nodes, then the segments to them (the
+    nodes judged alone, the segments each on its own samples)."""
+    nears = [tree.nearest(target) for tree, target in asks]
+    origins = [tree.Y[near] for (tree, _), near in zip(asks, nears, strict=True)]
+    steps = [_toward(origin, target, step) for origin, (_, target) in zip(origins, asks,
+                                                                          strict=True)]
+    rows = [k for k, (new, _) in enumerate(steps) if new is not None]
+    new = np.array([steps[k][0] for k in rows]).reshape(-1, 6)
+    short = np.array([steps[k][1] for k in rows], dtype=bool)
+    if aim is not None and short.any():
+        new[short] = aim.many(new[short])
+    ok = np.zeros(len(asks), dtype=bool)
     if rows:
-        new = np.array([checked[k][2] for k in rows])
         valid = constraints.feasible(new, alone=True)
         if valid.any():
-            origin = np.array([checked[k][3] for k in rows])
+            origin = np.array([origins[k] for k in rows])
             valid[valid] = constraints.segments_ok(origin[valid], new[valid])
         ok[rows] = valid
-    return [_Checked(near, target, new, bool(o))
-            for (near, target, new, _), o in zip(checked, ok, strict=True)]
+    made = dict(zip(rows, new, strict=True))
+    return [_Checked(near, target, made.get(k), bool(ok[k]))
+            for k, (near, (_, target)) in enumerate(zip(nears, asks, strict=True))]
 
 
 def _extend(tree: _Tree, target, constraints, step, aim=None, checked: _Checked | None = None):

@@ -115,6 +115,25 @@ def rotation_from_thetau_unchecked(thetau) -> np.ndarray:
     return _identity_plus(x, y, z, a, b)
 
 
+def rotations_one_by_one(thetau) -> np.ndarray:
+    """R (N, 3, 3) of a batch thetau (N, 3): :func:`rotation_from_thetau_unchecked` of each
+    row alone, bit for bit, in one batch. Its batch form differs from it in the last bit now
+    and then, through numpy's sine (not libm's) and numpy's square (x * x, where Python's
+    x ** 2 is libm's pow): here those two are Python's, the rest the same arithmetic on
+    arrays."""
+    thetau = np.asarray(thetau, dtype=float)
+    x, y, z = thetau[:, 0], thetau[:, 1], thetau[:, 2]
+    theta = np.sqrt(x * x + y * y + z * z)
+    small = theta < _SERIES_BELOW_RAD
+    safe = np.where(small, 1.0, theta)
+    sin_a, sin_b = zip(*((math.sin(t), 2.0 * (math.sin(0.5 * t) / t) ** 2)
+                         for t in safe.tolist())) if len(safe) else ((), ())
+    series = _series(theta)
+    a = np.where(small, series[0], np.array(sin_a) / safe)
+    b = np.where(small, series[1], np.array(sin_b))
+    return _identity_plus(x, y, z, a, b)
+
+
 def L_w_inv_unchecked(thetau) -> np.ndarray:
     """L_w^-1 = I - b W + c W^2 (W = [theta*u]_x, b = (1 - cos(theta)) / theta^2, c =
     (theta - sin(theta)) / theta^3; the right Jacobian of SO(3)), unchecked: for validated
@@ -147,7 +166,12 @@ def thetau_from_rotation(R) -> np.ndarray:
 
     Raises ValueError when ``R`` is not a rotation matrix.
     """
-    R = check_rotation(R)
+    return thetau_from_rotation_unchecked(check_rotation(R))
+
+
+def thetau_from_rotation_unchecked(R) -> np.ndarray:
+    """:func:`thetau_from_rotation` of a rotation matrix R (3, 3) known to be one
+    (unchecked: for inner loops)."""
     cos_theta = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
     a = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0  # sin(t) u
     sin_theta = float(np.linalg.norm(a))

@@ -13,7 +13,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .path_constraints import PathConstraints
-from .rotation import rotation_from_thetau_unchecked, thetau_from_rotation
+from .rotation import (
+    rotations_one_by_one,
+    thetau_from_rotation,
+    thetau_from_rotation_unchecked,
+)
 
 if TYPE_CHECKING:
     from .global_planner import GlobalParams
@@ -87,26 +91,51 @@ class Aim:
     def __call__(self, Y) -> np.ndarray:
         """Y (6,) with R_DC turned by the least rotation that brings the direction of the
         marks' bounding-box centre onto the image centre's (PASSES times); Y itself when a
-        mark is behind the camera. theta*u in the form nearest Y's."""
-        R = rotation_from_thetau_unchecked(Y[3:])
+        mark is behind the camera. theta*u in the form nearest Y's (:meth:`many`)."""
+        return self.many(Y[None])[0]
+
+    def many(self, Y) -> np.ndarray:
+        """:meth:`__call__` of each configuration of Y (N, 6), in one batch: each row gets,
+        bit for bit, what it gets alone (its rotations by rotations_one_by_one, its norms
+        and dot products as sums over a last axis of three)."""
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        R = rotations_one_by_one(Y[:, 3:])
+        turning = np.ones(len(Y), dtype=bool)   # rows still turned by the passes
+        behind = np.zeros(len(Y), dtype=bool)   # rows with a mark behind the camera: kept
         for _ in range(self.PASSES):
-            X_C = (self.P - Y[:3]) @ R  # the marks in C: R_DC^T (X_D - p_DC)
-            if (X_C[:, 2] <= 1e-9).any():
-                return Y
-            uv = (X_C / X_C[:, 2:]) @ self.K.T
-            box = 0.5 * (uv.min(axis=0) + uv.max(axis=0))
-            d = self.K_inv @ np.array([box[0], box[1], 1.0])
-            d /= np.linalg.norm(d)
-            axis = cross(self.centre, d)
-            sin = np.linalg.norm(axis)
-            if sin < 1e-12:
+            rows = np.flatnonzero(turning)
+            X_C = np.matmul(self.P - Y[rows, None, :3], R[rows])  # R_DC^T (X_D - p_DC)
+            out = (X_C[:, :, 2] <= 1e-9).any(axis=1)
+            behind[rows[out]], turning[rows[out]] = True, False
+            rows, X_C = rows[~out], X_C[~out]
+            uv = np.matmul(X_C / X_C[:, :, 2:], self.K.T)
+            box = 0.5 * (uv.min(axis=1) + uv.max(axis=1))
+            d = np.matmul(self.K_inv, np.column_stack([box[:, :2], np.ones(len(rows))])[
+                :, :, None])[:, :, 0]
+            d /= np.sqrt((d * d).sum(axis=1))[:, None]
+            c = self.centre
+            axis = np.column_stack([c[1] * d[:, 2] - c[2] * d[:, 1],  # cross(centre, d)
+                                    c[2] * d[:, 0] - c[0] * d[:, 2],
+                                    c[0] * d[:, 1] - c[1] * d[:, 0]])
+            sin = np.sqrt((axis * axis).sum(axis=1))
+            aligned = sin < 1e-12
+            turning[rows[aligned]] = False
+            rows, d, axis, sin = rows[~aligned], d[~aligned], axis[~aligned], sin[~aligned]
+            angle = np.arctan2(sin, (c * d).sum(axis=1))
+            R[rows] = np.matmul(R[rows], rotations_one_by_one(axis * (angle / sin)[:, None]))
+            if not turning.any():
                 break
-            angle = np.arctan2(sin, float(self.centre @ d))
-            R = R @ rotation_from_thetau_unchecked(axis * (angle / sin))
-        thetau = thetau_from_rotation(R)
-        other = other_form(np.concatenate([np.zeros(3), thetau]))[3:]
-        nearest = min((thetau, other), key=lambda w: float(np.linalg.norm(w - Y[3:])))
-        return np.concatenate([Y[:3], nearest])
+        aimed = np.flatnonzero(~behind)
+        thetau = np.array([thetau_from_rotation_unchecked(R[k]) for k in aimed]).reshape(-1, 3)
+        theta = np.sqrt((thetau * thetau).sum(axis=1))
+        other = np.where((theta > 1e-9)[:, None], thetau * ((theta - 2 * np.pi) / np.where(
+            theta > 1e-9, theta, 1.0))[:, None], thetau)
+        here = Y[aimed, 3:]
+        farther = (np.sqrt(((other - here) ** 2).sum(axis=1))
+                   < np.sqrt(((thetau - here) ** 2).sum(axis=1)))
+        out = Y.copy()
+        out[aimed, 3:] = np.where(farther[:, None], other, thetau)
+        return out
 
 
 def cross(a, b) -> np.ndarray:

@@ -214,6 +214,10 @@ def test_an_aimed_step_centres_the_marks_image_and_keeps_the_camera_centre(paper
         box = 0.5 * (uv.min(axis=0) + uv.max(axis=0))[:2]
         assert np.abs(box - centre).max() < 0.5, (box, centre)
         assert np.linalg.norm(aimed[3:] - Y[3:]) < np.radians(30)  # the nearest form, a turn
+    # a batch aims each configuration as it is aimed alone, bit for bit
+    batch = task.plan.Y[::3] + rng.normal(scale=[0.05] * 3 + [0.3] * 3, size=(len(
+        task.plan.Y[::3]), 6))
+    assert aim.many(batch).tobytes() == np.array([aim(Y) for Y in batch]).tobytes()
 
 
 def test_a_search_out_of_budget_is_grown_on_by_the_next_restart(paper):

@@ -12,6 +12,7 @@ from ivs_drake.core.rotation import (
     L_w_inv_unchecked,
     rotation_from_thetau,
     rotation_from_thetau_unchecked,
+    rotations_one_by_one,
     skew,
     thetau_from_rotation,
 )
@@ -114,6 +115,27 @@ def test_one_vector_and_batch_kernels_agree_at_every_angle():
         np.testing.assert_allclose(R, expm, rtol=0, atol=1e-13)
         if ANGLES[k] < np.pi:  # L_w is singular at 2 pi
             np.testing.assert_allclose(J @ L_w(tu), np.eye(3), rtol=0, atol=1e-12)
+
+
+def test_rotations_one_by_one_are_each_vectors_own_bit_for_bit():
+    """rotations_one_by_one gives each row of a batch the rotation of that vector alone, to
+    the last bit (the batch kernel differs from it there now and then), at angles from 1e-6
+    to 6 pi on both sides of the switch to the series, and the exponential of [w]_x."""
+    rng = np.random.default_rng(8)
+    scales = rng.choice([1e-6, 1e-4, 1e-3, 1.2e-3, 0.1, 1.0, 3.0, 6 * np.pi], size=(20000, 1))
+    thetau = scales * rng.normal(size=(20000, 3))
+    batch = rotations_one_by_one(thetau)
+    alone = np.array([rotation_from_thetau_unchecked(tu) for tu in thetau])
+    assert batch.tobytes() == alone.tobytes()
+    assert (rotation_from_thetau_unchecked(thetau) != alone).any()  # not the batch kernel's
+    moderate = np.flatnonzero(np.linalg.norm(thetau, axis=1) < 4.0)[:50]  # the series holds
+    for tu, R in zip(thetau[moderate], batch[moderate]):
+        W, term, expm = skew(tu), np.eye(3), np.eye(3)
+        for n in range(1, 80):
+            term = term @ W / n
+            expm = expm + term
+        np.testing.assert_allclose(R, expm, rtol=0, atol=1e-13)
+    assert rotations_one_by_one(np.zeros((0, 3))).shape == (0, 3, 3)
 
 
 def test_check_rotation_has_np_allclose_tolerances():
