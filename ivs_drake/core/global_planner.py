@@ -43,6 +43,7 @@ import numpy as np
 
 from ._checks import check_positive_scalar
 from .path_constraints import PathConstraints
+from .path_refinement import refine, resample  # noqa: F401 (resample re-exported)
 from .search_samples import Aim, Sampler, other_form, random_thetau  # noqa: F401 (re-exported)
 
 #: How many iterations ahead :func:`rrt_connect` checks its extensions, in one batch; the
@@ -211,7 +212,7 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
                     rng.bit_generator.state = rng_state  # as after this iteration's draws
                     path_a, path_b = a.branch(new), b.branch(reached)
                     path = path_a + path_b[::-1] if a is start else path_b + path_a[::-1]
-                    Y, stats = _refine(np.array(path), constraints, p, rng, eps)
+                    Y, stats = refine(np.array(path), constraints, p, rng, eps)
                     return GlobalResult(Y, iteration, start.n + goal.n,
                                         time.perf_counter() - t0, "", stats)
             trees.reverse()
@@ -246,11 +247,11 @@ def _toward(Y_near, target, step):
     return Y_near + delta * min(1.0, step / dist), dist > step
 
 
-def _step(tree: _Tree, near: int, target, step, aim=None):
-    """The step from node ``near`` toward target (:func:`_toward`); one short of the target
-    is aimed (``aim``, an :class:`.search_samples.Aim`, when given). None when the target
-    is on the node."""
-    new, short = _toward(tree.Y[near], target, step)
+def _step(origin, target, step, aim=None):
+    """The step from the configuration origin toward target (:func:`_toward`); one short of
+    the target is aimed (``aim``, an :class:`.search_samples.Aim`, when given). None when
+    the target is on origin."""
+    new, short = _toward(origin, target, step)
     return aim(new) if aim is not None and short else new
 
 
@@ -288,7 +289,7 @@ def _extend(tree: _Tree, target, constraints, step, aim=None, checked: _Checked 
     if checked is not None and checked.near == near and np.array_equal(checked.target, target):
         new, ok = checked.new, checked.ok
     else:
-        new = _step(tree, near, target, step, aim)
+        new = _step(tree.Y[near], target, step, aim)
         ok = (new is not None and constraints.feasible(new[None])[0]
               and constraints.segment_ok(tree.Y[near], new))
     return tree.add(new, near) if ok else None
@@ -296,14 +297,23 @@ def _extend(tree: _Tree, target, constraints, step, aim=None, checked: _Checked 
 
 def _connect(tree: _Tree, target, constraints, step, aim=None, checked: _Checked | None = None):
     """Extend tree toward target until it is reached (its index) or blocked (None);
-    ``checked``: its first extension checked ahead (:func:`_extend`)."""
-    last = None
+    ``checked``: its first extension checked ahead (:func:`_extend`). The steps after one
+    that succeeds are made and checked a chain at a time (:func:`_chain_ahead`, 2 steps,
+    then twice as many each time up to LOOKAHEAD), each used while the step before it was
+    and its origin is the tree's nearest node to target: the steps and nodes of checking
+    each when it is made."""
+    last, ahead, size = None, [] if checked is None else [checked], min(2, LOOKAHEAD)
     while True:
         near = tree.nearest(target)
         if np.linalg.norm(target - tree.Y[near]) < 1e-9:
             return near
-        new = _extend(tree, target, constraints, step, aim, checked)
-        checked = None
+        if not ahead and last is not None:
+            ahead = _chain_ahead(tree, near, target, constraints, step, aim, size)
+            size = min(2 * size, LOOKAHEAD)
+        known = ahead.pop(0) if ahead else None
+        if known is not None and known.near != near:  # not the chain's origin: anew
+            known, ahead = None, []
+        new = _extend(tree, target, constraints, step, aim, known)
         if new is not None and last is not None and \
                 np.linalg.norm(tree.Y[new] - target) >= np.linalg.norm(tree.Y[last] - target):
             return None  # aiming turned the step back: no nearer
@@ -314,58 +324,28 @@ def _connect(tree: _Tree, target, constraints, step, aim=None, checked: _Checked
             return new
 
 
-def _refine(path, constraints, p: GlobalParams, rng, eps: float):
-    """Shortcut, resample at eps, smooth; returns (Y (N, 6), stats)."""
-    length0 = _length(path)
-    path = list(path)
-    for _ in range(p.shortcut_attempts):
-        if len(path) < 3:
+def _chain_ahead(tree: _Tree, near: int, target, constraints, step, aim, size: int
+                 ) -> list[_Checked]:
+    """Up to ``size`` steps of a connection toward target, the first from node ``near``,
+    each next from the one before (the node it would be: index tree.n, tree.n + 1, ...),
+    made as :func:`_extend` makes them and checked in one batch (the nodes judged alone,
+    the segments each on its own samples). The chain ends at a step that reaches the
+    target or comes no nearer to it."""
+    origins, steps = [tree.Y[near]], []
+    for _ in range(size):
+        new = _step(origins[-1], target, step, aim)
+        if new is None:
             break
-        i, j = sorted(rng.choice(len(path), size=2, replace=False))
-        if j - i >= 2 and constraints.segment_ok(path[i], path[j]):
-            path = path[:i + 1] + path[j:]
-    path = np.array(path)
-    length1 = _length(path)
-    Y = resample(path, eps)
-    smoothed = _smooth(Y, constraints, p.smoothing_passes, robot=False)
-    if not constraints.robot_ok(smoothed).all():  # smoothed into the robot's limits
-        smoothed = _smooth(Y, constraints, p.smoothing_passes)
-    check = constraints.check_path(smoothed)
-    if check.ok:
-        Y = resample(smoothed, eps)
-        if not constraints.check_path(Y).ok:
-            Y = smoothed
-    stats = {"rrt_length": length0, "shortcut_length": length1, "length": _length(Y),
-             "smoothed": bool(check.ok)}
-    return Y, stats
-
-
-def _smooth(Y, constraints, passes: int, robot: bool = True) -> np.ndarray:
-    """Move each interior point halfway toward its neighbours' mean, where still valid
-    (``robot``: by the robot's test too, else by the image constraints alone)."""
-    Y = Y.copy()
-    for _ in range(passes):
-        target = Y.copy()
-        target[1:-1] = 0.5 * Y[1:-1] + 0.25 * (Y[:-2] + Y[2:])
-        ok = constraints.feasible(target, robot=robot)
-        ok[[0, -1]] = False
-        Y[ok] = target[ok]
-    return Y
-
-
-def _length(Y) -> float:
-    return float(np.linalg.norm(np.diff(Y, axis=0), axis=1).sum())
-
-
-def resample(Y, eps: float) -> np.ndarray:
-    """The polyline Y (N, 6) resampled at arc-length steps of at most eps (ends kept)."""
-    Y = np.asarray(Y, dtype=float)
-    seg = np.linalg.norm(np.diff(Y, axis=0), axis=1)
-    keep = np.concatenate([[True], seg > 1e-12])
-    Y, seg = Y[keep], seg[seg > 1e-12]
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] == 0:
-        return Y[:1]
-    n = max(int(np.ceil(s[-1] / eps)), 1)
-    grid = np.linspace(0.0, s[-1], n + 1)
-    return np.column_stack([np.interp(grid, s, Y[:, k]) for k in range(6)])
+        steps.append(new)
+        to_go = np.linalg.norm(new - target)
+        if to_go < 1e-9 or to_go >= np.linalg.norm(origins[-1] - target):
+            break
+        origins.append(new)
+    if not steps:
+        return []
+    new, origin = np.array(steps), np.array(origins[:len(steps)])
+    ok = constraints.feasible(new, alone=True)
+    if ok.any():
+        ok[ok] = constraints.segments_ok(origin[ok], new[ok])
+    return [_Checked(near if k == 0 else tree.n + k - 1, target, new[k], bool(ok[k]))
+            for k in range(len(steps))]

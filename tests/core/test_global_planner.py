@@ -241,10 +241,11 @@ def test_a_search_out_of_budget_is_grown_on_by_the_next_restart(paper):
 
 
 def test_the_search_checked_ahead_is_the_search_checked_step_by_step(paper, monkeypatch):
-    """rrt_connect checks the next LOOKAHEAD iterations' extensions in one batch, and an
-    extension whose tree has grown a nearer node since is checked anew: the same path in
-    the same iterations as checking each extension when it is made (LOOKAHEAD = 1), with a
-    reach test asked several paths at once (it takes ``starts``) or one at a time."""
+    """rrt_connect checks the next LOOKAHEAD iterations' extensions in one batch (an
+    extension whose tree has grown a nearer node since is checked anew) and a connection's
+    steps a chain at a time: the same path in the same iterations as checking each step
+    when it is made (LOOKAHEAD = 1), with a reach test asked several paths at once (it
+    takes ``starts``) or one at a time."""
     from ivs_drake.core import global_planner
 
     scenario, s_star, s_initial = _trial(paper, STALLED_TRIALS[0])
@@ -263,16 +264,26 @@ def test_the_search_checked_ahead_is_the_search_checked_step_by_step(paper, monk
         stale.append(checked is not None and checked.near != tree.nearest(target))
         return extend(tree, target, constraints, step, aim, checked)
 
+    chain, chains = global_planner._chain_ahead, []
+
+    def chain_spy(*args):
+        chains.append(len(made := chain(*args)))
+        return made
+
     monkeypatch.setattr(global_planner, "_extend", spy)
+    monkeypatch.setattr(global_planner, "_chain_ahead", chain_spy)
     plans = {}
     for lookahead in (global_planner.LOOKAHEAD, 1):
         monkeypatch.setattr(global_planner, "LOOKAHEAD", lookahead)
         for name, reachable in (("several", several), ("one", one_at_a_time)):
-            stale.clear()
+            stale[:], chains[:] = [], []
             plans[lookahead, name] = plan_task(scenario, s_star, s_initial, method="global",
                                                reachable=reachable).plan
             if lookahead > 1:
                 assert any(stale)  # some extensions checked ahead were checked anew
+                assert max(chains) > 1  # connections checked a chain of steps at a time
+            else:
+                assert max(chains) == 1  # each step checked when it is made
     reference = plans[1, "one"]
     assert reference.ok and reference.Y[:, 2].min() >= bound, reference.message
     for plan in plans.values():
