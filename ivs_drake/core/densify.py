@@ -73,11 +73,3 @@ def densify(Y, predict_raw, step_px: float, starts=(0,), max_rounds: int = 6):
         starts = np.append(first, len(dense))[starts]
         Y = np.concatenate([dense, Y[-1:]])
     return Y, predict_raw(Y), starts
-
-
-def starts_among(rows, starts, n: int) -> np.ndarray:
-    """The first row of each path among the rows ``rows`` (sorted indices into n rows that
-    hold the paths beginning at ``starts``), as indices into ``rows``: a path with no row
-    left is gone."""
-    owner = np.searchsorted(np.asarray(starts), np.asarray(rows), side="right") - 1
-    return np.flatnonzero(np.diff(owner, prepend=-1))

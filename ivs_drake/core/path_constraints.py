@@ -48,8 +48,9 @@ from .constraint_params import (  # noqa: F401 (re-exported: the constraints' da
     ConstraintParams,
     PathCheck,
 )
-from .densify import MAX_SAMPLES, MAX_SPLITS, densify, starts_among  # noqa: F401
+from .densify import MAX_SAMPLES, MAX_SPLITS, densify  # noqa: F401 (re-exported)
 from .guarded_pairs import auto_guarded_pairs, part_planes  # noqa: F401 (re-exported)
+from .path_batches import robot_test, starts_among
 from .polygon import signed_distances_batch
 from .potentials import border_margins
 from .prediction import predict_unchecked, prediction_m_star
@@ -95,15 +96,15 @@ class PathConstraints:
     Args:
         recon: the scaled reconstruction (its uv_star, n_star, kappa, rho_star).
         K: (3, 3) intrinsics A. params: ConstraintParams. Y_start: (6,) the start.
-        reachable: optional callable(Y (N, 6), starts=None) -> (N,) bool, the configurations
-            the robot can reach; Y's rows are a path in order, or several when ``starts``
-            gives the first row of each (each judged as if asked alone) (module docstring,
-            "Reach"); None: every one.
+        reachable: optional callable(Y (N, 6)) -> (N,) bool, the configurations the robot
+            can reach, Y's rows a path in order (module docstring, "Reach"); None: every one.
+            One with a parameter ``starts`` is asked several paths at once
+            (:func:`.path_batches.robot_test`).
     """
 
     def __init__(self, recon, K, params: ConstraintParams, Y_start, reachable=None):
         self.p, self.K = params, check_intrinsic_matrix(K)
-        self.reachable = reachable
+        self.reachable = None if reachable is None else robot_test(reachable)
         self.m_star_h = prediction_m_star(recon, self.K)
         self.n_star, self.kappa, self.rho_star = recon.n_star, recon.kappa, recon.rho_star
         self.n_marks = len(self.kappa)
@@ -266,9 +267,8 @@ class PathConstraints:
         return met, ~met & ~failed
 
     def feasible(self, Y, robot: bool = True, alone: bool = False) -> np.ndarray:
-        """(N,) bool: every active constraint met at each configuration of Y (N, 6), and
-        each one reachable (when a ``reachable`` test was given and ``robot``): Y's rows a
-        path in order, or (``alone``) configurations each judged alone."""
+        """(N,) bool: every active constraint met at each configuration of Y (N, 6), each
+        reachable (a ``reachable`` test given and ``robot``); ``alone``: Y's rows no path."""
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         return self._feasible(Y, self._predict(Y), robot=robot, alone=alone)
 
@@ -278,8 +278,6 @@ class PathConstraints:
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         if self.reachable is None:
             return np.ones(len(Y), dtype=bool)
-        if starts is None:
-            return np.asarray(self.reachable(Y), dtype=bool)
         return np.asarray(self.reachable(Y, starts), dtype=bool)
 
     def _feasible(self, Y, pred: _Prediction, every: bool = False, robot: bool = True,
@@ -337,15 +335,16 @@ class PathConstraints:
         """(M,) bool: :meth:`segment_ok` of each segment Y_a[m] -> Y_b[m] (Y_a, Y_b: (M, 6)),
         the M segments densified and judged in one batch: the same answers."""
         Y = np.stack([np.atleast_2d(Y_a), np.atleast_2d(Y_b)], axis=1).reshape(-1, 6)
+        if not len(Y):
+            return np.zeros(0, dtype=bool)
         dense, raw, starts = densify(Y, self._predict_raw, self.p.check_step_px,
                                      starts=np.arange(0, len(Y), 2))
         ok = self._feasible(dense, _Prediction.of(raw), robot=False)
         ok = np.logical_and.reduceat(ok, starts)
         if self.reachable is not None and ok.any():  # on each segment's own samples
             bounds = np.append(starts, len(dense))
-            rows = np.concatenate([np.arange(bounds[m], bounds[m + 1])
-                                   for m in np.flatnonzero(ok)])
-            firsts = starts_among(rows, starts, len(dense))
+            rows = np.concatenate([np.arange(*bounds[m:m + 2]) for m in np.flatnonzero(ok)])
+            firsts = starts_among(rows, starts)
             ok[ok] = np.logical_and.reduceat(self.robot_ok(dense[rows], firsts), firsts)
         return ok
 

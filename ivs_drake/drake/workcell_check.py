@@ -32,8 +32,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.planning import RobotCollisionType
 
-from ..core.densify import starts_among
 from ..core.obstacles import first_hit
+from ..core.path_batches import starts_among
 from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.ur_ik import wrap_angle
 from ..scenario import Scenario
@@ -254,8 +254,7 @@ class WorkcellCheck:
         keep = self._thinned(Y, SAMPLE_SPACING_M, starts)
         if len(keep) == len(Y):
             return self._configurations_ok(Y, Y_start, starts)
-        return _by_neighbours(self._configurations_ok(Y[keep], Y_start,
-                                                      starts_among(keep, starts, len(Y))),
+        return _by_neighbours(self._configurations_ok(Y[keep], Y_start, starts_among(keep, starts)),
                               keep, len(Y))
 
     def _thinned(self, Y, spacing_m: float, starts) -> np.ndarray:
@@ -315,8 +314,7 @@ class WorkcellCheck:
         ok &= np.abs(np.nan_to_num(q[:, 2])) >= min_bend_rad
         rows = np.flatnonzero(ok)
         if len(rows):  # collisions asked COLLISION_SPACING_M apart
-            keep = self._thinned(Y[rows], COLLISION_SPACING_M,
-                                 starts_among(rows, starts, len(Y)))
+            keep = self._thinned(Y[rows], COLLISION_SPACING_M, starts_among(rows, starts))
             ok[rows] = _by_neighbours(self._collision_free(q[rows[keep]]), keep, len(rows))
         return ok
 

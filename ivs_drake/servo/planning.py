@@ -18,8 +18,6 @@ the arm can reach (docs/method.md sec. 10.3).
 
 from __future__ import annotations
 
-import inspect
-import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -29,6 +27,7 @@ import numpy as np
 from ..core.constraint_params import ACTIVE_BY_POTENTIALS, ConstraintParams
 from ..core.global_planner import rrt_connect
 from ..core.guarded_pairs import auto_guarded_pairs
+from ..core.path_batches import robot_test
 from ..core.path_constraints import PathConstraints
 from ..core.plan import Plan, failed_plan
 from ..core.planar_choice import AmbiguousReconstruction
@@ -252,7 +251,7 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
                                                                   searched), Y_start)
     search = PathConstraints(recon, K, constraint_params(
         scenario, potentials, searched, g.buffer_px, g.buffer_deg), Y_start,
-        reachable=None if reachable is None else _robot_test(reachable, Y_start))
+        reachable=None if reachable is None else robot_test(reachable, Y_start))
     iterations, reasons, status, grown = 0, [], "unreachable", None
     for restart in range(g.restarts + 1):
         result = rrt_connect(search, Y_of(recon), g, eps=scenario.planner.eps,
@@ -295,23 +294,6 @@ def _global_stage(scenario, recon, K, potentials, pairs, constraints, accept,
                    global_stage=figures, stage_one=_summary(stage_one),
                    guarded_pairs=tuple(pairs), time_s=time.perf_counter() - t0 +
                    (stage_one.time_s if stage_one is not None else 0.0))
-
-
-def _robot_test(reachable: Callable, Y_start):
-    """The search's reach test, callable(Y, starts=None) (:class:`PathConstraints`), from
-    plan_task's ``reachable``: one that takes ``starts`` is asked several paths at once, one
-    that does not, one path at a time."""
-    if "starts" in inspect.signature(reachable).parameters:
-        return lambda Y, starts=None: reachable(Y, Y_start, starts)
-
-    def one_path_at_a_time(Y, starts=None):
-        if starts is None:
-            return reachable(Y, Y_start)
-        bounds = np.append(starts, len(Y))
-        return np.concatenate([np.asarray(reachable(Y[a:b], Y_start), dtype=bool)
-                               for a, b in itertools.pairwise(bounds)])
-
-    return one_path_at_a_time
 
 
 def _summary(plan: Plan | None) -> dict | None:
