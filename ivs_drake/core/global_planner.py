@@ -180,7 +180,8 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
     lo = np.minimum(Y_start[:3], 0.0) - p.box_margin
     hi = np.maximum(Y_start[:3], 0.0) + p.box_margin
     lo[2] -= p.box_back
-    sampler = Sampler(rng, lo, hi, constraints.target_centroid(), p)
+    sampler = Sampler(rng, lo, hi, constraints.target_centroid(), p.look_at_fraction,
+                      p.look_at_tilt_deg)
     aim = Aim(constraints) if p.aim_steps else None
     start, goal = grown if grown is not None else (_Tree(roots), _Tree([np.zeros(6)]))
     trees = [start, goal]
@@ -212,7 +213,9 @@ def rrt_connect(constraints: PathConstraints, Y_start, params: GlobalParams, *, 
                     rng.bit_generator.state = rng_state  # as after this iteration's draws
                     path_a, path_b = a.branch(new), b.branch(reached)
                     path = path_a + path_b[::-1] if a is start else path_b + path_a[::-1]
-                    Y, stats = refine(np.array(path), constraints, p, rng, eps)
+                    Y, stats = refine(np.array(path), constraints, rng, eps,
+                                      shortcut_attempts=p.shortcut_attempts,
+                                      smoothing_passes=p.smoothing_passes)
                     return GlobalResult(Y, iteration, start.n + goal.n,
                                         time.perf_counter() - t0, "", stats)
             trees.reverse()

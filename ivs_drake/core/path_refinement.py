@@ -7,19 +7,17 @@ Y = [t; theta*u] (t = p_DC / d*, theta*u of R_DC); a path is (N, 6), judged by a
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:
-    from .global_planner import GlobalParams
 
-
-def refine(path, constraints, p: GlobalParams, rng, eps: float):
-    """Shortcut, resample at eps, smooth; returns (Y (N, 6), stats)."""
+def refine(path, constraints, rng, eps: float, *, shortcut_attempts: int,
+           smoothing_passes: int):
+    """The path (N, 6) shortened by shortcut_attempts random shortcuts, resampled at eps,
+    smoothed by smoothing_passes passes (rng: the search's generator); returns (Y (M, 6),
+    stats)."""
     length0 = _length(path)
     path = list(path)
-    for _ in range(p.shortcut_attempts):
+    for _ in range(shortcut_attempts):
         if len(path) < 3:
             break
         i, j = sorted(rng.choice(len(path), size=2, replace=False))
@@ -28,9 +26,9 @@ def refine(path, constraints, p: GlobalParams, rng, eps: float):
     path = np.array(path)
     length1 = _length(path)
     Y = resample(path, eps)
-    smoothed = _smooth(Y, constraints, p.smoothing_passes, robot=False)
+    smoothed = _smooth(Y, constraints, smoothing_passes, robot=False)
     if not constraints.robot_ok(smoothed).all():  # smoothed into the robot's limits
-        smoothed = _smooth(Y, constraints, p.smoothing_passes)
+        smoothed = _smooth(Y, constraints, smoothing_passes)
     check = constraints.check_path(smoothed)
     if check.ok:
         Y = resample(smoothed, eps)

@@ -8,19 +8,13 @@ has two forms, theta*u and (theta - 2 pi) u, the same pose turned either way rou
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from .path_constraints import PathConstraints
 from .rotation import (
     rotations_one_by_one,
-    thetau_from_rotation,
     thetau_from_rotation_unchecked,
 )
-
-if TYPE_CHECKING:
-    from .global_planner import GlobalParams
 
 
 def other_form(Y) -> np.ndarray:
@@ -35,14 +29,16 @@ def other_form(Y) -> np.ndarray:
 class Sampler:
     """Random configurations Y (:mod:`.global_planner`'s docstring, step 1)."""
 
-    def __init__(self, rng, lo, hi, centroid, p: GlobalParams):
-        self.rng, self.lo, self.hi, self.centroid, self.p = rng, lo, hi, centroid, p
+    def __init__(self, rng, lo, hi, centroid, look_at_fraction: float,
+                 look_at_tilt_deg: float):
+        self.rng, self.lo, self.hi, self.centroid = rng, lo, hi, centroid
+        self.look_at_fraction, self.look_at_tilt_deg = look_at_fraction, look_at_tilt_deg
 
     def __call__(self) -> np.ndarray:
         rng = self.rng
         t = rng.uniform(self.lo, self.hi)
-        if rng.random() < self.p.look_at_fraction:
-            thetau = thetau_from_rotation(self._looking_at(t))
+        if rng.random() < self.look_at_fraction:
+            thetau = thetau_from_rotation_unchecked(self._looking_at(t))
         else:
             thetau = random_thetau(rng)
         theta = np.linalg.norm(thetau)
@@ -60,7 +56,7 @@ class Sampler:
         x = cross(helper, z)
         x /= np.linalg.norm(x)
         y = cross(z, x)
-        cos_tilt = rng.uniform(np.cos(np.radians(self.p.look_at_tilt_deg)), 1.0)
+        cos_tilt = rng.uniform(np.cos(np.radians(self.look_at_tilt_deg)), 1.0)
         azimuth, roll = rng.uniform(-np.pi, np.pi, size=2)
         sin_tilt = np.sqrt(1.0 - cos_tilt**2)
         axis = cos_tilt * z + sin_tilt * (np.cos(azimuth) * x + np.sin(azimuth) * y)

@@ -33,7 +33,7 @@ import numpy as np
 from pydrake.planning import RobotCollisionType
 
 from ..core.obstacles import first_hit
-from ..core.path_batches import starts_among
+from ..core.path_batches import by_neighbours, starts_among, thinned
 from ..core.rotation import rotation_from_thetau_unchecked
 from ..core.ur_ik import wrap_angle
 from ..scenario import Scenario
@@ -61,15 +61,6 @@ INFLUENCE_M = 0.5
 #: at least that (:meth:`WorkcellCheck.placement`), as the image constraints are relaxed
 #: at the ends.
 END_SLACK_M = 0.002
-
-
-def _by_neighbours(verdict_kept, keep, n: int) -> np.ndarray:
-    """(n,) bool: each of n rows judged by the nearest kept rows (indices ``keep``, sorted,
-    the first and the last among them) at or before and at or after it, both of whose
-    verdicts (verdict_kept, one a kept row) must be True."""
-    after = np.minimum(np.searchsorted(keep, np.arange(n)), len(keep) - 1)
-    before = np.maximum(np.searchsorted(keep, np.arange(n), side="right") - 1, 0)
-    return verdict_kept[before] & verdict_kept[after]
 
 
 class WorkcellCheck:
@@ -254,29 +245,19 @@ class WorkcellCheck:
         keep = self._thinned(Y, SAMPLE_SPACING_M, starts)
         if len(keep) == len(Y):
             return self._configurations_ok(Y, Y_start, starts)
-        return _by_neighbours(self._configurations_ok(Y[keep], Y_start, starts_among(keep, starts)),
+        return by_neighbours(self._configurations_ok(Y[keep], Y_start, starts_among(keep, starts)),
                               keep, len(Y))
 
     def _thinned(self, Y, spacing_m: float, starts) -> np.ndarray:
         """Indices of the rows of Y (N, 6) kept by :meth:`configurations_ok`: of each path
         (its first row in ``starts``) the first, the last, and each one spacing_m along it
-        from the previous kept one."""
+        from the previous kept one (the camera's move, its rotation counted at LEVER_ARM_M)."""
         if len(Y) < 3:
             return np.arange(len(Y))
         d_star = self.scales[0]
         step = (d_star * np.linalg.norm(np.diff(Y[:, :3], axis=0), axis=1)
                 + LEVER_ARM_M * np.linalg.norm(np.diff(Y[:, 3:], axis=0), axis=1))
-        first = np.zeros(len(Y), dtype=bool)
-        first[starts] = True
-        last = np.append(first[1:], True)
-        keep, since = [], 0.0
-        for k, (length, begins, ends) in enumerate(zip([0.0, *step.tolist()], first.tolist(),
-                                                       last.tolist(), strict=True)):
-            since = 0.0 if begins else since + length
-            if begins or ends or since >= spacing_m:
-                keep.append(k)
-                since = 0.0
-        return np.array(keep)
+        return thinned(step, spacing_m, starts)
 
     def _configurations_ok(self, Y, Y_start, starts) -> np.ndarray:
         planning, bend, consistent = self.placement(Y_start)
@@ -315,7 +296,7 @@ class WorkcellCheck:
         rows = np.flatnonzero(ok)
         if len(rows):  # collisions asked COLLISION_SPACING_M apart
             keep = self._thinned(Y[rows], COLLISION_SPACING_M, starts_among(rows, starts))
-            ok[rows] = _by_neighbours(self._collision_free(q[rows[keep]]), keep, len(rows))
+            ok[rows] = by_neighbours(self._collision_free(q[rows[keep]]), keep, len(rows))
         return ok
 
     def _cell_clear(self, Y, Y_start, d_star_m, margins) -> np.ndarray:
