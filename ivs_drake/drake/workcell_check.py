@@ -246,7 +246,7 @@ class WorkcellCheck:
         if len(keep) == len(Y):
             return self._configurations_ok(Y, Y_start, starts)
         return by_neighbours(self._configurations_ok(Y[keep], Y_start, starts_among(keep, starts)),
-                              keep, len(Y))
+                             keep, len(Y))
 
     def _thinned(self, Y, spacing_m: float, starts) -> np.ndarray:
         """Indices of the rows of Y (N, 6) kept by :meth:`configurations_ok`: of each path
