@@ -127,10 +127,10 @@ class Aim:
         other = np.where((theta > 1e-9)[:, None], thetau * ((theta - 2 * np.pi) / np.where(
             theta > 1e-9, theta, 1.0))[:, None], thetau)
         here = Y[aimed, 3:]
-        farther = (np.sqrt(((other - here) ** 2).sum(axis=1))
-                   < np.sqrt(((thetau - here) ** 2).sum(axis=1)))
+        other_nearer = (np.sqrt(((other - here) ** 2).sum(axis=1))
+                        < np.sqrt(((thetau - here) ** 2).sum(axis=1)))
         out = Y.copy()
-        out[aimed, 3:] = np.where(farther[:, None], other, thetau)
+        out[aimed, 3:] = np.where(other_nearer[:, None], other, thetau)
         return out
 
 
