@@ -274,14 +274,19 @@ def _check_ahead(asks, constraints, step, aim=None) -> list[_Checked]:
         new[short] = aim.many(new[short])
     ok = np.zeros(len(asks), dtype=bool)
     if rows:
-        valid = constraints.feasible(new, alone=True)
-        if valid.any():
-            origin = np.array([origins[k] for k in rows])
-            valid[valid] = constraints.segments_ok(origin[valid], new[valid])
-        ok[rows] = valid
+        ok[rows] = _valid_steps(constraints, np.array([origins[k] for k in rows]), new)
     made = dict(zip(rows, new, strict=True))
     return [_Checked(near, target, made.get(k), bool(ok[k]))
             for k, (near, (_, target)) in enumerate(zip(nears, asks, strict=True))]
+
+
+def _valid_steps(constraints, origin, new) -> np.ndarray:
+    """(M,) bool: the steps origin[m] -> new[m] ((M, 6) each) the search may take: the new
+    configuration valid alone, then the segment to it on its own dense samples."""
+    ok = constraints.feasible(new, alone=True)
+    if ok.any():
+        ok[ok] = constraints.segments_ok(origin[ok], new[ok])
+    return ok
 
 
 def _extend(tree: _Tree, target, constraints, step, aim=None, checked: _Checked | None = None):
@@ -293,8 +298,8 @@ def _extend(tree: _Tree, target, constraints, step, aim=None, checked: _Checked 
         new, ok = checked.new, checked.ok
     else:
         new = _step(tree.Y[near], target, step, aim)
-        ok = (new is not None and constraints.feasible(new[None])[0]
-              and constraints.segment_ok(tree.Y[near], new))
+        ok = new is not None and bool(_valid_steps(constraints, tree.Y[near][None],
+                                                   new[None])[0])
     return tree.add(new, near) if ok else None
 
 
@@ -346,9 +351,7 @@ def _chain_ahead(tree: _Tree, near: int, target, constraints, step, aim, size: i
         origins.append(new)
     if not steps:
         return []
-    new, origin = np.array(steps), np.array(origins[:len(steps)])
-    ok = constraints.feasible(new, alone=True)
-    if ok.any():
-        ok[ok] = constraints.segments_ok(origin[ok], new[ok])
+    new = np.array(steps)
+    ok = _valid_steps(constraints, np.array(origins[:len(steps)]), new)
     return [_Checked(near if k == 0 else tree.n + k - 1, target, new[k], bool(ok[k]))
             for k in range(len(steps))]

@@ -196,7 +196,7 @@ class _Model:
 
 class _State(NamedTuple):
     """The search before step k: what a step whose deferred dense check fails goes back
-    to. n_path: the configurations the path had; previous: (F, eps_k) of step k - 1; gain:
+    to (the path then had k + 1 configurations). previous: (F, eps_k) of step k - 1; gain:
     the repulsive forces' (an escape raises it for escape_left steps); escapes made so far;
     last_stall_check: the step after the last escape."""
 
@@ -204,7 +204,6 @@ class _State(NamedTuple):
     Y: np.ndarray
     uv: np.ndarray
     rho: np.ndarray
-    n_path: int
     previous: tuple | None = None
     gain: float = 1.0
     escape_left: int = 0
@@ -275,7 +274,7 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams,
         return path.result(status, problem, 0, t0)
 
     norm_Y_i = max(_norm(Y), p.eps)
-    state = _State(0, Y, uv, rho, 1)
+    state = _State(0, Y, uv, rho)
     # Steps whose dense check is deferred, checked DEFERRED_CHECKS at a time (or before the
     # plan ends): (the state before the step, its segment). A step that fails it is taken
     # again from there, with its check: the same path as checking every step at once.
@@ -289,7 +288,7 @@ def plan_path(recon: Reconstruction, K, params: PlannerParams,
             ok = model.constraints.segments_ok(Y_a, Y_b)
             if not ok.all():
                 after = pending[int(np.argmin(ok))][0]
-                path.truncate(after.n_path)
+                path.truncate(after.k + 1)
                 end, retake, batch = None, after.k, 1
             else:
                 batch = min(2 * batch, DEFERRED_CHECKS)
@@ -329,8 +328,8 @@ def _step(model: _Model, path: _Path, s: _State, norm_Y_i: float, defer: bool):
             return s, segment, ("local_minimum", why, escapes)
         escapes += 1
         gain, escape_left, last_stall_check = p.escape.gain_factor, p.escape.steps, k + 1
-    return (_State(k + 1, Y_next, uv, rho, len(path.Y), (F, eps_k), gain, escape_left,
-                   escapes, last_stall_check), segment, None)
+    return (_State(k + 1, Y_next, uv, rho, (F, eps_k), gain, escape_left, escapes,
+                   last_stall_check), segment, None)
 
 
 def _norm(v) -> float:

@@ -118,20 +118,12 @@ def rotation_from_thetau_unchecked(thetau) -> np.ndarray:
 def rotations_one_by_one(thetau) -> np.ndarray:
     """R (N, 3, 3) of a batch thetau (N, 3): :func:`rotation_from_thetau_unchecked` of each
     row alone, bit for bit, in one batch. Its batch form differs from it in the last bit now
-    and then, through numpy's sine (not libm's) and numpy's square (x * x, where Python's
-    x ** 2 is libm's pow): here those two are Python's, the rest the same arithmetic on
-    arrays."""
-    thetau = np.asarray(thetau, dtype=float)
-    x, y, z = thetau[:, 0], thetau[:, 1], thetau[:, 2]
-    theta = np.sqrt(x * x + y * y + z * z)
-    small = theta < _SERIES_BELOW_RAD
-    safe = np.where(small, 1.0, theta)
-    sin_a, sin_b = zip(*((math.sin(t), 2.0 * (math.sin(0.5 * t) / t) ** 2)
-                         for t in safe.tolist())) if len(safe) else ((), ())
-    series = _series(theta)
-    a = np.where(small, series[0], np.array(sin_a) / safe)
-    b = np.where(small, series[1], np.array(sin_b))
-    return _identity_plus(x, y, z, a, b)
+    and then (numpy's sine is not libm's, numpy's square not Python's pow): here each row's
+    coefficients are the one-vector kernel's, on Python floats, and only the matrix is
+    assembled on arrays (the same arithmetic)."""
+    thetau = np.asarray(thetau, dtype=float).reshape(-1, 3)
+    a, b = np.array([_coefficients(*row)[:2] for row in thetau.tolist()]).reshape(-1, 2).T
+    return _identity_plus(thetau[:, 0], thetau[:, 1], thetau[:, 2], a, b)
 
 
 def L_w_inv_unchecked(thetau) -> np.ndarray:
